@@ -1,0 +1,1 @@
+"""The ``explore`` layer (see DESIGN.md)."""

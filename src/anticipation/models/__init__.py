@@ -1,0 +1,1 @@
+"""Learned models: forward models (P1, P2), the CTRNN (P3), training and model files."""

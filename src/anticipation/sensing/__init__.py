@@ -1,0 +1,1 @@
+"""The ``sensing`` layer (see DESIGN.md)."""

@@ -1,0 +1,1 @@
+"""The ``world`` layer (see DESIGN.md)."""
