@@ -1,7 +1,7 @@
 """The ``anticipation`` command.
 
 Each area of the library owns one module here that adds its commands (DESIGN.md, "Command
-line"): ``world`` (show), ``explore`` (collect, import-bag), ``p1`` (train forward|denoiser,
+line"): ``world`` (show), ``explore`` (collect, import-bag), ``p1`` (train forward|denoiser), ``p1_judge`` (
 judge distance|dead-end), ``p2`` (train sector, judge center, plan), ``p3`` (train ctrnn, p3),
 ``reproduce``. Every module has ``register(commands, train, judge)``; the handlers are set with
 ``parser.set_defaults(handler=fn)`` and get the parsed ``argparse.Namespace``.
@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from anticipation import __version__
 from anticipation.errors import AnticipationError
 
-AREAS = ("world", "explore", "p1", "p2", "p3", "reproduce")
+AREAS = ("world", "explore", "p1", "p1_judge", "p2", "p3", "reproduce")
 
 
 def build_parser() -> argparse.ArgumentParser:
