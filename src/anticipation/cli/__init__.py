@@ -1,10 +1,10 @@
 """The ``anticipation`` command.
 
 Each area of the library owns one module here that adds its commands (DESIGN.md, "Command
-line"): ``world`` (show), ``explore`` (collect, import-bag), ``p1`` (train forward|denoiser), ``p1_judge`` (
-judge distance|dead-end), ``p2`` (train sector, judge center, plan), ``p3`` (train ctrnn, p3),
-``reproduce``. Every module has ``register(commands, train, judge)``; the handlers are set with
-``parser.set_defaults(handler=fn)`` and get the parsed ``argparse.Namespace``.
+line"): ``world`` (show), ``explore`` (collect, import-bag), ``p1`` (train forward|denoiser),
+``p1_judge`` (judge distance|dead-end), ``p2`` (train sector, judge center, plan), ``p3`` (train
+ctrnn, p3), ``reproduce``. Every module has ``register(commands, train, judge)``; handlers are set
+with ``parser.set_defaults(handler=fn)`` and get the parsed ``argparse.Namespace``.
 """
 
 from __future__ import annotations
