@@ -1,8 +1,41 @@
-"""Commands of the ``reproduce`` area (filled in by the issue that builds it)."""
+"""``anticipation reproduce``: run every experiment of the three papers and write the report.
+
+Usage::
+
+    anticipation reproduce [--scale tiny|quick|paper] [--only p1|p2|p3|EXPERIMENT_ID[,...]]
+                           [--out DIR] [--seed N] [--workers N | --scheduler tcp://HOST:PORT]
+                           [--rerun] [--quiet]
+
+Writes ``DIR/report.html``, ``DIR/report.md``, ``DIR/figures/`` and ``DIR/results.json``
+(format: ``docs/results-json.md``), caching every stage under ``DIR/cache`` so that a second
+run, or a run after Ctrl-C, continues where the last one stopped. Exit status 0 when every
+experiment ran (targets may still be missed; the report says which), 1 when an experiment
+failed, 2 on a bad option, 130 on Ctrl-C.
+"""
 
 from __future__ import annotations
 
 import argparse
+import sys
+
+from anticipation.experiments.base import SCALES
+
+SCALE_HELP = {
+    "tiny": "seconds per paper; only for the end-to-end test, the numbers mean nothing",
+    "quick": "the default: every experiment with smaller data, fewer epochs and fewer runs "
+    "(within 15 minutes on 2 cores)",
+    "paper": "the papers' sizes (hours)",
+}
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
+    return value
 
 
 def register(
@@ -10,4 +43,90 @@ def register(
     train: argparse._SubParsersAction,
     judge: argparse._SubParsersAction,
 ) -> None:
-    """Add this area's commands to the top-level, ``train`` and ``judge`` sub-parsers."""
+    """Add ``reproduce`` to the top-level commands."""
+    parser = commands.add_parser(
+        "reproduce",
+        help="run every experiment of the three papers and write the report",
+        description="Collect the data, train the models and run every experiment of P1, P2 "
+        "and P3; write DIR/report.html, DIR/report.md, DIR/figures/ and DIR/results.json. "
+        "Every stage is cached under DIR/cache: a second run reuses what is valid and an "
+        "interrupted run continues where it stopped.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="scales:\n"
+        + "\n".join(f"  {name:6s} {text}" for name, text in SCALE_HELP.items())
+        + "\n\nexit status: 0 all experiments ran, 1 an experiment failed, 2 bad option, "
+        "130 interrupted",
+    )
+    parser.add_argument(
+        "--scale", choices=SCALES, default="quick", help="problem sizes (default: quick)"
+    )
+    parser.add_argument(
+        "--only",
+        action="append",
+        metavar="SELECTOR",
+        help="run only a paper (p1, p2, p3) or an experiment id (e.g. p2.fig10); repeat the "
+        "option or separate with commas",
+    )
+    parser.add_argument(
+        "--out",
+        default="reproduction",
+        metavar="DIR",
+        help="output directory (default: ./reproduction)",
+    )
+    parser.add_argument(
+        "--seed", type=_non_negative_int, default=0, help="seed of the whole run (default: 0)"
+    )
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers",
+        type=_non_negative_int,
+        default=None,
+        metavar="N",
+        help="local processes for independent runs (default: one per core; 0 or 1: in this "
+        "process)",
+    )
+    where.add_argument(
+        "--scheduler",
+        metavar="ADDR",
+        help="run independent runs on a Dask cluster, e.g. tcp://10.0.0.5:8786",
+    )
+    parser.add_argument(
+        "--rerun",
+        action="store_true",
+        help="rerun every experiment even when its stored result is valid (stages stay cached)",
+    )
+    parser.add_argument(
+        "--quiet", action="store_true", help="no progress bars or log lines (errors still print)"
+    )
+    parser.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handle ``anticipation reproduce``; return the exit status (1 if an experiment failed)."""
+    from anticipation.experiments.reproduce import reproduce
+
+    outcome = reproduce(
+        args.out,
+        scale=args.scale,
+        seed=args.seed,
+        only=args.only,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        rerun=args.rerun,
+        progress=False if args.quiet else None,
+    )
+    summary = outcome.results["summary"]
+    print(
+        f"{summary['experiments']} experiments ({summary['failed']} failed), targets met "
+        f"{summary['met']}/{summary['targets']}, {outcome.results['seconds']['total']:.1f} s"
+    )
+    print(f"report: {outcome.report_html}")
+    print(f"        {outcome.report_md}")
+    print(f"results: {outcome.results_path}")
+    if outcome.failed:
+        print(
+            "anticipation: error: failed: " + ", ".join(outcome.failed) + " (see the report)",
+            file=sys.stderr,
+        )
+        return 1
+    return 0

@@ -55,6 +55,16 @@ class Target:
             "meets_target": bool(self.meets),
         }
 
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> Target:
+        """Rebuild a target from its :meth:`to_json` form (used by the result cache)."""
+        return cls(
+            description=data["target"],
+            measured=data.get("measured"),
+            meets=bool(data["meets_target"]),
+            paper=data.get("paper"),
+        )
+
 
 @dataclass
 class Figure:
@@ -105,6 +115,23 @@ class ExperimentResult:
             "notes": self.notes,
         }
 
+    @classmethod
+    def from_json(cls, id: str, data: dict[str, Any]) -> ExperimentResult:
+        """Rebuild a result from its :meth:`to_json` form (used by the result cache).
+
+        Values come back as their JSON forms (numpy arrays as lists, NaN as ``None``).
+        """
+        return cls(
+            id=id,
+            title=data.get("title", id),
+            values=dict(data.get("values") or {}),
+            paper=dict(data.get("paper") or {}),
+            targets=[Target.from_json(t) for t in data.get("targets") or []],
+            figures=[Figure(f["path"], f["caption"]) for f in data.get("figures") or []],
+            tables=dict(data.get("tables") or {}),
+            notes=data.get("notes") or "",
+        )
+
 
 def _clean(value: Any) -> Any:
     """Make ``value`` strict-JSON: numpy scalars to Python, NaN/inf to ``None``."""
@@ -132,6 +159,26 @@ def stable_hash(obj: Any) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
+def derive_seed(seed: int, *key: Any) -> int:
+    """A 63-bit seed for one task of a sweep, derived from the run's seed and the task's key.
+
+    The seed depends only on ``seed`` and ``key`` (JSON-able parts such as ``"p2.fig10"``, a
+    training-run index, a q value), never on the order in which tasks are created or executed,
+    so a sweep gives the same numbers on any executor.
+
+    Example:
+        >>> derive_seed(0, "p2.table1", "anneal", 3) == derive_seed(0, "p2.table1", "anneal", 3)
+        True
+    """
+    blob = json.dumps(
+        {"seed": int(seed), "key": _clean(list(key))},
+        sort_keys=True,
+        separators=(",", ":"),
+        default=str,
+    )
+    return int.from_bytes(hashlib.sha256(blob.encode()).digest()[:8], "big") >> 1
+
+
 @dataclass
 class RunContext:
     """What an experiment gets from the reproduce command.
@@ -143,6 +190,9 @@ class RunContext:
         executor: where independent runs go (a process pool or a Dask executor); ``None`` runs
             them in this process. Results must not depend on which executor ran them.
         cache_dir: where stage artifacts live (default ``out_dir / "cache"``).
+        progress: tqdm's ``disable`` logic for the experiment's own loops: ``None`` (default)
+            shows bars only on a terminal, ``False`` hides them, ``True`` always shows them.
+            Pass ``disable=ctx.tqdm_disable`` (or ``progress=ctx.progress``) to your loops.
     """
 
     out_dir: Path
@@ -150,12 +200,22 @@ class RunContext:
     seed: int = 0
     executor: Executor | None = None
     cache_dir: Path | None = None
+    progress: bool | None = None
 
     def __post_init__(self) -> None:
         self.out_dir = Path(self.out_dir)
         if self.cache_dir is None:
             self.cache_dir = self.out_dir / "cache"
         self.cache_dir = Path(self.cache_dir)
+
+    @property
+    def tqdm_disable(self) -> bool | None:
+        """The ``disable`` argument for ``tqdm`` that follows :attr:`progress`."""
+        return None if self.progress is None else not self.progress
+
+    def seed_for(self, *key: Any) -> int:
+        """A task's seed derived from the run's seed and ``key`` (see :func:`derive_seed`)."""
+        return derive_seed(self.seed, *key)
 
     @property
     def figures_dir(self) -> Path:
@@ -181,9 +241,7 @@ class RunContext:
         Returns:
             The artifact directory ``cache_dir / f"{stage}-{key}"``.
         """
-        key = stable_hash(
-            {"stage": stage, "params": params, "seed": self.seed, "version": __version__}
-        )
+        key = self.artifact_key(stage, params)
         final = self.cache_dir / f"{stage}-{key}"
         if (final / ".complete").is_file():
             return final
@@ -194,14 +252,47 @@ class RunContext:
             )
         return final
 
-    def map(self, fn: Callable[..., Any], *iterables: Any) -> list[Any]:
+    def artifact_key(self, stage: str, params: dict[str, Any]) -> str:
+        """The cache key of ``stage`` for ``params`` (see :meth:`artifact`).
+
+        Paths inside :attr:`cache_dir` (upstream artifacts) enter the key by their name
+        relative to the cache, so a cache keeps its keys when the output directory moves.
+        """
+        return stable_hash(
+            {
+                "stage": stage,
+                "params": _relative_paths(params, self.cache_dir),
+                "seed": self.seed,
+                "scale": self.scale,
+                "version": __version__,
+            }
+        )
+
+    def map(self, fn: Callable[..., Any], *iterables: Any, desc: str | None = None) -> list[Any]:
         """Run ``fn`` over ``iterables`` on the executor (or in-process) and keep their order.
 
         ``fn`` must be a module-level function (it may be sent to other processes or machines).
+        Give each task its seed explicitly (:meth:`seed_for`), never from the order of
+        execution. ``desc`` labels a progress bar over finished tasks (shown per
+        :attr:`progress`). The first task that raised (in input order) re-raises here.
         """
-        if self.executor is None:
-            return list(map(fn, *iterables))
-        return list(self.executor.map(fn, *iterables))
+        from anticipation.experiments.sweep import run_map
+
+        return run_map(self.executor, fn, *iterables, desc=desc, progress=self.progress)
+
+
+def _relative_paths(value: Any, root: Path) -> Any:
+    """Replace paths (``Path`` or ``str``) inside ``root`` by ``"cache:<relative path>"``."""
+    if isinstance(value, dict):
+        return {k: _relative_paths(v, root) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_relative_paths(v, root) for v in value]
+    if isinstance(value, Path | str) and (isinstance(value, Path) or value.startswith("/")):
+        try:
+            return "cache:" + Path(value).resolve().relative_to(root.resolve()).as_posix()
+        except (ValueError, OSError):
+            return str(value) if isinstance(value, Path) else value
+    return value
 
 
 @dataclass(frozen=True)

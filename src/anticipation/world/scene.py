@@ -1,16 +1,82 @@
 """Scenes: what the Pioneer world contains (bricks, an optional oval border, the robot's pose).
 
 World frame (DESIGN.md): x forward at heading 0, y left, z up; metres; angles in radians in code
-and degrees in files. YAML loading, saving and validation live here too (issue 2).
+and degrees in files.
+
+The YAML format (DESIGN.md, "Scene files")::
+
+    name: dead-end-a                 # free text (required)
+    description: P1 Fig. 11, ...     # free text (optional)
+    label: dead_end                  # optional: dead_end | passage | center | none
+    distance_m: 0.45                 # optional: robot's front to the obstacle ahead (m)
+    robot: {x: 0.0, y: 0.0, heading_deg: 0.0}      # required
+    bricks:                                         # required (may be empty)
+      - {x: 0.6, y: 0.0, yaw_deg: 90.0, size: [0.24, 0.115, 0.071]}   # size optional: NF lying
+    border: {shape: oval, a: 1.6, b: 1.1}           # optional
+
+Validation (:func:`validate_scene`, run by every loader and by :func:`save_scene`) rejects
+unknown keys, missing fields, wrong types, non-finite numbers, non-positive sizes, overlapping
+bricks, a robot whose footprint overlaps a brick, and a robot whose footprint is not inside the
+border. Every :class:`~anticipation.errors.SceneError` names the source (file), the field and the
+allowed values.
+
+Overlap is decided exactly for the convex footprints (separating-axis theorem): two footprints
+overlap when they share interior area deeper than :data:`OVERLAP_TOL_M` (1 nm); touching is
+allowed, so bricks may be placed side by side.
+
+Round trip: ``load_scene(save_scene(s, p)) == s`` for every scene whose angles came from degrees
+(any scene loaded from a file or built from degrees with :func:`math.radians`), and
+``scene_to_dict(scene_from_dict(d)) == d`` for a dict in canonical form (floats, all brick sizes
+given). The file stores each angle as the shortest decimal degree value whose
+:func:`math.radians` is exactly the angle in code; an angle in radians that is not the image of
+any float number of degrees (float64 cannot represent every such angle) is written as the
+nearest one, 1 ulp away.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from anticipation._atomic import write_text_atomic
+from anticipation.errors import SceneError
 
 NF_BRICK = (0.240, 0.115, 0.071)
 """German NF brick (Normalformat): length, width, height in metres."""
+
+NF_ORIENTATIONS = {
+    "lying": (0.240, 0.115, 0.071),
+    "on_edge": (0.240, 0.071, 0.115),
+    "on_end": (0.115, 0.071, 0.240),
+}
+"""An NF brick's ``size`` (length along yaw, width across, height) in its three resting poses."""
+
+LABELS = ("dead_end", "passage", "center", "none")
+"""Allowed values of a scene's ``label``."""
+
+BORDER_SHAPES = ("oval",)
+"""Allowed values of ``border.shape``."""
+
+OVERLAP_TOL_M = 1e-9
+"""Penetration depth (m) above which two footprints count as overlapping (touching is allowed)."""
+
+SCENES_DIR = Path(__file__).resolve().parent / "scenes"
+"""Directory of the shipped scene files (package data)."""
+
+GROUPS = ("p1-train", "p1-distance", "p1-deadend", "p2-circle")
+"""Sub-directories of :data:`SCENES_DIR`, one per paper figure."""
+
+_TOP_REQUIRED = ("name", "robot", "bricks")
+_TOP_OPTIONAL = ("description", "label", "distance_m", "border")
+_ROBOT_KEYS = ("x", "y", "heading_deg")
+_BRICK_REQUIRED = ("x", "y", "yaw_deg")
+_BRICK_OPTIONAL = ("size",)
+_BORDER_KEYS = ("shape", "a", "b")
 
 
 @dataclass(frozen=True)
@@ -75,3 +141,410 @@ class Scene:
     label: str | None = None
     distance_m: float | None = None
     description: str = ""
+
+
+# --------------------------------------------------------------------------------------------
+# Convex-polygon geometry (exact, vectorised); shared with ``robot.py``.
+# --------------------------------------------------------------------------------------------
+
+
+def brick_polygons(bricks: tuple[Brick, ...] | list[Brick]) -> np.ndarray:
+    """Footprints of ``bricks`` as a float64 array ``(K, 4, 2)`` (corners counter-clockwise, m)."""
+    if len(bricks) == 0:
+        return np.zeros((0, 4, 2))
+    arr = np.array([(b.x, b.y, b.yaw, b.size[0], b.size[1]) for b in bricks], dtype=float)
+    return rectangles(arr[:, 0], arr[:, 1], arr[:, 2], arr[:, 3], arr[:, 4])
+
+
+def rectangles(
+    x: np.ndarray, y: np.ndarray, yaw: np.ndarray, length: np.ndarray, width: np.ndarray
+) -> np.ndarray:
+    """Corners ``(K, 4, 2)`` of rectangles centred at ``(x, y)`` with ``yaw`` (rad).
+
+    The corner order is front-left, rear-left, rear-right, front-right (counter-clockwise),
+    "front" being the ``+length/2`` end along ``yaw``.
+    """
+    c, s = np.cos(yaw), np.sin(yaw)
+    hl = np.asarray(length, dtype=float) / 2
+    hw = np.asarray(width, dtype=float) / 2
+    dx = np.stack([hl, -hl, -hl, hl], axis=-1)
+    dy = np.stack([hw, hw, -hw, -hw], axis=-1)
+    px = np.asarray(x, dtype=float)[..., None] + c[..., None] * dx - s[..., None] * dy
+    py = np.asarray(y, dtype=float)[..., None] + s[..., None] * dx + c[..., None] * dy
+    return np.stack([px, py], axis=-1)
+
+
+def penetration_depth(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Separating-axis overlap of convex polygons ``p (..., n, 2)`` and ``q (..., m, 2)``.
+
+    Returns the smallest overlap of the two polygons' projections over all edge normals of
+    both (m). A value ``> 0`` means the polygons share interior (the value is then the
+    minimum translation distance); ``<= 0`` means they are disjoint or touching (its magnitude
+    is then a lower bound on their distance). Shapes broadcast over the leading axes.
+    """
+    lead = np.broadcast_shapes(p.shape[:-2], q.shape[:-2])
+    p = np.broadcast_to(p, lead + p.shape[-2:])
+    q = np.broadcast_to(q, lead + q.shape[-2:])
+    axes = np.concatenate([_edge_normals(p), _edge_normals(q)], axis=-2)  # (..., n+m, 2)
+    proj_p = np.einsum("...ad,...vd->...av", axes, p)
+    proj_q = np.einsum("...ad,...vd->...av", axes, q)
+    overlap = np.minimum(proj_p.max(-1), proj_q.max(-1)) - np.maximum(
+        proj_p.min(-1), proj_q.min(-1)
+    )
+    return overlap.min(-1)
+
+
+def _edge_normals(poly: np.ndarray) -> np.ndarray:
+    """Unit normals of each edge of ``poly (..., n, 2)``, shape ``(..., n, 2)``."""
+    edges = np.roll(poly, -1, axis=-2) - poly
+    normals = np.stack([edges[..., 1], -edges[..., 0]], axis=-1)
+    return normals / np.linalg.norm(normals, axis=-1, keepdims=True)
+
+
+def polygon_distance(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Euclidean distance (m) between disjoint convex polygons ``p (..., n, 2)``, ``q (..., m, 2)``.
+
+    The minimum over the vertex-to-edge distances in both directions, exact for disjoint
+    convex polygons (0 when they touch or overlap: check :func:`penetration_depth` first).
+    """
+    d1 = _vertex_edge_distance(p, q)
+    d2 = _vertex_edge_distance(q, p)
+    dist = np.minimum(d1, d2)
+    return np.where(penetration_depth(p, q) > 0, 0.0, dist)
+
+
+def _vertex_edge_distance(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Smallest distance from a vertex of ``p`` to an edge of ``q``."""
+    a = q[..., None, :, :]  # (..., 1, m, 2) edge starts
+    b = np.roll(q, -1, axis=-2)[..., None, :, :]
+    v = p[..., :, None, :]  # (..., n, 1, 2)
+    ab = b - a
+    t = np.clip(((v - a) * ab).sum(-1) / (ab * ab).sum(-1), 0.0, 1.0)
+    closest = a + t[..., None] * ab
+    return np.linalg.norm(v - closest, axis=-1).min(axis=(-2, -1))
+
+
+def inside_ellipse(points: np.ndarray, a: float, b: float) -> np.ndarray:
+    """Whether ``points (..., 2)`` lie inside or on the ellipse ``(x/a)^2 + (y/b)^2 <= 1``."""
+    return (points[..., 0] / a) ** 2 + (points[..., 1] / b) ** 2 <= 1.0
+
+
+# --------------------------------------------------------------------------------------------
+# Validation
+# --------------------------------------------------------------------------------------------
+
+
+def _fail(source: str, field_name: str, problem: str, allowed: str) -> SceneError:
+    return SceneError(f"{source}: field '{field_name}' {problem}; allowed: {allowed}")
+
+
+def _number(value: Any, source: str, field_name: str, allowed: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise _fail(source, field_name, f"= {value!r} is not a number", allowed)
+    value = float(value)
+    if not math.isfinite(value):
+        raise _fail(source, field_name, f"= {value!r} is not finite", allowed)
+    return value
+
+
+def _mapping(value: Any, source: str, field_name: str, required, optional=()) -> dict:
+    keys = ", ".join((*required, *optional))
+    if not isinstance(value, dict):
+        raise _fail(source, field_name, f"= {value!r} is not a mapping", f"a mapping of {keys}")
+    for key in value:
+        if key not in required and key not in optional:
+            prefix = f"{field_name}." if field_name else ""
+            raise _fail(source, f"{prefix}{key}", "is an unknown key", f"keys {keys}")
+    for key in required:
+        if key not in value:
+            prefix = f"{field_name}." if field_name else ""
+            raise _fail(source, f"{prefix}{key}", "is missing", f"required keys {keys}")
+    return value
+
+
+def _angle_from_deg(deg: float) -> float:
+    return math.radians(deg)
+
+
+def _angle_to_deg(rad: float) -> float:
+    """The shortest float number of degrees ``d`` with ``math.radians(d) == rad`` (see module)."""
+    d0 = math.degrees(rad)
+    best = None
+    candidates = [d0]
+    lo = hi = d0
+    for _ in range(8):
+        lo, hi = math.nextafter(lo, -math.inf), math.nextafter(hi, math.inf)
+        candidates += [lo, hi]
+    for d in candidates:
+        if math.radians(d) == rad and (best is None or len(repr(d)) < len(repr(best))):
+            best = d
+    return d0 if best is None else best
+
+
+def scene_from_dict(d: Any, source: str = "<dict>") -> Scene:
+    """Build and validate a :class:`Scene` from the YAML mapping ``d``.
+
+    Args:
+        d: the parsed YAML document (see the module docstring for the format).
+        source: what to name in error messages (the file path, or ``"<dict>"``).
+
+    Raises:
+        SceneError: on any violation of the format or of the geometry (see :func:`validate_scene`).
+    """
+    d = _mapping(d, source, "", _TOP_REQUIRED, _TOP_OPTIONAL)
+    name = d["name"]
+    if not isinstance(name, str):
+        raise _fail(source, "name", f"= {name!r} is not a string", "free text")
+    description = d.get("description", "")
+    if not isinstance(description, str):
+        raise _fail(source, "description", f"= {description!r} is not a string", "free text")
+    label = d.get("label")
+    if label is not None and label not in LABELS:
+        raise _fail(source, "label", f"= {label!r} is not a known label", ", ".join(LABELS))
+    distance_m = d.get("distance_m")
+    if distance_m is not None:
+        distance_m = _number(distance_m, source, "distance_m", "a finite number >= 0 (m)")
+        if distance_m < 0:
+            raise _fail(source, "distance_m", f"= {distance_m!r} is negative", "a number >= 0 (m)")
+
+    r = _mapping(d["robot"], source, "robot", _ROBOT_KEYS)
+    robot = Pose(
+        _number(r["x"], source, "robot.x", "a finite number (m)"),
+        _number(r["y"], source, "robot.y", "a finite number (m)"),
+        _angle_from_deg(
+            _number(r["heading_deg"], source, "robot.heading_deg", "a finite number (deg)")
+        ),
+    )
+
+    raw_bricks = d["bricks"]
+    if not isinstance(raw_bricks, list):
+        raise _fail(source, "bricks", f"= {raw_bricks!r} is not a list", "a list of bricks")
+    bricks = []
+    for i, rb in enumerate(raw_bricks):
+        f = f"bricks[{i}]"
+        rb = _mapping(rb, source, f, _BRICK_REQUIRED, _BRICK_OPTIONAL)
+        size = rb.get("size", list(NF_BRICK))
+        size_allowed = "three finite numbers > 0 [length, width, height] (m)"
+        if not isinstance(size, list | tuple) or len(size) != 3:
+            raise _fail(source, f"{f}.size", f"= {size!r} is not a list of 3", size_allowed)
+        size = tuple(_number(s, source, f"{f}.size", size_allowed) for s in size)
+        if min(size) <= 0:
+            raise _fail(source, f"{f}.size", f"= {list(size)!r} has a size <= 0", size_allowed)
+        bricks.append(
+            Brick(
+                _number(rb["x"], source, f"{f}.x", "a finite number (m)"),
+                _number(rb["y"], source, f"{f}.y", "a finite number (m)"),
+                _angle_from_deg(_number(rb["yaw_deg"], source, f"{f}.yaw_deg", "finite (deg)")),
+                size,
+            )
+        )
+
+    border = None
+    if d.get("border") is not None:
+        rb = _mapping(d["border"], source, "border", _BORDER_KEYS)
+        if rb["shape"] not in BORDER_SHAPES:
+            shape = rb["shape"]
+            raise _fail(source, "border.shape", f"= {shape!r} is unknown", ", ".join(BORDER_SHAPES))
+        semi = []
+        for key in ("a", "b"):
+            v = _number(rb[key], source, f"border.{key}", "a finite number > 0 (m)")
+            if v <= 0:
+                raise _fail(source, f"border.{key}", f"= {v!r} is not > 0", "a number > 0 (m)")
+            semi.append(v)
+        border = Border(semi[0], semi[1], rb["shape"])
+
+    scene = Scene(
+        name=name,
+        robot=robot,
+        bricks=tuple(bricks),
+        border=border,
+        label=label,
+        distance_m=distance_m,
+        description=description,
+    )
+    validate_scene(scene, source)
+    return scene
+
+
+def validate_scene(scene: Scene, source: str = "<scene>") -> None:
+    """Check the geometry of ``scene``: no overlaps, the robot inside the border.
+
+    Args:
+        scene: the scene to check.
+        source: what to name in error messages.
+
+    Raises:
+        SceneError: two bricks overlap, the robot's footprint overlaps a brick, or a corner of
+            the robot's footprint lies outside the border.
+    """
+    from anticipation.world.robot import robot_polygon  # robot.py imports this module
+
+    polys = brick_polygons(scene.bricks)
+    k = len(polys)
+    if k > 1:
+        depth = penetration_depth(polys[:, None], polys[None, :])
+        i, j = np.triu_indices(k, 1)
+        bad = np.nonzero(depth[i, j] > OVERLAP_TOL_M)[0]
+        if bad.size:
+            a, b = int(i[bad[0]]), int(j[bad[0]])
+            raise _fail(
+                source,
+                f"bricks[{b}]",
+                f"overlaps bricks[{a}] by {depth[a, b]:.4g} m",
+                "bricks that touch at most (move one of them apart)",
+            )
+    rp = robot_polygon(scene.robot)
+    if k:
+        depth = penetration_depth(np.broadcast_to(rp, polys.shape), polys)
+        bad = np.nonzero(depth > OVERLAP_TOL_M)[0]
+        if bad.size:
+            b = int(bad[0])
+            raise _fail(
+                source,
+                "robot",
+                f"footprint overlaps bricks[{b}] by {depth[b]:.4g} m",
+                "a pose whose 0.626 x 0.505 m footprint is clear of every brick",
+            )
+    if scene.border is not None:
+        a, b = scene.border.a, scene.border.b
+        if not inside_ellipse(rp, a, b).all():
+            raise _fail(
+                source,
+                "robot",
+                f"footprint at ({scene.robot.x:g}, {scene.robot.y:g}) leaves the border",
+                f"a pose whose footprint lies inside the ellipse (x/{a:g})^2 + (y/{b:g})^2 <= 1",
+            )
+
+
+# --------------------------------------------------------------------------------------------
+# Dict / YAML I/O
+# --------------------------------------------------------------------------------------------
+
+
+def scene_to_dict(scene: Scene) -> dict:
+    """The canonical YAML mapping of ``scene`` (inverse of :func:`scene_from_dict`).
+
+    Optional fields that are unset (``None``, empty description) are left out.
+    """
+    d: dict[str, Any] = {"name": scene.name}
+    if scene.description:
+        d["description"] = scene.description
+    if scene.label is not None:
+        d["label"] = scene.label
+    if scene.distance_m is not None:
+        d["distance_m"] = float(scene.distance_m)
+    d["robot"] = {
+        "x": float(scene.robot.x),
+        "y": float(scene.robot.y),
+        "heading_deg": _angle_to_deg(float(scene.robot.heading)),
+    }
+    d["bricks"] = [
+        {
+            "x": float(b.x),
+            "y": float(b.y),
+            "yaw_deg": _angle_to_deg(float(b.yaw)),
+            "size": [float(s) for s in b.size],
+        }
+        for b in scene.bricks
+    ]
+    if scene.border is not None:
+        d["border"] = {
+            "shape": scene.border.shape,
+            "a": float(scene.border.a),
+            "b": float(scene.border.b),
+        }
+    return d
+
+
+def _flow(value: Any) -> str:
+    return yaml.safe_dump(value, default_flow_style=True, width=math.inf, sort_keys=False).strip()
+
+
+def dump_scene(scene: Scene) -> str:
+    """The YAML text of ``scene``: one line per brick, block style for the rest."""
+    d = scene_to_dict(scene)
+    lines = []
+    for key, value in d.items():
+        if key == "bricks":
+            if value:
+                lines.append("bricks:")
+                lines += [f"  - {_flow(b)}" for b in value]
+            else:
+                lines.append("bricks: []")
+        elif isinstance(value, dict):
+            lines.append(f"{key}: {_flow(value)}")
+        else:
+            text = yaml.safe_dump({key: value}, sort_keys=False, width=96, allow_unicode=True)
+            lines.append(text.rstrip("\n").removesuffix("\n..."))
+    return "\n".join(lines) + "\n"
+
+
+def save_scene(scene: Scene, path: str | Path) -> Path:
+    """Validate ``scene`` and write it to ``path`` as YAML, atomically.
+
+    Returns:
+        The path written.
+
+    Raises:
+        SceneError: the scene is invalid (nothing is written then).
+    """
+    path = Path(path)
+    validate_scene(scene, str(path))
+    text = dump_scene(scene)
+    if scene_from_dict(yaml.safe_load(text), str(path)) != scene:  # pragma: no cover - guard
+        raise SceneError(f"{path}: the scene does not survive a YAML round trip; please report")
+    return write_text_atomic(path, text)
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Load and validate the scene file at ``path``.
+
+    Raises:
+        SceneError: the file is missing, is not YAML, or describes an invalid scene.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise SceneError(f"{path}: cannot read the scene file ({exc.strerror})") from exc
+    try:
+        d = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise SceneError(f"{path}: not valid YAML: {exc}") from exc
+    return scene_from_dict(d, str(path))
+
+
+def shipped_scene_paths(group: str | None = None) -> list[Path]:
+    """Paths of the scene files shipped with the package, sorted.
+
+    Args:
+        group: one of :data:`GROUPS` (a sub-directory of ``world/scenes``), or ``None`` for all.
+
+    Raises:
+        SceneError: ``group`` is not a known group.
+    """
+    if group is None:
+        return sorted(SCENES_DIR.glob("*/*.yaml"))
+    if group not in GROUPS:
+        raise SceneError(f"shipped scenes: unknown group {group!r}; allowed: {', '.join(GROUPS)}")
+    return sorted((SCENES_DIR / group).glob("*.yaml"))
+
+
+def load_shipped(name: str) -> Scene:
+    """Load a shipped scene by ``"group/stem"`` (e.g. ``"p2-circle/circle"``) or by a unique stem.
+
+    A trailing ``.yaml`` is accepted.
+
+    Raises:
+        SceneError: no shipped scene, or more than one, has that name.
+    """
+    key = name.removesuffix(".yaml")
+    paths = shipped_scene_paths()
+    names = {f"{p.parent.name}/{p.stem}": p for p in paths}
+    if key in names:
+        return load_scene(names[key])
+    matches = [p for p in paths if p.stem == key]
+    if len(matches) == 1:
+        return load_scene(matches[0])
+    problem = "is ambiguous" if matches else "is not a shipped scene"
+    raise SceneError(f"shipped scenes: {name!r} {problem}; allowed: {', '.join(sorted(names))}")

@@ -1,0 +1,424 @@
+"""P1's patch denoiser: one mixture of PPCA per tile location (P1 §3.4, Algorithm 1, Fig. 6).
+
+The 40 × 40 image is covered by a 10 × 10 grid of 4 × 4-pixel tiles; the patch of a tile is the
+tile with a 2-pixel border (8 × 8, d = 64; pixels outside the image are 0). For each tile
+location k a :class:`~anticipation.denoise.mppca.MixturePPCA` with m_k = N_k // 100 + 1 units and
+q components is fitted to that location's training patches, where patches whose pixels are all
+below ``blank_threshold`` (0.2) are dropped (N_k counts the rest). Neural Gas initialises all 100
+mixtures at once (vectorised over tiles).
+
+Denoising a patch x (Algorithm 1): the unit with the smallest normalised Mahalanobis distance
+p_i (line 6, with the log-determinant terms) is chosen and x is projected onto its subspace,
+x_D = U_j U_jᵀ (x − c_j) + c_j (line 9; for q = 0 the unit's centre); the tiles' centres are
+composed into the image.
+
+**Near-blank patches.** A patch whose pixels are all below ``blank_threshold`` is like the
+patches dropped from training, which the mixture never saw; its tile is set to the tile's
+*background*: the mean centre of the dropped training patches of that location (0, i.e. white,
+where there were none). The same holds for a tile location without any training patch.
+
+**Speed.** At fit time the units of every tile are packed (padded to the largest m) so that one
+batched matrix multiply per tile, ``x @ [U_1 … U_m | c_1 … c_m]``, yields every unit's
+projections y_i and the cross terms x·c_i; with ξᵀξ = xᵀx − 2 xᵀc_i + c_iᵀc_i, line 6 becomes
+Σ_j y_ij² (1/λ_ij − 1/σ_i²) + (xᵀx − 2 xᵀc_i)/σ_i² + const_i. :meth:`PatchDenoiser.transform_loop`
+is the literal per-tile, per-unit loop of Algorithm 1 (the reference and the benchmark baseline).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+from anticipation._estimator import Estimator, InstanceOf, Interval
+from anticipation._seeding import resolve_rng
+from anticipation.denoise.mppca import MixturePPCA
+from anticipation.denoise.neural_gas import neural_gas_many
+from anticipation.errors import ConfigError, ModelFileError
+from anticipation.models.io import load_model_dir, save_model_dir
+
+SIZE = 40
+TILE = 4
+BORDER = 2
+PATCH = TILE + 2 * BORDER
+N_GRID = SIZE // TILE
+N_TILES = N_GRID * N_GRID
+D = PATCH * PATCH
+KIND = "patch_denoiser"
+# Index of the tile's 4 × 4 centre inside the flattened 8 × 8 patch.
+CENTRE = (
+    (np.arange(BORDER, BORDER + TILE)[:, None] * PATCH + np.arange(BORDER, BORDER + TILE)[None])
+    .ravel()
+    .astype(np.int64)
+)
+
+
+def extract_patches(images: torch.Tensor) -> torch.Tensor:
+    """Cut images [B, 40, 40] into the 100 overlapping 8 × 8 patches -> [B, 100, 64].
+
+    Tile k = 10·row + col covers pixels [4·row, 4·row + 4) × [4·col, 4·col + 4); its patch adds
+    a 2-pixel border, zero outside the image. Patch pixels are row-major.
+    """
+    b = images.shape[0]
+    padded = torch.nn.functional.pad(images.reshape(b, 1, SIZE, SIZE), (BORDER,) * 4)
+    cols = torch.nn.functional.unfold(padded, kernel_size=PATCH, stride=TILE)  # (B, 64, 100)
+    return cols.transpose(1, 2)
+
+
+def compose_tiles(centres: torch.Tensor) -> torch.Tensor:
+    """Compose tile centres [B, 100, 16] (row-major 4 × 4) into images [B, 40, 40]."""
+    b = centres.shape[0]
+    return (
+        centres.reshape(b, N_GRID, N_GRID, TILE, TILE).permute(0, 1, 3, 2, 4).reshape(b, SIZE, SIZE)
+    )
+
+
+def _images(x: Any) -> torch.Tensor:
+    t = torch.as_tensor(x)
+    if t.dtype != torch.float32:
+        t = t.to(torch.float32)
+    if t.ndim == 2:
+        t = t.unsqueeze(0)
+    if t.ndim != 3 or tuple(t.shape[1:]) != (SIZE, SIZE):
+        raise ConfigError(
+            f"PatchDenoiser: images must have shape [B, 40, 40]; got {tuple(torch.as_tensor(x).shape)}"
+        )
+    return t
+
+
+class PatchDenoiser(Estimator):
+    """Tile-wise mixture-of-PPCA denoiser for 40 × 40 retina images (P1 §3.4, Algorithm 1).
+
+    Args:
+        n_components: q in [0, 64] (P1: 5; 0 projects onto the nearest centre).
+        units_per_patch: m_k = N_k // units_per_patch + 1 (P1: 100).
+        max_units: optional cap on m_k (``None``: no cap, P1).
+        blank_threshold: patches whose pixels are all below this are dropped from training and
+            set to the tile's background when denoised (P1: 0.2).
+        n_iter: EM steps per mixture (P1: 30).
+        split: remove-and-split of units with a prior below (q + 2)/N (P1).
+        t_max_per_unit: Neural Gas steps per unit (thesis: 3 000).
+        reg: floor on the variances.
+        chunk: images per batched step in :meth:`transform` (speed only).
+        seed: int, NumPy generator or ``None``.
+        progress: progress bars (``None``: only on a terminal).
+
+    Attributes:
+        mixtures_: list of 100 fitted :class:`MixturePPCA` or ``None`` (no training patch).
+        n_train_: (100,) N_k, the training patches kept per tile.
+        background_: (100, 16) the value a near-blank tile is set to.
+    """
+
+    _parameter_constraints: ClassVar[dict[str, list]] = {
+        "n_components": [Interval(int, 0, D)],
+        "units_per_patch": [Interval(int, 1, None)],
+        "max_units": [Interval(int, 1, None), InstanceOf((type(None),), allow_none=True)],
+        "blank_threshold": [Interval(float, 0, 1)],
+        "n_iter": [Interval(int, 0, None)],
+        "split": [InstanceOf((bool,))],
+        "t_max_per_unit": [Interval(float, 0, None, closed="neither")],
+        "reg": [Interval(float, 0, None, closed="neither")],
+        "chunk": [Interval(int, 1, None)],
+        "seed": [Interval(int, 0, None), InstanceOf((np.random.Generator,), allow_none=True)],
+        "progress": [InstanceOf((bool,), allow_none=True)],
+    }
+
+    def __init__(
+        self,
+        *,
+        n_components: int = 5,
+        units_per_patch: int = 100,
+        max_units: int | None = None,
+        blank_threshold: float = 0.2,
+        n_iter: int = 30,
+        split: bool = True,
+        t_max_per_unit: float = 3000.0,
+        reg: float = 1e-6,
+        chunk: int = 32,
+        seed: int | np.random.Generator | None = 0,
+        progress: bool | None = None,
+    ) -> None:
+        self.n_components = n_components
+        self.units_per_patch = units_per_patch
+        self.max_units = max_units
+        self.blank_threshold = blank_threshold
+        self.n_iter = n_iter
+        self.split = split
+        self.t_max_per_unit = t_max_per_unit
+        self.reg = reg
+        self.chunk = chunk
+        self.seed = seed
+        self.progress = progress
+
+    # ------------------------------------------------------------------ fitting
+    def training_patches(self, images: Any) -> tuple[list[np.ndarray], np.ndarray]:
+        """Per-tile training patches (blank ones dropped) and per-tile backgrounds.
+
+        Returns:
+            (list of 100 arrays (N_k, 64) float64, background (100, 16) float32).
+        """
+        patches = extract_patches(_images(images)).numpy().astype(np.float64)
+        keep = patches.max(axis=2) >= self.blank_threshold  # (N, 100)
+        per_tile, background = [], np.zeros((N_TILES, TILE * TILE), dtype=np.float32)
+        for k in range(N_TILES):
+            per_tile.append(patches[keep[:, k], k])
+            blank = patches[~keep[:, k], k]
+            if blank.shape[0]:
+                background[k] = blank[:, CENTRE].mean(axis=0)
+        return per_tile, background
+
+    def n_units_for(self, n_patches: int) -> int:
+        """m = N // units_per_patch + 1 (P1), capped by ``max_units`` and by N; 0 if N = 0."""
+        if n_patches == 0:
+            return 0
+        m = n_patches // self.units_per_patch + 1
+        if self.max_units is not None:
+            m = min(m, self.max_units)
+        return min(m, n_patches)
+
+    def neural_gas_init(self, images: Any) -> list[np.ndarray]:
+        """The Neural Gas centres of every tile (independent of q; may be cached and passed to
+        :meth:`fit` as ``means_init`` to fit several q on the same initialisation)."""
+        self._validate_params()
+        per_tile, _ = self.training_patches(images)
+        m = [self.n_units_for(x.shape[0]) for x in per_tile]
+        return neural_gas_many(
+            per_tile,
+            m,
+            resolve_rng(self.seed),
+            t_max_per_unit=self.t_max_per_unit,
+            progress=self.progress,
+        )
+
+    def fit(self, images: Any, *, means_init: list[np.ndarray] | None = None) -> PatchDenoiser:
+        """Fit the 100 mixtures to training images (N, 40, 40) in [0, 1].
+
+        Args:
+            images: the training images (P1: the exploration images).
+            means_init: optional per-tile initial centres from :meth:`neural_gas_init` with the
+                same images and seed (skips the Neural Gas run).
+
+        Returns:
+            ``self``.
+        """
+        self._validate_params()
+        rng = resolve_rng(self.seed)
+        per_tile, self.background_ = self.training_patches(images)
+        self.n_train_ = np.array([x.shape[0] for x in per_tile], dtype=np.int64)
+        m = [self.n_units_for(int(n)) for n in self.n_train_]
+        if means_init is None:
+            means_init = neural_gas_many(
+                per_tile, m, rng, t_max_per_unit=self.t_max_per_unit, progress=self.progress
+            )
+        elif len(means_init) != N_TILES or any(
+            np.shape(c) != (mk, D) for c, mk in zip(means_init, m, strict=True) if mk
+        ):
+            raise ConfigError(
+                "PatchDenoiser.fit: means_init must be 100 arrays (m_k, 64) from neural_gas_init "
+                "on the same images"
+            )
+        self.mixtures_: list[MixturePPCA | None] = []
+        q = self.n_components
+        bar = tqdm(
+            total=N_TILES,
+            desc=f"mixtures of PPCA (q={q})",
+            disable=None if self.progress is None else not self.progress,
+        )
+        for k in range(N_TILES):
+            if m[k] == 0:
+                self.mixtures_.append(None)
+            else:
+                mix = MixturePPCA(
+                    n_units=m[k],
+                    n_components=q,
+                    n_iter=self.n_iter,
+                    split=self.split,
+                    reg=self.reg,
+                    seed=rng,
+                    progress=False,
+                )
+                self.mixtures_.append(mix.fit(per_tile[k], means_init=means_init[k]))
+            bar.update(1)
+        bar.close()
+        self._pack()
+        return self
+
+    # ------------------------------------------------------------------ packing
+    def _pack(self) -> None:
+        """Precompute the padded per-tile matrices used by :meth:`transform` (float32)."""
+        q = self.n_components
+        m_max = max([mx.n_units for mx in self.mixtures_ if mx is not None] or [1])
+        self._m_max = m_max
+        mats = torch.zeros(N_TILES, D, m_max * (q + 1))
+        off = torch.zeros(N_TILES, m_max, q)
+        w = torch.zeros(N_TILES, m_max, q)
+        inv_s2 = torch.zeros(N_TILES, m_max)
+        const = torch.full((N_TILES, m_max), float("inf"))
+        cen_c = torch.zeros(N_TILES, m_max, TILE * TILE)
+        cen_u = torch.zeros(N_TILES, m_max, TILE * TILE, q)
+        for k, mx in enumerate(self.mixtures_):
+            if mx is None:
+                continue
+            mk = mx.n_units
+            c = torch.from_numpy(mx.means_)
+            u = torch.from_numpy(mx.components_)
+            lam = torch.from_numpy(mx.explained_variance_)
+            s2 = torch.from_numpy(mx.noise_variance_)
+            full = q == D
+            i_s2 = torch.zeros_like(s2) if full else 1.0 / s2
+            mats[k, :, : mk * q] = u.permute(1, 0, 2).reshape(D, mk * q).float()
+            mats[k, :, m_max * q : m_max * q + mk] = c.T.float()
+            off[k, :mk] = torch.einsum("md,mdq->mq", c, u).float()
+            w[k, :mk] = (1.0 / lam - i_s2[:, None]).float()
+            inv_s2[k, :mk] = i_s2.float()
+            logdet = torch.log(lam).sum(-1) + (0.0 if full else (D - q) * torch.log(s2))
+            const[k, :mk] = ((c * c).sum(-1) * i_s2 + logdet).float()
+            cen_c[k, :mk] = c[:, CENTRE].float()
+            cen_u[k, :mk] = u[:, CENTRE, :].float()
+        self._mats, self._off, self._w, self._inv_s2 = mats, off, w, inv_s2
+        self._const, self._cen_c, self._cen_u = const, cen_c, cen_u
+        self._has_mix = torch.tensor([mx is not None for mx in self.mixtures_])
+        self._bg = torch.from_numpy(np.asarray(self.background_, dtype=np.float32))
+
+    # ------------------------------------------------------------------ denoising
+    def _transform_chunk(self, x: torch.Tensor) -> torch.Tensor:
+        b = x.shape[0]
+        q, m_max = self.n_components, self._m_max
+        p = extract_patches(x).transpose(0, 1).contiguous()  # (100, B, 64)
+        z = torch.bmm(p, self._mats)  # (100, B, m(q+1))
+        y = z[:, :, : m_max * q].reshape(N_TILES, b, m_max, q) - self._off[:, None]
+        xc = z[:, :, m_max * q :]  # (100, B, m)
+        xx = (p * p).sum(-1, keepdim=True)  # (100, B, 1)
+        dist = (xx - 2.0 * xc) * self._inv_s2[:, None] + self._const[:, None]
+        if q:
+            dist = dist + (y * y * self._w[:, None]).sum(-1)
+        j = dist.argmin(dim=2)  # (100, B)
+        tiles = torch.arange(N_TILES)[:, None]
+        out = self._cen_c[tiles, j]  # (100, B, 16)
+        if q:
+            yj = y[tiles, torch.arange(b)[None, :], j]  # (100, B, q)
+            out = out + torch.einsum("kbpq,kbq->kbp", self._cen_u[tiles, j], yj)
+        blank = (p.amax(dim=2) < self.blank_threshold) | ~self._has_mix[:, None]
+        out = torch.where(blank[:, :, None], self._bg[:, None, :], out)
+        return compose_tiles(out.transpose(0, 1))
+
+    @torch.no_grad()
+    def transform(self, images: Any) -> torch.Tensor:
+        """Denoise images [B, 40, 40] (torch or NumPy) -> float32 tensor [B, 40, 40]."""
+        self._check_is_fitted()
+        x = _images(images)
+        return torch.cat(
+            [self._transform_chunk(x[i : i + self.chunk]) for i in range(0, x.shape[0], self.chunk)]
+        ) if x.shape[0] else x.clone()
+
+    @torch.no_grad()
+    def transform_loop(self, image: Any) -> torch.Tensor:
+        """Reference: Algorithm 1 literally, a loop over tiles and units (float64) -> [40, 40]."""
+        self._check_is_fitted()
+        x = _images(image)[:1]
+        patches = extract_patches(x)[0].double()
+        q = self.n_components
+        out = torch.zeros(N_TILES, TILE * TILE, dtype=torch.float64)
+        for k in range(N_TILES):
+            xk = patches[k]
+            mx = self.mixtures_[k]
+            if mx is None or float(xk.max()) < self.blank_threshold:
+                out[k] = torch.from_numpy(self.background_[k]).double()
+                continue
+            best, best_p = None, float("inf")
+            for i in range(mx.n_units):
+                xi = xk - torch.from_numpy(mx.means_[i])
+                u = torch.from_numpy(mx.components_[i])
+                y = u.T @ xi
+                lam = torch.from_numpy(mx.explained_variance_[i])
+                s2 = float(mx.noise_variance_[i])
+                pi = float((y * y / lam).sum()) + float(torch.log(lam).sum())
+                if q < D:
+                    pi += float(xi @ xi - y @ y) / s2 + (D - q) * np.log(s2)
+                if pi < best_p:
+                    best, best_p = (u, y, i), pi
+            u, y, i = best
+            xd = u @ y + torch.from_numpy(mx.means_[i])
+            out[k] = xd[torch.from_numpy(CENTRE)]
+        return compose_tiles(out[None]).float()[0]
+
+    # ------------------------------------------------------------------ files
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the model directory (every tile's mixture in one safetensors file)."""
+        self._check_is_fitted()
+        tensors: dict[str, Any] = {
+            "background": self.background_.astype(np.float32),
+            "n_train": self.n_train_,
+        }
+        units = []
+        for k, mx in enumerate(self.mixtures_):
+            units.append(0 if mx is None else mx.n_units)
+            if mx is None:
+                continue
+            tensors[f"tile{k}.means"] = mx.means_
+            tensors[f"tile{k}.weights"] = mx.weights_
+            tensors[f"tile{k}.components"] = mx.components_
+            tensors[f"tile{k}.explained_variance"] = mx.explained_variance_
+            tensors[f"tile{k}.noise_variance"] = mx.noise_variance_
+        hyper = self.get_params()
+        if not isinstance(hyper["seed"], int):
+            hyper["seed"] = None
+        return save_model_dir(
+            path,
+            KIND,
+            tensors,
+            hyper,
+            seed=hyper["seed"],
+            extra={"units": units},
+        )
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> PatchDenoiser:
+        """Read a model directory written by :meth:`save`.
+
+        Raises:
+            ModelFileError: wrong kind, corrupted files, or tensors that disagree with the
+                manifest's hyperparameters.
+        """
+        tensors, manifest = load_model_dir(path, KIND)
+        where = Path(path) / "manifest.json"
+        try:
+            den = cls(**manifest.get("hyperparameters", {}))
+            den._validate_params()
+        except (TypeError, ConfigError) as exc:
+            raise ModelFileError(f"{where}: field 'hyperparameters' is invalid ({exc})") from exc
+        units = manifest.get("extra", {}).get("units")
+        if not isinstance(units, list) or len(units) != N_TILES:
+            raise ModelFileError(f"{where}: field 'extra.units' must list 100 unit counts")
+        q = den.n_components
+        den.background_ = tensors["background"].numpy().astype(np.float32)
+        den.n_train_ = tensors["n_train"].numpy().astype(np.int64)
+        den.mixtures_ = []
+        for k, mk in enumerate(units):
+            if not mk:
+                den.mixtures_.append(None)
+                continue
+            shapes = {
+                "means": (mk, D),
+                "weights": (mk,),
+                "components": (mk, D, q),
+                "explained_variance": (mk, q),
+                "noise_variance": (mk,),
+            }
+            mx = MixturePPCA(n_units=int(mk), n_components=q, n_iter=den.n_iter, seed=None)
+            for name, shape in shapes.items():
+                key = f"tile{k}.{name}"
+                if key not in tensors or tuple(tensors[key].shape) != shape:
+                    raise ModelFileError(
+                        f"{Path(path) / 'weights.safetensors'}: tensor {key!r} missing or not of "
+                        f"shape {shape}"
+                    )
+                setattr(mx, name + "_", tensors[key].numpy().astype(np.float64))
+            mx.n_features_in_ = D
+            den.mixtures_.append(mx)
+        den._pack()
+        return den

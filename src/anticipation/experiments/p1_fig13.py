@@ -1,0 +1,190 @@
+"""P1 Figs. 12-13: dead end or passage by simulated obstacle avoidance (P1 §4.2).
+
+From the camera image of each of the 16 setups of Fig. 11 (``world/scenes/p1-deadend``), every
+training-run combination simulates the obstacle-avoidance rules of §4.2
+(:class:`~anticipation.simulate.plans.AvoidancePlan`) until the mental image shows a blocked
+front (dead end) or free space (passage). Measured: the classification of every setup in every
+run, the prediction steps for all 16 setups together (P1: 265 on average over six runs, min 228,
+max 293), the final mental images of one run (Fig. 13) and one simulation as an animation
+(Fig. 12, setup 16). The scenes' labels score the verdicts; the simulation never sees them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from anticipation.errors import ExperimentError
+from anticipation.experiments import _p1_judgments as J
+from anticipation.experiments.base import (
+    Experiment,
+    ExperimentResult,
+    Figure,
+    RunContext,
+    Target,
+    register,
+)
+from anticipation.simulate.plans import AvoidancePlan
+
+ID = "p1.fig13"
+PAPER_STEPS = {"mean": 265, "min": 228, "max": 293}
+ANIMATED_SETUP = 16
+
+
+def score(verdicts: list[str | None], labels: list[str | None]) -> dict[str, list[int]]:
+    """Misclassified setups (1-based numbers) by true class; an undecided verdict is an error."""
+    out: dict[str, list[int]] = {"dead_end": [], "passage": [], "undecided": []}
+    for k, (v, lab) in enumerate(zip(verdicts, labels, strict=True)):
+        if lab not in ("dead_end", "passage"):
+            raise ExperimentError(
+                f"{ID}: setup {k + 1} has label {lab!r}; allowed: 'dead_end' or 'passage' "
+                "(the scene files of world/scenes/p1-deadend)."
+            )
+        if v is None:
+            out["undecided"].append(k + 1)
+        if v != lab:
+            out[lab].append(k + 1)
+    return out
+
+
+def run(ctx: RunContext) -> ExperimentResult:
+    """Run the experiment (see the module docstring)."""
+    scenes = J.observe_group(ctx, "p1-deadend")
+    runs = J.training_runs(ctx)
+    plan = AvoidancePlan()
+    n = len(runs)
+    outs = ctx.map(
+        J.run_plan_task,
+        runs,
+        [plan] * n,
+        [scenes.images] * n,
+        [scenes.center] * n,
+        [True] * n,
+        desc=f"{ID} avoidance",
+    )
+    verdicts = [o["verdicts"] for o in outs]
+    steps = np.array([o["steps"] for o in outs], dtype=np.int64)  # (runs, setups)
+    totals = steps.sum(axis=1)
+    errors = [score(v, scenes.labels) for v in verdicts]
+    n_wrong = np.array([len(e["dead_end"]) + len(e["passage"]) for e in errors])
+    all_right = int(np.sum(n_wrong == 0))
+
+    best = int(np.argmin(n_wrong))
+    figures = _figures(ctx, scenes, runs[best], outs[best], scenes.labels)
+
+    table = []
+    for s, name in enumerate(scenes.names):
+        row = {"setup": s + 1, "scene": name, "label": scenes.labels[s]}
+        for r, tr in enumerate(runs):
+            row[f"{tr.label} verdict"] = verdicts[r][s]
+            row[f"{tr.label} steps"] = int(steps[r, s])
+        table.append(row)
+
+    majority = 2 * all_right > n
+    targets = [
+        Target(
+            "all 16 setups classified correctly in most training runs (P1: 4 of 6 runs)",
+            measured=f"{all_right} of {n} runs",
+            meets=majority and len(scenes.names) == 16,
+            paper="4 of 6 runs",
+        ),
+    ]
+    values = {
+        "runs": [tr.label for tr in runs],
+        "setups": len(scenes.names),
+        "runs_all_correct": all_right,
+        "errors_per_run": n_wrong.tolist(),
+        "misclassified": {tr.label: e for tr, e in zip(runs, errors, strict=True)},
+        "steps_total": {
+            "mean": float(totals.mean()),
+            "min": int(totals.min()),
+            "max": int(totals.max()),
+            "per_run": totals.tolist(),
+        },
+        "steps_per_setup": J.min_mean_max(steps),
+        "wall_s_per_run": [round(float(o["wall_s"]), 3) for o in outs],
+    }
+    notes = (
+        f"{n} training-run combination(s) at scale {ctx.scale} "
+        f"(P1: 6 = 2 forward x 3 mixture trainings). Prediction steps are totals over all "
+        "16 setups, as in P1 (265 ≈ 30x fewer than the recursive search's 8001). An undecided "
+        f"simulation (step cap {plan.max_steps}) counts as an error."
+    )
+    return ExperimentResult(
+        id=ID,
+        title="P1 Figs. 12-13: dead end or passage by simulated obstacle avoidance",
+        values=values,
+        paper={"runs_all_correct": "4 of 6", "steps_total": PAPER_STEPS},
+        targets=targets,
+        figures=figures,
+        tables={"classification per setup and training run": table},
+        notes=notes,
+    )
+
+
+def _figures(ctx, scenes, tr, out, labels) -> list[Figure]:
+    center = scenes.center
+    finals = [
+        J.annotate(seq[-1], center, sec[-1])
+        for seq, sec in zip(out["images"], out["sectors"], strict=True)
+    ]
+    titles = [
+        f"{k + 1}: {(v or 'undecided').replace('_', ' ')} ({'ok' if v == lab else 'wrong'})"
+        for k, (v, lab) in enumerate(zip(out["verdicts"], labels, strict=True))
+    ]
+    per_row = 4
+    rows = [finals[i : i + per_row] for i in range(0, len(finals), per_row)]
+    trows = [titles[i : i + per_row] for i in range(0, len(titles), per_row)]
+    png, rel_png = ctx.figure_path("p1_fig13_final_images.png")
+    J.save_strip(png, rows, [""] * len(rows), trows)
+    figs = [
+        Figure(
+            rel_png,
+            "P1 Fig. 13: final mental images of the simulated obstacle avoidance for the 16 "
+            f"setups (training run {tr.label}); the paper's run classified all 16 correctly. "
+            "Green: robot centre; red: the three frontal sector distances.",
+        )
+    ]
+    k = min(ANIMATED_SETUP, len(finals)) - 1
+    frames = [
+        J.annotate(im, center, s) for im, s in zip(out["images"][k], out["sectors"][k], strict=True)
+    ]
+    gif, rel_gif = ctx.figure_path("p1_fig12_avoidance.gif")
+    J.save_gif(gif, frames)
+    cmds = out["commands"][k]
+    strip, rel_strip = ctx.figure_path("p1_fig12_avoidance.png")
+    J.save_strip(
+        strip,
+        [frames[i : i + 8] for i in range(0, len(frames), 8)],
+        [""] * ((len(frames) + 7) // 8),
+        [
+            [
+                (f"({cmds[j][0]:g}, {cmds[j][1]:g})" if j < len(cmds) else "stop")
+                for j in range(i, min(i + 8, len(frames)))
+            ]
+            for i in range(0, len(frames), 8)
+        ],
+    )
+    verdict = out["verdicts"][k] or "undecided"
+    figs += [
+        Figure(
+            rel_gif,
+            f"P1 Fig. 12: the simulated obstacle avoidance of setup {k + 1} as an animation "
+            f"(training run {tr.label}); verdict {verdict}, {len(frames) - 1} prediction steps.",
+        ),
+        Figure(
+            rel_strip,
+            f"P1 Fig. 12: the same simulation frame by frame, with the command chosen from each "
+            f"mental image (mm/s); setup {k + 1}, verdict {verdict}.",
+        ),
+    ]
+    return figs
+
+
+EXPERIMENT = register(
+    Experiment(
+        id=ID,
+        paper="p1",
+        title="P1 Figs. 12-13: dead end or passage by simulated obstacle avoidance",
+        run=run,
+    )
+)

@@ -1,0 +1,615 @@
+"""P1's forward model: one three-layer perceptron per retina pixel (P1 §3.3, Eq. 1, Fig. 5).
+
+Pixel p of the next image is predicted from the 11 × 11 neighbourhood of p in the current image
+(zeros outside the image) and the two wheel speeds::
+
+    f_p(x) = α_p + Σ_i β_pi · σ(Σ_j φ_pij x_j + b_pi),      σ(z) = 1 / (1 + e^(−z))
+
+with n_I = 123 inputs (121 pixels in row-major order of the offsets (−5..5) × (−5..5), then
+v_L / s and v_R / s), n_H = 15 sigmoid hidden units and one linear output. The paper writes the
+hidden bias as −θ; here ``b = −θ``. Every weight and bias is initialised uniformly in
+[−0.1, 0.1] (P1 §3.3).
+
+**Speed scaling.** Wheel speeds arrive in mm/s and are divided by ``speed_scale`` (default
+60 mm/s, the largest speed of P1's exploration set), so that they lie in [−1, 1] like the pixels.
+
+**Skipped pixels.** Pixels whose training target never changes (standard deviation below
+``skip_tol`` over all training targets: outside the mirror's disk, under the robot's cover) get
+no perceptron; they always predict their constant training mean. ``active_`` marks the pixels
+that do have one.
+
+**Implementation.** The 1 600 (or fewer, see above) perceptrons form one locally connected layer.
+Each image of a batch becomes one column of a matrix ``A`` with 1 600 pixel rows, one zero row
+(the "outside the image" input) and two motor rows; one precomputed index gathers every pixel's
+123 inputs with ``index_select`` straight into the ``[pixels, 123, batch]`` layout of a batched
+matrix multiply, in chunks of ``chunk_pixels`` pixels so the gathered block stays in cache. The
+result is exactly the per-pixel MLP of Eq. 1 (a test compares it with a loop over the pixels).
+Training uses hand-written gradients over tiles of pixels × patterns and full-batch RPROP
+(:mod:`anticipation.models.training`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+import torch
+
+from anticipation._estimator import Estimator, InstanceOf, Interval, Options
+from anticipation._seeding import resolve_rng, spawn_seed
+from anticipation.errors import ConfigError, DatasetError, ModelFileError
+from anticipation.models.io import load_model_dir, save_model_dir
+from anticipation.models.training import RPROP_VARIANTS, TrainingHistory, train_full_batch
+
+SIZE = 40
+N_PIXELS = SIZE * SIZE
+KIND = "pixel_mlp"
+
+
+def neighbourhood_index(radius: int = 5, size: int = SIZE) -> np.ndarray:
+    """Column indices of every pixel's inputs in the matrix ``[pixels; 0; v_L; v_R]``.
+
+    Args:
+        radius: half-width of the square neighbourhood (P1: 5, an 11 × 11 region).
+        size: image side in pixels.
+
+    Returns:
+        int64 array (size², (2·radius + 1)² + 2): row p lists, in row-major offset order, the
+        flat index of each neighbour of pixel p, or ``size²`` (the zero row) where the neighbour
+        lies outside the image, followed by ``size² + 1`` and ``size² + 2`` (the two motor rows).
+    """
+    offsets = np.arange(-radius, radius + 1)
+    rows = np.arange(size)[:, None, None, None] + offsets[None, None, :, None]
+    cols = np.arange(size)[None, :, None, None] + offsets[None, None, None, :]
+    rows, cols = np.broadcast_arrays(rows, cols)
+    inside = (rows >= 0) & (rows < size) & (cols >= 0) & (cols < size)
+    flat = np.where(inside, rows * size + cols, size * size)
+    flat = flat.reshape(size * size, -1)
+    motors = np.broadcast_to(np.array([size * size + 1, size * size + 2]), (size * size, 2))
+    return np.concatenate([flat, motors], axis=1).astype(np.int64)
+
+
+def dataset_hash(frames: np.ndarray, src: np.ndarray, dst: np.ndarray, cmd: np.ndarray) -> str:
+    """A content hash (SHA-256, hex) of the arrays that define a set of training patterns."""
+    h = hashlib.sha256()
+    for a in (frames, src, dst, cmd):
+        a = np.ascontiguousarray(a)
+        h.update(str(a.dtype).encode() + str(a.shape).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def _as_tensor(x: Any, name: str, shape_tail: tuple[int, ...]) -> torch.Tensor:
+    t = torch.as_tensor(x)
+    if t.dtype != torch.float32:
+        t = t.to(torch.float32)
+    if t.ndim == len(shape_tail):
+        t = t.unsqueeze(0)
+    if t.ndim != len(shape_tail) + 1 or tuple(t.shape[1:]) != shape_tail:
+        raise ConfigError(
+            f"PixelForwardModel: {name} must have shape [B, {', '.join(map(str, shape_tail))}]; "
+            f"got {tuple(torch.as_tensor(x).shape)}"
+        )
+    return t
+
+
+def _pattern_arrays(dataset: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Pull ``frames, src, dst, commands`` out of a Dataset (docs/INTERFACES.md) and check them."""
+    try:
+        frames = np.asarray(dataset.frames, dtype=np.float32)
+        src = np.asarray(dataset.src, dtype=np.int64)
+        dst = np.asarray(dataset.dst, dtype=np.int64)
+        cmd = np.asarray(dataset.commands, dtype=np.float32)
+    except AttributeError as exc:
+        raise DatasetError(
+            f"PixelForwardModel.fit: expected a Dataset with frames, src, dst, commands ({exc})"
+        ) from exc
+    if frames.ndim != 3 or frames.shape[1:] != (SIZE, SIZE):
+        raise DatasetError(
+            f"PixelForwardModel.fit: field 'frames' must have shape (F, 40, 40); got "
+            f"{frames.shape}"
+        )
+    n = src.shape[0]
+    if src.shape != (n,) or dst.shape != (n,) or cmd.shape != (n, 2) or n == 0:
+        raise DatasetError(
+            f"PixelForwardModel.fit: fields 'src', 'dst' (N,) and 'commands' (N, 2) disagree or "
+            f"are empty: {src.shape}, {dst.shape}, {cmd.shape}"
+        )
+    f = frames.shape[0]
+    for name, a in (("src", src), ("dst", dst)):
+        if a.min() < 0 or a.max() >= f:
+            raise DatasetError(
+                f"PixelForwardModel.fit: field {name!r} holds frame indices in "
+                f"[{a.min()}, {a.max()}]; allowed [0, {f - 1}]"
+            )
+    return frames, src, dst, cmd
+
+
+class PixelForwardModel(Estimator):
+    """1 600 per-pixel MLPs predicting the next 40 × 40 retina image (P1 §3.3).
+
+    Args:
+        n_hidden: hidden sigmoid units per pixel (P1: 15).
+        radius: neighbourhood half-width (P1: 5, i.e. 11 × 11 inputs).
+        speed_scale: wheel speeds (mm/s) are divided by this before entering the network.
+        init_range: weights and biases start uniform in [−init_range, init_range] (P1: 0.1).
+        epochs: full-batch RPROP epochs (P1: 2 000).
+        variant: ``"rprop+"`` (Riedmiller & Braun 1993, the default) or ``"irprop-"``
+            (``torch.optim.Rprop``); see :mod:`anticipation.models.training`.
+        eta_plus, eta_minus, delta0, delta_max, delta_min: RPROP parameters (defaults 1.2, 0.5,
+            0.1, 50, 1e-6).
+        held_out: fraction of the exploration *sequences* kept out of training to measure a
+            held-out loss; 0 trains on everything (the paper's recipe).
+        patience: with ``held_out`` > 0, stop when the held-out loss has not improved for this
+            many epochs (``None``: run all epochs); the best held-out weights are kept either way.
+        eval_every: epochs between held-out evaluations.
+        skip_tol: pixels whose training target has a standard deviation below this are skipped.
+        chunk_pixels: pixels per batched-matmul chunk (speed only; results do not depend on it).
+        tile_patterns: patterns per training tile (speed only).
+        seed: an int, a NumPy generator or ``None``; drives the initial weights and the held-out
+            split.
+        progress: show progress bars (``None``: only on a terminal).
+
+    Attributes:
+        active_: bool (40, 40), the pixels that have a perceptron.
+        constant_: float32 (40, 40), the prediction of skipped pixels (their training mean).
+        weights_in_: float32 (P, n_hidden, 123), φ of the P active pixels (row-major order).
+        bias_in_: float32 (P, n_hidden), b = −θ.
+        weights_out_: float32 (P, n_hidden), β.
+        bias_out_: float32 (P,), α.
+        history_: :class:`~anticipation.models.training.TrainingHistory` of the fit.
+        data_hash_: content hash of the training patterns.
+    """
+
+    _parameter_constraints: ClassVar[dict[str, list]] = {
+        "n_hidden": [Interval(int, 1, None)],
+        "radius": [Interval(int, 0, 19)],
+        "speed_scale": [Interval(float, 0, None, closed="neither")],
+        "init_range": [Interval(float, 0, None, closed="neither")],
+        "epochs": [Interval(int, 0, None)],
+        "variant": [Options(RPROP_VARIANTS)],
+        "eta_plus": [Interval(float, 1, None, closed="neither")],
+        "eta_minus": [Interval(float, 0, 1, closed="neither")],
+        "delta0": [Interval(float, 0, None, closed="neither")],
+        "delta_max": [Interval(float, 0, None, closed="neither")],
+        "delta_min": [Interval(float, 0, None, closed="neither")],
+        "held_out": [Interval(float, 0, 1, closed="left")],
+        "patience": [Interval(int, 1, None), InstanceOf((type(None),), allow_none=True)],
+        "eval_every": [Interval(int, 1, None)],
+        "skip_tol": [Interval(float, 0, None)],
+        "chunk_pixels": [Interval(int, 1, N_PIXELS)],
+        "tile_patterns": [Interval(int, 1, None)],
+        "seed": [Interval(int, 0, None), InstanceOf((np.random.Generator,), allow_none=True)],
+        "progress": [InstanceOf((bool,), allow_none=True)],
+    }
+
+    def __init__(
+        self,
+        *,
+        n_hidden: int = 15,
+        radius: int = 5,
+        speed_scale: float = 60.0,
+        init_range: float = 0.1,
+        epochs: int = 2000,
+        variant: str = "rprop+",
+        eta_plus: float = 1.2,
+        eta_minus: float = 0.5,
+        delta0: float = 0.1,
+        delta_max: float = 50.0,
+        delta_min: float = 1e-6,
+        held_out: float = 0.0,
+        patience: int | None = None,
+        eval_every: int = 10,
+        skip_tol: float = 1e-6,
+        chunk_pixels: int = 32,
+        tile_patterns: int = 512,
+        seed: int | np.random.Generator | None = 0,
+        progress: bool | None = None,
+    ) -> None:
+        self.n_hidden = n_hidden
+        self.radius = radius
+        self.speed_scale = speed_scale
+        self.init_range = init_range
+        self.epochs = epochs
+        self.variant = variant
+        self.eta_plus = eta_plus
+        self.eta_minus = eta_minus
+        self.delta0 = delta0
+        self.delta_max = delta_max
+        self.delta_min = delta_min
+        self.held_out = held_out
+        self.patience = patience
+        self.eval_every = eval_every
+        self.skip_tol = skip_tol
+        self.chunk_pixels = chunk_pixels
+        self.tile_patterns = tile_patterns
+        self.seed = seed
+        self.progress = progress
+
+    # ------------------------------------------------------------------ structure
+    @property
+    def n_inputs(self) -> int:
+        """Inputs per perceptron: (2·radius + 1)² pixels + 2 wheel speeds (P1: 123)."""
+        return (2 * self.radius + 1) ** 2 + 2
+
+    def _set_structure(self, active: np.ndarray) -> None:
+        self.active_ = np.asarray(active, dtype=bool).reshape(SIZE, SIZE)
+        self._pixels = torch.from_numpy(np.flatnonzero(self.active_.ravel()))
+        idx = neighbourhood_index(self.radius)[self._pixels.numpy()]
+        self._index = torch.from_numpy(np.ascontiguousarray(idx.ravel()))
+
+    def _hyper(self) -> dict[str, Any]:
+        params = self.get_params()
+        if isinstance(params["seed"], np.random.Generator):
+            params["seed"] = None
+        return params
+
+    # ------------------------------------------------------------------ inference
+    def _input_matrix(self, images: torch.Tensor, commands: torch.Tensor) -> torch.Tensor:
+        """Return A = [pixels; 0; v_L/s; v_R/s] of shape (1 603, B), contiguous."""
+        b = images.shape[0]
+        a = torch.empty(N_PIXELS + 3, b, dtype=torch.float32)
+        a[:N_PIXELS] = images.reshape(b, N_PIXELS).T
+        a[N_PIXELS] = 0.0
+        a[N_PIXELS + 1 :] = commands.T / float(self.speed_scale)
+        return a
+
+    def _forward_active(self, a: torch.Tensor) -> torch.Tensor:
+        """Outputs of the active pixels' MLPs for input matrix ``a`` (1 603, B) -> (P, B)."""
+        n_in, n_p, b = self.n_inputs, self._pixels.numel(), a.shape[1]
+        out = torch.empty(n_p, b, dtype=torch.float32)
+        c = self.chunk_pixels
+        buf = torch.empty(min(c, n_p) * n_in * b, dtype=torch.float32)
+        for p0 in range(0, n_p, c):
+            p1 = min(p0 + c, n_p)
+            k = p1 - p0
+            x = torch.index_select(
+                a, 0, self._index[p0 * n_in : p1 * n_in], out=buf[: k * n_in * b].view(-1, b)
+            ).view(k, n_in, b)
+            h = torch.baddbmm(self.bias_in_[p0:p1, :, None], self.weights_in_[p0:p1], x)
+            h.sigmoid_()
+            y = torch.baddbmm(
+                self.bias_out_[p0:p1, None, None], self.weights_out_[p0:p1, None, :], h
+            )
+            out[p0:p1] = y[:, 0, :]
+        return out
+
+    def _compose(self, active_out: torch.Tensor) -> torch.Tensor:
+        """Scatter (P, B) active outputs and the constants into images (B, 40, 40)."""
+        b = active_out.shape[1]
+        img = self._constant_flat.expand(b, N_PIXELS).clone()
+        img[:, self._pixels] = active_out.T
+        return img.view(b, SIZE, SIZE)
+
+    @torch.no_grad()
+    def predict(self, images: Any, commands: Any) -> torch.Tensor:
+        """Predict the next image of each (image, command) pair (one step of Eq. 1).
+
+        Args:
+            images: [B, 40, 40] (or [40, 40]) torch tensor or NumPy array, values in [0, 1].
+            commands: [B, 2] (or [2]) wheel speeds (v_L, v_R) in mm/s.
+
+        Returns:
+            float32 torch tensor [B, 40, 40] (the raw linear outputs; not clipped).
+        """
+        self._check_is_fitted()
+        x = _as_tensor(images, "images", (SIZE, SIZE))
+        m = _as_tensor(commands, "commands", (2,))
+        if m.shape[0] != x.shape[0]:
+            raise ConfigError(
+                f"PixelForwardModel.predict: {x.shape[0]} images but {m.shape[0]} commands"
+            )
+        return self._compose(self._forward_active(self._input_matrix(x, m)))
+
+    @torch.no_grad()
+    def predict_expand(self, image: Any, commands: Any) -> torch.Tensor:
+        """Predict one image under K candidate commands (a level of a search tree).
+
+        The neighbourhood part of every hidden unit's input is computed once and shared by all
+        candidates; only the two motor weights and the output layer run per candidate. The
+        result equals ``predict(image.expand(K, 40, 40), commands)`` up to rounding.
+
+        Args:
+            image: [40, 40] (or [1, 40, 40]) image.
+            commands: [K, 2] wheel speeds in mm/s.
+
+        Returns:
+            float32 tensor [K, 40, 40].
+        """
+        self._check_is_fitted()
+        x = _as_tensor(image, "image", (SIZE, SIZE))
+        if x.shape[0] != 1:
+            raise ConfigError(f"predict_expand takes one image; got {x.shape[0]}")
+        m = _as_tensor(commands, "commands", (2,)) / float(self.speed_scale)
+        n_in = self.n_inputs
+        a = self._input_matrix(x, torch.zeros(1, 2))[:, 0]
+        xin = a[self._index].view(-1, n_in)  # (P, 123), motors zero
+        base = torch.baddbmm(
+            self.bias_in_[:, :, None], self.weights_in_[:, :, : n_in - 2], xin[:, : n_in - 2, None]
+        )[:, :, 0]  # (P, H)
+        wm = self.weights_in_[:, :, n_in - 2 :]  # (P, H, 2)
+        z = base[:, :, None] + torch.matmul(wm, m.T)  # (P, H, K)
+        z.sigmoid_()
+        y = torch.baddbmm(self.bias_out_[:, None, None], self.weights_out_[:, None, :], z)
+        return self._compose(y[:, 0, :])
+
+    # ------------------------------------------------------------------ reference
+    @torch.no_grad()
+    def predict_loop(self, image: Any, command: Any) -> torch.Tensor:
+        """Reference implementation: one separate MLP (Eq. 1) per pixel, in a Python loop.
+
+        Slow (1 600 tiny MLPs); used by the tests and the benchmarks as the baseline.
+
+        Args:
+            image: [40, 40] image.
+            command: [2] wheel speeds in mm/s.
+
+        Returns:
+            float32 tensor [40, 40].
+        """
+        self._check_is_fitted()
+        x = torch.as_tensor(image, dtype=torch.float32).reshape(SIZE, SIZE)
+        v = torch.as_tensor(command, dtype=torch.float32).reshape(2) / float(self.speed_scale)
+        r = self.radius
+        padded = torch.zeros(SIZE + 2 * r, SIZE + 2 * r)
+        padded[r : r + SIZE, r : r + SIZE] = x
+        out = self._constant_flat.clone().view(SIZE, SIZE)
+        for k, p in enumerate(self._pixels.tolist()):
+            i, j = divmod(p, SIZE)
+            inp = torch.cat([padded[i : i + 2 * r + 1, j : j + 2 * r + 1].reshape(-1), v])
+            hidden = torch.sigmoid(self.weights_in_[k] @ inp + self.bias_in_[k])
+            out[i, j] = self.bias_out_[k] + self.weights_out_[k] @ hidden
+        return out
+
+    # ------------------------------------------------------------------ training
+    def _init_weights(self, n_p: int, rng: np.random.Generator) -> None:
+        gen = torch.Generator().manual_seed(spawn_seed(rng))
+        r = float(self.init_range)
+
+        def u(*shape: int) -> torch.Tensor:
+            return (torch.rand(*shape, generator=gen, dtype=torch.float32) * 2 - 1) * r
+
+        h, n_in = self.n_hidden, self.n_inputs
+        self.weights_in_ = u(n_p, h, n_in)
+        self.bias_in_ = u(n_p, h)
+        self.weights_out_ = u(n_p, h)
+        self.bias_out_ = u(n_p)
+
+    def _params(self) -> list[torch.Tensor]:
+        return [self.weights_in_, self.bias_in_, self.weights_out_, self.bias_out_]
+
+    def _make_tiles(
+        self, frames: np.ndarray, src: np.ndarray, dst: np.ndarray, cmd: np.ndarray
+    ) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        """Split patterns into tiles: (A (1 603, n) contiguous, targets (P, n))."""
+        tiles = []
+        t = self.tile_patterns
+        pix = self._pixels.numpy()
+        flat = frames.reshape(frames.shape[0], N_PIXELS)
+        for s in range(0, src.shape[0], t):
+            sl = slice(s, s + t)
+            a = self._input_matrix(
+                torch.from_numpy(frames[src[sl]]), torch.from_numpy(np.ascontiguousarray(cmd[sl]))
+            )
+            tgt = torch.from_numpy(np.ascontiguousarray(flat[dst[sl]][:, pix].T))
+            tiles.append((a, tgt))
+        return tiles
+
+    def loss_and_grad(
+        self, tiles: list[tuple[torch.Tensor, torch.Tensor]], *, grad: bool = True
+    ) -> tuple[float, list[torch.Tensor]]:
+        """Loss L = ½ Σ_patterns Σ_active pixels (f_p − t_p)² and its gradients.
+
+        Hand-written back-propagation through Eq. 1, over tiles of ``chunk_pixels`` pixels ×
+        ``tile_patterns`` patterns with preallocated buffers (no autograd, and the
+        N × 1 600 × 123 input tensor is never materialised).
+
+        Args:
+            tiles: from :meth:`_make_tiles`.
+            grad: also compute gradients (otherwise an empty list is returned).
+
+        Returns:
+            ``(L, [dL/dφ, dL/db, dL/dβ, dL/dα])`` with the parameters' shapes.
+        """
+        n_in, h_n, n_p = self.n_inputs, self.n_hidden, self._pixels.numel()
+        c = self.chunk_pixels
+        g = [torch.zeros_like(p) for p in self._params()] if grad else []
+        total = 0.0
+        max_n = max(a.shape[1] for a, _ in tiles)
+        cmax = min(c, n_p)
+        xbuf = torch.empty(cmax * n_in * max_n)
+        hbuf = torch.empty(cmax * h_n * max_n)
+        dbuf = torch.empty(cmax * h_n * max_n)
+        ybuf = torch.empty(cmax * max_n)
+        w_in, b_in, w_out, b_out = self._params()
+        for p0 in range(0, n_p, c):
+            p1 = min(p0 + c, n_p)
+            k = p1 - p0
+            idx = self._index[p0 * n_in : p1 * n_in]
+            for a, tgt in tiles:
+                n = a.shape[1]
+                x = torch.index_select(a, 0, idx, out=xbuf[: k * n_in * n].view(-1, n))
+                x = x.view(k, n_in, n)
+                hid = hbuf[: k * h_n * n].view(k, h_n, n)
+                torch.baddbmm(b_in[p0:p1, :, None], w_in[p0:p1], x, out=hid)
+                hid.sigmoid_()
+                y = ybuf[: k * n].view(k, 1, n)
+                torch.baddbmm(b_out[p0:p1, None, None], w_out[p0:p1, None, :], hid, out=y)
+                err = y[:, 0, :]
+                err.sub_(tgt[p0:p1])
+                total += 0.5 * float(torch.dot(err.reshape(-1), err.reshape(-1)))
+                if not grad:
+                    continue
+                g[3][p0:p1] += err.sum(dim=1)
+                g[2][p0:p1] += torch.bmm(hid, err[:, :, None])[:, :, 0]
+                # dz = β e h (1 − h)
+                dz = dbuf[: k * h_n * n].view(k, h_n, n)
+                torch.mul(hid, hid, out=dz)
+                torch.sub(hid, dz, out=dz)
+                dz.mul_(err[:, None, :]).mul_(w_out[p0:p1, :, None])
+                g[1][p0:p1] += dz.sum(dim=2)
+                g[0][p0:p1].baddbmm_(dz, x.transpose(1, 2))
+        return total, g
+
+    def fit(
+        self,
+        dataset: Any,
+        *,
+        checkpoint_dir: str | os.PathLike | None = None,
+        checkpoint_every: int = 50,
+        callback: Callable[[int, TrainingHistory], None] | None = None,
+    ) -> PixelForwardModel:
+        """Train the per-pixel MLPs on a P1 exploration dataset with full-batch RPROP.
+
+        Args:
+            dataset: a ``Dataset`` (docs/INTERFACES.md) with ``frames`` (F, 40, 40), ``src``,
+                ``dst`` (N,), ``commands`` (N, 2) mm/s and ``sequence`` (N,) (used only when
+                ``held_out`` > 0).
+            checkpoint_dir: write checkpoints here every ``checkpoint_every`` epochs; a
+                matching checkpoint found there is resumed, and the result is bit-identical to
+                an uninterrupted fit.
+            checkpoint_every: epochs between checkpoints.
+            callback: ``callback(epoch, history)`` after every epoch (may raise to stop).
+
+        Returns:
+            ``self``.
+        """
+        self._validate_params()
+        frames, src, dst, cmd = _pattern_arrays(dataset)
+        rng = resolve_rng(self.seed)
+        self.data_hash_ = dataset_hash(frames, src, dst, cmd)
+        train_idx = np.arange(src.shape[0])
+        held_idx = np.zeros(0, dtype=np.int64)
+        if self.held_out > 0:
+            seq = np.asarray(getattr(dataset, "sequence", np.arange(src.shape[0])))
+            uniq = np.unique(seq)
+            n_held = int(round(self.held_out * uniq.size))
+            if n_held < 1 or n_held >= uniq.size:
+                raise DatasetError(
+                    f"PixelForwardModel.fit: held_out={self.held_out} of {uniq.size} sequences "
+                    "leaves no training or no held-out sequence; change 'held_out'"
+                )
+            held_seq = rng.permutation(uniq)[:n_held]
+            mask = np.isin(seq, held_seq)
+            train_idx, held_idx = np.flatnonzero(~mask), np.flatnonzero(mask)
+        targets = frames[dst[train_idx]].reshape(-1, N_PIXELS)
+        std = targets.std(axis=0)
+        self._set_structure(std > self.skip_tol)
+        self.constant_ = targets.mean(axis=0).reshape(SIZE, SIZE).astype(np.float32)
+        self._constant_flat = torch.from_numpy(self.constant_.ravel().copy())
+        self._init_weights(self._pixels.numel(), rng)
+        tiles = self._make_tiles(frames, src[train_idx], dst[train_idx], cmd[train_idx])
+        held_tiles = (
+            self._make_tiles(frames, src[held_idx], dst[held_idx], cmd[held_idx])
+            if held_idx.size
+            else None
+        )
+        n_train = train_idx.size
+        rprop = {
+            "variant": self.variant,
+            "eta_plus": self.eta_plus,
+            "eta_minus": self.eta_minus,
+            "delta0": self.delta0,
+            "delta_max": self.delta_max,
+            "delta_min": self.delta_min,
+        }
+
+        def train_step() -> tuple[float, list[torch.Tensor]]:
+            loss, grads = self.loss_and_grad(tiles)
+            return 2.0 * loss / (n_train * N_PIXELS), grads
+
+        def held_loss() -> float:
+            loss, _ = self.loss_and_grad(held_tiles, grad=False)
+            return 2.0 * loss / (held_idx.size * N_PIXELS)
+
+        with torch.no_grad():
+            self.history_ = train_full_batch(
+                self._params(),
+                train_step,
+                epochs=self.epochs,
+                rprop=rprop,
+                held_out_loss=held_loss if held_tiles is not None else None,
+                eval_every=self.eval_every,
+                patience=self.patience,
+                checkpoint_dir=checkpoint_dir,
+                checkpoint_every=checkpoint_every,
+                fingerprint={"model": self._hyper(), "data_hash": self.data_hash_},
+                callback=callback,
+                progress=self.progress,
+                desc="forward model (RPROP)",
+            )
+        return self
+
+    # ------------------------------------------------------------------ files
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the model directory (``weights.safetensors`` + ``manifest.json``)."""
+        self._check_is_fitted()
+        tensors = {
+            "active": torch.from_numpy(self.active_.astype(np.uint8)),
+            "constant": torch.from_numpy(self.constant_),
+            "weights_in": self.weights_in_,
+            "bias_in": self.bias_in_,
+            "weights_out": self.weights_out_,
+            "bias_out": self.bias_out_,
+        }
+        seed = self.seed if isinstance(self.seed, int) else None
+        return save_model_dir(
+            path,
+            KIND,
+            tensors,
+            self._hyper(),
+            seed=seed,
+            data_hash=getattr(self, "data_hash_", None),
+            extra={"history": self.history_.to_json() if hasattr(self, "history_") else None},
+        )
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> PixelForwardModel:
+        """Read a model directory written by :meth:`save`.
+
+        Raises:
+            ModelFileError: wrong kind, corrupted or mismatched files (see ``models/io.py``),
+                or hyperparameters that do not fit the stored shapes.
+        """
+        tensors, manifest = load_model_dir(path, KIND)
+        hyper = manifest.get("hyperparameters", {})
+        try:
+            model = cls(**hyper)
+            model._validate_params()
+        except (TypeError, ConfigError) as exc:
+            raise ModelFileError(
+                f"{Path(path) / 'manifest.json'}: field 'hyperparameters' is invalid ({exc})"
+            ) from exc
+        active = tensors["active"].numpy().astype(bool)
+        n_p = int(active.sum())
+        expect = {
+            "active": (SIZE, SIZE),
+            "constant": (SIZE, SIZE),
+            "weights_in": (n_p, model.n_hidden, model.n_inputs),
+            "bias_in": (n_p, model.n_hidden),
+            "weights_out": (n_p, model.n_hidden),
+            "bias_out": (n_p,),
+        }
+        for name, shape in expect.items():
+            if tuple(tensors[name].shape) != shape:
+                raise ModelFileError(
+                    f"{Path(path) / 'weights.safetensors'}: tensor {name!r} has shape "
+                    f"{tuple(tensors[name].shape)}; the manifest's hyperparameters and 'active' "
+                    f"imply {shape}"
+                )
+        model._set_structure(active)
+        model.constant_ = tensors["constant"].numpy().astype(np.float32)
+        model._constant_flat = torch.from_numpy(model.constant_.ravel().copy())
+        model.weights_in_ = tensors["weights_in"].to(torch.float32).contiguous()
+        model.bias_in_ = tensors["bias_in"].to(torch.float32).contiguous()
+        model.weights_out_ = tensors["weights_out"].to(torch.float32).contiguous()
+        model.bias_out_ = tensors["bias_out"].to(torch.float32).contiguous()
+        model.data_hash_ = manifest.get("data_hash")
+        hist = manifest.get("extra", {}).get("history")
+        if hist:
+            model.history_ = TrainingHistory.from_json(hist)
+        return model

@@ -1,0 +1,157 @@
+"""P2's sensory representation: distances to the nearest red obstacle in 10 sectors (P2 §2.4).
+
+P2 §2.4, step by step (:meth:`SectorSensor.process`):
+
+1. red contrast ``g = R - (G + B) / 2`` per pixel of the camera image (0-255 scale);
+2. smoothing with a binomial filter (separable, ``binomial_order`` + 1 taps, default 3:
+   ``[1, 2, 1] / 4`` per axis);
+3. threshold: a pixel is obstacle when the smoothed contrast is ``> threshold``;
+4. in 10 sectors of 36° around the robot's centre (the image of the floor point under the
+   rotation axis, :attr:`SectorSensor.robot_center`), the Euclidean distance in camera pixels
+   from that centre to the closest obstacle pixel.
+
+Sector numbering (chosen to match P2 §3.2, which calls sector 4 the "back right" one): sector
+``k`` is centred on the robot-frame bearing ``-36° * k``, i.e. sector 0 is the front (bearings
+-18°..18°) and the numbers run clockwise seen from above: 1 front-right, 2 right, 3 and 4 back
+right, 5 back, 6-9 on the left. In the (mirror-reversed) image, "right" is the image's left.
+A sector in which no pixel passes the threshold reports its farthest visible pixel (free as far
+as the mirror sees). Distances are in the pixels of the camera image, whose default scale makes
+P2's circle read 50-70 px from its centre (:class:`~anticipation.world.omnicam.OmniCamera`).
+Pixels the robot's body hides (P2 §2.3: the bottom of obstacles close behind the robot) simply
+show no red.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.ndimage as ndi
+from scipy.special import comb
+
+from anticipation.errors import ConfigError
+from anticipation.sensing.retina import red_contrast
+from anticipation.world.omnicam import OmniCamera
+
+__all__ = ["SectorSensor", "N_SECTORS"]
+
+N_SECTORS = 10
+"""Number of sectors (P2 §2.4)."""
+
+
+def binomial_kernel(order: int) -> np.ndarray:
+    """Normalised binomial filter taps ``C(order, k) / 2**order``, ``k = 0..order``."""
+    return np.array([comb(order, k, exact=True) for k in range(order + 1)], float) / 2.0**order
+
+
+class SectorSensor:
+    """Distances (camera px) to the nearest red obstacle in 10 sectors of 36° (P2 §2.4).
+
+    Args:
+        camera: the camera whose images are processed. Default: ``OmniCamera()``.
+        threshold: smoothed red contrast (0-255 scale) above which a pixel is obstacle,
+            default 50 (chosen: lit red bricks read 80-140, floor, walls and body about 0).
+        binomial_order: order of the binomial smoothing filter, default 2 (3 taps; chosen,
+            P2 names no size); 0 disables smoothing.
+
+    Attributes:
+        robot_center: ``(row, col)`` of the robot's centre in the camera image (pixel-index
+            coordinates).
+    """
+
+    def __init__(
+        self, camera: OmniCamera | None = None, *, threshold: float = 50.0, binomial_order: int = 2
+    ) -> None:
+        self.camera = OmniCamera() if camera is None else camera
+        if (
+            isinstance(threshold, bool)
+            or not isinstance(threshold, int | float)
+            or not math.isfinite(threshold)
+            or not 0.0 <= threshold < 255.0
+        ):
+            raise ConfigError(
+                f"SectorSensor: parameter 'threshold' = {threshold!r}; allowed: a number in "
+                "[0, 255) (red contrast, grey levels)"
+            )
+        if (
+            isinstance(binomial_order, bool)
+            or not isinstance(binomial_order, int)
+            or not 0 <= binomial_order <= 16
+        ):
+            raise ConfigError(
+                f"SectorSensor: parameter 'binomial_order' = {binomial_order!r}; allowed: an "
+                "int in [0, 16]"
+            )
+        self.threshold = float(threshold)
+        self.binomial_order = binomial_order
+        self._kernel = binomial_kernel(binomial_order)
+        self._build()
+
+    @property
+    def robot_center(self) -> tuple[float, float]:
+        """``(row, col)`` of the robot's centre in the camera image."""
+        u, v = self.camera.robot_center_px
+        return (v, u)
+
+    @staticmethod
+    def sector_bearings_deg() -> np.ndarray:
+        """Centre bearing of each sector (deg, robot frame, + = left): ``0, -36, ..., -324``."""
+        return -FRONT_STEP_DEG * np.arange(N_SECTORS)
+
+    def _build(self) -> None:
+        h, w = self.camera.image_size
+        row, col = self.robot_center
+        rr, cc = np.mgrid[0:h, 0:w].astype(float)
+        fwd, left = row - rr, cc - col  # image up = forward, image right = robot's left
+        dist = np.hypot(fwd, left)
+        bearing = np.degrees(np.arctan2(left, fwd))  # + = left
+        # sector k covers clockwise bearings  -36k - 18 .. -36k + 18
+        cw = np.mod(-bearing + FRONT_STEP_DEG / 2, 360.0)
+        sector = np.minimum((cw // FRONT_STEP_DEG).astype(np.int64), N_SECTORS - 1)
+        visible = self.camera._disc.copy()
+        flat = np.flatnonzero(visible.ravel())
+        sec = sector.ravel()[flat]
+        order = np.argsort(sec, kind="stable")
+        self._pix = flat[order]
+        self._dist = dist.ravel()[self._pix]
+        counts = np.bincount(sec, minlength=N_SECTORS)
+        if (counts == 0).any():
+            raise ConfigError("SectorSensor: the camera image leaves a sector without pixels")
+        self._starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        self._far = np.maximum.reduceat(self._dist, self._starts)
+        self.sector_of_pixel = np.full(h * w, -1, dtype=np.int64)
+        self.sector_of_pixel[flat] = sec
+        self.sector_of_pixel = self.sector_of_pixel.reshape(h, w)
+
+    def obstacle_mask(self, rgb: np.ndarray) -> np.ndarray:
+        """Steps 1-3: boolean ``(H, W)``, ``True`` where the smoothed red contrast passes."""
+        rgb = np.asarray(rgb)
+        if rgb.shape != (*self.camera.image_size, 3):
+            raise ConfigError(
+                f"SectorSensor.process: image shape {rgb.shape}; allowed: "
+                f"{(*self.camera.image_size, 3)} (the camera's image size, RGB)"
+            )
+        g = red_contrast(rgb)
+        if self.binomial_order > 0:
+            g = ndi.convolve1d(g, self._kernel, axis=0, mode="nearest")
+            g = ndi.convolve1d(g, self._kernel, axis=1, mode="nearest")
+        return g > self.threshold
+
+    def process(self, rgb: np.ndarray) -> np.ndarray:
+        """The 10 sector distances of one camera frame.
+
+        Args:
+            rgb: uint8 (or float 0-255) ``(H, W, 3)`` image of :attr:`camera`.
+
+        Returns:
+            float32 ``(10,)``: distance (camera px) from :attr:`robot_center` to the nearest
+            obstacle pixel in sectors 0 (front), 1, ..., 9 (clockwise from above).
+        """
+        mask = self.obstacle_mask(rgb).ravel()[self._pix]
+        d = np.where(mask, self._dist, np.inf)
+        out = np.minimum.reduceat(d, self._starts)
+        return np.where(np.isinf(out), self._far, out).astype(np.float32)
+
+
+FRONT_STEP_DEG = 360.0 / N_SECTORS
+"""Angular width of one sector (deg)."""

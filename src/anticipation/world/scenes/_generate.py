@@ -1,0 +1,374 @@
+"""Generate the shipped scene files of P1 Figs. 3, 8, 11 and P2 Fig. 1.
+
+Run ``python -m anticipation.world.scenes._generate`` from a source checkout to rewrite the YAML
+files beside this script (deterministic; the files are committed). The geometry claims are
+checked by ``tests/world/test_shipped_scenes.py``; :func:`avoidance_verdict` (a ground-truth
+version of P1 §4.2's obstacle-avoidance rules on the true geometry) is used by that test to show
+that the dead ends cannot be escaped through their entrance and the passages can be passed.
+
+Conventions: the robot's rotation axis is at the origin unless stated; lengths in metres, yaw
+in degrees; German NF bricks (0.240 x 0.115 x 0.071 m) lying, on edge or on end
+(:data:`~anticipation.world.scene.NF_ORIENTATIONS`). The papers' figures are not available (only
+their captions), so every arrangement below is a reconstruction from the text; each file's
+``description`` says which figure it stands for and what was chosen.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from anticipation.world.robot import PIONEER_LENGTH, move, sector_distances
+from anticipation.world.scene import (
+    NF_ORIENTATIONS,
+    Border,
+    Brick,
+    Pose,
+    Scene,
+    save_scene,
+    validate_scene,
+)
+
+HERE = Path(__file__).resolve().parent
+LYING, ON_EDGE, ON_END = (NF_ORIENTATIONS[k] for k in ("lying", "on_edge", "on_end"))
+FRONT = PIONEER_LENGTH / 2  # the front bumper's distance ahead of the rotation axis (m)
+
+# P1 §4.2 thresholds, in metres beyond the front-bumper radius: the physical meaning of P1's
+# 6, 7, 8, 11 and 20 px by the feasibility calibration quoted in issue 2 (17, 20, 26, 40, 100 cm).
+STOP_FRONT, SPIN, STOP_ALL, GENTLE, FREE = 0.17, 0.20, 0.26, 0.40, 1.00
+
+
+def brick(x: float, y: float, yaw_deg: float, size=LYING) -> Brick:
+    """A brick with centre ``(x, y)`` (m), yaw in degrees and ``size`` (an NF orientation)."""
+    return Brick(float(round(x, 4)), float(round(y, 4)), math.radians(yaw_deg), tuple(size))
+
+
+def wall(p0, p1, n: int, size=LYING) -> list[Brick]:
+    """``n`` bricks with their long axis along the segment ``p0 -> p1``, evenly spaced.
+
+    The first brick's outer end is at ``p0``, the last one's at ``p1``; the gaps between
+    neighbours are equal: ``(|p1 - p0| - n * length) / (n - 1)``.
+    """
+    p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+    d = p1 - p0
+    span = float(np.hypot(*d))
+    u = d / span
+    yaw = math.degrees(math.atan2(u[1], u[0]))
+    length = size[0]
+    step = (span - length) / (n - 1) if n > 1 else 0.0
+    return [brick(*(p0 + u * (length / 2 + i * step)), yaw, size) for i in range(n)]
+
+
+# ---------------------------------------------------------------------------------------------
+# P1 Fig. 3: four training arenas inside an oval border
+# ---------------------------------------------------------------------------------------------
+
+ARENA = Border(1.6, 1.1)
+
+
+def _on_ellipse(t_deg: float, scale: float) -> tuple[float, float]:
+    t = math.radians(t_deg)
+    return scale * ARENA.a * math.cos(t), scale * ARENA.b * math.sin(t)
+
+
+def training_scenes() -> list[Scene]:
+    """Four different arrangements in the 1.6 x 1.1 m (semi-axes) oval of P1 Fig. 3."""
+    fig = "P1 Fig. 3 (training environments; the robot moved only inside the oval border)"
+    out = []
+    # 1: single standing and lying bricks scattered over the arena.
+    b1 = []
+    for k, t in enumerate(range(0, 360, 36)):
+        x, y = _on_ellipse(t + 18, 0.80)
+        b1.append(brick(x, y, t + 108, (ON_END, LYING, ON_EDGE)[k % 3]))
+    b1 += [brick(0.0, 0.0, 90.0, ON_END)]
+    out.append(("train-1", "scattered single bricks (on end, lying, on edge) on a ring", b1))
+    # 2: short walls of two or three bricks.
+    b2 = (
+        wall((0.55, -0.45), (0.55, 0.15), 2, ON_EDGE)
+        + wall((-0.55, 0.45), (-0.55, -0.15), 2, ON_EDGE)
+        + wall((-0.40, 0.85), (0.40, 0.85), 3, LYING)
+        + wall((0.40, -0.85), (-0.40, -0.85), 3, LYING)
+        + [brick(1.25, 0.35, 60.0, ON_END), brick(-1.25, -0.35, 60.0, ON_END)]
+    )
+    out.append(("train-2", "short walls of two or three bricks and two single bricks", b2))
+    # 3: bricks lining the border, and a pair in the middle.
+    b3 = [brick(*_on_ellipse(t, 0.90), t + 90, LYING) for t in range(0, 360, 30)]
+    b3 += [brick(0.0, 0.32, 0.0, ON_EDGE), brick(0.0, -0.32, 0.0, ON_EDGE)]
+    out.append(("train-3", "bricks lining the border and a pair in the middle", b3))
+    # 4: corners (L shapes) and clusters.
+    b4 = (
+        [brick(0.75, 0.45, 0.0), brick(0.5725, 0.5675, 90.0)]
+        + [brick(-0.75, -0.45, 0.0), brick(-0.5725, -0.5675, 90.0)]
+        + [brick(-0.7, 0.55, 30.0, ON_EDGE), brick(-0.55, 0.40, 120.0, ON_END)]
+        + [brick(0.7, -0.55, 30.0, ON_EDGE), brick(0.55, -0.40, 120.0, ON_END)]
+        + [brick(1.3, 0.0, 90.0, LYING), brick(-1.3, 0.0, 90.0, LYING)]
+        + [brick(0.0, 0.85, 0.0, ON_END), brick(0.0, -0.85, 0.0, ON_END)]
+    )
+    out.append(("train-4", "L-shaped corners, clusters and single bricks", b4))
+    scenes = []
+    for name, what, bricks in out:
+        scenes.append(
+            Scene(
+                name=f"p1-{name}",
+                robot=Pose(0.0, 0.0, 0.0) if name != "train-1" else Pose(0.0, -0.45, 0.0),
+                bricks=tuple(bricks),
+                border=ARENA,
+                label="none",
+                description=f"{fig}: {what}. Reconstructed layout (the figure is not available).",
+            )
+        )
+    return scenes
+
+
+# ---------------------------------------------------------------------------------------------
+# P1 Fig. 8: distance estimation, setups 1 and 2
+# ---------------------------------------------------------------------------------------------
+
+DISTRACTORS = (brick(0.70, 0.50, 90.0, ON_END), brick(0.70, -0.50, 90.0, ON_END))
+"""Two standing side obstacles, outside the robot's 0.505 m corridor (|y| - 0.0575 > 0.2525)."""
+
+
+def distance_scenes() -> list[Scene]:
+    """Setup 1 (standing brick, 20..85 cm) and setup 2 (lying brick, 22.5..82.5 cm)."""
+    scenes = []
+    for setup, size, cms in ((1, ON_END, range(200, 851, 50)), (2, LYING, range(225, 826, 50))):
+        what = "a brick standing on end" if setup == 1 else "a lying brick"
+        for mm in cms:
+            d = mm / 1000
+            depth = size[1]  # yaw 90 deg: the brick's width points along the robot's heading
+            front = brick(FRONT + d + depth / 2, 0.0, 90.0, size)
+            scenes.append(
+                Scene(
+                    name=f"p1-distance-setup{setup}-{mm / 10:g}cm",
+                    robot=Pose(0.0, 0.0, 0.0),
+                    bricks=(front, *DISTRACTORS),
+                    label="none",
+                    distance_m=d,
+                    description=(
+                        f"P1 Fig. 8, setup {setup}: {what} straight ahead, {mm / 10:g} cm from "
+                        "the robot's front bumper to its near face; two standing bricks at "
+                        "(0.70, +-0.50) m only distract (P1 §4.1)."
+                    ),
+                )
+            )
+    return scenes
+
+
+# ---------------------------------------------------------------------------------------------
+# P1 Fig. 11: dead ends and passages
+# ---------------------------------------------------------------------------------------------
+
+
+def _u(exit_m: float | None) -> list[Brick]:
+    """A rectangular pocket 1.49 m wide inside, end wall closed or with a central exit."""
+    side = wall((0.35, 0.78), (1.35, 0.78), 4, ON_EDGE)
+    if exit_m is None:
+        end = wall((1.45, 0.72), (1.45, -0.72), 5, ON_EDGE)
+    else:
+        end = [
+            brick(1.45, exit_m / 2 + ON_EDGE[0] / 2, 90.0, ON_EDGE),
+            brick(1.45, -exit_m / 2 - ON_EDGE[0] / 2, 90.0, ON_EDGE),
+        ]
+    other = [brick(b.x, -b.y, -math.degrees(b.yaw), b.size) for b in reversed(side)]
+    return side + end + other
+
+
+def _arc(skip: tuple[int, ...]) -> list[Brick]:
+    """Standing bricks every 20 deg on a circle of radius 1.0 m around (0.4, 0), minus ``skip``."""
+    return [
+        brick(0.4 + math.cos(math.radians(t)), math.sin(math.radians(t)), t + 90.0, ON_END)
+        for t in range(80, -81, -20)
+        if t not in skip
+    ]
+
+
+def _deadend_arrangements() -> list[tuple[str, str, list[Brick], str]]:
+    """The 8 arrangements ``(key, label, bricks in order along the walls, what)``.
+
+    Four dead ends and their four passage twins: each passage is a dead end with an exit wider
+    than the robot cut into its far side. All open towards -x, the robot at the origin.
+    """
+    ring = [
+        brick(0.55, 0.70, 0.0, ON_END),
+        brick(1.00, 0.65, 0.0, ON_END),
+        brick(1.40, 0.40, 90.0, ON_END),
+        brick(1.50, 0.00, 90.0, ON_END),
+        brick(1.40, -0.40, 90.0, ON_END),
+        brick(1.00, -0.65, 0.0, ON_END),
+        brick(0.55, -0.70, 0.0, ON_END),
+    ]
+    return [
+        (
+            "u",
+            "dead_end",
+            _u(None),
+            "a rectangular pocket 1.49 m wide and 1.1 m deep, bricks on edge",
+        ),
+        (
+            "v",
+            "dead_end",
+            wall((0.35, 0.80), (1.55, 0.12), 4, ON_EDGE)
+            + wall((1.55, -0.12), (0.35, -0.80), 4, ON_EDGE),
+            "a V-shaped funnel of bricks on edge closing to a 0.24 m slot",
+        ),
+        ("arc", "dead_end", _arc(()), "an arc of 9 bricks standing on end, radius 1.0 m"),
+        ("ring", "dead_end", ring, "a ring of 7 single bricks standing on end"),
+        (
+            "u-exit",
+            "passage",
+            _u(0.96),
+            "the rectangular pocket with a 0.96 m exit in its end wall",
+        ),
+        (
+            "funnel",
+            "passage",
+            wall((0.35, 0.85), (1.55, 0.55), 4, ON_EDGE)
+            + wall((1.55, -0.55), (0.35, -0.85), 4, ON_EDGE),
+            "a funnel of bricks on edge narrowing to a 1.1 m exit",
+        ),
+        (
+            "arc-exit",
+            "passage",
+            _arc((-20, 0, 20)),
+            "the arc with its three middle bricks taken out",
+        ),
+        (
+            "ring-exit",
+            "passage",
+            ring[:2] + ring[-2:],
+            "the ring with its three far bricks taken out",
+        ),
+    ]
+
+
+DEADEND_HEADINGS_DEG = (0.0, 20.0)
+"""The two robot headings of each arrangement (P1 Fig. 11: 'facing in different directions')."""
+
+
+def deadend_scenes() -> list[Scene]:
+    """The 16 setups of P1 Fig. 11: 8 arrangements x 2 headings, numbered 1..16."""
+    scenes = []
+    for i, (key, label, bricks, what) in enumerate(_deadend_arrangements()):
+        for j, heading in enumerate(DEADEND_HEADINGS_DEG):
+            setup = 2 * i + j + 1
+            sign = -1 if i % 2 else 1
+            scenes.append(
+                Scene(
+                    name=f"p1-deadend-{setup:02d}-{key}",
+                    robot=Pose(0.0, 0.0, math.radians(sign * heading)),
+                    bricks=tuple(bricks),
+                    label=label,
+                    description=(
+                        f"P1 Fig. 11, setup {setup} ({label.replace('_', ' ')}): {what}; the "
+                        f"robot at the entrance, heading {sign * heading:g} deg. Bricks are "
+                        "listed in order along the walls, so consecutive bricks bound the gaps."
+                    ),
+                )
+            )
+    return scenes
+
+
+def avoidance_verdict(scene: Scene, max_steps: int = 60) -> tuple[str, list[Pose], bool]:
+    """Run P1 §4.2's obstacle-avoidance rules on the true geometry (ground truth, no noise).
+
+    The sector distances are :func:`~anticipation.world.robot.sector_distances` minus the
+    front-bumper radius, compared with P1's pixel thresholds in metres (module constants).
+
+    Returns:
+        ``(verdict, poses, contact)``: ``"dead_end"``, ``"passage"`` or ``"undecided"`` after
+        ``max_steps`` 2 s steps, the poses visited, and whether any step touched a brick.
+    """
+    pose = scene.robot
+    poses = [pose]
+    contact = False
+    for _ in range(max_steps):
+        left, front, right = sector_distances(scene, pose) - FRONT
+        if front <= STOP_FRONT or max(left, front, right) <= STOP_ALL:
+            return "dead_end", poses, contact
+        if min(left, front, right) >= FREE:
+            return "passage", poses, contact
+        if right <= SPIN and right < left:
+            cmd = (-30.0, 30.0)  # obstacle on the right: spin left
+        elif left <= SPIN and left < right:
+            cmd = (30.0, -30.0)
+        elif STOP_ALL <= right <= GENTLE and right < left:
+            cmd = (20.0, 50.0)  # turn leftward
+        elif STOP_ALL <= left <= GENTLE and left < right:
+            cmd = (50.0, 20.0)
+        else:
+            cmd = (60.0, 60.0)
+        res = move(scene, pose, *cmd, rng=None, noise_mm_s=0.0)
+        contact |= res.contact
+        pose = res.pose
+        poses.append(pose)
+    return "undecided", poses, contact
+
+
+# ---------------------------------------------------------------------------------------------
+# P2 Fig. 1: the circle of 15 bricks
+# ---------------------------------------------------------------------------------------------
+
+CIRCLE_INNER_DIAMETER = 1.80
+"""P2 §2.2: inner diameter of the circle of bricks (m)."""
+
+
+def circle_scene() -> Scene:
+    """15 bricks standing on end, their wide faces 0.90 m from the centre (P2 §2.1-2.2)."""
+    r = CIRCLE_INNER_DIAMETER / 2 + ON_END[1] / 2
+    bricks = [
+        brick(r * math.cos(math.radians(t)), r * math.sin(math.radians(t)), t + 90.0, ON_END)
+        for t in np.arange(15) * 24.0
+    ]
+    return Scene(
+        name="p2-circle",
+        robot=Pose(0.0, 0.0, 0.0),
+        bricks=tuple(bricks),
+        label="center",
+        description=(
+            "P2 Fig. 1 and §2.2: 15 red bricks in a circle of inner diameter 1.80 m (the "
+            "nearest point of every brick is 0.90 m from the centre), every 24 deg, standing on "
+            "end with a 0.115 m face towards the centre (P2 does not say how they stand; chosen "
+            "upright so that they are seen as obstacles from everywhere inside). The robot's "
+            "rotation axis at the centre."
+        ),
+    )
+
+
+def all_scenes() -> dict[str, list[Scene]]:
+    """Every shipped scene by group (sub-directory)."""
+    return {
+        "p1-train": training_scenes(),
+        "p1-distance": distance_scenes(),
+        "p1-deadend": deadend_scenes(),
+        "p2-circle": [circle_scene()],
+    }
+
+
+def file_stem(scene: Scene) -> str:
+    """The file name (without ``.yaml``) of a generated scene."""
+    for prefix in ("p1-distance-", "p1-deadend-", "p1-"):
+        if scene.name.startswith(prefix):
+            return scene.name.removeprefix(prefix).replace(".", "_")
+    return scene.name.removeprefix("p2-")
+
+
+def main() -> None:
+    """Validate and write every scene under this directory, removing stale files."""
+    for group, scenes in all_scenes().items():
+        d = HERE / group
+        d.mkdir(exist_ok=True)
+        wanted = set()
+        for scene in scenes:
+            validate_scene(scene, scene.name)
+            path = d / f"{file_stem(scene)}.yaml"
+            save_scene(scene, path)
+            wanted.add(path.name)
+        for stale in d.glob("*.yaml"):
+            if stale.name not in wanted:
+                stale.unlink()
+
+
+if __name__ == "__main__":
+    main()
