@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import pickle
-from concurrent.futures import ProcessPoolExecutor
+import os
+from concurrent.futures.process import BrokenProcessPool
 
 import numpy as np
 import pytest
-import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -15,6 +14,7 @@ from anticipation.errors import ConfigError
 from anticipation.experiments.base import RunContext, derive_seed
 from anticipation.experiments.sweep import (
     InProcessExecutor,
+    LocalProcessPool,
     describe_executor,
     open_executor,
     run_map,
@@ -26,6 +26,8 @@ from anticipation.experiments.sweep import (
 
 def noisy_fit(q: int, seed: int) -> dict:
     """A miniature training run: fit a q-parameter linear model to noisy data (numpy + torch)."""
+    import torch  # here, so that process-pool workers of the numpy-only sweep skip it
+
     rng = np.random.default_rng(seed)
     x = rng.normal(size=(64, q))
     y = x @ rng.normal(size=q) + 0.1 * rng.normal(size=64)
@@ -42,6 +44,25 @@ def noisy_fit(q: int, seed: int) -> dict:
     return {"q": q, "loss": float(loss.detach()), "w": w.detach().numpy().tolist()}
 
 
+def lstsq_fit(q: int, seed: int) -> dict:
+    """The numpy-only twin of :func:`noisy_fit` (cheap to start in fresh worker processes)."""
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=(64, q))
+    y = x @ rng.normal(size=q) + 0.1 * rng.normal(size=64)
+    w, residual, *_ = np.linalg.lstsq(x, y, rcond=None)
+    return {"q": q, "residual": residual.tolist(), "w": w.tolist()}
+
+
+def torch_threads_seen(_: int) -> int:
+    import torch
+
+    return torch.get_num_threads()
+
+
+def crash(_: int) -> None:
+    os._exit(3)  # a worker killed from inside (as by the OOM killer or a segfault)
+
+
 def fail_on_odd(x: int) -> int:
     if x % 2:
         raise ValueError(f"odd input {x}")
@@ -55,9 +76,9 @@ def _sweep_args(seed: int = 3) -> tuple[list[int], list[int]]:
 
 @pytest.fixture(scope="module")
 def reference() -> list[dict]:
-    """The sweep run plainly in this process, without any executor."""
+    """The sweep run in this process, one task after the other."""
     qs, seeds = _sweep_args()
-    return [noisy_fit(q, s) for q, s in zip(qs, seeds, strict=True)]
+    return run_map(None, noisy_fit, qs, seeds)
 
 
 # ------------------------------------------------------------------------------ seeds
@@ -114,6 +135,17 @@ def test_run_map_keeps_input_order_and_raises_the_first_failure_in_input_order()
         run_map(InProcessExecutor(), fail_on_odd, [0, 2, 1, 3, 5])
 
 
+def test_tasks_run_with_one_torch_thread_and_the_caller_keeps_its_setting():
+    import torch
+
+    before = torch.get_num_threads()
+    assert run_map(InProcessExecutor(), torch_threads_seen, [0, 1]) == [1, 1]
+    assert run_map(None, torch_threads_seen, [0], torch_threads=None) == [before]
+    assert torch.get_num_threads() == before
+    with pytest.raises(ConfigError, match="torch_threads must be an integer >= 1; got 0"):
+        run_map(None, torch_threads_seen, [0], torch_threads=0)
+
+
 def test_context_map_uses_the_context_executor(tmp_path, reference):
     qs, seeds = _sweep_args()
     with open_executor(workers=1) as ex:
@@ -141,7 +173,7 @@ def test_unreachable_scheduler_is_a_clear_error():
     # Port 9 (discard) on loopback: nothing listens there.
     with (
         pytest.raises(ConfigError, match="cannot reach the Dask scheduler"),
-        open_executor(scheduler="tcp://127.0.0.1:9"),
+        open_executor(scheduler="tcp://127.0.0.1:9", connect_timeout=1.0),
     ):
         pass
 
@@ -149,17 +181,24 @@ def test_unreachable_scheduler_is_a_clear_error():
 # ---------------------------------------------------------------------- process pool
 
 
-def test_process_pool_gives_the_same_results(reference):
+def test_process_pool_gives_the_same_results():
     qs, seeds = _sweep_args()
+    reference = [lstsq_fit(q, s) for q, s in zip(qs, seeds, strict=True)]
     with open_executor(workers=2) as ex:
-        assert isinstance(ex, ProcessPoolExecutor)
+        assert isinstance(ex, LocalProcessPool)
         assert describe_executor(ex) == "local process pool, 2 workers"
         # Reversed submission order: results depend on seeds, not on who ran first.
-        backwards = run_map(ex, noisy_fit, qs[::-1], seeds[::-1])
-        forwards = run_map(ex, noisy_fit, qs, seeds)
+        backwards = run_map(ex, lstsq_fit, qs[::-1], seeds[::-1])
+        forwards = run_map(ex, lstsq_fit, qs, seeds)
         with pytest.raises(ValueError, match="odd input 1"):
             run_map(ex, fail_on_odd, [0, 1, 2, 3])
-    assert forwards == reference
+        threads = run_map(ex, torch_threads_seen, [0, 1, 2])
+        with pytest.raises(BrokenProcessPool):
+            run_map(ex, crash, [0])
+        after_crash = run_map(ex, lstsq_fit, qs[:2], seeds[:2])  # a fresh pool takes over
+    assert threads == [1, 1, 1]
+    assert after_crash == reference[:2]
+    assert forwards == reference  # float == is exact: bit-identical results
     assert backwards[::-1] == reference
 
 
@@ -168,7 +207,10 @@ def test_process_pool_gives_the_same_results(reference):
 
 @pytest.fixture(scope="module")
 def dask_cluster():
+    import torch
+
     distributed = pytest.importorskip("distributed")
+    threads = torch.get_num_threads()  # workers are threads of this process: restore after
     cluster = distributed.LocalCluster(
         n_workers=2,
         threads_per_worker=1,
@@ -181,6 +223,7 @@ def dask_cluster():
         yield cluster
     finally:
         cluster.close()
+        torch.set_num_threads(threads)
 
 
 def test_dask_cluster_on_loopback_gives_the_same_results(dask_cluster, reference):
@@ -193,7 +236,6 @@ def test_dask_cluster_on_loopback_gives_the_same_results(dask_cluster, reference
         again = run_map(ex, noisy_fit, qs, seeds)  # pure=False: every task runs again
         with pytest.raises(ValueError, match="odd input 1"):
             run_map(ex, fail_on_odd, [0, 1, 2, 3])
-    assert results == reference
+        assert run_map(ex, torch_threads_seen, [0, 1]) == [1, 1]
+    assert results == reference  # float == is exact: bit-identical results
     assert again == reference
-    # Results travel back through the scheduler as pickles: bit-identical floats.
-    assert pickle.dumps(results) == pickle.dumps(reference)

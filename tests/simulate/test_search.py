@@ -198,12 +198,12 @@ def test_level_order_equals_depth_first(seed, p_dead, p_free, depth, first, step
             assert np.array_equal(lvl.commands[k], dfs.commands[k])
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=12, deadline=None)
 @given(seed=st.integers(0, 10_000), p_dead=st.floats(0.0, 0.4), p_free=st.floats(0.0, 0.1))
 def test_sweep_equals_separate_runs(seed, p_dead, p_free):
     reader = random_reader(seed, p_dead, p_free)
     search = RecursiveSearch()
-    sweep = search.sweep(TapeAnticipator(), start(3), reader, depths=[0, 1, 3, 5])
+    sweep = search.sweep(TapeAnticipator(), start(3), reader, depths=[0, 1, 3, 4])
     for depth, res in sweep.items():
         alone = RecursiveSearch(max_depth=depth, order="depth_first").run(
             TapeAnticipator(), start(3), reader

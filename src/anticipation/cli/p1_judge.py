@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from anticipation._atomic import atomic_path
+from anticipation._atomic import atomic_path, write_bytes_atomic
 from anticipation.errors import ModelFileError
 
 FORWARD_DIR = "forward"
@@ -38,10 +38,6 @@ def load_anticipator(models: str | Path) -> Any:
     Raises:
         ModelFileError: ``models`` or its ``forward/`` is missing (the loaders check the rest).
     """
-    from anticipation.denoise.patches import PatchDenoiser
-    from anticipation.models.pixel_mlp import PixelForwardModel
-    from anticipation.simulate.rollout import Anticipator
-
     root = Path(models)
     if not (root / FORWARD_DIR).is_dir():
         raise ModelFileError(
@@ -49,6 +45,10 @@ def load_anticipator(models: str | Path) -> Any:
             f"(anticipation train forward) and optionally '{DENOISER_DIR}/' "
             "(anticipation train denoiser)."
         )
+    from anticipation.denoise.patches import PatchDenoiser
+    from anticipation.models.pixel_mlp import PixelForwardModel
+    from anticipation.simulate.rollout import Anticipator
+
     forward = PixelForwardModel.load(root / FORWARD_DIR)
     denoiser = PatchDenoiser.load(root / DENOISER_DIR) if (root / DENOISER_DIR).is_dir() else None
     return Anticipator(forward, denoiser)
@@ -70,16 +70,29 @@ def observe_retina(scene_path: str | Path, seed: int) -> tuple[Any, Any, np.ndar
     return scene, retina, retina.process(world.observe())
 
 
-def save_sequence(path: str | Path, images: np.ndarray, sectors: np.ndarray, commands) -> Path:
-    """Write a mental image sequence atomically: GIF for ``.gif``, else ``.npz`` arrays."""
+def save_sequence(
+    path: str | Path,
+    images: np.ndarray,
+    sectors: np.ndarray,
+    commands: np.ndarray,
+    center: tuple[float, float],
+) -> Path:
+    """Write a mental image sequence atomically: GIF for ``.gif``, else ``.npz`` arrays.
+
+    Args:
+        path: output file.
+        images: ``(T + 1, 40, 40)`` mental images.
+        sectors: ``(T + 1, 3)`` sector distances (px) of each image.
+        commands: ``(T, 2)`` mm/s.
+        center: the robot centre (drawn in the GIF with the sector distances, as P1 Fig. 12).
+    """
     path = Path(path)
     images = np.asarray(images, dtype=np.float32)
     if path.suffix.lower() == ".gif":
-        import imageio.v2 as imageio
+        from anticipation.experiments._p1_judgments import annotate, gif_bytes
 
-        frames = [np.kron(255 - np.clip(im * 255, 0, 255), np.ones((4, 4))) for im in images]
-        with atomic_path(path, suffix=".gif") as tmp:
-            imageio.mimsave(tmp, [f.astype(np.uint8) for f in frames], duration=0.3, loop=0)
+        frames = [annotate(im, center, sec) for im, sec in zip(images, sectors, strict=True)]
+        write_bytes_atomic(path, gif_bytes(frames, 0.3))
     else:
         with atomic_path(path, suffix=".npz") as tmp:
             with open(tmp, "wb") as fh:
@@ -143,7 +156,10 @@ def judge(args: argparse.Namespace) -> int:
             images = search.replay(anticipator, image, cmds)
             seq = (images, sectors(images), cmds)
     out["wall_s"] = round(time.perf_counter() - start, 4)
-    out["sequence"] = str(save_sequence(args.save_sequence, *seq)) if seq is not None else None
+    if seq is not None:
+        out["sequence"] = str(save_sequence(args.save_sequence, *seq, retina.robot_center))
+    else:
+        out["sequence"] = None
     out["ground_truth"] = {"label": scene.label, "distance_m": scene.distance_m}
     if args.json:
         print(json.dumps(out))

@@ -93,14 +93,20 @@ def show_figure(scene, out: str | Path, seed: int = 0, camera=None) -> Path:
     r0, c0 = retina.robot_center
     ax.plot([c0], [r0], "o", mfc="none", mec="tab:blue", ms=6)
     half = FRONTAL_SECTOR_DEG / 2
-    names = ("left", "front", "right")
-    for (b0, b1), d, name in zip(
-        ((half, 3 * half), (-half, half), (-3 * half, -half)), front3, names, strict=True
-    ):
+    for (b0, b1), d in zip(
+        ((half, 3 * half), (-half, half), (-3 * half, -half)), front3, strict=True
+    ):  # left, front, right: the robot's left is the image's right
         _arc(ax, (c0, r0), d, b0, b1, color="tab:red", lw=2)
         t = math.radians((b0 + b1) / 2)
-        ax.text(c0 + (d + 2.5) * math.sin(t), r0 - (d + 2.5) * math.cos(t), f"{d:.1f}",
-                color="tab:red", fontsize=8, ha="center", va="center")
+        ax.text(
+            c0 + (d + 2.5) * math.sin(t),
+            r0 - (d + 2.5) * math.cos(t),
+            f"{d:.1f}",
+            color="tab:red",
+            fontsize=8,
+            ha="center",
+            va="center",
+        )
     ax.set_title(
         "P1 retina 40 x 40 (1 = obstacle)\nfrontal sectors L/F/R = "
         + " / ".join(f"{d:.1f}" for d in front3)
@@ -118,8 +124,9 @@ def show_figure(scene, out: str | Path, seed: int = 0, camera=None) -> Path:
         )
     p = scene.robot
     ax.add_patch(Polygon(robot_polygon(p), closed=True, fc="lightgrey", ec="k", lw=0.8))
-    ax.arrow(p.x, p.y, 0.25 * math.cos(p.heading), 0.25 * math.sin(p.heading), width=0.012,
-             color="k")
+    ax.arrow(
+        p.x, p.y, 0.25 * math.cos(p.heading), 0.25 * math.sin(p.heading), width=0.012, color="k"
+    )
     vp = camera.viewpoint(p)
     ax.plot([vp[0]], [vp[1]], "o", color="tab:blue", ms=4, label="camera viewpoint")
     ax.plot([p.x], [p.y], "+", color="k", ms=8, label="rotation axis")

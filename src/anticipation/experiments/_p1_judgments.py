@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from anticipation.experiments.base import RunContext
+from anticipation.experiments.base import RunContext, stable_hash
 
 RUNS_PER_SCALE = {"tiny": (1, 1), "quick": (1, 2), "paper": (2, 3)}
 """(forward-model trainings, mixture-model trainings) per scale; P1 §4.1 uses 2 x 3 = 6."""
@@ -88,7 +88,10 @@ def observe_group(ctx: RunContext, group: str) -> SceneImages:
             center=np.array(retina.robot_center),
         )
 
-    art = ctx.artifact("p1-scene-images", {"group": group, "scenes": names}, build)
+    contents = stable_hash([p.read_text("utf-8") for p in paths])
+    art = ctx.artifact(
+        "p1-scene-images", {"group": group, "scenes": names, "contents": contents}, build
+    )
     data = np.load(art / "scenes.npz")
     return SceneImages(
         names=names,
@@ -278,12 +281,22 @@ def annotate(
 
 def save_gif(path: Path, frames: list[np.ndarray], seconds_per_frame: float = 0.4) -> None:
     """Write an animated GIF atomically (the report shows mental simulations as GIFs)."""
-    import imageio.v2 as imageio
+    from anticipation._atomic import write_bytes_atomic
 
-    from anticipation._atomic import atomic_path
+    write_bytes_atomic(path, gif_bytes(frames, seconds_per_frame))
 
-    with atomic_path(path, suffix=".gif") as tmp:
-        imageio.mimsave(tmp, frames, duration=seconds_per_frame, loop=0)
+
+def gif_bytes(frames: list[np.ndarray], seconds_per_frame: float = 0.4) -> bytes:
+    """An animated GIF (looping) of uint8 frames ``(H, W)`` or ``(H, W, 3)``."""
+    import imageio.v3 as iio
+
+    return iio.imwrite(
+        "<bytes>",
+        [np.asarray(f, dtype=np.uint8) for f in frames],
+        extension=".gif",
+        duration=int(round(1000 * seconds_per_frame)),
+        loop=0,
+    )
 
 
 def save_strip(
@@ -298,9 +311,7 @@ def save_strip(
     from anticipation._atomic import atomic_path
 
     n_rows, n_cols = len(rows), max(len(r) for r in rows)
-    fig, axes = plt.subplots(
-        n_rows, n_cols, figsize=(1.3 * n_cols, 1.45 * n_rows), squeeze=False
-    )
+    fig, axes = plt.subplots(n_rows, n_cols, figsize=(1.3 * n_cols, 1.45 * n_rows), squeeze=False)
     for i, row in enumerate(rows):
         for j in range(n_cols):
             ax = axes[i, j]

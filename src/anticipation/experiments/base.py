@@ -235,8 +235,10 @@ class RunContext:
         ``build(tmp_dir)`` writes the stage's files into a temporary directory, which is renamed
         into place only when ``build`` returns, so an interrupted build leaves nothing behind and
         the next run starts that stage again. The key covers ``stage``, ``params``, the seed, the
-        scale and the library version; pass upstream artifacts' paths (their names contain their
-        keys) in ``params`` to make the dependency explicit.
+        scale and the library version (:meth:`artifact_key`); pass upstream artifacts' paths
+        (their names contain their keys) in ``params`` to make the dependency explicit. The key
+        does not see code: when a stage's algorithm changes, change a parameter (e.g. a
+        ``"v": 2`` entry) so that old artifacts are not reused.
 
         Returns:
             The artifact directory ``cache_dir / f"{stage}-{key}"``.

@@ -46,6 +46,23 @@ def score(verdicts: list[str | None], labels: list[str | None]) -> dict[str, lis
     return out
 
 
+def indistinguishable_pairs(
+    images: np.ndarray, labels: list[str | None], threshold: float = 0.5
+) -> list[list[int]]:
+    """Pairs of setups (1-based) of different labels whose start images look the same.
+
+    Two start images "look the same" when no pixel differs by ``threshold`` or more; then no
+    judgment from the single image can separate them. An evaluation diagnostic of the scene
+    set (it uses the labels), never part of a judgment.
+    """
+    out = []
+    for i in range(len(images)):
+        for j in range(i + 1, len(images)):
+            if labels[i] != labels[j] and np.abs(images[i] - images[j]).max() < threshold:
+                out.append([i + 1, j + 1])
+    return out
+
+
 def run(ctx: RunContext) -> ExperimentResult:
     """Run the experiment (see the module docstring)."""
     scenes = J.observe_group(ctx, "p1-deadend")
@@ -79,6 +96,7 @@ def run(ctx: RunContext) -> ExperimentResult:
             row[f"{tr.label} steps"] = int(steps[r, s])
         table.append(row)
 
+    twins = indistinguishable_pairs(scenes.images, scenes.labels)
     majority = 2 * all_right > n
     targets = [
         Target(
@@ -102,6 +120,7 @@ def run(ctx: RunContext) -> ExperimentResult:
         },
         "steps_per_setup": J.min_mean_max(steps),
         "wall_s_per_run": [round(float(o["wall_s"]), 3) for o in outs],
+        "indistinguishable_pairs": twins,
     }
     notes = (
         f"{n} training-run combination(s) at scale {ctx.scale} "
@@ -109,6 +128,14 @@ def run(ctx: RunContext) -> ExperimentResult:
         "16 setups, as in P1 (265 ≈ 30x fewer than the recursive search's 8001). An undecided "
         f"simulation (step cap {plan.max_steps}) counts as an error."
     )
+    if twins:
+        notes += (
+            " The start images of setups "
+            + ", ".join(f"{a} and {b}" for a, b in twins)
+            + " (one a dead end, one a passage) differ by less than the obstacle threshold in "
+            "every pixel: the difference lies beyond the retina's range, so no judgment from "
+            "the single image can tell them apart and at most one of each pair is right."
+        )
     return ExperimentResult(
         id=ID,
         title="P1 Figs. 12-13: dead end or passage by simulated obstacle avoidance",

@@ -266,9 +266,11 @@ def _cell(value: Any) -> str:
     return f"<td{cls}>{_esc(format_value(value))}</td>"
 
 
-def _html_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    head = "".join(f"<th>{_esc(h)}</th>" for h in header)
+def _html_table(header: Sequence[str] | None, rows: Sequence[Sequence[str]]) -> str:
     body = "".join("<tr>" + "".join(row) + "</tr>" for row in rows)
+    if header is None:
+        return f"<table><tbody>{body}</tbody></table>"
+    head = "".join(f"<th>{_esc(h)}</th>" for h in header)
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
@@ -362,7 +364,7 @@ def render_html(results: Mapping[str, Any]) -> str:
         "to judgment; each measured number stands beside the paper's. Machine-readable: "
         '<a href="results.json">results.json</a>.</p>',
         _html_table(
-            ["", ""],
+            None,
             [[f"<th>{_esc(k)}</th>", f"<td>{_esc(v)}</td>"] for k, v in _run_line(results)],
         ),
     ]

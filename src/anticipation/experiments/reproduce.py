@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import ast
 import datetime as _dt
+import functools
 import hashlib
 import importlib
 import json
@@ -243,7 +244,6 @@ def reproduce(
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"--seed must be an integer >= 0; got {seed!r}")
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     started = _dt.datetime.now(_dt.timezone.utc)
     t_start = time.perf_counter()
     selectors = _parse_only(only)
@@ -252,12 +252,13 @@ def reproduce(
     else:
         import_errors = []
     selected = select_experiments(experiments, selectors)
-    if not selected and not import_errors:
+    if selectors is not None and not selected and not import_errors:
         raise ConfigError(
-            f"--only {','.join(selectors or [])!r} selects no registered experiment; "
+            f"--only {','.join(selectors)!r} selects no registered experiment; "
             f"registered: {', '.join(sorted(experiments)) or 'none'}"
         )
     t_discover = time.perf_counter() - t_start
+    out_dir.mkdir(parents=True, exist_ok=True)
 
     log = _logger(progress)
     for error in import_errors:
@@ -296,13 +297,13 @@ def reproduce(
         "import_errors": import_errors,
         "experiments": entries,
     }
-    from anticipation.experiments.report import write_report
+    from anticipation.experiments.report import render_html, render_markdown, write_report
 
     t_report = time.perf_counter()
-    results["seconds"]["total"] = round(time.perf_counter() - t_start, 3)
-    html_path, md_path = write_report(results, out_dir)
+    render_html(results), render_markdown(results)  # timed once, then written with the times
     results["seconds"]["report"] = round(time.perf_counter() - t_report, 3)
     results["seconds"]["total"] = round(time.perf_counter() - t_start, 3)
+    html_path, md_path = write_report(results, out_dir)
     check_results(results, source=str(out_dir / RESULTS_FILE))
     results_path = write_text_atomic(
         out_dir / RESULTS_FILE, json.dumps(results, indent=2, allow_nan=False) + "\n"
@@ -533,7 +534,9 @@ def code_fingerprint(fn: Callable[..., Any]) -> str:
         16 hex digits.
     """
     root = Path(anticipation.__file__).resolve().parent
-    start = getattr(fn, "__module__", None) or ""
+    while isinstance(fn, functools.partial):
+        fn = fn.func
+    start = getattr(fn, "__module__", None) or type(fn).__module__
     files: set[Path] = set()
     seen: set[str] = set()
     todo = [start]

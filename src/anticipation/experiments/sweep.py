@@ -8,15 +8,19 @@ q and search-depth sweeps (P1 §4), the P3 trials. They all go through one inter
 * ``workers <= 1``: :class:`InProcessExecutor`, which runs each task at once in this process
   (and by default checks that the task could be pickled, so code that works here also works on
   a pool or a cluster);
-* ``workers = N > 1``: a :class:`~concurrent.futures.ProcessPoolExecutor` of N ``spawn``
-  processes, each with ``torch`` limited to ``cpu_count // N`` threads;
+* ``workers = N > 1``: :class:`LocalProcessPool`, a
+  :class:`~concurrent.futures.ProcessPoolExecutor` of N ``spawn`` processes that restarts
+  itself after a crashed worker;
 * ``scheduler = "tcp://HOST:PORT"``: a Dask cluster, ``distributed.Client(addr).get_executor()``
   (every worker needs the same ``anticipation`` installed).
 
 Results do not depend on the executor: a task's randomness comes from a seed passed in with its
 arguments (:func:`anticipation.experiments.base.derive_seed`, ``RunContext.seed_for``), never
 from the order in which tasks start or finish, and :func:`run_map` returns results in input
-order.
+order. Every task also runs with the same number of torch intra-op threads
+(:data:`TASK_TORCH_THREADS`, one), wherever it runs: torch's parallel reductions round
+differently with different thread counts, and a training run of thousands of epochs turns a
+last-bit difference into a visibly different model.
 
 Example:
     >>> from anticipation.experiments.sweep import open_executor, run_map
@@ -33,6 +37,7 @@ import pickle
 import threading
 from collections.abc import Callable, Iterator
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from tqdm.auto import tqdm
@@ -40,12 +45,18 @@ from tqdm.auto import tqdm
 from anticipation.errors import ConfigError
 
 __all__ = [
+    "TASK_TORCH_THREADS",
     "InProcessExecutor",
+    "LocalProcessPool",
     "describe_executor",
     "open_executor",
     "run_map",
     "usable_cpus",
 ]
+
+
+TASK_TORCH_THREADS = 1
+"""Torch intra-op threads of every task :func:`run_map` runs (in-process, pool or Dask)."""
 
 
 def usable_cpus() -> int:
@@ -83,8 +94,9 @@ class InProcessExecutor(Executor):
             try:
                 pickle.dumps((fn, args, kwargs), protocol=pickle.HIGHEST_PROTOCOL)
             except (pickle.PicklingError, TypeError, AttributeError) as exc:
+                task = getattr(fn, "__wrapped__", fn)
                 raise ConfigError(
-                    f"task {getattr(fn, '__qualname__', fn)!r} cannot be sent to another "
+                    f"task {getattr(task, '__qualname__', task)!r} cannot be sent to another "
                     f"process ({type(exc).__name__}: {exc}); executor tasks must be "
                     "module-level functions with picklable arguments"
                 ) from exc
@@ -101,15 +113,86 @@ class InProcessExecutor(Executor):
             self._shutdown = True
 
 
-def _init_worker(torch_threads: int) -> None:
-    """Process-pool initializer: limit each worker's intra-op threads to its share of cores."""
-    os.environ["OMP_NUM_THREADS"] = str(torch_threads)
-    os.environ["MKL_NUM_THREADS"] = str(torch_threads)
-    try:
+def _init_worker(threads: int) -> None:
+    """Process-pool initializer: limit each worker's threads to its share of the cores."""
+    for name in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+        os.environ[name] = str(threads)
+    import torch
+
+    torch.set_num_threads(threads)
+
+
+class _PinnedTask:
+    """``fn`` run with a fixed number of torch intra-op threads (picklable if ``fn`` is).
+
+    Args:
+        fn: the task.
+        threads: torch intra-op threads during the task.
+        restore: set the previous thread count again afterwards (only where one task runs at
+            a time in the process, i.e. in-process; on Dask's threaded workers a restore could
+            race with a concurrent task, so the setting stays).
+    """
+
+    def __init__(self, fn: Callable[..., Any], threads: int, restore: bool) -> None:
+        self.__wrapped__ = fn
+        self.threads = threads
+        self.restore = restore
+
+    def __call__(self, *args: Any) -> Any:
         import torch
-    except ImportError:  # pragma: no cover - torch is a dependency
-        return
-    torch.set_num_threads(torch_threads)
+
+        before = torch.get_num_threads()
+        if before != self.threads:
+            torch.set_num_threads(self.threads)
+        try:
+            return self.__wrapped__(*args)
+        finally:
+            if self.restore and torch.get_num_threads() != before:
+                torch.set_num_threads(before)
+
+
+class LocalProcessPool(Executor):
+    """A pool of ``workers`` local ``spawn`` processes that survives a crashed worker.
+
+    A :class:`~concurrent.futures.ProcessPoolExecutor` whose worker dies (killed for memory, a
+    segfault in native code) is broken for good; the tasks that were in it fail with
+    ``BrokenProcessPool``. This pool then starts a fresh one at the next ``submit``, so that one
+    experiment's crash does not fail every experiment after it. Each worker limits its BLAS and
+    torch threads to ``cpu_count // workers``.
+
+    Args:
+        workers: number of processes (≥ 2).
+    """
+
+    def __init__(self, workers: int) -> None:
+        self.workers = int(workers)
+        self._lock = threading.Lock()
+        self._pool = self._new_pool()
+
+    def _new_pool(self) -> ProcessPoolExecutor:
+        import multiprocessing
+
+        return ProcessPoolExecutor(
+            max_workers=self.workers,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_init_worker,
+            initargs=(max(1, usable_cpus() // self.workers),),
+        )
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future:
+        """Submit ``fn(*args, **kwargs)`` to a worker process (restarting a broken pool)."""
+        with self._lock:
+            try:
+                return self._pool.submit(fn, *args, **kwargs)
+            except BrokenProcessPool:
+                self._pool.shutdown(wait=False, cancel_futures=True)
+                self._pool = self._new_pool()
+                return self._pool.submit(fn, *args, **kwargs)
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        """Shut the worker processes down (see ``ProcessPoolExecutor.shutdown``)."""
+        with self._lock:
+            self._pool.shutdown(wait=wait, cancel_futures=cancel_futures)
 
 
 @contextlib.contextmanager
@@ -118,6 +201,7 @@ def open_executor(
     scheduler: str | None = None,
     *,
     check_pickle: bool = True,
+    connect_timeout: float = 20.0,
 ) -> Iterator[Executor]:
     """Open the executor of a run and shut it down (cancelling pending tasks) on exit.
 
@@ -126,6 +210,7 @@ def open_executor(
             (:func:`usable_cpus`); 0 or 1 runs tasks in this process.
         scheduler: address of a Dask scheduler, ``tcp://HOST:PORT``; excludes ``workers``.
         check_pickle: for the in-process executor, see :class:`InProcessExecutor`.
+        connect_timeout: seconds to wait for the Dask scheduler to answer.
 
     Yields:
         The executor. On Ctrl-C (or any error) pending tasks are cancelled before the
@@ -140,7 +225,7 @@ def open_executor(
             "give one of them"
         )
     if scheduler is not None:
-        with _dask_executor(scheduler) as executor:
+        with _dask_executor(scheduler, connect_timeout) as executor:
             yield executor
         return
     if workers is None:
@@ -151,14 +236,7 @@ def open_executor(
     if workers <= 1:
         executor: Executor = InProcessExecutor(check_pickle=check_pickle)
     else:
-        import multiprocessing
-
-        executor = ProcessPoolExecutor(
-            max_workers=workers,
-            mp_context=multiprocessing.get_context("spawn"),
-            initializer=_init_worker,
-            initargs=(max(1, usable_cpus() // workers),),
-        )
+        executor = LocalProcessPool(workers)
     try:
         yield executor
     except BaseException:
@@ -168,7 +246,7 @@ def open_executor(
 
 
 @contextlib.contextmanager
-def _dask_executor(address: str) -> Iterator[Executor]:
+def _dask_executor(address: str, connect_timeout: float) -> Iterator[Executor]:
     """Connect to the Dask scheduler at ``address`` and yield its ``concurrent.futures`` view."""
     if not isinstance(address, str) or "://" not in address or address.endswith(":"):
         raise ConfigError(f"--scheduler must be an address like tcp://HOST:PORT; got {address!r}")
@@ -179,7 +257,7 @@ def _dask_executor(address: str) -> Iterator[Executor]:
             "--scheduler needs the Dask extra: pip install 'anticipation[cluster]'"
         ) from exc
     try:
-        client = distributed.Client(address, timeout="20s", set_as_default=False)
+        client = distributed.Client(address, timeout=connect_timeout, set_as_default=False)
     except OSError as exc:
         raise ConfigError(
             f"cannot reach the Dask scheduler at --scheduler {address!r} ({exc}); start one "
@@ -203,6 +281,8 @@ def describe_executor(executor: Executor | None) -> str:
     """One line naming the executor, for ``results.json`` and the report."""
     if executor is None or isinstance(executor, InProcessExecutor):
         return "in-process"
+    if isinstance(executor, LocalProcessPool):
+        return f"local process pool, {executor.workers} workers"
     if isinstance(executor, ProcessPoolExecutor):
         return f"local process pool, {executor._max_workers} workers"
     client = getattr(executor, "_client", None)
@@ -222,12 +302,15 @@ def run_map(
     *iterables: Any,
     desc: str | None = None,
     progress: bool | None = None,
+    torch_threads: int | None = TASK_TORCH_THREADS,
 ) -> list[Any]:
     """Run ``fn`` over ``zip(*iterables)`` on ``executor`` and return the results in input order.
 
     Every task is submitted at once; a tqdm bar (labelled ``desc``) counts finished tasks. If
     tasks raise, the remaining ones are cancelled and the error of the first failing task *in
-    input order* is raised, so the error does not depend on scheduling either.
+    input order* is raised, so the error does not depend on scheduling either. Each task runs
+    with ``torch_threads`` torch intra-op threads on any executor (in this process the previous
+    setting is restored after each task).
 
     Args:
         executor: any ``concurrent.futures.Executor``; ``None`` runs in this process.
@@ -235,6 +318,7 @@ def run_map(
         *iterables: one iterable per positional argument of ``fn``, as for :func:`map`.
         desc: label of the progress bar; without it no bar is shown.
         progress: ``None`` shows the bar only on a terminal, ``False`` never, ``True`` always.
+        torch_threads: torch intra-op threads per task; ``None`` leaves the setting alone.
 
     Returns:
         ``[fn(*args) for args in zip(*iterables)]``.
@@ -242,6 +326,10 @@ def run_map(
     arg_tuples = list(zip(*iterables, strict=False))
     if executor is None:
         executor = InProcessExecutor(check_pickle=False)
+    if torch_threads is not None:
+        if int(torch_threads) != torch_threads or torch_threads < 1:
+            raise ConfigError(f"torch_threads must be an integer >= 1; got {torch_threads!r}")
+        fn = _PinnedTask(fn, int(torch_threads), restore=isinstance(executor, InProcessExecutor))
     disable = True if desc is None else (None if progress is None else not progress)
     futures: list[Future] = []
     with tqdm(total=len(arg_tuples), desc=desc, disable=disable, leave=False) as bar:

@@ -87,7 +87,7 @@ def p1_velocity_set() -> np.ndarray:
 
 
 def p2_velocity_set() -> np.ndarray:
-    """P2 §2.2's pairs: each wheel in ``-60..60`` mm/s in steps of 20, without (0, 0): ``(48, 2)``."""
+    """P2 §2.2's pairs: each wheel in ``-60..60`` mm/s, steps of 20, without (0, 0): ``(48, 2)``."""
     out = [
         (SPEED_STEP_MM_S * i, SPEED_STEP_MM_S * j)
         for i in range(-3, 4)
@@ -115,10 +115,12 @@ class Clearance:
 
     Attributes:
         front: nearest obstacle within ±54° of the heading (P1: the three frontal sectors).
-        side: nearest obstacle at 54°..126° left or right.
+        side: nearest obstacle at 54°..126° left or right (``min(left, right)``).
         rear: nearest obstacle beyond ±126°.
         nearest: the overall nearest distance.
         nearest_bearing_deg: its bearing (deg, robot frame, + = left, 0 = ahead).
+        left: nearest obstacle at 54°..126° on the robot's left.
+        right: nearest obstacle at 54°..126° on the robot's right.
     """
 
     front: float
@@ -126,6 +128,8 @@ class Clearance:
     rear: float
     nearest: float
     nearest_bearing_deg: float
+    left: float = math.inf
+    right: float = math.inf
 
 
 @functools.lru_cache(maxsize=16)
@@ -164,32 +168,44 @@ def retina_clearance(
     # a sector without obstacle reports its farthest pixel: treat as free
     if not (obstacle & (absb < 54.0)).any():
         front = math.inf
-    side = float(np.min(np.where((absb >= 54.0) & (absb <= 126.0), d, np.inf)))
+    lateral = (absb >= 54.0) & (absb <= 126.0)
+    left = float(np.min(np.where(lateral & (bearing > 0), d, np.inf)))
+    right = float(np.min(np.where(lateral & (bearing < 0), d, np.inf)))
     rear = float(np.min(np.where(absb > 126.0, d, np.inf)))
     k = int(np.argmin(d))
-    return Clearance(front, side, rear, float(d.flat[k]), float(bearing.flat[k]))
+    return Clearance(
+        front, min(left, right), rear, float(d.flat[k]), float(bearing.flat[k]), left, right
+    )
 
 
-def sector_clearance(sectors: np.ndarray, bearings_deg: np.ndarray) -> Clearance:
-    """P2's view of how close obstacles are, from the ten sector distances (P2 §2.4).
+def sector_nearest(
+    sectors: np.ndarray, bearings_deg: np.ndarray, near_px: float, near_astern_px: float
+) -> tuple[float, float]:
+    """P2's "too close" reading of the ten sector distances (P2 §2.2, §2.4).
+
+    Each sector's distance is compared with its threshold: ``near_astern_px`` for the sector
+    straight behind (centre beyond ±162°), where the robot's body hides the floor and the
+    nearest visible edge of a brick stays at about the same distance for a while, ``near_px``
+    for the others.
 
     Args:
-        sectors: float ``(10,)`` distances (camera px) per 36° sector.
+        sectors: float ``(10,)`` distances (camera px).
         bearings_deg: ``(10,)`` centre bearing of each sector (deg, + = left), e.g.
-            ``SectorSensor.sector_bearings_deg()`` (sector 0 ahead, clockwise).
+            ``SectorSensor.sector_bearings_deg()``.
+        near_px: threshold of the other sectors (px).
+        near_astern_px: threshold of the sector straight behind (px).
 
     Returns:
-        A :class:`Clearance`; ``front`` covers the sectors centred within ±54° (0, ±36°),
-        ``side`` those at ±72° and ±108°, ``rear`` the others (±144°, 180°).
+        ``(urgency, bearing_deg)``: the smallest ratio distance / threshold (``<= 1`` means an
+        obstacle is too close) and the centre bearing (deg, in (-180, 180]) of that sector.
     """
     s = np.asarray(sectors, dtype=np.float64)
     b = (np.asarray(bearings_deg, dtype=np.float64) + 180.0) % 360.0 - 180.0
-    absb = np.abs(b)
-    front = float(s[absb < 54.0].min())
-    side = float(s[(absb >= 54.0) & (absb <= 126.0)].min())
-    rear = float(s[absb > 126.0].min())
-    k = int(np.argmin(s))
-    return Clearance(front, side, rear, float(s[k]), float(b[k]))
+    b = np.where(b == -180.0, 180.0, b)
+    thr = np.where(np.abs(b) > 162.0, near_astern_px, near_px)
+    ratio = s / thr
+    k = int(np.argmin(ratio))
+    return float(ratio[k]), float(b[k])
 
 
 # ============================================================================ world & senses
@@ -346,21 +362,28 @@ class _Protocol:
     # --------------------------------------------------------------- parameters
     def params(self) -> dict[str, Any]:
         """The protocol's parameters (JSON-able), as recorded in the metadata."""
-        return {
+        out = {
             f.name: _jsonable(getattr(self, f.name))
             for f in dataclasses.fields(self)  # type: ignore[arg-type]
-            if f.name not in ("camera", "sensor")
+            if f.name not in ("camera", "sensor", "scenes")
         }
+        out["scenes"] = [
+            s if isinstance(s, str) else str(getattr(s, "name", s))
+            for s in self.scenes  # type: ignore[attr-defined]
+        ]
+        return out
 
     def _scenes(self) -> list[Any]:
         from anticipation.world.scene import load_scene, load_shipped, shipped_scene_paths
 
         out = []
         for name in self.scenes:  # type: ignore[attr-defined]
-            if "/" not in name and not name.endswith(".yaml"):
+            if not isinstance(name, str | os.PathLike):
+                out.append(name)  # a Scene object
+            elif "/" not in str(name) and not str(name).endswith(".yaml"):
                 paths = shipped_scene_paths(name)
                 out.extend(load_scene(p) for p in paths)
-            elif Path(name).suffix == ".yaml" and Path(name).exists():
+            elif Path(name).suffix == ".yaml":
                 out.append(load_scene(name))
             else:
                 out.append(load_shipped(name))
@@ -411,7 +434,9 @@ class _Protocol:
         elif isinstance(seed, int | np.integer) and not isinstance(seed, bool) and seed >= 0:
             entropy = int(seed)
         else:
-            raise ConfigError(f"{self.name}: seed {seed!r}; allowed: an int >= 0, a Generator or None")
+            raise ConfigError(
+                f"{self.name}: seed {seed!r}; allowed: an int >= 0, a Generator or None"
+            )
         camera, sensor = self._camera_and_sensor()
         factory = world_factory or default_world_factory(camera, self.speed_noise_mm_s)  # type: ignore[attr-defined]
         scenes = self._scenes()
@@ -623,3 +648,562 @@ def _check(cls: str, name: str, value: Any, low: float, high: float, kind: type 
         raise ConfigError(
             f"{cls}: parameter {name!r} = {value!r}; allowed: {what} in [{low:g}, {high:g}]"
         )
+
+
+def _record_contact(rec: _Chunk, res: Any, seq: int, step: int, v: np.ndarray) -> None:
+    rec.contacts.append(
+        {
+            "sequence": seq,
+            "step": step,
+            "with": res.contact_with,
+            "t_s": float(res.t_contact),
+            "command": [float(v[0]), float(v[1])],
+        }
+    )
+
+
+def _bumper_block(vset: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Velocities the bumper forbids after a contact while driving ``v`` (mask over ``vset``).
+
+    Driving forward (``v_L + v_R > 0``), the front bumper touched: every pair that moves
+    forward is forbidden, turning on the spot (``v_L + v_R = 0``) and backing off are not;
+    driving backward, the mirror image. A contact while turning on the spot forbids turning
+    on the spot.
+    """
+    total = vset.sum(axis=1)
+    direction = np.sign(v[0] + v[1])
+    if direction > 0:
+        return total > 0
+    if direction < 0:
+        return total < 0
+    return total == 0
+
+
+# ============================================================================ P1
+@dataclass
+class P1Exploration(_Protocol):
+    """P1 §3.1: random constant-velocity sequences in the four training arenas.
+
+    In each arena (scene group ``p1-train``, P1 Fig. 3) the robot repeatedly draws a velocity
+    pair uniformly from :func:`p1_velocity_set` and holds it for at most ``max_intervals`` 2 s
+    intervals. No image is taken at the start of a sequence (the first interval depends on
+    the acceleration); an image is taken at the end of every interval after that, and two
+    consecutive images with the velocity form a pattern (``step`` = the interval's number,
+    2..5). The first image of each sequence also forms a zero-velocity pattern (``step`` 0,
+    ``src == dst``, command (0, 0)) -- P1 §3.1: "This inclusion improved the performance".
+
+    The "too close" rule (P1 §3.1 cites Hoffmann & Möller 2004 = P2 §2.2 for it) reads only
+    the retina image (:func:`retina_clearance`): a velocity is *blocked* when it would move
+    the robot toward a close obstacle:
+
+    * forward motion (``v_L + v_R > 0``) when the nearest obstacle in the three frontal
+      sectors is ``<= front_px`` (default 6.3 px: with the default camera the frontal distance
+      reads 5.3 px at 0-10 cm from the bumper, 6.3 px at 15 cm, 7.3 px at 20 cm, so sequences
+      reach images at P1's judgment thresholds of 6-8 px and slightly inside them);
+    * backward motion when an obstacle beyond ±126° is ``<= rear_px`` (default 17 px: bricks
+      closer than about 0.3 m behind are hidden by the robot's body, those at 0.3-0.55 m read
+      15.9-16.8 px);
+    * turning on the spot (``v_L v_R < 0``) when the front reads ``<= turn_front_px``
+      (5.5 px) or the sides (54°..126°) ``<= turn_side_px`` (10 px, about 0.25 m: the corners
+      sweep 0.15 m beyond the sides).
+
+    A running sequence ends after an image on which its velocity is blocked; the next sequence
+    draws only from unblocked velocities (P2 §2.2's "only forward or backward"); if all are
+    blocked, from the direction (forward or backward) with more room that the bumpers allow.
+    A contact (the simulator's stop at a brick or the invisible arena border) ends the
+    sequence and discards the interval; what :func:`_bumper_block` says is forbidden stays
+    forbidden, contact after contact, until the robot has moved freely for an interval (the
+    body hides the floor right around the robot, so a touched brick may not be in view).
+
+    Paper scale: 9 443 intervals in all, split evenly over the four arenas (P1: "about 2 400
+    intervals" each). Each sequence turns its first interval into the zero-velocity pattern,
+    so the number of patterns is about the number of intervals (minus contacts). Short
+    sequences near obstacles make the zero-velocity share large; ``max_zero_share`` caps it
+    (drops a seeded random subset of zero-velocity patterns), default ``None`` = no cap, as
+    in the paper.
+
+    Args:
+        scenes: scene groups, shipped names or YAML paths; default ``("p1-train",)``.
+        intervals: total 2 s intervals driven (first intervals included), default 9 443.
+        max_intervals: intervals per sequence at most, default 5.
+        front_px, rear_px, turn_front_px, turn_side_px: the blocking thresholds (retina px).
+        max_zero_share: cap on the zero-velocity share in [0, 1), or ``None``.
+        speed_noise_mm_s: wheel-speed noise bound of the world (P1 §5: ±6 mm/s).
+        keep_rgb: also store the raw camera frames.
+        start_margin_m: clearance (m) of the random start pose of each chunk.
+        chunk_intervals: intervals per checkpoint chunk.
+        scale: label of the amount (tiny | quick | paper), recorded in the metadata.
+        camera: an :class:`~anticipation.world.omnicam.OmniCamera` (default: a default one).
+        sensor: a :class:`~anticipation.sensing.retina.Retina` (default: one for ``camera``).
+    """
+
+    name: ClassVar[str] = "p1"
+    kind: ClassVar[str] = "retina"
+    unit: ClassVar[str] = "pattern"
+    paper_section: ClassVar[str] = "P1 §3.1"
+    scale_sizes: ClassVar[dict[str, dict[str, Any]]] = {
+        "tiny": {"patterns": 240},
+        "quick": {"patterns": 5000},
+        "paper": {"patterns": 9443},
+    }
+
+    scenes: tuple[str, ...] = ("p1-train",)
+    patterns: int = 9443
+    max_intervals: int = 5
+    front_px: float = 6.3
+    rear_px: float = 17.0
+    turn_front_px: float = 5.5
+    turn_side_px: float = 10.0
+    max_zero_share: float | None = None
+    speed_noise_mm_s: float = 6.0
+    keep_rgb: bool = False
+    start_margin_m: float = 0.15
+    chunk_patterns: int = 600
+    scale: str = "paper"
+    camera: Any = None
+    sensor: Any = None
+
+    def __post_init__(self) -> None:
+        n = type(self).__name__
+        _check(n, "patterns", self.patterns, 1, 10**7, int)
+        _check(n, "max_intervals", self.max_intervals, 2, 1000, int)
+        for name in ("front_px", "rear_px", "turn_front_px", "turn_side_px"):
+            _check(n, name, getattr(self, name), 0.0, 1e4)
+        if self.max_zero_share is not None:
+            _check(n, "max_zero_share", self.max_zero_share, 0.0, 0.999)
+        _check(n, "speed_noise_mm_s", self.speed_noise_mm_s, 0.0, 100.0)
+        _check(n, "start_margin_m", self.start_margin_m, 0.0, 1.0)
+        _check(n, "chunk_patterns", self.chunk_patterns, 1, 10**7, int)
+        self.scenes = tuple(self.scenes)
+
+    def blocked(self, clearance: Clearance, vset: np.ndarray) -> np.ndarray:
+        """Mask over ``vset (K, 2)``: velocities the image forbids (class docstring)."""
+        total = vset.sum(axis=1)
+        spin = movement_class(vset) == 0
+        turn = vset[:, 1] - vset[:, 0]  # > 0: turning left (counter-clockwise)
+        c = clearance
+        out = (total > 0) & (c.front <= self.front_px)
+        out |= (total < 0) & (c.rear <= self.rear_px)
+        out |= spin & ((c.front <= self.turn_front_px) | (c.side <= self.turn_side_px))
+        out |= (turn > 0) & (c.left <= self.turn_side_px)
+        out |= (turn < 0) & (c.right <= self.turn_side_px)
+        return out
+
+    def _plan(self, scenes: list[Any]) -> list[tuple[int, int]]:
+        return _chunked(_split(self.patterns, len(scenes)), self.chunk_patterns)
+
+    def _run_chunk(self, world, sensor, rng, amount) -> _Chunk:
+        rec = _Chunk()
+        vset = p1_velocity_set()
+        center = sensor.robot_center
+        zero = np.zeros(2)
+        frame = np.asarray(sensor.process(world.observe()), dtype=np.float32)
+        bump = np.zeros(len(vset), dtype=bool)  # what the bumpers forbid until a free move
+        while len(rec.rows) < amount:
+            clear = retina_clearance(frame, center)
+            allowed = ~(self.blocked(clear, vset) | bump)
+            if not allowed.any():  # boxed in: only the bumpers' word counts
+                allowed = ~bump if (~bump).any() else np.ones(len(vset), dtype=bool)
+            v = vset[rng.choice(np.flatnonzero(allowed))]
+            seq = rec.sequences
+            rec.sequences += 1
+            moves = 0
+            res = world.step(v[0], v[1], 2.0)  # interval 1: no image at its start
+            rec.intervals += 1
+            if res.contact:
+                _record_contact(rec, res, seq, 1, v)
+                bump |= _bumper_block(vset, v)
+                frame = np.asarray(sensor.process(world.observe()), dtype=np.float32)
+                rec.lengths.append(0)
+                continue
+            bump[:] = False  # moved freely for a whole interval
+            prev, frame = self._sense(world, sensor, rec)
+            rec.rows.append((prev, prev, zero, zero, seq, 0))
+            for step in range(2, self.max_intervals + 1):
+                if len(rec.rows) >= amount:
+                    break
+                if self.blocked(retina_clearance(frame, center), v[None])[0]:
+                    break  # too close: the sequence ends early
+                res = world.step(v[0], v[1], 2.0)
+                rec.intervals += 1
+                if res.contact:
+                    _record_contact(rec, res, seq, step, v)
+                    rec.discarded += 1
+                    bump |= _bumper_block(vset, v)
+                    frame = np.asarray(sensor.process(world.observe()), dtype=np.float32)
+                    break
+                cur, frame = self._sense(world, sensor, rec)
+                rec.rows.append((prev, cur, v, _measured(res, 2.0), seq, step))
+                prev = cur
+                moves += 1
+            rec.lengths.append(moves)
+        return rec
+
+    def run(self, seed=0, *, progress=True, checkpoint_dir=None, world_factory=None) -> Dataset:
+        """Collect (see :meth:`_Protocol.run`), then apply ``max_zero_share`` if set."""
+        ds = super().run(
+            seed, progress=progress, checkpoint_dir=checkpoint_dir, world_factory=world_factory
+        )
+        return cap_zero_share(ds, self.max_zero_share, ds.metadata["seed"])
+
+
+def cap_zero_share(ds: Dataset, max_share: float | None, seed: int) -> Dataset:
+    """Drop a seeded random subset of zero-velocity patterns so their share is ``<= max_share``.
+
+    Args:
+        ds: a dataset.
+        max_share: the cap in [0, 1), or ``None`` (return ``ds`` unchanged).
+        seed: seed of the choice of dropped patterns.
+    """
+    if max_share is None:
+        return ds
+    zero = ds.is_zero_velocity
+    n_zero, n_move = int(zero.sum()), int((~zero).sum())
+    keep_zero = min(n_zero, int(math.floor(max_share * n_move / (1.0 - max_share))))
+    if keep_zero == n_zero:
+        return ds
+    rng = np.random.default_rng([int(seed), 0x2E50])
+    dropped = rng.choice(np.flatnonzero(zero), size=n_zero - keep_zero, replace=False)
+    keep = np.ones(ds.n_patterns, dtype=bool)
+    keep[dropped] = False
+    out = ds.subset(keep)
+    stats = out.metadata["stats"]
+    stats["zero_velocity_patterns_before_cap"] = n_zero
+    stats["patterns"] = out.n_patterns
+    stats["zero_velocity_patterns"] = keep_zero
+    stats["zero_velocity_share"] = keep_zero / max(out.n_patterns, 1)
+    return out
+
+
+# ============================================================================ P2 training
+@dataclass
+class P2TrainExploration(_Protocol):
+    """P2 §2.2: constant-velocity series in the circle of 15 bricks, balanced velocities.
+
+    Each series draws a velocity pair from :func:`p2_velocity_set`, grants the robot a
+    ``acceleration_s`` (1 s) acceleration phase, then records an image and one more after each
+    2 s interval, up to ``max_images`` (6) images, i.e. five intervals (``step`` 1..5). The
+    series ends early when an obstacle is too close (:func:`sector_nearest`, thresholds
+    ``near_px`` and ``near_astern_px``) in the half the robot is moving toward. Then the next
+    series may only move away: forward (``v_L v_R >= 0``, ``v_L + v_R > 0``) if the nearest
+    obstacle is behind (bearing beyond ±90°), backward if it is ahead. Otherwise the series
+    draws from all 48 pairs, favouring the pairs that are rarer so far (weight
+    ``1 + max(0, mean count - count)``, ``balance=True``): near obstacles rotations
+    (``v_L v_R < 0``) are impossible, so P2 chose them with a higher probability elsewhere "to
+    adjust toward a balanced distribution" (P2 Fig. 4). An interval whose measured speed
+    deviates from the command by more than ``max_deviation_mm_s`` (10 mm/s) on a wheel is
+    discarded and ends the series (measured = executed x share of the interval moved, so a
+    contact always trips it; the simulator's ±6 mm/s noise alone never does).
+
+    Thresholds, measured with the default camera and sensor: a brick ahead reads 43 px at
+    0-0.1 m from the bumper, 49 px at 0.2 m and 55 px at 0.3 m (``near_px`` = 50, about 0.2 m:
+    one 12 cm interval cannot reach it); straight behind, the body hides bricks closer than
+    0.3 m and the visible edge reads 47.8 px from 0.3 to 0.55 m and 48.9 px at 0.6 m
+    (``near_astern_px`` = 48.5). In the circle's centre the robot reads 49-68 px.
+
+    Paper scale: 5 466 patterns (kept intervals).
+
+    Args:
+        scenes: default ``("p2-circle",)``.
+        patterns: kept intervals to collect, default 5 466.
+        max_images: images per series at most, default 6 (five intervals).
+        acceleration_s: unrecorded start of each series (s), default 1.0.
+        near_px, near_astern_px: too-close thresholds (camera px).
+        max_deviation_mm_s: discard threshold (mm/s), default 10.
+        balance: favour rarer velocity pairs, default True.
+        speed_noise_mm_s, keep_rgb, start_margin_m, scale, camera: as for
+            :class:`P1Exploration`.
+        chunk_patterns: patterns per checkpoint chunk.
+        sensor: a :class:`~anticipation.sensing.sectors.SectorSensor`.
+    """
+
+    name: ClassVar[str] = "p2-train"
+    kind: ClassVar[str] = "sectors"
+    unit: ClassVar[str] = "pattern"
+    paper_section: ClassVar[str] = "P2 §2.2"
+    scale_sizes: ClassVar[dict[str, dict[str, Any]]] = {
+        "tiny": {"patterns": 150},
+        "quick": {"patterns": 2000},
+        "paper": {"patterns": 5466},
+    }
+
+    scenes: tuple[str, ...] = ("p2-circle",)
+    patterns: int = 5466
+    max_images: int = 6
+    acceleration_s: float = 1.0
+    near_px: float = 50.0
+    near_astern_px: float = 48.5
+    max_deviation_mm_s: float = 10.0
+    balance: bool = True
+    speed_noise_mm_s: float = 6.0
+    keep_rgb: bool = False
+    start_margin_m: float = 0.15
+    chunk_patterns: int = 500
+    scale: str = "paper"
+    camera: Any = None
+    sensor: Any = None
+
+    def __post_init__(self) -> None:
+        n = type(self).__name__
+        _check(n, "patterns", self.patterns, 1, 10**7, int)
+        _check(n, "max_images", self.max_images, 2, 1000, int)
+        _check(n, "acceleration_s", self.acceleration_s, 0.0, 60.0)
+        _check(n, "near_px", self.near_px, 0.0, 1e4)
+        _check(n, "near_astern_px", self.near_astern_px, 0.0, 1e4)
+        _check(n, "max_deviation_mm_s", self.max_deviation_mm_s, 0.0, 1e3)
+        _check(n, "speed_noise_mm_s", self.speed_noise_mm_s, 0.0, 100.0)
+        _check(n, "start_margin_m", self.start_margin_m, 0.0, 1.0)
+        _check(n, "chunk_patterns", self.chunk_patterns, 1, 10**7, int)
+        self.scenes = tuple(self.scenes)
+
+    def allowed(self, sectors: np.ndarray, bearings: np.ndarray, vset: np.ndarray) -> np.ndarray:
+        """Mask over ``vset``: what P2 §2.2 allows given the current sector image."""
+        urgency, bearing = sector_nearest(sectors, bearings, self.near_px, self.near_astern_px)
+        if urgency > 1.0:
+            return np.ones(len(vset), dtype=bool)
+        way = -1 if abs(bearing) < 90.0 else 1  # obstacle ahead: back off; behind: go forward
+        return movement_class(vset) == way
+
+    def _plan(self, scenes: list[Any]) -> list[tuple[int, int]]:
+        return _chunked(_split(self.patterns, len(scenes)), self.chunk_patterns)
+
+    def _run_chunk(self, world, sensor, rng, amount) -> _Chunk:
+        rec = _Chunk()
+        vset = p2_velocity_set()
+        bearings = np.asarray(sensor.sector_bearings_deg(), dtype=np.float64)
+        counts = np.zeros(len(vset))
+        frame = np.asarray(sensor.process(world.observe()), dtype=np.float32)
+        bump = np.zeros(len(vset), dtype=bool)
+        kept = 0
+        while kept < amount:
+            allowed = self.allowed(frame, bearings, vset) & ~bump
+            if not allowed.any():
+                allowed = ~bump
+            idx = np.flatnonzero(allowed)
+            w = np.ones(idx.size)
+            if self.balance:
+                w = 1.0 + np.maximum(0.0, counts.mean() - counts[idx])
+            j = int(rng.choice(idx, p=w / w.sum()))
+            v = vset[j]
+            bump[:] = False
+            seq = rec.sequences
+            rec.sequences += 1
+            moves = 0
+            res = world.step(v[0], v[1], self.acceleration_s) if self.acceleration_s else None
+            if res is not None and res.contact:
+                _record_contact(rec, res, seq, 0, v)
+                bump = _bumper_block(vset, v)
+                frame = np.asarray(sensor.process(world.observe()), dtype=np.float32)
+                rec.lengths.append(0)
+                continue
+            prev, frame = self._sense(world, sensor, rec)
+            for step in range(1, self.max_images):
+                if kept >= amount:
+                    break
+                if not self.allowed(frame, bearings, v[None])[0]:
+                    break  # too close to an obstacle in the direction of motion
+                res = world.step(v[0], v[1], 2.0)
+                rec.intervals += 1
+                measured = _measured(res, 2.0)
+                if res.contact:
+                    _record_contact(rec, res, seq, step, v)
+                    bump = _bumper_block(vset, v)
+                if res.contact or np.any(np.abs(measured - v) > self.max_deviation_mm_s):
+                    rec.discarded += 1
+                    frame = np.asarray(sensor.process(world.observe()), dtype=np.float32)
+                    break
+                cur, frame = self._sense(world, sensor, rec)
+                rec.rows.append((prev, cur, v, measured, seq, step))
+                prev = cur
+                kept += 1
+                moves += 1
+                counts[j] += 1
+            rec.lengths.append(moves)
+        return rec
+
+
+# ============================================================================ P2 test
+@dataclass
+class P2TestExploration(_Protocol):
+    """P2 §2.3: random-walk test series, a new command every interval.
+
+    Each series starts from standstill and runs ``n_intervals`` (8) 2 s intervals; every
+    interval draws a new pair from :func:`p2_velocity_set` whose per-wheel change from the
+    previous command is below ``max_change_mm_s`` (80 mm/s; the first interval starts from
+    (0, 0)). An image is taken at the end of each interval; the first interval is discarded,
+    leaving seven patterns (``step`` 2..8) "under identical conditions". The wheel speed is
+    monitored in the last ``monitor_s`` (0.7 s) of each interval; if it deviates by more
+    than ``max_deviation_mm_s`` (10 mm/s) the whole series is discarded.
+
+    Obstacle reflexes (P2 §2.3), from the sector image before each interval
+    (:func:`sector_nearest`, thresholds as in :class:`P2TrainExploration`): an obstacle in
+    front (nearest sector within ±54°) → a backward pair; behind (beyond ±126°) → forward;
+    on the right (-54°..-126°) → turn the front toward it, ``v_L > 0``, ``v_R < 0``,
+    ``|v_L| > |v_R|``; on the left → the mirror image. If the change limit leaves no such
+    pair, the allowed pair that best serves the reflex is taken (most backward, most forward,
+    or the strongest turn toward the obstacle).
+
+    Paper scale: 138 series (966 patterns, 1 104 images).
+
+    Args:
+        scenes: default ``("p2-circle",)``.
+        series: number of kept series, default 138.
+        n_intervals: intervals per series, default 8.
+        max_change_mm_s: per-wheel change limit (mm/s, exclusive), default 80.
+        monitor_s: monitored end of each interval (s), default 0.7.
+        near_px, near_astern_px, max_deviation_mm_s, speed_noise_mm_s, keep_rgb,
+            start_margin_m, scale, camera, sensor: as for :class:`P2TrainExploration`.
+        chunk_series: series per checkpoint chunk.
+    """
+
+    name: ClassVar[str] = "p2-test"
+    kind: ClassVar[str] = "sectors"
+    unit: ClassVar[str] = "series"
+    paper_section: ClassVar[str] = "P2 §2.3"
+    scale_sizes: ClassVar[dict[str, dict[str, Any]]] = {
+        "tiny": {"series": 6},
+        "quick": {"series": 40},
+        "paper": {"series": 138},
+    }
+
+    scenes: tuple[str, ...] = ("p2-circle",)
+    series: int = 138
+    n_intervals: int = 8
+    max_change_mm_s: float = 80.0
+    monitor_s: float = 0.7
+    near_px: float = 50.0
+    near_astern_px: float = 48.5
+    max_deviation_mm_s: float = 10.0
+    speed_noise_mm_s: float = 6.0
+    keep_rgb: bool = False
+    start_margin_m: float = 0.15
+    chunk_series: int = 20
+    scale: str = "paper"
+    camera: Any = None
+    sensor: Any = None
+
+    def __post_init__(self) -> None:
+        n = type(self).__name__
+        _check(n, "series", self.series, 1, 10**6, int)
+        _check(n, "n_intervals", self.n_intervals, 2, 1000, int)
+        _check(n, "max_change_mm_s", self.max_change_mm_s, 0.0, 1e3)
+        _check(n, "monitor_s", self.monitor_s, 0.0, 2.0)
+        _check(n, "near_px", self.near_px, 0.0, 1e4)
+        _check(n, "near_astern_px", self.near_astern_px, 0.0, 1e4)
+        _check(n, "max_deviation_mm_s", self.max_deviation_mm_s, 0.0, 1e3)
+        _check(n, "speed_noise_mm_s", self.speed_noise_mm_s, 0.0, 100.0)
+        _check(n, "start_margin_m", self.start_margin_m, 0.0, 1.0)
+        _check(n, "chunk_series", self.chunk_series, 1, 10**6, int)
+        self.scenes = tuple(self.scenes)
+
+    def reflex(self, sectors: np.ndarray, bearings: np.ndarray) -> str | None:
+        """Where a too-close obstacle is: ``"front"``, ``"back"``, ``"left"``, ``"right"``, None."""
+        urgency, b = sector_nearest(sectors, bearings, self.near_px, self.near_astern_px)
+        if urgency > 1.0:
+            return None
+        if abs(b) < 54.0:
+            return "front"
+        if abs(b) > 126.0:
+            return "back"
+        return "left" if b > 0 else "right"
+
+    def choices(self, reflex: str | None, previous: np.ndarray, vset: np.ndarray) -> np.ndarray:
+        """Indices into ``vset`` allowed after ``previous`` under ``reflex`` (class docstring)."""
+        near = np.all(np.abs(vset - previous) < self.max_change_mm_s, axis=1)
+        vl, vr = vset[:, 0], vset[:, 1]
+        if reflex is None:
+            return np.flatnonzero(near)
+        want = {
+            "front": movement_class(vset) == -1,
+            "back": movement_class(vset) == 1,
+            "right": (vl > 0) & (vr < 0) & (np.abs(vl) > np.abs(vr)),
+            "left": (vr > 0) & (vl < 0) & (np.abs(vr) > np.abs(vl)),
+        }[reflex]
+        both = np.flatnonzero(want & near)
+        if both.size:
+            return both
+        score = {"front": -(vl + vr), "back": vl + vr, "right": vl - vr, "left": vr - vl}[reflex]
+        cand = np.flatnonzero(near)
+        return cand[score[cand] == score[cand].max()]
+
+    def _plan(self, scenes: list[Any]) -> list[tuple[int, int]]:
+        return _chunked(_split(self.series, len(scenes)), self.chunk_series)
+
+    def _run_chunk(self, world, sensor, rng, amount) -> _Chunk:
+        rec = _Chunk()
+        vset = p2_velocity_set()
+        bearings = np.asarray(sensor.sector_bearings_deg(), dtype=np.float64)
+        frame = np.asarray(sensor.process(world.observe()), dtype=np.float32)
+        kept = 0
+        while kept < amount:
+            mark = (len(rec.frames), len(rec.poses), len(rec.rgb), len(rec.rows))
+            seq = rec.sequences
+            previous = np.zeros(2)
+            prev_idx, ok = None, True
+            for step in range(1, self.n_intervals + 1):
+                idx = self.choices(self.reflex(frame, bearings), previous, vset)
+                v = vset[int(rng.choice(idx))]
+                res = world.step(v[0], v[1], 2.0)
+                rec.intervals += 1
+                if res.contact:
+                    _record_contact(rec, res, seq, step, v)
+                measured = _measured(res, 2.0, self.monitor_s)
+                if res.contact or np.any(np.abs(measured - v) > self.max_deviation_mm_s):
+                    ok = False
+                    frame = np.asarray(sensor.process(world.observe()), dtype=np.float32)
+                    break
+                cur, frame = self._sense(world, sensor, rec)
+                if prev_idx is not None:
+                    rec.rows.append((prev_idx, cur, v, _measured(res, 2.0), seq, step))
+                prev_idx, previous = cur, v
+            if ok:
+                kept += 1
+                rec.sequences += 1
+                rec.lengths.append(self.n_intervals - 1)
+            else:
+                rec.discarded += 1
+                del rec.frames[mark[0] :], rec.poses[mark[1] :], rec.rgb[mark[2] :]
+                del rec.rows[mark[3] :]
+        return rec
+
+
+PROTOCOLS: dict[str, type[_Protocol]] = {
+    P1Exploration.name: P1Exploration,
+    P2TrainExploration.name: P2TrainExploration,
+    P2TestExploration.name: P2TestExploration,
+}
+"""Protocol name -> class (``anticipation collect PROTOCOL``)."""
+
+
+def make_protocol(protocol_name: str, scale: str = "quick", **overrides: Any) -> _Protocol:
+    """The protocol ``protocol_name`` with the amounts of ``scale`` and keyword overrides."""
+    if protocol_name not in PROTOCOLS:
+        raise ConfigError(f"unknown protocol {protocol_name!r}; allowed: {', '.join(PROTOCOLS)}")
+    return PROTOCOLS[protocol_name].for_scale(scale, **overrides)
+
+
+def collect(
+    protocol_name: str,
+    scale: str = "quick",
+    seed: int | np.random.Generator | None = 0,
+    out_path: str | os.PathLike = "dataset.h5",
+    progress: bool = True,
+    **overrides: Any,
+) -> Path:
+    """Run protocol ``protocol_name`` at ``scale`` and write its dataset to ``out_path``.
+
+    Args:
+        protocol_name: ``"p1"``, ``"p2-train"`` or ``"p2-test"`` (:data:`PROTOCOLS`).
+        scale: ``"tiny"``, ``"quick"`` or ``"paper"``.
+        seed: the one seed of all randomness.
+        out_path: the HDF5 file to write (atomically; an interrupted run resumes from
+            ``OUT.partial/``).
+        progress: show a progress bar.
+        **overrides: protocol parameters to change (e.g. ``keep_rgb=True``).
+
+    Returns:
+        ``out_path``.
+    """
+    return make_protocol(protocol_name, scale, **overrides).collect(
+        out_path, seed, progress=progress
+    )

@@ -421,11 +421,12 @@ class PixelForwardModel(Estimator):
         total = 0.0
         max_n = max(a.shape[1] for a, _ in tiles)
         cmax = min(c, n_p)
-        xbuf = torch.empty(cmax * n_in * max_n)
-        hbuf = torch.empty(cmax * h_n * max_n)
-        dbuf = torch.empty(cmax * h_n * max_n)
-        ybuf = torch.empty(cmax * max_n)
         w_in, b_in, w_out, b_out = self._params()
+        dt = w_in.dtype
+        xbuf = torch.empty(cmax * n_in * max_n, dtype=dt)
+        hbuf = torch.empty(cmax * h_n * max_n, dtype=dt)
+        dbuf = torch.empty(cmax * h_n * max_n, dtype=dt)
+        ybuf = torch.empty(cmax * max_n, dtype=dt)
         for p0 in range(0, n_p, c):
             p1 = min(p0 + c, n_p)
             k = p1 - p0

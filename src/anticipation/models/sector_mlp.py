@@ -8,9 +8,11 @@ normalisation is part of the model, so :meth:`SectorForwardModel.predict` takes 
 pixels and mm/s. Weights and biases start uniform in ``[−0.5, 0.5]`` (Hoffmann's thesis, ch. 7)
 and are trained full-batch with resilient propagation for 3 000 epochs (P2 §2.5).
 
-RPROP is PyTorch's :class:`torch.optim.Rprop`, which implements the iRprop− variant (on a sign
-change the step shrinks and that weight's update is skipped, without weight backtracking), with
-the defaults of Riedmiller & Braun (1993): η+ = 1.2, η− = 0.5, Δ0 = 0.1, Δmin = 1e-6, Δmax = 50.
+RPROP is the project's shared full-batch routine
+(:func:`anticipation.models.training.train_full_batch`), by default the variant of the paper P2
+cites (Riedmiller & Braun 1993, "rprop+", with weight backtracking) and optionally iRprop−
+(what ``torch.optim.Rprop`` implements), with the published defaults η+ = 1.2, η− = 0.5,
+Δ0 = 0.1, Δmin = 1e-6, Δmax = 50. Gradients come from autograd.
 
 Example:
     >>> import numpy as np
@@ -30,12 +32,12 @@ from typing import Any
 
 import numpy as np
 import torch
-from tqdm.auto import tqdm
 
 from anticipation._estimator import Estimator, InstanceOf, Interval, Options
 from anticipation._seeding import torch_generator
 from anticipation.errors import ConfigError, DatasetError, ModelFileError
 from anticipation.models.io import load_model_dir, save_model_dir
+from anticipation.models.training import RPROP_VARIANTS, train_full_batch
 
 N_SECTORS = 10
 """Sector values per observation (P2 §2.4: 10 sectors of 36°)."""
@@ -121,9 +123,7 @@ def _to_array(x: Any, name: str, width: int) -> tuple[np.ndarray, bool]:
     if single:
         a = a[None]
     if a.ndim != 2 or a.shape[1] != width:
-        raise ConfigError(
-            f"{name} must have shape (B, {width}) or ({width},); got {np.shape(x)}"
-        )
+        raise ConfigError(f"{name} must have shape (B, {width}) or ({width},); got {np.shape(x)}")
     return a, single
 
 
@@ -140,6 +140,8 @@ class SectorForwardModel(Estimator):
         step_max: largest RPROP step Δmax (default 50).
         eta_minus: step factor on a gradient sign change η− (default 0.5).
         eta_plus: step factor on an unchanged sign η+ (default 1.2).
+        rprop_variant: ``"rprop+"`` (default: Riedmiller & Braun's algorithm with weight
+            backtracking, which P2 cites) or ``"irprop-"`` (what ``torch.optim.Rprop`` does).
         seed: int or NumPy generator for the weight initialisation (same seed, same model).
         progress: show a tqdm bar over epochs (``None``: only on a terminal).
 
@@ -152,8 +154,8 @@ class SectorForwardModel(Estimator):
         out_mean_, out_std_: output normalisation (10,) in px.
         sensor_min_, sensor_max_: per-sector range of the training sensor values (10,) in px;
             planners use it to keep predictions inside what the model has seen.
-        loss_curve_: training loss per epoch (mean over patterns of the summed squared error of
-            the normalised outputs), float64 array (epochs,).
+        loss_curve_: training loss per epoch, before that epoch's update (mean over patterns of
+            the summed squared error of the normalised outputs), float64 array (epochs,).
         n_patterns_: number of training patterns.
         data_hash_: content hash of the training patterns.
     """
@@ -167,6 +169,7 @@ class SectorForwardModel(Estimator):
         "step_max": [Interval(float, 0.0, None, closed="neither")],
         "eta_minus": [Interval(float, 0.0, 1.0, closed="neither")],
         "eta_plus": [Interval(float, 1.0, None, closed="neither")],
+        "rprop_variant": [Options(RPROP_VARIANTS)],
         "seed": [Interval(int, 0, None), InstanceOf((np.random.Generator,), allow_none=True)],
         "progress": [Options((True, False, None))],
     }
@@ -182,6 +185,7 @@ class SectorForwardModel(Estimator):
         step_max: float = 50.0,
         eta_minus: float = 0.5,
         eta_plus: float = 1.2,
+        rprop_variant: str = "rprop+",
         seed: int | np.random.Generator | None = 0,
         progress: bool | None = False,
     ) -> None:
@@ -193,6 +197,7 @@ class SectorForwardModel(Estimator):
         self.step_max = step_max
         self.eta_minus = eta_minus
         self.eta_plus = eta_plus
+        self.rprop_variant = rprop_variant
         self.seed = seed
         self.progress = progress
 
@@ -230,26 +235,33 @@ class SectorForwardModel(Estimator):
         r = float(self.init_range)
         n_in, n_h, n_out = N_SECTORS + N_MOTORS, self.n_hidden, N_SECTORS
         params = [
-            (torch.rand(shape, generator=gen, dtype=_DTYPE) * 2 * r - r).requires_grad_()
+            torch.rand(shape, generator=gen, dtype=_DTYPE) * 2 * r - r
             for shape in ((n_h, n_in), (n_h,), (n_out, n_h), (n_out,))
         ]
-        w1, b1, w2, b2 = params
-        opt = torch.optim.Rprop(
-            params,
-            lr=self.step_init,
-            etas=(self.eta_minus, self.eta_plus),
-            step_sizes=(self.step_min, self.step_max),
-        )
-        losses = np.empty(self.epochs)
-        for epoch in tqdm(
-            range(self.epochs), desc="RPROP", disable=self.progress is False, leave=False
-        ):
-            opt.zero_grad()
+
+        def loss_and_grad() -> tuple[float, list[torch.Tensor]]:
+            w1, b1, w2, b2 = (p.detach().requires_grad_() for p in params)
             pred = torch.sigmoid(x @ w1.T + b1) @ w2.T + b2
             loss = ((pred - y) ** 2).sum(1).mean()
-            loss.backward()
-            opt.step()
-            losses[epoch] = loss.item()
+            grads = torch.autograd.grad(loss, (w1, b1, w2, b2))
+            return loss.item(), list(grads)
+
+        history = train_full_batch(
+            params,
+            loss_and_grad,
+            epochs=self.epochs,
+            rprop={
+                "variant": self.rprop_variant,
+                "eta_plus": self.eta_plus,
+                "eta_minus": self.eta_minus,
+                "delta0": self.step_init,
+                "delta_max": self.step_max,
+                "delta_min": self.step_min,
+            },
+            progress=self.progress,
+            desc="RPROP sector model",
+        )
+        losses = np.asarray(history.train_loss, dtype=np.float64)
 
         self.w1_, self.b1_, self.w2_, self.b2_ = (p.detach().clone() for p in params)
         self.in_mean_ = torch.as_tensor(in_mean, dtype=_DTYPE)
@@ -341,7 +353,7 @@ class SectorForwardModel(Estimator):
         return (x - self.in_mean_.numpy()) / self.in_std_.numpy()
 
     def denormalise_inputs(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Inverse of :meth:`normalise_inputs`: ``[N, 12] -> (sensors [N, 10], commands [N, 2])``."""
+        """Undo :meth:`normalise_inputs`: ``[N, 12] -> (sensors [N, 10], commands [N, 2])``."""
         self._check_is_fitted()
         x = np.asarray(z) * self.in_std_.numpy() + self.in_mean_.numpy()
         return x[..., :N_SECTORS], x[..., N_SECTORS:]
@@ -377,7 +389,8 @@ class SectorForwardModel(Estimator):
                 "n_patterns": self.n_patterns_,
                 "n_parameters": self.n_parameters,
                 "final_loss": float(self.loss_curve_[-1]),
-                "optimizer": "torch.optim.Rprop (iRprop-), full batch",
+                "optimizer": f"full-batch RPROP ({self.rprop_variant}), "
+                "anticipation.models.training",
                 "architecture": f"{N_SECTORS + N_MOTORS}-{self.n_hidden}-{N_SECTORS}, "
                 "identity input/output, sigmoid hidden",
             },

@@ -53,8 +53,11 @@ _FRONT_M = PIONEER_LENGTH / 2  # rotation axis to the front bumper (m)
 
 
 def p1_velocity_set() -> list[tuple[int, int]]:
-    """P1 §3.1's exploration commands ``(vL, vR)`` (mm/s): ``(20 i, 20 j)``, ``i, j in -3..3``,
-    ``|i| + |j| > 0`` and ``(i j >= 0 or (|i| < 3 and |j| < 3))`` (40 commands)."""  # noqa: D205
+    """P1 §3.1's exploration commands ``(vL, vR)`` (mm/s), 38 of them.
+
+    ``(20 i, 20 j)`` for ``i, j in -3..3`` with ``|i| + |j| > 0`` and
+    ``(i j >= 0 or (|i| < 3 and |j| < 3))`` (no fast turns).
+    """
     out = []
     for i in range(-3, 4):
         for j in range(-3, 4):
@@ -230,7 +233,7 @@ def step_motion(
 
 
 def calibrate(camera: OmniCamera | None = None, retina: Retina | None = None) -> dict:
-    """The whole calibration as a JSON-ready dict (camera, retina, distances, thresholds, motion)."""
+    """The whole calibration as a JSON-ready dict: camera, retina, distances, thresholds, motion."""
     camera = OmniCamera() if camera is None else camera
     retina = Retina(camera) if retina is None else retina
     rows = distance_table(camera, retina)
@@ -263,8 +266,14 @@ def _figure(cal: dict, path: Path) -> None:
     for t, mean in cal["thresholds"].items():
         ax1.axhline(float(t), color="grey", lw=0.6, ls=":")
         cm = mean["first_above_cm"]
-        ax1.text(d[-1], float(t), f"{t} px ~ {cm:g} cm" if cm is not None else f"{t} px", va="bottom",
-                 ha="right", fontsize=8)
+        ax1.text(
+            d[-1],
+            float(t),
+            f"{t} px ~ {cm:g} cm" if cm is not None else f"{t} px",
+            va="bottom",
+            ha="right",
+            fontsize=8,
+        )
     ax1.set_xlabel("brick distance from the robot's front (cm)")
     ax1.set_ylabel("front-sector distance (retina px)")
     ax1.set_title("Distance calibration (lying NF brick ahead)")

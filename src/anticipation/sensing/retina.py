@@ -95,8 +95,9 @@ class Retina:
             :data:`RETINA_MAX_VIEW_DEG` (about 65.6 px for the default camera; calibrated).
         blur_sigma: Gaussian blur before subsampling, in output pixels, default 0.5 (chosen).
         supersample: samples per output pixel and axis for the transform, default 4 (chosen).
-        gray_black: red contrast (0-255 scale) that maps to 1 (black), default 100 (chosen:
-            a lit red brick reads 80-140).
+        gray_black: red contrast (0-255 scale) that maps to 1 (black), default 70 (chosen: the
+            default camera's brick faces read 66-146 depending on their shading, so that bricks
+            come out black as in P1's figures; floor, walls and the robot read about 0).
 
     Attributes:
         robot_center: ``(row, col)`` of the robot's centre in retina pixel-index coordinates.
@@ -111,7 +112,7 @@ class Retina:
         max_radius_px: float | None = None,
         blur_sigma: float = 0.5,
         supersample: int = 4,
-        gray_black: float = 100.0,
+        gray_black: float = 70.0,
     ) -> None:
         self.camera = OmniCamera() if camera is None else camera
         if isinstance(size, bool) or not isinstance(size, int) or not 4 <= size <= 1024:
@@ -259,6 +260,18 @@ def _frontal_geometry(h: int, w: int, row: float, col: float):
     return dists, far
 
 
+@functools.lru_cache(maxsize=32)
+def _torch_geometry(h: int, w: int, row: float, col: float, device: str):
+    """:func:`_frontal_geometry` as float32 torch tensors on ``device`` (cached)."""
+    import torch
+
+    dists, far = _frontal_geometry(h, w, row, col)
+    return (
+        torch.tensor(np.array(dists), dtype=torch.float32, device=device),
+        torch.tensor(np.array(far), dtype=torch.float32, device=device),
+    )
+
+
 def _check_center(center, h, w):
     try:
         row, col = (float(center[0]), float(center[1]))
@@ -314,8 +327,7 @@ def frontal_sectors_batch(images, center, threshold: float = 0.5):
     if is_torch:
         import torch
 
-        d = torch.as_tensor(dists, dtype=torch.float32, device=images.device)
-        f = torch.as_tensor(far, dtype=torch.float32, device=images.device)
+        d, f = _torch_geometry(h, w, row, col, str(images.device))
         mask = (images.reshape(b, 1, h * w) >= threshold).to(torch.float32)
         masked = torch.where(mask > 0, d[None], torch.full_like(d[None], float("inf")))
         out = masked.amin(dim=2)

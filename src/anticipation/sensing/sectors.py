@@ -38,6 +38,9 @@ __all__ = ["SectorSensor", "N_SECTORS"]
 N_SECTORS = 10
 """Number of sectors (P2 §2.4)."""
 
+SECTOR_DEG = 360.0 / N_SECTORS
+"""Angular width of one sector (deg): 36."""
+
 
 def binomial_kernel(order: int) -> np.ndarray:
     """Normalised binomial filter taps ``C(order, k) / 2**order``, ``k = 0..order``."""
@@ -96,7 +99,7 @@ class SectorSensor:
     @staticmethod
     def sector_bearings_deg() -> np.ndarray:
         """Centre bearing of each sector (deg, robot frame, + = left): ``0, -36, ..., -324``."""
-        return -FRONT_STEP_DEG * np.arange(N_SECTORS)
+        return -SECTOR_DEG * np.arange(N_SECTORS)
 
     def _build(self) -> None:
         h, w = self.camera.image_size
@@ -106,8 +109,8 @@ class SectorSensor:
         dist = np.hypot(fwd, left)
         bearing = np.degrees(np.arctan2(left, fwd))  # + = left
         # sector k covers clockwise bearings  -36k - 18 .. -36k + 18
-        cw = np.mod(-bearing + FRONT_STEP_DEG / 2, 360.0)
-        sector = np.minimum((cw // FRONT_STEP_DEG).astype(np.int64), N_SECTORS - 1)
+        cw = np.mod(-bearing + SECTOR_DEG / 2, 360.0)
+        sector = np.minimum((cw // SECTOR_DEG).astype(np.int64), N_SECTORS - 1)
         visible = self.camera._disc.copy()
         flat = np.flatnonzero(visible.ravel())
         sec = sector.ravel()[flat]
@@ -151,7 +154,3 @@ class SectorSensor:
         d = np.where(mask, self._dist, np.inf)
         out = np.minimum.reduceat(d, self._starts)
         return np.where(np.isinf(out), self._far, out).astype(np.float32)
-
-
-FRONT_STEP_DEG = 360.0 / N_SECTORS
-"""Angular width of one sector (deg)."""

@@ -88,9 +88,7 @@ class Chain:
         if c.ndim == 2:
             c = c[None]
         if c.ndim != 3 or c.shape[-1] != 2:
-            raise ConfigError(
-                f"commands must have shape (n, 2) or (B, n, 2); got {tuple(c.shape)}"
-            )
+            raise ConfigError(f"commands must have shape (n, 2) or (B, n, 2); got {tuple(c.shape)}")
         batch, n_links = c.shape[0], c.shape[1]
         if s.ndim == 1:
             s = s[None].expand(batch, -1) if use_torch else np.broadcast_to(s, (batch, len(s)))

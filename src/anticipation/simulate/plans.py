@@ -18,9 +18,14 @@ an experiment at once, one anticipator per training-run combination):
   space.
 
 Thresholds are in retina pixels, as in the paper. Their physical meaning depends on the camera
-and the retina's radial mapping; ``anticipation.sensing.calibration`` converts a retina radius in
-pixels into the floor distance from the robot's rotation axis for the simulated camera (see there
-for the table); :func:`thresholds_in_metres` applies it to a plan's thresholds.
+and the retina's radial mapping (the r² law of P1 §3.2). For the simulated camera, the calibration
+(``anticipation.sensing.calibration.threshold_meanings``, written to ``docs/calibration.json``
+by ``python -m anticipation.sensing.calibration --out docs``) puts a brick touching the
+robot's front at about 2 px from the robot centre, one 20 cm ahead at about 6.5 px and one
+85 cm ahead at about 18.5 px, so P1's 6, 7, 8, 11 and 20 px mean roughly 17, 20, 26, 40 and
+100 cm from the robot's front (the same metre values drive the ground-truth check of the
+shipped dead-end scenes in ``world/scenes/_generate.py``). :func:`thresholds_in_metres` applies
+any px -> m conversion to a plan's thresholds.
 
 Typical use::
 
@@ -119,9 +124,10 @@ class StopConditions:
     both dead-end thresholds (checked on construction).
 
     Attributes:
-        dead_end_front_px: 6 px (P1 §4.2): an obstacle this close in front blocks the robot.
-        dead_end_all_px: 8 px (P1 §4.2): obstacles this close on all three sides.
-        passage_px: 20 px (P1 §4.2): free space in every frontal sector.
+        dead_end_front_px: 6 px (P1 §4.2; about 17 cm ahead of the robot's front): an obstacle
+            this close in front blocks the robot.
+        dead_end_all_px: 8 px (P1 §4.2; about 26 cm): obstacles this close on all three sides.
+        passage_px: 20 px (P1 §4.2; about 1 m): free space in every frontal sector.
     """
 
     dead_end_front_px: float = 6.0
@@ -294,7 +300,8 @@ class DistancePlan:
 
     Attributes:
         speed_mm_s: wheel speed of both sides, 50 mm/s (P1 §4.1).
-        stop_px: 7 px from the robot centre (P1 §4.1, the circle segment of Fig. 9).
+        stop_px: 7 px from the robot centre (P1 §4.1, the circle segment of Fig. 9; about
+            20 cm ahead of the robot's front for the simulated camera).
         max_steps: step cap; 60 steps of 10 cm are 6 m, beyond any test distance (85 cm).
     """
 
@@ -356,8 +363,8 @@ class AvoidancePlan:
 
     Attributes:
         stop: the dead-end and passage conditions (6, 8 and 20 px).
-        sharp_turn_px: 7 px (P1 §4.2).
-        gentle_turn_px: 11 px (P1 §4.2).
+        sharp_turn_px: 7 px (P1 §4.2; about 20 cm from the robot's front).
+        gentle_turn_px: 11 px (P1 §4.2; about 40 cm).
         sharp_turn_mm_s: ``(vL, vR)`` of the sharp turn away from an obstacle on the right,
             ``(-30, 30)``; the other side uses the swapped pair.
         gentle_turn_mm_s: ``(20, 50)`` (leftward); the other side ``(50, 20)``.

@@ -1,4 +1,4 @@
-"""Mental rotation: is the robot standing in the centre of the circle? (P2 §2.7, §3.3)
+"""Mental rotation: is the robot standing in the centre of the circle (P2 §2.7, §3.3)?
 
 From one observation the robot *imagines* five 2 s turns on the spot to the left
 (``v_L, v_R = −40, 40`` mm/s) and, again from the observation, five to the right
@@ -36,7 +36,7 @@ VARIANCE_THRESHOLD = 1.0
 
 
 def rotation_commands(n_steps: int = N_STEPS, speed: float = TURN_SPEED) -> np.ndarray:
-    """The two imagined command sequences, [2, n_steps, 2] mm/s: left ``(−v, v)``, right ``(v, −v)``."""
+    """The two imagined sequences [2, n_steps, 2] mm/s: left ``(−v, v)``, right ``(v, −v)``."""
     if not (isinstance(n_steps, int) and n_steps >= 1):
         raise ConfigError(f"n_steps must be an int >= 1; got {n_steps!r}")
     if not (np.isfinite(speed) and speed > 0):
@@ -115,8 +115,12 @@ def judge_center(
         )
     batch = s.shape[0]
     left_cmd, right_cmd = rotation_commands(n_steps, speed)
-    both = np.concatenate([np.broadcast_to(left_cmd, (batch, n_steps, 2)),
-                           np.broadcast_to(right_cmd, (batch, n_steps, 2))])
+    both = np.concatenate(
+        [
+            np.broadcast_to(left_cmd, (batch, n_steps, 2)),
+            np.broadcast_to(right_cmd, (batch, n_steps, 2)),
+        ]
+    )
     pred = np.asarray(chain.rollout(np.concatenate([s, s]), both))
     left, right = pred[:batch], pred[batch:]
     frontal = np.concatenate(

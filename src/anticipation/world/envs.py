@@ -39,16 +39,14 @@ def p2_circle_scene() -> Scene:
     radius = 0.90 + thickness / 2
     bricks = tuple(
         Brick(
-            radius * math.cos(2 * math.pi * k / 15),
-            radius * math.sin(2 * math.pi * k / 15),
-            2 * math.pi * k / 15 + math.pi / 2,
+            radius * math.cos(math.radians(24.0 * k)),
+            radius * math.sin(math.radians(24.0 * k)),
+            math.radians(24.0 * k + 90.0),  # from degrees, so that the scene saves exactly
             (0.24, thickness, 0.115),
         )
         for k in range(15)
     )
-    return Scene(
-        "p2-circle", Pose(0.0, 0.0, 0.0), bricks, label="center", description="P2 Fig. 1"
-    )
+    return Scene("p2-circle", Pose(0.0, 0.0, 0.0), bricks, label="center", description="P2 Fig. 1")
 
 
 class OmniRobotEnv(gym.Env):
@@ -68,11 +66,11 @@ class OmniRobotEnv(gym.Env):
     ## Observation Space
     Chosen with ``observation``:
 
-    | observation | space | meaning |
-    |-------------|-------|---------|
-    | ``"rgb"`` | ``Box(0, 255, (240, 240, 3), uint8)`` | camera image (mirror reversed, forward up) |
-    | ``"retina"`` | ``Box(0, 1, (40, 40), float32)`` | P1 §3.2 retina, 1 = obstacle |
-    | ``"sectors"`` | ``Box(0, d_max, (10,), float32)`` | P2 §2.4 distances (camera px) |
+    | observation   | space                                 | meaning                        |
+    |---------------|---------------------------------------|--------------------------------|
+    | ``"rgb"``     | ``Box(0, 255, (240, 240, 3), uint8)`` | camera image (mirror reversed) |
+    | ``"retina"``  | ``Box(0, 1, (40, 40), float32)``      | P1 §3.2 retina, 1 = obstacle   |
+    | ``"sectors"`` | ``Box(0, d_max, (10,), float32)``     | P2 §2.4 distances (camera px)  |
 
     (shapes for the default camera; ``d_max`` is the image diagonal.)
 
@@ -189,7 +187,7 @@ class OmniRobotEnv(gym.Env):
         }
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        """Start an episode at the scene's pose (or ``options["pose"]``); returns ``(obs, info)``."""
+        """Start an episode at the scene's pose (or ``options["pose"]``); ``(obs, info)``."""
         super().reset(seed=seed)
         pose = self.scene.robot
         if options and options.get("pose") is not None:

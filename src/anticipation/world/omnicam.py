@@ -45,11 +45,13 @@ pixel thresholds 6-20 px get sensible physical meanings).
 
 from __future__ import annotations
 
+import functools
 import math
 import zlib
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.ndimage as ndi
 
 from anticipation.errors import ConfigError
 from anticipation.world.robot import CAMERA_OFFSET, PIONEER_LENGTH, PIONEER_WIDTH
@@ -141,27 +143,19 @@ def _check(name: str, value, low: float, high: float, unit: str) -> float:
 
 
 def _floor_texture(seed: int) -> np.ndarray:
-    """A periodic grey-level texture ``(N, N)`` in about [-1, 1]: summed octaves of value noise."""
+    """A periodic grey-level texture ``(N, N)`` in [-1, 1]: summed octaves of value noise."""
     rng = np.random.default_rng(seed)
     tex = np.zeros((_TEXTURE_N, _TEXTURE_N))
     for cells, weight in ((8, 0.45), (32, 0.3), (128, 0.15), (512, 0.1)):
-        grid = rng.uniform(-1.0, 1.0, (cells, cells))
         rep = _TEXTURE_N // cells
-        coarse = np.repeat(np.repeat(grid, rep, 0), rep, 1)
+        coarse = np.kron(rng.uniform(-1.0, 1.0, (cells, cells)), np.ones((rep, rep)))
         if rep > 1:  # smooth the blocks with a periodic box blur of the block size
-            k = np.ones(rep) / rep
-            for axis in (0, 1):
-                coarse = np.apply_along_axis(
-                    lambda r, k=k: np.convolve(np.concatenate([r[-rep:], r, r[:rep]]), k, "same")[
-                        rep:-rep
-                    ],
-                    axis,
-                    coarse,
-                )
+            coarse = ndi.uniform_filter(coarse, size=rep, mode="wrap")
         tex += weight * coarse
     return (tex / np.abs(tex).max()).astype(np.float32)
 
 
+@functools.lru_cache(maxsize=4096)
 def _brick_tint(brick: Brick) -> np.ndarray:
     """A fixed colour factor per brick (about +-10 % brightness, a little hue), from its pose."""
     key = np.round(np.array([brick.x, brick.y, brick.yaw, *brick.size]), 6).tobytes()
@@ -190,7 +184,8 @@ class OmniCamera:
         offset_m: viewpoint position in front of the rotation axis (m), default 0.12 (P2 §2.1).
         max_view_deg: largest ray angle from straight down that the mirror reflects (deg),
             default 100, i.e. 10 deg above the horizon (chosen for a "wide view" mirror; this
-            hyperbola reaches it at a rim radius of 57 mm). Pixels beyond it are black.
+            hyperbola reaches it at a rim radius of 70 mm; a smaller mirror
+            would cut the view below the horizon). Pixels beyond it are black.
         lens_view_deg: rays closer than this to straight down see the camera and lens
             reflected in the mirror (deg), default 18 (chosen: a 25 mm camera housing 78 mm,
             the focal distance ``2 c``, below the viewpoint). They render dark.
@@ -259,8 +254,11 @@ class OmniCamera:
         }
 
     def visible(self, uv: np.ndarray) -> np.ndarray:
-        """Whether image points ``(N, 2)`` ``(u, v)`` see the world (inside the mirror's disc,
-        not on the lens reflection or the robot's body); nearest pixel, ``False`` outside."""
+        """Whether image points ``(N, 2)`` ``(u, v)`` see the world (bool ``(N,)``).
+
+        A point sees the world when its nearest pixel lies inside the mirror's disc and not on
+        the lens reflection or the robot's body; points outside the image give ``False``.
+        """
         uv = np.asarray(uv, dtype=float).reshape(-1, 2)
         n = self.image_size_px
         ok = np.isfinite(uv).all(axis=1)
@@ -380,8 +378,13 @@ class OmniCamera:
         self._ray_index = self._ray_index.reshape(n, n)
         d = dirs.reshape(-1, 3)[self._ray_flat]
         self._dir_fwd, self._dir_left, self._dir_up = d[:, 0], d[:, 1], d[:, 2]
+        self._down = d[:, 2] < -1e-12
         with np.errstate(divide="ignore"):
-            self._t_floor = np.where(d[:, 2] < -1e-12, self.height_m / -d[:, 2], np.inf)
+            self._t_floor = np.where(self._down, self.height_m / -d[:, 2], np.inf)
+        t_fin = np.where(self._down, self._t_floor, 0.0)
+        # floor hit relative to the rotation axis, robot frame (m); meaningful for down rays
+        self._floor_fwd = self.offset_m + t_fin * d[:, 0]
+        self._floor_left = t_fin * d[:, 1]
         self._texture = _floor_texture(self.texture_seed)
         self._disc_flat = np.flatnonzero(disc)
 
@@ -405,29 +408,61 @@ class OmniCamera:
         dy = s * self._dir_fwd + c * self._dir_left
         dz = self._dir_up
         p = dx.size
+        # kinds: 0 floor, 1 wall, 2 ceiling, 3 border, 4 brick
+        kind = np.zeros(p, dtype=np.int8)
+        t = self._t_floor.copy()
+        hx = o[0] + c * self._floor_fwd - s * self._floor_left  # floor hits (down rays)
+        hy = o[1] + s * self._floor_fwd + c * self._floor_left
+        hz = np.zeros(p)
 
-        # Room, floor, border: the environment behind the bricks.
+        # Room: rays going up, and down rays whose floor point lies beyond the walls.
         (x0, x1), (y0, y1), ceiling = _room_bounds(scene, o)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            tx = np.where(dx > 0, (x1 - o[0]) / dx, np.where(dx < 0, (x0 - o[0]) / dx, np.inf))
-            ty = np.where(dy > 0, (y1 - o[1]) / dy, np.where(dy < 0, (y0 - o[1]) / dy, np.inf))
-            tc = np.where(dz > 1e-12, (ceiling - o[2]) / dz, np.inf)
-        t_wall = np.minimum(tx, ty)
-        t = np.minimum(np.minimum(t_wall, tc), self._t_floor)
-        kind = np.where(
-            t == self._t_floor, 0, np.where(t == tc, 2, 1)
-        )  # 0 floor, 1 wall, 2 ceiling, 3 border, 4 brick
-        brick_id = np.full(p, -1, dtype=np.int64)
-        brick_axis = np.zeros(p, dtype=np.int64)
+        down = self._down
+        beyond = ~down | (hx <= x0) | (hx >= x1) | (hy <= y0) | (hy >= y1)
+        idx = np.flatnonzero(beyond)
+        if idx.size:
+            ex, ey, ez = dx[idx], dy[idx], dz[idx]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                tx = np.where(ex > 0, (x1 - o[0]) / ex, np.where(ex < 0, (x0 - o[0]) / ex, np.inf))
+                ty = np.where(ey > 0, (y1 - o[1]) / ey, np.where(ey < 0, (y0 - o[1]) / ey, np.inf))
+                tc = np.where(ez > 1e-12, (ceiling - o[2]) / ez, np.inf)
+            tw = np.minimum(tx, ty)
+            wall = tw < tc
+            t[idx] = np.minimum(tw, tc)
+            kind[idx] = np.where(wall, 1, 2)
+            hx[idx] = o[0] + t[idx] * ex
+            hy[idx] = o[1] + t[idx] * ey
+            hz[idx] = o[2] + t[idx] * ez
+            wall_x = np.zeros(p, dtype=bool)  # which wall (x = const or y = const) was hit
+            wall_x[idx] = tx <= ty
+        else:
+            wall_x = np.zeros(p, dtype=bool)
+
+        # Border: a down ray meets the low wall only if its floor point lies outside the
+        # ellipse (the robot is inside); from outside, test every ray.
         if scene.border is not None:
-            tb = _border_hits(o, dx, dy, dz, scene.border.a, scene.border.b, _BORDER_HEIGHT_M)
-            closer = tb < t
-            t = np.where(closer, tb, t)
-            kind = np.where(closer, 3, kind)
+            b = scene.border
+            inside_vp = (o[0] / b.a) ** 2 + (o[1] / b.b) ** 2 < 1.0
+            if inside_vp:
+                cand = np.flatnonzero(down & ((hx / b.a) ** 2 + (hy / b.b) ** 2 >= 1.0))
+            else:
+                cand = np.arange(p)
+            if cand.size:
+                tb = _border_hits(o, dx[cand], dy[cand], dz[cand], b.a, b.b, _BORDER_HEIGHT_M)
+                closer = tb < t[cand]
+                sel = cand[closer]
+                t[sel] = tb[closer]
+                kind[sel] = 3
+                hx[sel] = o[0] + t[sel] * dx[sel]
+                hy[sel] = o[1] + t[sel] * dy[sel]
+                hz[sel] = o[2] + t[sel] * dz[sel]
 
         # Bricks: each against the rays of its projected bounding rectangle.
-        for k, brick in enumerate(scene.bricks):
-            cand = self._candidates(brick, pose)
+        brick_id = np.full(p, -1, dtype=np.int64)
+        brick_axis = np.zeros(p, dtype=np.int64)
+        for k, (brick, cand) in enumerate(
+            zip(scene.bricks, self._candidates(scene.bricks, pose), strict=True)
+        ):
             if cand.size == 0:
                 continue
             cy, sy = math.cos(brick.yaw), math.sin(brick.yaw)
@@ -438,12 +473,13 @@ class OmniCamera:
                     o[2],
                 ]
             )
-            dl = np.stack(
-                [cy * dx[cand] + sy * dy[cand], -sy * dx[cand] + cy * dy[cand], dz[cand]], axis=1
-            )
+            cdx, cdy = dx[cand], dy[cand]
+            dl = np.stack([cy * cdx + sy * cdy, -sy * cdx + cy * cdy, dz[cand]], axis=1)
             half_l, half_w, height = brick.size[0] / 2, brick.size[1] / 2, brick.size[2]
             tk, axis, _ = _slab(ol, dl, np.array([-half_l, -half_w, 0.0]), (half_l, half_w, height))
             closer = tk < t[cand]
+            if not closer.any():
+                continue
             sel = cand[closer]
             t[sel] = tk[closer]
             kind[sel] = 4
@@ -451,28 +487,29 @@ class OmniCamera:
             ax = axis[closer]
             d_ax = dl[closer][np.arange(ax.size), ax]
             brick_axis[sel] = (ax + 1) * np.where(d_ax > 0, -1, 1)  # signed face, 1-based
+            hx[sel] = o[0] + t[sel] * dx[sel]
+            hy[sel] = o[1] + t[sel] * dy[sel]
+            hz[sel] = o[2] + t[sel] * dz[sel]
 
         rgb = np.empty((p, 3), dtype=np.float32)
-        hx, hy, hz = o[0] + t * dx, o[1] + t * dy, o[2] + t * dz
         # floor
-        m = kind == 0
-        if m.any():
-            ix = np.floor(hx[m] / _TEXEL_M).astype(np.int64) % _TEXTURE_N
-            iy = np.floor(hy[m] / _TEXEL_M).astype(np.int64) % _TEXTURE_N
+        m = np.flatnonzero(kind == 0)
+        if m.size:
+            ix = np.floor(hx[m] * (1.0 / _TEXEL_M)).astype(np.int64) % _TEXTURE_N
+            iy = np.floor(hy[m] * (1.0 / _TEXEL_M)).astype(np.int64) % _TEXTURE_N
             tex = self._texture[iy, ix]
             rgb[m] = _FLOOR_RGB * (1.0 + 0.12 * tex)[:, None]
         # walls: skirting board at the bottom, shading by the wall's normal
-        m = kind == 1
-        if m.any():
-            nx = np.where(tx[m] <= ty[m], -np.sign(dx[m]), 0.0)
-            ny = np.where(tx[m] <= ty[m], 0.0, -np.sign(dy[m]))
+        m = np.flatnonzero(kind == 1)
+        if m.size:
+            nx = np.where(wall_x[m], -np.sign(dx[m]), 0.0)
+            ny = np.where(wall_x[m], 0.0, -np.sign(dy[m]))
             shade = 0.8 + 0.2 * np.abs(nx * _LIGHT[0] + ny * _LIGHT[1]) / 0.43
             base = np.where((hz[m] < 0.10)[:, None], _SKIRT_RGB, _WALL_RGB)
             rgb[m] = base * shade[:, None].astype(np.float32)
-        m = kind == 2
-        rgb[m] = _CEIL_RGB
-        m = kind == 3
-        if m.any():
+        rgb[kind == 2] = _CEIL_RGB
+        m = np.flatnonzero(kind == 3)
+        if m.size:
             b = scene.border
             gx, gy = hx[m] / b.a**2, hy[m] / b.b**2
             norm = np.hypot(gx, gy)
@@ -480,8 +517,8 @@ class OmniCamera:
             ndotl = facing * (gx * _LIGHT[0] + gy * _LIGHT[1]) / norm
             shade = _AMBIENT + _DIFFUSE * np.clip(ndotl, 0.0, None)
             rgb[m] = _BORDER_RGB * shade[:, None].astype(np.float32)
-        m = kind == 4
-        if m.any():
+        m = np.flatnonzero(kind == 4)
+        if m.size:
             rgb[m] = self._shade_bricks(
                 scene.bricks, brick_id[m], brick_axis[m], hx[m], hy[m], hz[m]
             )
@@ -493,41 +530,42 @@ class OmniCamera:
             img[self._disc_flat] += self.noise_std * noise
         return np.clip(np.rint(img), 0, 255).astype(np.uint8).reshape(n, n, 3)
 
-    def _candidates(self, brick: Brick, pose: Pose) -> np.ndarray:
-        """Indices of the rays inside the brick's projected bounding rectangle (+2 px)."""
-        hl, hw, h = brick.size[0] / 2, brick.size[1] / 2, brick.size[2]
-        s = np.linspace(-1.0, 1.0, 9)
-        one = np.ones_like(s)
-        edges = []
-        for ex, ey in ((1, 1), (1, -1), (-1, 1), (-1, -1)):  # vertical edges
-            edges.append(np.stack([ex * hl * one, ey * hw * one, (s + 1) * h / 2], 1))
-        for z in (0.0, h):  # horizontal edges, bottom and top
-            for ey in (1, -1):
-                edges.append(np.stack([s * hl, ey * hw * one, z * one], 1))
-            for ex in (1, -1):
-                edges.append(np.stack([ex * hl * one, s * hw, z * one], 1))
-        local = np.concatenate(edges)
-        cy, sy = math.cos(brick.yaw), math.sin(brick.yaw)
+    def _candidates(self, bricks, pose: Pose) -> list[np.ndarray]:
+        """Per brick, the indices of the rays inside its projected bounding rectangle (+2 px).
+
+        The rectangle bounds the images of 9 points on each of the box's 12 edges; a box's image
+        is enclosed by the images of its edges (the box never contains the viewpoint's
+        vertical), and the 2 px margin covers the curvature between the samples.
+        """
+        if len(bricks) == 0:
+            return []
+        arr = np.array([(b.x, b.y, b.yaw, *b.size) for b in bricks])  # (K, 6)
+        unit = _EDGE_SAMPLES  # (S, 3) in [-1, 1] x [-1, 1] x [0, 1]
+        lx = unit[None, :, 0] * arr[:, None, 3] / 2
+        ly = unit[None, :, 1] * arr[:, None, 4] / 2
+        lz = unit[None, :, 2] * arr[:, None, 5]
+        cy, sy = np.cos(arr[:, 2])[:, None], np.sin(arr[:, 2])[:, None]
         world = np.stack(
-            [
-                brick.x + cy * local[:, 0] - sy * local[:, 1],
-                brick.y + sy * local[:, 0] + cy * local[:, 1],
-                local[:, 2],
-            ],
-            1,
+            [arr[:, None, 0] + cy * lx - sy * ly, arr[:, None, 1] + sy * lx + cy * ly, lz], -1
         )
-        uv = self.project(world, pose)
-        if not np.isfinite(uv).all():
-            return np.flatnonzero(np.ones(self._ray_flat.size, dtype=bool))
+        uv = self.project(world.reshape(-1, 3), pose).reshape(len(bricks), -1, 2)
         n = self.image_size_px
-        u_lo, v_lo = np.floor(uv.min(0) - 2.0).astype(int)
-        u_hi, v_hi = np.ceil(uv.max(0) + 2.0).astype(int)
-        u_lo, v_lo = max(u_lo, 0), max(v_lo, 0)
-        u_hi, v_hi = min(u_hi, n - 1), min(v_hi, n - 1)
-        if u_lo > u_hi or v_lo > v_hi:
-            return np.zeros(0, dtype=np.int64)
-        idx = self._ray_index[v_lo : v_hi + 1, u_lo : u_hi + 1].ravel()
-        return idx[idx >= 0]
+        out = []
+        everything = np.arange(self._ray_flat.size)
+        for k in range(len(bricks)):
+            if not np.isfinite(uv[k]).all():
+                out.append(everything)
+                continue
+            u_lo, v_lo = np.floor(uv[k].min(0) - 2.0).astype(int)
+            u_hi, v_hi = np.ceil(uv[k].max(0) + 2.0).astype(int)
+            u_lo, v_lo = max(u_lo, 0), max(v_lo, 0)
+            u_hi, v_hi = min(u_hi, n - 1), min(v_hi, n - 1)
+            if u_lo > u_hi or v_lo > v_hi:
+                out.append(np.zeros(0, dtype=np.int64))
+                continue
+            idx = self._ray_index[v_lo : v_hi + 1, u_lo : u_hi + 1].ravel()
+            out.append(idx[idx >= 0])
+        return out
 
     def _shade_bricks(self, bricks, ids, signed_axis, hx, hy, hz) -> np.ndarray:
         """Colours of brick hits: tint per brick, Lambert shading per face, paper texture."""
@@ -546,6 +584,23 @@ class OmniCamera:
         return (_BRICK_RGB * tints[ids]) * (shade * paper)[:, None].astype(np.float32)
 
 
+def _edge_sample_points(per_edge: int = 9) -> np.ndarray:
+    """Points on the 12 edges of the box [-1, 1] x [-1, 1] x [0, 1], ``(12 * per_edge, 3)``."""
+    s = np.linspace(-1.0, 1.0, per_edge)
+    one = np.ones_like(s)
+    edges = []
+    for ex, ey in ((1, 1), (1, -1), (-1, 1), (-1, -1)):  # vertical edges
+        edges.append(np.stack([ex * one, ey * one, (s + 1) / 2], 1))
+    for z in (0.0, 1.0):  # horizontal edges, bottom and top
+        for ey in (1, -1):
+            edges.append(np.stack([s, ey * one, z * one], 1))
+        for ex in (1, -1):
+            edges.append(np.stack([ex * one, s, z * one], 1))
+    return np.concatenate(edges)
+
+
+_EDGE_SAMPLES = _edge_sample_points()
+
 _BORDER_HEIGHT_M = 0.06
 """Height of the arena border's low wall (m), chosen (P1 Fig. 3 draws it as a grey curve)."""
 _ROOM_MARGIN_M = 1.5
@@ -557,19 +612,23 @@ _CEILING_M = 2.6
 
 
 def _room_bounds(scene: Scene, viewpoint: np.ndarray):
-    """Room rectangle ``((x0, x1), (y0, y1))`` and ceiling height containing the whole scene."""
-    xs = [viewpoint[0], scene.robot.x]
-    ys = [viewpoint[1], scene.robot.y]
-    for b in scene.bricks:
-        xs.append(b.x)
-        ys.append(b.y)
+    """Room rectangle ``((x0, x1), (y0, y1))`` and ceiling height around the scene.
+
+    The room depends on the scene only (its bricks, border and start pose), so it stays put
+    while the robot moves; it grows only if the viewpoint would leave it (a robot driven far
+    away from everything), keeping the viewpoint at least 0.5 m inside.
+    """
+    xs = [scene.robot.x] + [b.x for b in scene.bricks]
+    ys = [scene.robot.y] + [b.y for b in scene.bricks]
     if scene.border is not None:
         xs += [-scene.border.a, scene.border.a]
         ys += [-scene.border.b, scene.border.b]
     cx, cy = (min(xs) + max(xs)) / 2, (min(ys) + max(ys)) / 2
     hx = max((max(xs) - min(xs)) / 2 + _ROOM_MARGIN_M, _ROOM_MIN_HALF_M)
     hy = max((max(ys) - min(ys)) / 2 + _ROOM_MARGIN_M, _ROOM_MIN_HALF_M)
-    return (cx - hx, cx + hx), (cy - hy, cy + hy), _CEILING_M
+    x0, x1 = min(cx - hx, viewpoint[0] - 0.5), max(cx + hx, viewpoint[0] + 0.5)
+    y0, y1 = min(cy - hy, viewpoint[1] - 0.5), max(cy + hy, viewpoint[1] + 0.5)
+    return (x0, x1), (y0, y1), _CEILING_M
 
 
 def _slab(origin: np.ndarray, dirs: np.ndarray, lo, hi):
@@ -600,7 +659,7 @@ def _slab(origin: np.ndarray, dirs: np.ndarray, lo, hi):
 
 
 def _border_hits(o, dx, dy, dz, a, b, height) -> np.ndarray:
-    """Distance along each ray to the elliptic border wall ``(x/a)^2 + (y/b)^2 = 1``, 0 <= z <= h."""
+    """Distance along each ray to the border wall ``(x/a)^2 + (y/b)^2 = 1``, ``0 <= z <= h``."""
     qa = (dx / a) ** 2 + (dy / b) ** 2
     qb = 2.0 * (o[0] * dx / a**2 + o[1] * dy / b**2)
     qc = (o[0] / a) ** 2 + (o[1] / b) ** 2 - 1.0

@@ -42,7 +42,7 @@ STOP_FRONT, SPIN, STOP_ALL, GENTLE, FREE = 0.17, 0.20, 0.26, 0.40, 1.00
 
 def brick(x: float, y: float, yaw_deg: float, size=LYING) -> Brick:
     """A brick with centre ``(x, y)`` (m), yaw in degrees and ``size`` (an NF orientation)."""
-    return Brick(float(round(x, 4)), float(round(y, 4)), math.radians(yaw_deg), tuple(size))
+    return Brick(float(round(x, 4)) + 0.0, float(round(y, 4)) + 0.0, math.radians(yaw_deg + 0.0), tuple(size))
 
 
 def wall(p0, p1, n: int, size=LYING) -> list[Brick]:
@@ -161,120 +161,126 @@ def distance_scenes() -> list[Scene]:
 # ---------------------------------------------------------------------------------------------
 
 
-def _u(exit_m: float | None) -> list[Brick]:
-    """A rectangular pocket 1.49 m wide inside, end wall closed or with a central exit."""
-    side = wall((0.35, 0.78), (1.35, 0.78), 4, ON_EDGE)
-    if exit_m is None:
-        end = wall((1.45, 0.72), (1.45, -0.72), 5, ON_EDGE)
-    else:
-        end = [
-            brick(1.45, exit_m / 2 + ON_EDGE[0] / 2, 90.0, ON_EDGE),
-            brick(1.45, -exit_m / 2 - ON_EDGE[0] / 2, 90.0, ON_EDGE),
-        ]
-    other = [brick(b.x, -b.y, -math.degrees(b.yaw), b.size) for b in reversed(side)]
-    return side + end + other
+def _u(half_width: float, closed: bool) -> list[Brick]:
+    """A straight pocket (closed) or corridor (open) of bricks on edge, 1.3 m deep.
+
+    The walls' inner faces are ``half_width`` left and right of the robot's axis; the end wall
+    (when ``closed``) stands 0.1 m beyond the side walls, at x = 1.45 m.
+    """
+    c = half_width + ON_EDGE[1] / 2
+    side = wall((0.35, c), (1.35, c), 4, ON_EDGE)
+    end = wall((1.45, half_width - 0.03), (1.45, 0.03 - half_width), 3, ON_EDGE) if closed else []
+    return side + end + _mirror(side)
 
 
-def _arc(skip: tuple[int, ...]) -> list[Brick]:
-    """Standing bricks every 20 deg on a circle of radius 1.0 m around (0.4, 0), minus ``skip``."""
+def _sparse(half_width: float, closed: bool) -> list[Brick]:
+    """Single bricks standing on end along two lines (and across the end when ``closed``)."""
+    c = half_width + ON_END[1] / 2
+    side = [brick(x, c, 0.0, ON_END) for x in (0.45, 0.85, 1.25)]
+    end = [brick(1.6, y, 90.0, ON_END) for y in (0.32, 0.0, -0.32)] if closed else []
+    return side + end + _mirror(side)
+
+
+def _arc(radius: float, centre_x: float, angles_deg) -> list[Brick]:
+    """Bricks standing on end at ``angles_deg`` on a circle around ``(centre_x, 0)``."""
     return [
-        brick(0.4 + math.cos(math.radians(t)), math.sin(math.radians(t)), t + 90.0, ON_END)
-        for t in range(80, -81, -20)
-        if t not in skip
+        brick(
+            centre_x + radius * math.cos(math.radians(t)),
+            radius * math.sin(math.radians(t)),
+            t + 90.0,
+            ON_END,
+        )
+        for t in angles_deg
     ]
+
+
+def _mirror(bricks: list[Brick]) -> list[Brick]:
+    """The mirror images (y -> -y) of ``bricks``, in reverse order (to continue a wall)."""
+    return [brick(b.x, -b.y, -math.degrees(b.yaw), b.size) for b in reversed(bricks)]
 
 
 def _deadend_arrangements() -> list[tuple[str, str, list[Brick], str]]:
     """The 8 arrangements ``(key, label, bricks in order along the walls, what)``.
 
-    Four dead ends and their four passage twins: each passage is a dead end with an exit wider
-    than the robot cut into its far side. All open towards -x, the robot at the origin.
+    Four dead ends, each followed by its passage twin (the same kind of walls with an exit
+    wider than the robot). All open towards -x; the robot's axis at the origin. The dead ends
+    are narrow (at most 1.2 m across where the robot stands): whenever the §4.2 rules make the
+    robot spin away from a near wall, its front meets another wall (front sector <= 17 cm)
+    before it could face the entrance, so the simulation stops with 'dead end'. Round pockets
+    wider than about 1.4 m let the rules turn the robot around (found with
+    :func:`avoidance_verdict`) and are avoided.
     """
-    ring = [
-        brick(0.55, 0.70, 0.0, ON_END),
-        brick(1.00, 0.65, 0.0, ON_END),
-        brick(1.40, 0.40, 90.0, ON_END),
-        brick(1.50, 0.00, 90.0, ON_END),
-        brick(1.40, -0.40, 90.0, ON_END),
-        brick(1.00, -0.65, 0.0, ON_END),
-        brick(0.55, -0.70, 0.0, ON_END),
-    ]
+    v_left = wall((0.35, 0.80), (1.55, 0.12), 4, ON_EDGE)
+    funnel_left = wall((0.35, 0.85), (1.55, 0.55), 4, ON_EDGE)
     return [
+        ("u", "dead_end", _u(0.45, True), "a straight pocket 0.90 m wide of bricks on edge"),
+        ("corridor", "passage", _u(0.45, False), "the pocket without its end wall: a corridor"),
+        ("v", "dead_end", v_left + _mirror(v_left), "a V of bricks on edge closing to a slot"),
+        ("funnel", "passage", funnel_left + _mirror(funnel_left), "a funnel with a wide exit"),
+        ("sparse", "dead_end", _sparse(0.5, True), "a pocket of single bricks standing on end"),
+        ("sparse-corridor", "passage", _sparse(0.5, False), "the sparse pocket without its end"),
         (
-            "u",
+            "horseshoe",
             "dead_end",
-            _u(None),
-            "a rectangular pocket 1.49 m wide and 1.1 m deep, bricks on edge",
-        ),
-        (
-            "v",
-            "dead_end",
-            wall((0.35, 0.80), (1.55, 0.12), 4, ON_EDGE)
-            + wall((1.55, -0.12), (0.35, -0.80), 4, ON_EDGE),
-            "a V-shaped funnel of bricks on edge closing to a 0.24 m slot",
-        ),
-        ("arc", "dead_end", _arc(()), "an arc of 9 bricks standing on end, radius 1.0 m"),
-        ("ring", "dead_end", ring, "a ring of 7 single bricks standing on end"),
-        (
-            "u-exit",
-            "passage",
-            _u(0.96),
-            "the rectangular pocket with a 0.96 m exit in its end wall",
-        ),
-        (
-            "funnel",
-            "passage",
-            wall((0.35, 0.85), (1.55, 0.55), 4, ON_EDGE)
-            + wall((1.55, -0.55), (0.35, -0.85), 4, ON_EDGE),
-            "a funnel of bricks on edge narrowing to a 1.1 m exit",
+            _arc(0.6, 0.6, range(80, -81, -20)),
+            "a horseshoe of 9 bricks on end, radius 0.6 m",
         ),
         (
             "arc-exit",
             "passage",
-            _arc((-20, 0, 20)),
-            "the arc with its three middle bricks taken out",
-        ),
-        (
-            "ring-exit",
-            "passage",
-            ring[:2] + ring[-2:],
-            "the ring with its three far bricks taken out",
+            _arc(1.0, 0.4, (80, 60, 40, -40, -60, -80)),
+            "an arc of bricks on end, radius 1.0 m, with a wide exit ahead",
         ),
     ]
 
 
 DEADEND_HEADINGS_DEG = (0.0, 20.0)
-"""The two robot headings of each arrangement (P1 Fig. 11: 'facing in different directions')."""
+"""The two robot headings of each arrangement (P1 Fig. 11: 'facing in different directions');
+the second is +20 deg for the first two rows and -20 deg for the last two."""
 
 
 def deadend_scenes() -> list[Scene]:
-    """The 16 setups of P1 Fig. 11: 8 arrangements x 2 headings, numbered 1..16."""
+    """The 16 setups of P1 Fig. 11.
+
+    Numbered row by row of a 4 x 4 grid whose first two columns are the dead ends (as the
+    caption says): setups ``4r+1, 4r+2`` are dead end ``r`` at the two headings, ``4r+3, 4r+4``
+    its passage twin. Setup 16 (P1 Figs. 12, 17) is thus a passage, as in the paper.
+    """
     scenes = []
     for i, (key, label, bricks, what) in enumerate(_deadend_arrangements()):
+        row, twin = divmod(i, 2)
+        sign = 1 if row < 2 else -1
         for j, heading in enumerate(DEADEND_HEADINGS_DEG):
-            setup = 2 * i + j + 1
-            sign = -1 if i % 2 else 1
-            scenes.append(
-                Scene(
-                    name=f"p1-deadend-{setup:02d}-{key}",
-                    robot=Pose(0.0, 0.0, math.radians(sign * heading)),
-                    bricks=tuple(bricks),
-                    label=label,
-                    description=(
-                        f"P1 Fig. 11, setup {setup} ({label.replace('_', ' ')}): {what}; the "
-                        f"robot at the entrance, heading {sign * heading:g} deg. Bricks are "
-                        "listed in order along the walls, so consecutive bricks bound the gaps."
-                    ),
-                )
+            setup = 4 * row + 2 * twin + j + 1
+            heading = sign * heading
+            scene = Scene(
+                name=f"p1-deadend-{setup:02d}-{key}",
+                robot=Pose(0.0, 0.0, math.radians(heading)),
+                bricks=tuple(bricks),
+                label=label,
+                description=(
+                    f"P1 Fig. 11, setup {setup} ({label.replace('_', ' ')}): {what}; the robot "
+                    f"at the entrance, heading {heading:g} deg. Bricks are listed in order "
+                    "along the walls, so consecutive bricks bound the gaps. Reconstructed "
+                    "layout (the figure is not available)."
+                ),
             )
-    return scenes
+            scenes.append(scene)
+    return sorted(scenes, key=lambda s: s.name)
 
 
-def avoidance_verdict(scene: Scene, max_steps: int = 60) -> tuple[str, list[Pose], bool]:
-    """Run P1 §4.2's obstacle-avoidance rules on the true geometry (ground truth, no noise).
+def avoidance_verdict(
+    scene: Scene,
+    max_steps: int = 60,
+    rng: np.random.Generator | None = None,
+    noise_mm_s: float = 0.0,
+) -> tuple[str, list[Pose], bool]:
+    """Run P1 §4.2's obstacle-avoidance rules on the true geometry (ground truth).
 
     The sector distances are :func:`~anticipation.world.robot.sector_distances` minus the
     front-bumper radius, compared with P1's pixel thresholds in metres (module constants).
+    The moves are executed by :func:`~anticipation.world.robot.move` (contact stops), with
+    speed noise when ``rng`` and ``noise_mm_s`` are given.
 
     Returns:
         ``(verdict, poses, contact)``: ``"dead_end"``, ``"passage"`` or ``"undecided"`` after
@@ -299,7 +305,7 @@ def avoidance_verdict(scene: Scene, max_steps: int = 60) -> tuple[str, list[Pose
             cmd = (50.0, 20.0)
         else:
             cmd = (60.0, 60.0)
-        res = move(scene, pose, *cmd, rng=None, noise_mm_s=0.0)
+        res = move(scene, pose, *cmd, rng=rng, noise_mm_s=noise_mm_s)
         contact |= res.contact
         pose = res.pose
         poses.append(pose)

@@ -1,0 +1,187 @@
+"""Shared stages of P2's experiments: the two datasets and the sector forward model.
+
+Every stage goes through :meth:`RunContext.artifact`, so the experiments ``p2.fig9`` …
+``p2.fig13`` of one run share one collection of ``p2-train`` and ``p2-test`` and one trained
+network (P2 §3: "all results … were obtained by using the same MLP"). Sizes per scale are in
+:data:`SIZES`; ``paper`` is the paper's, ``quick`` and ``tiny`` are smaller and say so in each
+experiment's notes.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from anticipation.experiments.base import RunContext
+
+SIZES: dict[str, dict[str, Any]] = {
+    "tiny": {
+        "epochs": 150,
+        "goal_sequences": 2,
+        "goal_runs": 1,
+        "goal_max_links": 3,
+        "anneal_max_iter": 60,
+        "rotation_positions": 4,
+        "center_headings": 8,
+        "fig11_deviations": 20,
+    },
+    "quick": {
+        "epochs": 1000,
+        "goal_sequences": 2,
+        "goal_runs": 6,
+        "goal_max_links": 6,
+        "anneal_max_iter": 400,
+        "rotation_positions": 20,
+        "center_headings": 8,
+        "fig11_deviations": 100,
+    },
+    "paper": {
+        "epochs": 3000,
+        "goal_sequences": 2,
+        "goal_runs": 50,
+        "goal_max_links": 8,
+        "anneal_max_iter": 400,
+        "rotation_positions": 20,
+        "center_headings": 12,
+        "fig11_deviations": 100,
+    },
+}
+"""Per-scale sizes: RPROP epochs (P2: 3 000); goal-directed protocol (P2: 2 sequences of 50 runs;
+chains up to ``goal_max_links`` links; Carter's ``maxit``); mental rotation (P2: 20 random
+positions, plus the exact centre at ``center_headings`` headings); Fig. 11 (P2: 100 deviations per
+test pattern). The datasets' sizes are the exploration protocols' own per-scale sizes."""
+
+CIRCLE_GROUP = "p2-circle"
+"""Scene group of P2's circle of 15 bricks (P2 Fig. 1)."""
+FRONT_SECTOR = 0
+"""The sector centred on the robot's heading in SectorSensor's numbering."""
+
+
+def sizes(ctx: RunContext) -> dict[str, Any]:
+    """The sizes of :data:`SIZES` for ``ctx.scale``."""
+    return dict(SIZES[ctx.scale])
+
+
+def scale_note(ctx: RunContext) -> str:
+    """One sentence for an experiment's notes saying which sizes this run used."""
+    s = sizes(ctx)
+    if ctx.scale == "paper":
+        return "Paper scale: the paper's sizes (3 000 RPROP epochs on about 5 466 patterns)."
+    return (
+        f"Scale {ctx.scale!r}: smaller than the paper (the protocols' {ctx.scale} dataset sizes, "
+        f"{s['epochs']} RPROP epochs instead of 3 000, {s['goal_sequences']}×{s['goal_runs']} "
+        f"goal runs per method instead of 2×50); numbers are indicative only."
+    )
+
+
+def dataset_path(ctx: RunContext, protocol: str) -> Path:
+    """Collect ``protocol`` (``"p2-train"`` or ``"p2-test"``) once per run; return the file."""
+    from anticipation.explore.protocols import collect
+
+    def build(tmp: Path) -> None:
+        collect(protocol, scale=ctx.scale, seed=ctx.seed, out_path=tmp / "data.h5", progress=False)
+
+    return ctx.artifact(f"{protocol}-data", {"protocol": protocol}, build) / "data.h5"
+
+
+def load(ctx: RunContext, protocol: str) -> Any:
+    """The :class:`~anticipation.explore.dataset.Dataset` of ``protocol`` for this run."""
+    from anticipation.explore.dataset import load_dataset
+
+    return load_dataset(dataset_path(ctx, protocol), kind="sectors")
+
+
+def model_dir(ctx: RunContext) -> Path:
+    """Train the sector model on ``p2-train`` once per run; return its model directory."""
+    from anticipation.explore.dataset import load_dataset
+    from anticipation.models.sector_mlp import SectorForwardModel
+
+    data_path = dataset_path(ctx, "p2-train")
+    epochs = sizes(ctx)["epochs"]
+
+    def build(tmp: Path) -> None:
+        data = load_dataset(data_path, kind="sectors")
+        SectorForwardModel(epochs=epochs, seed=ctx.seed).fit(data).save(tmp / "model")
+
+    params = {"data": str(data_path.parent.name), "epochs": epochs}
+    return ctx.artifact("p2-sector-model", params, build) / "model"
+
+
+def model(ctx: RunContext) -> Any:
+    """The trained :class:`~anticipation.models.sector_mlp.SectorForwardModel` of this run."""
+    from anticipation.models.sector_mlp import SectorForwardModel
+
+    return SectorForwardModel.load(model_dir(ctx))
+
+
+def series_of(ds: Any) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Split a ``p2-test`` dataset into its series.
+
+    Returns:
+        One ``(frames [L + 1, 10] px, commands [L, 2] mm/s)`` per series, ordered by step, where
+        ``frames[0]`` is the series' first kept image and ``frames[t]`` the image after ``t``
+        intervals.
+    """
+    out = []
+    for seq in np.unique(ds.sequence):
+        idx = np.flatnonzero(ds.sequence == seq)
+        idx = idx[np.argsort(ds.step[idx], kind="stable")]
+        idx = idx[ds.src[idx] != ds.dst[idx]]  # no zero-velocity patterns in a test series
+        if idx.size == 0:
+            continue
+        frames = np.concatenate([ds.frames[ds.src[idx[:1]]], ds.frames[ds.dst[idx]]])
+        # keep only the contiguous chain (each pattern starts where the previous ended)
+        ok = np.concatenate([[True], ds.src[idx[1:]] == ds.dst[idx[:-1]]])
+        length = int(np.argmin(ok)) if not ok.all() else idx.size
+        out.append(
+            (
+                frames[: length + 1].astype(np.float64),
+                ds.commands[idx[:length]].astype(np.float64),
+            )
+        )
+    return out
+
+
+def circle_scene() -> Any:
+    """The shipped P2 circle scene (P2 Fig. 1)."""
+    from anticipation.world.scene import load_scene, shipped_scene_paths
+
+    return load_scene(shipped_scene_paths(CIRCLE_GROUP)[0])
+
+
+def circle_center(scene: Any) -> tuple[float, float]:
+    """Centre of the brick circle (mean of the brick centres), m."""
+    xy = np.array([(b.x, b.y) for b in scene.bricks], dtype=np.float64)
+    return float(xy[:, 0].mean()), float(xy[:, 1].mean())
+
+
+def linear_fit(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
+    """Least-squares line ``y = slope x + intercept``; returns ``(slope, intercept, R²)``."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    slope, intercept = np.polyfit(x, y, 1)
+    resid = y - (slope * x + intercept)
+    ss_tot = float(((y - y.mean()) ** 2).sum())
+    r2 = 1.0 - float((resid**2).sum()) / ss_tot if ss_tot > 0 else 1.0
+    return float(slope), float(intercept), r2
+
+
+def pyplot() -> Any:
+    """Matplotlib's pyplot with the non-interactive Agg backend."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def draw_circle(ax: Any, scene: Any) -> None:
+    """Draw the scene's bricks (top view, m) on ``ax``."""
+    from matplotlib.patches import Polygon
+
+    from anticipation.world.scene import brick_polygons
+
+    for poly in brick_polygons(scene.bricks):
+        ax.add_patch(Polygon(poly, closed=True, color="firebrick", alpha=0.8))

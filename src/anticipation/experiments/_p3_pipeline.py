@@ -1,0 +1,302 @@
+"""Shared stages of P3's experiments: recordings, the two CTRNNs, and closed-loop episodes.
+
+Stages (cached with :meth:`RunContext.artifact`):
+
+* ``p3-models``: record the five basic self-motion sequences and the cup-motion sequences in
+  the head world, train the self-motion predictor (4 I/O + 10 context units) and the visual
+  feature predictor (2 I/O + 10 context units); saves both recordings (HDF5) and both model
+  directories.
+* ``p3-tracking``: the Fig. 4 interaction (cup jumping between positions), shared by Figs. 4–6.
+
+:func:`run_episode` is the robot's control loop: each 7 Hz cycle it reads the camera image and
+the joints from :class:`~anticipation.world.head_env.NaoHeadEnv`, extracts ``v_f`` (largest
+green blob), gets the observed or predicted feature from :class:`FeatureSource`, runs
+Algorithm 1 and sends ``p_out``. The env's ``info`` (ground truth) is only logged, for
+evaluation.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from anticipation._seeding import resolve_rng
+from anticipation.errors import ConfigError
+from anticipation.experiments.base import RunContext
+from anticipation.explore.head_recording import (
+    load_recording,
+    record_object_motion,
+    record_self_motion,
+    save_recording,
+)
+from anticipation.models.ctrnn import CTRNN
+from anticipation.sensing.blob import is_seen, largest_blob_center
+from anticipation.simulate.selector import V_GOAL, FeatureSource, PredictiveActionSelector
+from anticipation.world.head import DT_S, CupMotion, random_cup_position
+from anticipation.world.head_env import NaoHeadEnv
+
+SIZES: dict[str, dict[str, Any]] = {
+    "tiny": {
+        "sm_samples": 8,
+        "sm_epochs": 1500,
+        "obj_sequences": 10,
+        "obj_epochs": 120,
+        "jump_trials": 1,
+        "jumps_per_trial": 3,
+        "hold_steps": 24,
+        "occlusion_trials": 2,
+        "switch_trials": 2,
+    },
+    "quick": {
+        "sm_samples": 8,
+        "sm_epochs": 3000,
+        "obj_sequences": 46,
+        "obj_epochs": 500,
+        "jump_trials": 4,
+        "jumps_per_trial": 6,
+        "hold_steps": 28,
+        "occlusion_trials": 10,
+        "switch_trials": 6,
+    },
+    "paper": {
+        "sm_samples": 8,
+        "sm_epochs": 5000,
+        "obj_sequences": 46,
+        "obj_epochs": 2000,
+        "jump_trials": 6,
+        "jumps_per_trial": 6,
+        "hold_steps": 28,
+        "occlusion_trials": 20,
+        "switch_trials": 10,
+    },
+}
+"""Sizes per scale. ``paper``: 46 cup sequences (P3 §II-C.2), >= 20 jumps (the issue)."""
+
+SM_STEP_DEG = (1.0, 0.8)
+"""Joint change per sample of the basic sequences (yaw, pitch), degrees: a slow motion."""
+FEATURE_WINDOW = 8
+"""Samples the feature predictor recognises when the cup is lost."""
+
+
+def sizes(scale: str) -> dict[str, Any]:
+    """The sizes of ``scale`` (one of tiny, quick, paper)."""
+    if scale not in SIZES:
+        raise ConfigError(f"P3 pipeline: scale {scale!r} unknown; allowed {sorted(SIZES)}")
+    return dict(SIZES[scale])
+
+
+@dataclass
+class P3Models:
+    """The trained predictors and where they came from."""
+
+    self_motion: CTRNN
+    feature: CTRNN
+    directory: Path
+
+
+def _build_models(tmp: Path, sz: dict[str, Any], seed: int) -> None:
+    rng = resolve_rng(seed)
+    sm = record_self_motion(n_samples=sz["sm_samples"], step_deg=SM_STEP_DEG, seed=rng)
+    obj = record_object_motion(n_sequences=sz["obj_sequences"], seed=rng)
+    save_recording(sm, tmp / "self_motion.h5")
+    save_recording(obj, tmp / "object.h5")
+    net_sm = CTRNN(n_epochs=sz["sm_epochs"], closed_loop=1.0, seed=rng, progress=False)
+    net_sm.fit(sm.sequences).save(tmp / "self_motion")
+    net_f = CTRNN(
+        n_epochs=sz["obj_epochs"], closed_loop=0.0, learning_rate=0.01, seed=rng, progress=False
+    )
+    net_f.fit(obj.sequences).save(tmp / "feature")
+    (tmp / "training.json").write_text(
+        json.dumps(
+            {
+                "self_motion_final_mse": net_sm.final_loss_,
+                "feature_final_mse": net_f.final_loss_,
+                "self_motion_names": sm.names,
+            }
+        ),
+        "utf-8",
+    )
+
+
+def models(ctx: RunContext) -> P3Models:
+    """Record and train (cached) the two predictors of ``ctx.scale``."""
+    sz = sizes(ctx.scale)
+    keys = ("sm_samples", "sm_epochs", "obj_sequences", "obj_epochs")
+    params = {k: sz[k] for k in keys} | {"sm_step_deg": SM_STEP_DEG}
+    path = ctx.artifact("p3-models", params, lambda tmp: _build_models(tmp, sz, ctx.seed))
+    return P3Models(CTRNN.load(path / "self_motion"), CTRNN.load(path / "feature"), path)
+
+
+def training_summary(m: P3Models) -> dict[str, Any]:
+    """Final training MSEs and the recordings' sizes."""
+    info = json.loads((m.directory / "training.json").read_text("utf-8"))
+    sm = load_recording(m.directory / "self_motion.h5", "self-motion")
+    obj = load_recording(m.directory / "object.h5", "object")
+    info["n_self_motion_sequences"] = len(sm.sequences)
+    info["self_motion_lengths"] = [len(s) for s in sm.sequences]
+    info["n_object_sequences"] = len(obj.sequences)
+    info["object_lengths_range"] = [min(map(len, obj.sequences)), max(map(len, obj.sequences))]
+    return info
+
+
+def run_episode(
+    m: P3Models,
+    motion: CupMotion,
+    n_steps: int,
+    seed: int,
+    sheet=None,
+    mode: str = "predict",
+    a_s_schedule: list[float] | None = None,
+    start_joints: np.ndarray | None = None,
+) -> dict[str, np.ndarray]:
+    """Run the predictive action selector in closed loop with the head world.
+
+    Args:
+        m: the trained predictors.
+        motion: the cup's trajectory.
+        n_steps: number of 7 Hz cycles.
+        seed: seed of the world's noise.
+        sheet: an occluding :class:`~anticipation.world.head.Sheet` or ``None``.
+        mode: ``"predict"`` (P3: the predicted feature while the cup is lost) or ``"stop"`` (the
+            baseline: the head stops while the cup is lost).
+        a_s_schedule: ``a_s`` per cycle (default -1 throughout: tracking).
+        start_joints: normalised start joints (default home).
+
+    Returns:
+        Arrays over cycles: ``v_obs`` (T, 2) with (-1, -1) where not seen, ``v_used`` (T, 2)
+        (NaN where the head stopped), ``predicted`` (T,) bool, ``c_opt`` (T,) (-1: stopped),
+        ``joints`` (T, 2) normalised readings, ``command`` (T, 2), ``a_s`` (T,), and ground truth
+        for evaluation: ``v_true`` (T, 2), ``e_obs`` (T,) (NaN where not seen), ``e_true`` (T,).
+    """
+    env = NaoHeadEnv(max_steps=n_steps)
+    options = {"motion": motion, "sheet": sheet}
+    if start_joints is not None:
+        options["joints"] = start_joints
+    obs, info = env.reset(seed=seed, options=options)
+    selector = PredictiveActionSelector(m.self_motion)
+    source = FeatureSource(m.feature, window=FEATURE_WINDOW, mode=mode)
+    log: dict[str, list] = {
+        k: []
+        for k in ("v_obs", "v_used", "predicted", "c_opt", "joints", "command", "a_s", "v_true")
+    }
+    for k in range(n_steps):
+        p_in = obs["joints"].astype(float)
+        v_obs = largest_blob_center(obs["image"])
+        if a_s_schedule is not None:
+            selector.a_s = float(a_s_schedule[k])
+        v_f, predicted = source.update(v_obs)
+        if v_f is None:
+            p_out, c_opt = p_in, -1
+            v_f = np.full(2, np.nan)
+        else:
+            sel = selector.select(p_in, v_f)
+            p_out, c_opt = sel.p_out, sel.c_opt
+        log["v_obs"].append(v_obs)
+        log["v_used"].append(np.asarray(v_f, dtype=float))
+        log["predicted"].append(predicted)
+        log["c_opt"].append(c_opt)
+        log["joints"].append(p_in)
+        log["command"].append(np.clip(p_out, 0.0, 1.0))
+        log["a_s"].append(selector.a_s)
+        log["v_true"].append(info["cup_image"])
+        obs, _, _, _, info = env.step(np.clip(p_out, 0.0, 1.0).astype(np.float32))
+    out = {k: np.asarray(v) for k, v in log.items()}
+    seen = np.all(out["v_obs"] >= 0, axis=1)
+    e_obs = np.linalg.norm(out["v_obs"] - V_GOAL, axis=1)
+    out["e_obs"] = np.where(seen, e_obs, np.nan)
+    vt = out["v_true"]
+    out["e_true"] = np.where(
+        np.all(np.isfinite(vt), axis=1), np.linalg.norm(np.nan_to_num(vt) - V_GOAL, axis=1), 2.0
+    )
+    return out
+
+
+# -- Fig. 4: jumps ------------------------------------------------------------------------------
+def jump_targets(rng: np.random.Generator, n: int) -> np.ndarray:
+    """``n + 1`` cup positions, successive ones 8–28° apart in azimuth or elevation."""
+    pts = [random_cup_position(rng, yaw_deg=20.0, pitch_deg=(-10.0, 15.0))]
+    while len(pts) < n + 1:
+        q = random_cup_position(rng, yaw_deg=20.0, pitch_deg=(-10.0, 15.0))
+        a0 = _angles(pts[-1])
+        a1 = _angles(q)
+        d = np.abs(a1 - a0)
+        if d.max() >= 8.0 and d[0] <= 28.0 and d[1] <= 20.0:
+            pts.append(q)
+    return np.array(pts)
+
+
+def _angles(p: np.ndarray) -> np.ndarray:
+    """Azimuth and elevation (deg) of a point seen from the neck."""
+    return np.degrees([math.atan2(p[1], p[0]), math.atan2(p[2], math.hypot(p[0], p[1]))])
+
+
+def jump_trial(args: tuple[Path, int, int, int, int]) -> dict[str, Any]:
+    """One Fig. 4 trial (module-level so that ``ctx.map`` can send it to workers).
+
+    Args:
+        args: ``(models_dir, seed, n_jumps, hold_steps, trial_index)``.
+
+    Returns:
+        The episode log (lists) plus ``residuals``: the observed visual error at the last
+        sample before each next jump (after the saccade), one per jump (NaN when not seen).
+    """
+    mdir, seed, n_jumps, hold, _ = args
+    m = P3Models(CTRNN.load(mdir / "self_motion"), CTRNN.load(mdir / "feature"), mdir)
+    rng = resolve_rng(seed)
+    targets = jump_targets(rng, n_jumps)
+    jump_s = 0.25
+    motion = CupMotion.jumps(targets, hold_s=hold * DT_S, jump_s=jump_s)
+    n_steps = int(math.floor(motion.duration / DT_S))
+    log = run_episode(m, motion, n_steps, seed=int(rng.integers(2**31)))
+    t = np.arange(n_steps) * DT_S
+    residuals, jump_steps = [], []
+    for j in range(1, n_jumps + 1):
+        start = j * hold * DT_S + (j - 1) * jump_s  # this jump starts
+        end = start + jump_s + hold * DT_S  # the next jump starts (or the episode ends)
+        k_start = int(np.searchsorted(t, start))
+        k_end = int(np.searchsorted(t, end - 1e-9)) - 1
+        jump_steps.append(k_start)
+        residuals.append(float(log["e_obs"][min(k_end, n_steps - 1)]))
+    return {k: v.tolist() for k, v in log.items()} | {
+        "residuals": residuals,
+        "jump_steps": jump_steps,
+    }
+
+
+def tracking_runs(ctx: RunContext) -> list[dict[str, Any]]:
+    """The Fig. 4 trials (cached stage ``p3-tracking``), shared by Figs. 4, 5 and 6."""
+    m = models(ctx)
+    sz = sizes(ctx.scale)
+    params = {
+        "models": m.directory.name,
+        "trials": sz["jump_trials"],
+        "jumps": sz["jumps_per_trial"],
+        "hold": sz["hold_steps"],
+    }
+
+    def build(tmp: Path) -> None:
+        rng = resolve_rng(ctx.seed + 4)
+        seeds = [int(s) for s in rng.integers(0, 2**31, size=sz["jump_trials"])]
+        args = [
+            (m.directory, s, sz["jumps_per_trial"], sz["hold_steps"], i)
+            for i, s in enumerate(seeds)
+        ]
+        runs = ctx.map(jump_trial, args)
+        (tmp / "runs.json").write_text(json.dumps(runs), "utf-8")
+
+    path = ctx.artifact("p3-tracking", params, build)
+    runs = json.loads((path / "runs.json").read_text("utf-8"))
+    for r in runs:
+        for k, v in r.items():
+            r[k] = np.asarray(v, dtype=float)
+    return runs
+
+
+def seen_mask(v_obs: np.ndarray) -> np.ndarray:
+    """(T,) True where the blob was seen."""
+    return np.array([is_seen(v) for v in v_obs])

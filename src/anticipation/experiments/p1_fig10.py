@@ -1,0 +1,220 @@
+"""P1 Figs. 9-10: distance estimation by a simulated forward movement (P1 §4.1).
+
+For every distance of setups 1 (a brick standing on end, 20-85 cm) and 2 (a lying brick,
+22.5-82.5 cm) of ``world/scenes/p1-distance``, each training-run combination simulates a
+straight approach at 50 mm/s from the camera image (:class:`~anticipation.simulate.plans.
+DistancePlan`) until an obstacle comes within 7 px of the robot's centre; the number of
+prediction steps is the judged distance. P1: the mean count over six runs grows linearly with
+the real distance, with a slope close to the expected one (one step per 50 mm/s x 2 s = 10 cm,
+i.e. 10 steps per metre), and min and max differ by at most one step at every distance but the
+farthest. Also written: the mental image strips of Fig. 9 (setup 1 at 60 cm, setup 2 at 57.5 cm)
+and a GIF of the first.
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+from anticipation.experiments import _p1_judgments as J
+from anticipation.experiments.base import (
+    Experiment,
+    ExperimentResult,
+    Figure,
+    RunContext,
+    Target,
+    register,
+)
+from anticipation.simulate.plans import DistancePlan
+
+ID = "p1.fig10"
+FIG9_DISTANCES_M = {1: 0.60, 2: 0.575}
+SLOPE_TOLERANCE = 0.25
+"""Allowed relative deviation of the fitted slope from the expected one ("close", P1 §4.1)."""
+MIN_CORRELATION = 0.95
+"""Pearson correlation of mean steps with real distance required for "linear"."""
+
+
+def setup_of(name: str) -> int:
+    """The setup number (1 or 2) in a distance scene's name, e.g. ``p1-distance-setup2-57.5cm``."""
+    m = re.search(r"setup(\d+)", name)
+    return int(m.group(1)) if m else 0
+
+
+def run(ctx: RunContext) -> ExperimentResult:
+    """Run the experiment (see the module docstring)."""
+    scenes = J.observe_group(ctx, "p1-distance")
+    runs = J.training_runs(ctx)
+    plan = DistancePlan()
+    n = len(runs)
+    outs = ctx.map(
+        J.run_plan_task,
+        runs,
+        [plan] * n,
+        [scenes.images] * n,
+        [scenes.center] * n,
+        [True] * n,
+        desc=f"{ID} approach",
+    )
+    steps = np.array([o["steps"] for o in outs], dtype=np.float64)  # (runs, scenes)
+    undecided = np.array([[v is None for v in o["verdicts"]] for o in outs])
+    steps[undecided] = np.nan
+    expected = 1.0 / (plan.speed_mm_s / 1000.0 * 2.0)  # steps per metre
+    setups = np.array([setup_of(nm) for nm in scenes.names])
+    values: dict = {"runs": [tr.label for tr in runs], "expected_slope_steps_per_m": expected}
+    targets, table = [], []
+    fit = {}
+    for s in sorted(set(setups.tolist())):
+        sel = np.flatnonzero(setups == s)
+        order = sel[np.argsort(scenes.distances_m[sel])]
+        d = scenes.distances_m[order]
+        st = steps[:, order]
+        mean = np.nanmean(st, axis=0) if np.isfinite(st).any() else np.full(len(d), np.nan)
+        lo, hi = np.nanmin(st, axis=0), np.nanmax(st, axis=0)
+        ok = np.isfinite(mean)
+        slope, offset = np.polyfit(d[ok], mean[ok], 1) if ok.sum() >= 2 else (np.nan, np.nan)
+        r = np.corrcoef(d[ok], mean[ok])[0, 1] if ok.sum() >= 3 and np.std(mean[ok]) > 0 else 0.0
+        spread = hi - lo
+        within_one = bool(np.all(spread[:-1] <= 1)) if len(spread) > 1 else True
+        fit[s] = (slope, offset)
+        values[f"setup{s}"] = {
+            "distance_m": d.tolist(),
+            "steps_mean": mean.tolist(),
+            "steps_min": lo.tolist(),
+            "steps_max": hi.tolist(),
+            "undecided": int(undecided[:, order].sum()),
+            "slope_steps_per_m": float(slope),
+            "offset_steps": float(offset),
+            "correlation": float(r),
+        }
+        for k, i in enumerate(order):
+            table.append(
+                {
+                    "setup": s,
+                    "distance_m": float(d[k]),
+                    "steps_mean": float(mean[k]),
+                    "steps_min": float(lo[k]),
+                    "steps_max": float(hi[k]),
+                    "expected_steps_from_offset": float(offset + expected * d[k]),
+                    "scene": scenes.names[i],
+                }
+            )
+        rel = abs(slope / expected - 1) if np.isfinite(slope) else np.inf
+        targets += [
+            Target(
+                f"setup {s}: mean steps linear in distance (correlation >= {MIN_CORRELATION}) "
+                f"with a slope within ±{SLOPE_TOLERANCE:.0%} of the expected {expected:g} steps/m",
+                measured={"slope": round(float(slope), 3), "correlation": round(float(r), 4)},
+                meets=bool(r >= MIN_CORRELATION and rel <= SLOPE_TOLERANCE),
+                paper="linear, slope close to the expected",
+            ),
+            Target(
+                f"setup {s}: min and max steps over training runs within one step at every "
+                "distance but the farthest",
+                measured=f"largest spread {float(np.nanmax(spread[:-1], initial=0)):g} steps",
+                meets=within_one and n > 1,
+                paper="within one step",
+            ),
+        ]
+    figures = _figures(ctx, scenes, setups, steps, fit, expected, runs, outs)
+    notes = (
+        f"{n} training-run combination(s) at scale {ctx.scale} (P1: six); with a single run "
+        "the min/max target cannot be tested and is reported as not met. "
+        f"Stop: front sector <= {plan.stop_px:g} px; step cap {plan.max_steps} (a capped "
+        "simulation is left out of the mean and counted in 'undecided')."
+    )
+    return ExperimentResult(
+        id=ID,
+        title="P1 Figs. 9-10: distance estimation by a simulated approach at 50 mm/s",
+        values=values,
+        paper={"expected_slope_steps_per_m": expected},
+        targets=targets,
+        figures=figures,
+        tables={"prediction steps per distance": table},
+        notes=notes,
+    )
+
+
+def _figures(ctx, scenes, setups, steps, fit, expected, runs, outs) -> list[Figure]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from anticipation._atomic import atomic_path
+
+    fig, axes = plt.subplots(1, 2, figsize=(8, 3.2), sharey=True)
+    for ax, s in zip(axes, (1, 2), strict=True):
+        sel = np.flatnonzero(setups == s)
+        if len(sel) == 0:
+            continue
+        order = sel[np.argsort(scenes.distances_m[sel])]
+        d = scenes.distances_m[order] * 100
+        st = steps[:, order]
+        mean = np.nanmean(st, axis=0)
+        ax.errorbar(
+            d,
+            mean,
+            yerr=[mean - np.nanmin(st, axis=0), np.nanmax(st, axis=0) - mean],
+            fmt="o",
+            ms=3,
+            capsize=2,
+            label=f"mean, min/max over {len(runs)} run(s)",
+        )
+        slope, offset = fit[s]
+        xs = np.array([d.min(), d.max()])
+        ax.plot(xs, offset + expected * xs / 100, ":", color="k", label="expected slope (50 mm/s)")
+        ax.set_title(f"setup {s}")
+        ax.set_xlabel("real distance (cm)")
+        ax.legend(fontsize=7)
+    axes[0].set_ylabel("prediction steps")
+    fig.tight_layout()
+    path, rel = ctx.figure_path("p1_fig10_distance.png")
+    with atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+    figs = [
+        Figure(
+            rel,
+            "P1 Fig. 10: prediction steps to reach the obstacle versus its real distance; "
+            "P1 found the mean linear with nearly the expected slope (dotted, drawn through the "
+            "fitted offset) and one extra step for the far lying brick of setup 2.",
+        )
+    ]
+    rows, titles, frames = [], [], None
+    for s, dist in FIG9_DISTANCES_M.items():
+        sel = np.flatnonzero(setups == s)
+        if len(sel) == 0:
+            continue
+        i = sel[np.argmin(np.abs(scenes.distances_m[sel] - dist))]
+        seq, sec = outs[0]["images"][i], outs[0]["sectors"][i]
+        row = [J.annotate(im, scenes.center, x) for im, x in zip(seq, sec, strict=True)]
+        rows.append(row)
+        titles.append(f"setup {s}, {scenes.distances_m[i] * 100:g} cm")
+        frames = row if frames is None else frames
+    if rows:
+        strip, rel_strip = ctx.figure_path("p1_fig9_approach.png")
+        J.save_strip(strip, rows, titles)
+        gif, rel_gif = ctx.figure_path("p1_fig9_approach.gif")
+        J.save_gif(gif, frames)
+        figs += [
+            Figure(
+                rel_strip,
+                "P1 Fig. 9: mental images of the simulated approach (setup 1 at 60 cm, setup 2 "
+                f"at 57.5 cm; training run {runs[0].label}); the simulation stops when the "
+                "front sector's distance (red) reaches 7 px from the robot centre (green).",
+            ),
+            Figure(rel_gif, f"P1 Fig. 9 as an animation: {titles[0]}."),
+        ]
+    return figs
+
+
+EXPERIMENT = register(
+    Experiment(
+        id=ID,
+        paper="p1",
+        title="P1 Figs. 9-10: distance estimation by a simulated approach at 50 mm/s",
+        run=run,
+    )
+)

@@ -1,0 +1,160 @@
+"""P1 Fig. 15: classification errors of the simulated obstacle avoidance versus q (P1 §4.2).
+
+The denoiser's number of principal components q decides how strongly a predicted patch is
+pulled onto the training manifold. P1: for q between 1 and 5 the classification was good; with
+q = 0 (projection onto the nearest unit's centre) obstacles vanished or froze, turning dead ends
+into passages; with large q denoising was too weak and new obstacles appeared, turning passages
+into dead ends. For each q the denoiser is trained again (same data, same seeds per training
+run), and the 16 setups are judged as in Fig. 13; errors are counted separately for the 8 dead
+ends and the 8 passages (mean, min and max over the training runs).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from anticipation.experiments import _p1_judgments as J
+from anticipation.experiments.base import (
+    Experiment,
+    ExperimentResult,
+    Figure,
+    RunContext,
+    Target,
+    register,
+)
+from anticipation.experiments.p1_fig13 import score
+from anticipation.simulate.plans import AvoidancePlan
+
+ID = "p1.fig15"
+Q_PER_SCALE = {"tiny": [0, 5], "quick": [0, 2, 5, 12], "paper": [0, 1, 2, 3, 5, 8, 12, 20]}
+"""The q values swept per scale (P1 shows the range 0 ... beyond 5; the exact grid is not
+given)."""
+GOOD_RANGE = (1, 5)
+MAX_MEAN_ERRORS = 1.0
+
+
+def run(ctx: RunContext) -> ExperimentResult:
+    """Run the experiment (see the module docstring)."""
+    scenes = J.observe_group(ctx, "p1-deadend")
+    qs = Q_PER_SCALE[ctx.scale]
+    plan = AvoidancePlan()
+    tasks = [(q, tr) for q in qs for tr in J.training_runs(ctx, q=q)]
+    n = len(tasks)
+    outs = ctx.map(
+        J.run_plan_task,
+        [tr for _, tr in tasks],
+        [plan] * n,
+        [scenes.images] * n,
+        [scenes.center] * n,
+        [False] * n,
+        desc=f"{ID} q sweep",
+    )
+    err = {q: {"dead_end": [], "passage": [], "steps": []} for q in qs}
+    for (q, _), o in zip(tasks, outs, strict=True):
+        e = score(o["verdicts"], scenes.labels)
+        err[q]["dead_end"].append(len(e["dead_end"]))
+        err[q]["passage"].append(len(e["passage"]))
+        err[q]["steps"].append(int(np.sum(o["steps"])))
+    values = {"q": qs, "runs_per_q": n // len(qs)}
+    table = []
+    for cls in ("dead_end", "passage"):
+        values[cls] = {k: [] for k in ("mean", "min", "max")}
+        for q in qs:
+            v = np.array(err[q][cls], dtype=np.float64)
+            values[cls]["mean"].append(float(v.mean()))
+            values[cls]["min"].append(float(v.min()))
+            values[cls]["max"].append(float(v.max()))
+    for i, q in enumerate(qs):
+        table.append(
+            {
+                "q": q,
+                "dead-end errors (mean)": values["dead_end"]["mean"][i],
+                "dead-end errors (min-max)": f"{values['dead_end']['min'][i]:g}-"
+                f"{values['dead_end']['max'][i]:g}",
+                "passage errors (mean)": values["passage"]["mean"][i],
+                "passage errors (min-max)": f"{values['passage']['min'][i]:g}-"
+                f"{values['passage']['max'][i]:g}",
+                "steps, 16 setups (mean)": float(np.mean(err[q]["steps"])),
+            }
+        )
+    good = [i for i, q in enumerate(qs) if GOOD_RANGE[0] <= q <= GOOD_RANGE[1]]
+    worst = max(
+        (max(values["dead_end"]["mean"][i], values["passage"]["mean"][i]) for i in good),
+        default=np.inf,
+    )
+    targets = [
+        Target(
+            f"for every q in {GOOD_RANGE[0]}..{GOOD_RANGE[1]} measured, mean errors <= "
+            f"{MAX_MEAN_ERRORS:g} among the dead ends and among the passages",
+            measured={"worst mean errors": float(worst), "q measured": [qs[i] for i in good]},
+            meets=bool(good) and worst <= MAX_MEAN_ERRORS,
+            paper="good classification for q = 1..5",
+        )
+    ]
+    figures = [_figure(ctx, qs, values)]
+    notes = (
+        f"q values {qs} at scale {ctx.scale} with {n // len(qs)} training run(s) each (P1: six "
+        "runs; the paper's q grid is not stated). Errors out of 8 dead ends and 8 passages; "
+        "an undecided simulation counts as an error."
+    )
+    return ExperimentResult(
+        id=ID,
+        title="P1 Fig. 15: classification errors versus the denoiser's q",
+        values=values,
+        paper={
+            "good_q": "1..5",
+            "q0": "dead ends become passages",
+            "large_q": "passages become dead ends",
+        },
+        targets=targets,
+        figures=figures,
+        tables={"errors per q": table},
+        notes=notes,
+    )
+
+
+def _figure(ctx, qs, values) -> Figure:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from anticipation._atomic import atomic_path
+
+    fig, axes = plt.subplots(1, 2, figsize=(7, 2.8), sharey=True)
+    for ax, cls, title in zip(
+        axes, ("dead_end", "passage"), ("dead ends", "passages"), strict=True
+    ):
+        m = np.array(values[cls]["mean"])
+        ax.errorbar(
+            qs,
+            m,
+            yerr=[m - np.array(values[cls]["min"]), np.array(values[cls]["max"]) - m],
+            fmt="o-",
+            ms=3,
+            capsize=2,
+        )
+        ax.set_title(title)
+        ax.set_xlabel("q (principal components)")
+    axes[0].set_ylabel("classification errors (of 8)")
+    fig.tight_layout()
+    path, rel = ctx.figure_path("p1_fig15_errors_vs_q.png")
+    with atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+    return Figure(
+        rel,
+        "P1 Fig. 15: classification errors over the dead ends (left) and passages (right) versus "
+        "q; mean over training runs, bars min/max. P1: good for q = 1..5, dead ends lost at "
+        "q = 0, passages lost at large q.",
+    )
+
+
+EXPERIMENT = register(
+    Experiment(
+        id=ID,
+        paper="p1",
+        title="P1 Fig. 15: classification errors versus the denoiser's q",
+        run=run,
+    )
+)

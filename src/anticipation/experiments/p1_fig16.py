@@ -1,0 +1,236 @@
+"""P1 Figs. 16-17: dead end or passage by a simulated recursive search (P1 §4.3).
+
+Each training run searches the 16 setups for an exit (:class:`~anticipation.simulate.search.
+RecursiveSearch`: moves (20, 50) and (50, 20) mm/s, two prediction steps per branch, the first
+direction alternating with depth, the stop conditions of §4.2). One exhaustive expansion to the
+largest depth gives the result of every smaller maximum depth exactly. Measured: classification
+errors over the 16 setups versus the maximum depth (P1: mean < 1.0 for depths 9-12, rising
+outside), the depth-first prediction steps for all 16 setups at depth 10 (P1: 8001 on average,
+min 6236, max 10446), the wall time of the batched level-order search against the literal
+depth-first one (same verdicts and counts), and the movement found for setup 16 (Fig. 17).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from anticipation.experiments import _p1_judgments as J
+from anticipation.experiments.base import (
+    Experiment,
+    ExperimentResult,
+    Figure,
+    RunContext,
+    Target,
+    register,
+)
+from anticipation.experiments.p1_fig13 import score
+from anticipation.simulate.search import RecursiveSearch
+
+ID = "p1.fig16"
+DEPTHS_PER_SCALE = {
+    "tiny": [1, 2, 3],
+    "quick": [2, 4, 6, 8, 10],
+    "paper": [2, 4, 6, 8, 9, 10, 11, 12, 13, 14],
+}
+"""Maximum depths swept per scale (P1 Fig. 16's grid is not given; 9-12 is its good range)."""
+FIG17_DEPTH = 10
+FIG17_SETUP = 16
+COMPARE_DEPTH = {"tiny": 2, "quick": 6, "paper": 10}
+"""Depth at which the literal depth-first search is timed against the level-order one."""
+PAPER_STEPS = {"mean": 8001, "min": 6236, "max": 10446}
+GOOD_DEPTHS = (9, 12)
+
+
+def run(ctx: RunContext) -> ExperimentResult:
+    """Run the experiment (see the module docstring)."""
+    scenes = J.observe_group(ctx, "p1-deadend")
+    runs = J.training_runs(ctx)
+    depths = DEPTHS_PER_SCALE[ctx.scale]
+    shown_depth = FIG17_DEPTH if FIG17_DEPTH in depths else depths[-1]
+    search = RecursiveSearch(max_depth=shown_depth)
+    n = len(runs)
+    replay = min(FIG17_SETUP, len(scenes.names)) - 1
+    outs = ctx.map(
+        J.run_search_task,
+        runs,
+        [search] * n,
+        [scenes.images] * n,
+        [scenes.center] * n,
+        [depths] * n,
+        [replay] + [None] * (n - 1),
+        desc=f"{ID} search sweep",
+    )
+    errors = np.zeros((n, len(depths)))
+    steps = np.zeros((n, len(depths)), dtype=np.int64)
+    computed = np.zeros(n, dtype=np.int64)
+    for r, o in enumerate(outs):
+        for k, d in enumerate(depths):
+            res = o["depths"][d]
+            e = score(res["verdicts"], scenes.labels)
+            errors[r, k] = len(e["dead_end"]) + len(e["passage"])
+            steps[r, k] = int(np.sum(res["steps"]))
+        computed[r] = int(np.sum(o["depths"][depths[-1]]["computed_steps"]))
+    compare = COMPARE_DEPTH[ctx.scale]
+    timing = J.run_depth_first_task(
+        runs[0], RecursiveSearch(max_depth=compare), scenes.images, scenes.center
+    )
+    same = timing["depth_first"]["verdicts"] == timing["level"]["verdicts"] and np.array_equal(
+        timing["depth_first"]["steps"], timing["level"]["steps"]
+    )
+
+    err_stats = J.min_mean_max(errors)
+    step_stats = J.min_mean_max(steps)
+    k10 = depths.index(shown_depth)
+    good = [k for k, d in enumerate(depths) if GOOD_DEPTHS[0] <= d <= GOOD_DEPTHS[1]]
+    best_good = min((err_stats["mean"][k] for k in good), default=np.inf)
+    targets = [
+        Target(
+            f"mean classification error over the 16 setups < 1.0 for some maximum depth in "
+            f"{GOOD_DEPTHS[0]}-{GOOD_DEPTHS[1]}",
+            measured={
+                "best mean error": float(best_good),
+                "depths measured": [depths[k] for k in good],
+            },
+            meets=bool(good) and best_good < 1.0,
+            paper="< 1.0 for depths 9-12",
+        ),
+        Target(
+            "the batched level-order search gives the depth-first search's verdicts and "
+            f"prediction-step counts (depth {compare}, training run {runs[0].label})",
+            measured=bool(same),
+            meets=bool(same),
+        ),
+    ]
+    values = {
+        "runs": [tr.label for tr in runs],
+        "depths": depths,
+        "errors": err_stats,
+        "steps_total": step_stats,
+        f"steps_total_depth{shown_depth}": {
+            "mean": float(steps[:, k10].mean()),
+            "min": int(steps[:, k10].min()),
+            "max": int(steps[:, k10].max()),
+        },
+        "computed_steps_sweep": computed.tolist(),
+        "wall_s_sweep_per_run": [round(float(o["wall_s"]), 3) for o in outs],
+        "depth_first_vs_level": {
+            "depth": compare,
+            "steps_depth_first": int(np.sum(timing["depth_first"]["steps"])),
+            "steps_level": int(np.sum(timing["level"]["steps"])),
+            "computed_level": int(np.sum(timing["level"]["computed_steps"])),
+            "wall_s_depth_first": round(float(timing["depth_first"]["wall_s"]), 3),
+            "wall_s_level": round(float(timing["level"]["wall_s"]), 3),
+            "same_verdicts_and_counts": bool(same),
+        },
+    }
+    figures = [_plot(ctx, depths, err_stats, step_stats)]
+    if "replay" in outs[0]:
+        figures += _fig17(ctx, scenes, outs[0], runs[0], replay, shown_depth)
+    notes = (
+        f"Depths {depths} and {n} training run(s) at scale {ctx.scale} (P1: six runs; its "
+        "depth grid is not stated). Steps are depth-first counts (P1's), totals over the 16 "
+        f"setups; the whole tree to depth {depths[-1]} was expanded once per run "
+        f"({computed.tolist()} prediction steps computed) and every smaller depth read from it."
+    )
+    return ExperimentResult(
+        id=ID,
+        title="P1 Figs. 16-17: dead end or passage by a simulated recursive search",
+        values=values,
+        paper={"errors": "< 1.0 for depths 9-12", "steps_total_depth10": PAPER_STEPS},
+        targets=targets,
+        figures=figures,
+        tables={
+            "errors and steps per depth": [
+                {
+                    "max depth": d,
+                    "errors (mean)": err_stats["mean"][k],
+                    "errors (min-max)": f"{err_stats['min'][k]:g}-{err_stats['max'][k]:g}",
+                    "steps, 16 setups (mean)": step_stats["mean"][k],
+                }
+                for k, d in enumerate(depths)
+            ]
+        },
+        notes=notes,
+    )
+
+
+def _plot(ctx, depths, err_stats, step_stats) -> Figure:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from anticipation._atomic import atomic_path
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(7.5, 2.8))
+    m = np.array(err_stats["mean"])
+    a.errorbar(
+        depths,
+        m,
+        yerr=[m - np.array(err_stats["min"]), np.array(err_stats["max"]) - m],
+        fmt="o-",
+        ms=3,
+        capsize=2,
+    )
+    a.axhline(1.0, ls=":", color="k", lw=0.8)
+    a.set_xlabel("maximum search depth")
+    a.set_ylabel("errors over 16 setups")
+    s = np.array(step_stats["mean"])
+    b.errorbar(
+        depths,
+        s,
+        yerr=[s - np.array(step_stats["min"]), np.array(step_stats["max"]) - s],
+        fmt="o-",
+        ms=3,
+        capsize=2,
+    )
+    b.set_yscale("log")
+    b.set_xlabel("maximum search depth")
+    b.set_ylabel("prediction steps, 16 setups")
+    fig.tight_layout()
+    path, rel = ctx.figure_path("p1_fig16_errors_vs_depth.png")
+    with atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+    return Figure(
+        rel,
+        "P1 Fig. 16: classification errors over the 16 setups versus the maximum search depth "
+        "(left; mean over training runs, bars min/max; P1: < 1.0 for depths 9-12) and the "
+        "depth-first prediction steps (right; P1: 8001 at depth 10).",
+    )
+
+
+def _fig17(ctx, scenes, out, tr, k, depth) -> list[Figure]:
+    rep = out["replay"]
+    frames = [
+        J.annotate(im, scenes.center, s)
+        for im, s in zip(rep["images"], rep["sectors"], strict=True)
+    ]
+    verdict = out["depths"][depth]["verdicts"][k]
+    gif, rel_gif = ctx.figure_path("p1_fig17_search.gif")
+    J.save_gif(gif, frames)
+    png, rel_png = ctx.figure_path("p1_fig17_search.png")
+    J.save_strip(
+        png,
+        [frames[i : i + 10] for i in range(0, len(frames), 10)],
+        [""] * ((len(frames) + 9) // 10),
+    )
+    what = "the path that found the exit" if verdict == "passage" else "the deepest path tried"
+    return [
+        Figure(
+            rel_gif,
+            f"P1 Fig. 17: recursive search at maximum depth {depth}, setup {k + 1} (training run "
+            f"{tr.label}): {what}; verdict {verdict.replace('_', ' ')}.",
+        ),
+        Figure(rel_png, f"P1 Fig. 17 frame by frame ({len(frames) - 1} prediction steps)."),
+    ]
+
+
+EXPERIMENT = register(
+    Experiment(
+        id=ID,
+        paper="p1",
+        title="P1 Figs. 16-17: dead end or passage by a simulated recursive search",
+        run=run,
+    )
+)

@@ -1,0 +1,328 @@
+"""P2 Table 1: goal-directed movements planned on the chain and executed in the world (P2 §3.2).
+
+Protocol (P2 §3.2, issue 5): two sequences of runs per optimiser; each sequence starts with the
+robot in the middle of the circle, and the robot is not moved between runs. A run: take an
+image; draw a goal sector uniformly among the 10 and a goal value uniformly in [50, 65] px; plan
+with :func:`~anticipation.simulate.goal.plan_goal` (chain grown from one link until the predicted
+value is within 0.5 px, all speeds starting at zero); execute the planned commands in the
+simulated world (:class:`~anticipation.world.pioneer.PioneerWorld`, 2 s per link, with its speed
+noise); take the final image and compare its goal-sector value with the goal. The goals of
+sequence ``j`` are the same for every optimiser (the robot's path, and so its start images,
+differ).
+
+Rows (P2 gives no definitions; these are ours): *found solution* — the planner reached 0.5 px in
+prediction; *exact hit* — final value within 0.5 px of the goal (the resolution limit P2 uses);
+*within one pixel* — within 1 px; *closer to goal* — final value closer to the goal than the
+initial value; *right direction* — it changed in the direction of the goal; *mean squared
+error/link* — ``(final − goal)²`` in the goal sector divided by the run's number of links,
+averaged over runs; *mean number of links* — over runs with a solution; *collisions* — runs in
+which the robot touched a brick.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from anticipation.experiments import _p2_pipeline as P
+from anticipation.experiments.base import (
+    Experiment,
+    ExperimentResult,
+    Figure,
+    RunContext,
+    Target,
+    register,
+)
+
+ID = "p2.table1"
+METHODS = ("anneal", "powell", "cem")
+LABELS = {"anneal": "Sim. Anneal.", "powell": "Powell", "cem": "CEM"}
+GOAL_RANGE_PX = (50.0, 65.0)
+"""Goal values are drawn uniformly from this interval (P2 §3.2)."""
+EXACT_PX = 0.5
+"""A final value within this distance of the goal counts as an exact hit."""
+INTERVAL_S = 2.0
+
+ROWS: tuple[tuple[str, str, bool], ...] = (
+    ("found", "Found solution (%)", True),
+    ("exact", "Exact hits (%)", True),
+    ("within_one", "Close within one pixel (%)", True),
+    ("closer", "Closer to goal (%)", True),
+    ("right_direction", "Right direction (%)", True),
+    ("mse_per_link", "Mean squared error/link (px²)", False),
+    ("mean_links", "Mean number of links", False),
+)
+"""(key, label, higher is better)."""
+
+PAPER: dict[str, dict[str, float]] = {
+    "anneal": {
+        "found": 99.0,
+        "exact": 18.0,
+        "within_one": 41.0,
+        "closer": 85.0,
+        "right_direction": 91.0,
+        "mse_per_link": 4.4,
+        "mean_links": 2.8,
+        "collisions": 0,
+    },
+    "powell": {
+        "found": 96.0,
+        "exact": 15.0,
+        "within_one": 46.0,
+        "closer": 83.0,
+        "right_direction": 91.0,
+        "mse_per_link": 2.6,
+        "mean_links": 2.5,
+        "collisions": 0,
+    },
+}
+"""P2 Table 1 (100 runs per method)."""
+
+
+def _optimizer(method: str, anneal_max_iter: int) -> Any:
+    from anticipation.simulate.goal import CrossEntropy, FastAnnealing, Powell
+
+    if method == "anneal":
+        return FastAnnealing(max_iter=anneal_max_iter)
+    if method == "powell":
+        return Powell()
+    return CrossEntropy()
+
+
+def goal_sequence(job: dict[str, Any]) -> list[dict[str, Any]]:
+    """Run one sequence of goal-directed runs in the world; return one record per run.
+
+    Args:
+        job: ``method``, ``sequence`` (index), ``n_runs``, ``seed``, ``model_dir``, ``scene``,
+            ``start`` (x, y, heading of the sequence's first pose), ``max_links``,
+            ``anneal_max_iter``.
+    """
+    from anticipation.models.sector_mlp import SectorForwardModel
+    from anticipation.sensing.sectors import SectorSensor
+    from anticipation.simulate.goal import plan_goal
+    from anticipation.world.pioneer import PioneerWorld
+    from anticipation.world.scene import Pose
+
+    model = SectorForwardModel.load(job["model_dir"])
+    m_index = METHODS.index(job["method"])
+    world_seed = int(
+        np.random.default_rng([job["seed"], 9, job["sequence"], m_index]).integers(2**31)
+    )
+    goals = np.random.default_rng([job["seed"], 7, job["sequence"]])
+    planner_rng = np.random.default_rng([job["seed"], 8, job["sequence"], m_index])
+    world = PioneerWorld(job["scene"], seed=world_seed)
+    sensor = SectorSensor(getattr(world, "camera", None))
+    world.reset(Pose(*job["start"]))
+    optimizer = _optimizer(job["method"], job["anneal_max_iter"])
+    records = []
+    for run_index in range(job["n_runs"]):
+        sector = int(goals.integers(0, 10))
+        target = float(goals.uniform(*GOAL_RANGE_PX))
+        start = np.asarray(sensor.process(world.observe()), dtype=np.float64)
+        plan = plan_goal(
+            model, start, sector, target, optimizer, seed=planner_rng, max_links=job["max_links"]
+        )
+        path = [(world.pose.x, world.pose.y, world.pose.heading)]
+        contact = False
+        for vl, vr in plan.commands:
+            res = world.step(float(vl), float(vr), INTERVAL_S)
+            contact = contact or bool(res.contact)
+            path.append((world.pose.x, world.pose.y, world.pose.heading))
+        final = np.asarray(sensor.process(world.observe()), dtype=np.float64)
+        records.append(
+            {
+                "run": run_index,
+                "sector": sector,
+                "target": target,
+                "initial": float(start[sector]),
+                "final": float(final[sector]),
+                "predicted": float(plan.predicted[-1, sector]),
+                "found": bool(plan.found),
+                "n_links": int(plan.n_links),
+                "commands": plan.commands.tolist(),
+                "prediction_mse_per_sector": float(np.mean((plan.predicted[-1] - final) ** 2)),
+                "contact": contact,
+                "path": path,
+                "n_evals": int(plan.n_evals),
+            }
+        )
+    return records
+
+
+def summarise(records: list[dict[str, Any]]) -> dict[str, float]:
+    """Table 1's rows (percentages, px², links) and the collision count from run records."""
+    t = np.array([r["target"] for r in records])
+    i = np.array([r["initial"] for r in records])
+    f = np.array([r["final"] for r in records])
+    links = np.array([r["n_links"] for r in records], dtype=float)
+    found = np.array([r["found"] for r in records])
+    err = np.abs(f - t)
+    pct = lambda mask: 100.0 * float(np.mean(mask))  # noqa: E731
+    return {
+        "found": pct(found),
+        "exact": pct(err < EXACT_PX),
+        "within_one": pct(err <= 1.0),
+        "closer": pct(err < np.abs(i - t)),
+        "right_direction": pct(np.sign(f - i) == np.sign(t - i)),
+        "mse_per_link": float(np.mean((f - t) ** 2 / links)),
+        "mean_links": float(links[found].mean()) if found.any() else float("nan"),
+        "collisions": int(sum(r["contact"] for r in records)),
+        "prediction_mse_per_sector_per_link": float(
+            np.mean([r["prediction_mse_per_sector"] / r["n_links"] for r in records])
+        ),
+        "n_runs": len(records),
+    }
+
+
+def _at_least_as_good(measured: dict[str, float], reference: dict[str, float]) -> dict[str, bool]:
+    out = {}
+    for key, _, higher in ROWS:
+        m, ref = measured[key], reference[key]
+        out[key] = bool(np.isfinite(m) and (m >= ref if higher else m <= ref))
+    return out
+
+
+def run(ctx: RunContext) -> ExperimentResult:
+    """Run the experiment (see the module docstring)."""
+    size = P.sizes(ctx)
+    model_dir = P.model_dir(ctx)
+    scene = P.circle_scene()
+    cx, cy = P.circle_center(scene)
+    jobs = [
+        {
+            "method": m,
+            "sequence": s,
+            "n_runs": size["goal_runs"],
+            "seed": ctx.seed,
+            "model_dir": str(model_dir),
+            "scene": scene,
+            "start": (cx, cy, scene.robot.heading),
+            "max_links": size["goal_max_links"],
+            "anneal_max_iter": size["anneal_max_iter"],
+        }
+        for m in METHODS
+        for s in range(size["goal_sequences"])
+    ]
+    outs = ctx.map(goal_sequence, jobs)
+    by_method: dict[str, list[dict[str, Any]]] = {m: [] for m in METHODS}
+    for job, recs in zip(jobs, outs, strict=True):
+        by_method[job["method"]].extend(recs)
+    rows = {m: summarise(by_method[m]) for m in METHODS}
+
+    targets = []
+    for m in ("anneal", "powell"):
+        ok = _at_least_as_good(rows[m], PAPER[m])
+        targets.append(
+            Target(
+                f"Table 1, {LABELS[m]}: every row at least as good as the paper's",
+                {k: rows[m][k] for k, _, _ in ROWS} | {"rows_met": ok},
+                all(ok.values()),
+                paper={k: PAPER[m][k] for k, _, _ in ROWS},
+            )
+        )
+    better = {
+        key: (max if higher else min)(rows["anneal"][key], rows["powell"][key])
+        for key, _, higher in ROWS
+    }
+    ok_cem = _at_least_as_good(rows["cem"], better)
+    targets.append(
+        Target(
+            "Table 1, CEM: every row at least as good as the better of SA and Powell (this run)",
+            {k: rows["cem"][k] for k, _, _ in ROWS} | {"rows_met": ok_cem},
+            all(ok_cem.values()),
+            paper=None,
+        )
+    )
+    collisions = sum(rows[m]["collisions"] for m in METHODS)
+    targets.append(Target("no collisions (all methods)", collisions, collisions == 0, paper=0))
+
+    table = []
+    for key, label, _ in ROWS:
+        table.append(
+            {
+                "row": label,
+                "paper SA": PAPER["anneal"][key],
+                "paper Powell": PAPER["powell"][key],
+                "SA": rows["anneal"][key],
+                "Powell": rows["powell"][key],
+                "CEM": rows["cem"][key],
+            }
+        )
+    table.append(
+        {
+            "row": "Collisions",
+            "paper SA": 0,
+            "paper Powell": 0,
+            "SA": rows["anneal"]["collisions"],
+            "Powell": rows["powell"]["collisions"],
+            "CEM": rows["cem"]["collisions"],
+        }
+    )
+    figures = [_figure(ctx, scene, by_method, rows)]
+    n = rows["anneal"]["n_runs"]
+    return ExperimentResult(
+        id=ID,
+        title="P2 Table 1: goal-directed movements by SA, Powell and CEM over the chain",
+        values={m: rows[m] for m in METHODS},
+        paper=PAPER,
+        targets=targets,
+        figures=figures,
+        tables={"table1": table},
+        notes=P.scale_note(ctx)
+        + f" {n} runs per method ({size['goal_sequences']} sequences of {size['goal_runs']}); "
+        f"chains up to {size['goal_max_links']} links; Carter's maxit "
+        f"{size['anneal_max_iter']}. Row definitions are in the module docstring; runs "
+        "without a solution execute the lowest-cost sequence found.",
+    )
+
+
+def _figure(ctx: RunContext, scene: Any, by_method: dict, rows: dict) -> Figure:
+    plt = P.pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.8))
+    ax = axes[0]
+    P.draw_circle(ax, scene)
+    colors = {"anneal": "tab:blue", "powell": "tab:orange", "cem": "tab:green"}
+    for m in METHODS:
+        for rec in by_method[m][:10]:
+            xy = np.array(rec["path"])[:, :2]
+            ax.plot(xy[:, 0], xy[:, 1], "-", color=colors[m], lw=1, alpha=0.7)
+            ax.plot(xy[-1, 0], xy[-1, 1], ".", color=colors[m])
+        ax.plot([], [], "-", color=colors[m], label=LABELS[m])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title("executed paths (first runs of each method)")
+    ax.legend(fontsize=7)
+    ax = axes[1]
+    keys = [k for k, _, higher in ROWS if higher]
+    x = np.arange(len(keys))
+    w = 0.16
+    for j, (name, vals) in enumerate(
+        [
+            ("paper SA", PAPER["anneal"]),
+            ("paper Powell", PAPER["powell"]),
+            ("SA", rows["anneal"]),
+            ("Powell", rows["powell"]),
+            ("CEM", rows["cem"]),
+        ]
+    ):
+        ax.bar(x + (j - 2) * w, [vals[k] for k in keys], w, label=name, alpha=0.9 if j > 1 else 0.4)
+    ax.set_xticks(x, [k.replace("_", " ") for k in keys], rotation=20, fontsize=8)
+    ax.set_ylabel("% of runs")
+    ax.set_title(f"Table 1 rows ({ctx.scale} scale)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    path, rel = ctx.figure_path("p2_table1.png")
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Figure(
+        rel,
+        "P2 Table 1 / Fig. 12: the paper's SA and Powell rows beside this run's SA, Powell and "
+        "CEM; left, the robot's executed paths in the circle (cf. Fig. 12).",
+    )
+
+
+EXPERIMENT = register(
+    Experiment(id=ID, paper="p2", title="P2 Table 1: goal-directed action selection", run=run)
+)

@@ -1,0 +1,135 @@
+"""Mental simulation: a chain of (forward model ∘ denoiser), batched (P1 §2, Fig. 2).
+
+One *anticipation step* maps images [B, 40, 40] and wheel commands [B, 2] (mm/s) to the
+predicted next images: the forward model predicts, then the denoiser (if any) cleans the
+prediction. :class:`Anticipator` counts every image predicted in ``n_steps`` (P1 reports the
+number of prediction steps a judgment needed: one image predicted once is one step, so a batch
+of B images advanced once counts B steps).
+
+Example::
+
+    sim = Anticipator(PixelForwardModel.load("models/forward"), PatchDenoiser.load("models/den"))
+    frames = sim.rollout(image, [(25, -25)] * 20)   # [1, 21, 40, 40], frames[:, 0] = image
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol
+
+import numpy as np
+import torch
+
+from anticipation.errors import ConfigError
+
+
+class ForwardModel(Protocol):
+    """What :class:`Anticipator` needs of a forward model."""
+
+    def predict(self, images: Any, commands: Any) -> torch.Tensor:
+        """Images [B, 40, 40], commands [B, 2] mm/s -> next images [B, 40, 40]."""
+        ...
+
+
+class Denoiser(Protocol):
+    """What :class:`Anticipator` needs of a denoiser."""
+
+    def transform(self, images: Any) -> torch.Tensor:
+        """Images [B, 40, 40] -> denoised images [B, 40, 40]."""
+        ...
+
+
+def _images(x: Any) -> torch.Tensor:
+    t = torch.as_tensor(x)
+    if t.dtype != torch.float32:
+        t = t.to(torch.float32)
+    if t.ndim == 2:
+        t = t.unsqueeze(0)
+    if t.ndim != 3:
+        raise ConfigError(f"Anticipator: images must be [B, H, W]; got {tuple(t.shape)}")
+    return t
+
+
+class Anticipator:
+    """A chain of forward model and denoiser over a batch of hypothetical futures.
+
+    Args:
+        forward: a fitted forward model with ``predict(images [B,40,40], commands [B,2])``
+            (e.g. :class:`~anticipation.models.pixel_mlp.PixelForwardModel`).
+        denoiser: a fitted denoiser with ``transform(images)`` (e.g.
+            :class:`~anticipation.denoise.patches.PatchDenoiser`), or ``None`` for raw rollouts.
+
+    Attributes:
+        n_steps: images predicted so far (each image of a batch advanced once counts one);
+            reset with :meth:`reset_count`.
+    """
+
+    def __init__(self, forward: ForwardModel, denoiser: Denoiser | None = None) -> None:
+        self.forward = forward
+        self.denoiser = denoiser
+        self.n_steps = 0
+
+    def reset_count(self) -> None:
+        """Set :attr:`n_steps` back to 0."""
+        self.n_steps = 0
+
+    @torch.no_grad()
+    def step(self, images: Any, commands: Any) -> torch.Tensor:
+        """One anticipation step for every image of the batch.
+
+        Args:
+            images: [B, 40, 40] (or [40, 40]) current (imagined) images.
+            commands: [B, 2] (or [2], applied to all) wheel speeds (v_L, v_R) in mm/s.
+
+        Returns:
+            float32 tensor [B, 40, 40]: forward prediction, denoised if a denoiser is set.
+        """
+        x = _images(images)
+        c = torch.as_tensor(np.asarray(commands, dtype=np.float32))
+        if c.ndim == 1:
+            c = c.expand(x.shape[0], 2)
+        if c.shape != (x.shape[0], 2):
+            raise ConfigError(
+                f"Anticipator.step: commands must be [B, 2] with B = {x.shape[0]}; got "
+                f"{tuple(c.shape)}"
+            )
+        y = self.forward.predict(x, c)
+        if self.denoiser is not None:
+            y = self.denoiser.transform(y)
+        self.n_steps += x.shape[0]
+        return y
+
+    @torch.no_grad()
+    def rollout(self, image: Any, commands: Any, keep: bool = True) -> torch.Tensor:
+        """Simulate a movement plan from a start image.
+
+        Args:
+            image: start image [40, 40] or a batch [B, 40, 40].
+            commands: (T, 2) commands shared by every batch element, or (B, T, 2).
+            keep: return every image (otherwise only the start and the last).
+
+        Returns:
+            float32 tensor [B, T + 1, 40, 40] (``keep``) or [B, 2, 40, 40]; index 0 is the start.
+        """
+        x = _images(image)
+        c = torch.as_tensor(np.asarray(commands, dtype=np.float32))
+        if c.ndim == 2:
+            c = c.unsqueeze(0).expand(x.shape[0], -1, -1)
+        if c.ndim != 3 or c.shape[2] != 2:
+            raise ConfigError(
+                f"Anticipator.rollout: commands must be (T, 2) or (B, T, 2); got {tuple(c.shape)}"
+            )
+        if x.shape[0] == 1 and c.shape[0] > 1:
+            x = x.expand(c.shape[0], -1, -1)
+        if c.shape[0] != x.shape[0]:
+            raise ConfigError(
+                f"Anticipator.rollout: {x.shape[0]} start images but commands for {c.shape[0]}"
+            )
+        frames = [x.clone()]
+        cur = x
+        for t in range(c.shape[1]):
+            cur = self.step(cur, c[:, t])
+            if keep:
+                frames.append(cur)
+        if not keep:
+            frames.append(cur)
+        return torch.stack(frames, dim=1)

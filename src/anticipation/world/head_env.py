@@ -1,0 +1,194 @@
+"""``NaoHead-v0``: the P3 head world as a Gymnasium environment.
+
+Registered by :mod:`anticipation.world.envs` with entry point
+``"anticipation.world.head_env:NaoHeadEnv"``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from anticipation.world.head import (
+    DT_S,
+    HOME_JOINTS_RAD,
+    SAMPLE_RATE_HZ,
+    CupMotion,
+    HeadCamera,
+    HeadServo,
+    HeadWorld,
+    Sheet,
+    denormalise_joints,
+    normalise_joints,
+    random_cup_position,
+)
+
+
+def random_motion(rng: np.random.Generator, duration_s: float) -> CupMotion:
+    """A random cup trajectory: rests, fast jumps and smooth moves between random positions.
+
+    Each segment is drawn independently: a rest of 1–3 s, then either a fast jump (0.15–0.3 s)
+    or a smooth move (1–3 s) to a new :func:`random_cup_position`.
+    """
+    times, pos = [0.0], [random_cup_position(rng)]
+    t = 0.0
+    while t < duration_s:
+        t += rng.uniform(1.0, 3.0)
+        times.append(t)
+        pos.append(pos[-1])
+        t += rng.uniform(0.15, 0.3) if rng.random() < 0.5 else rng.uniform(1.0, 3.0)
+        times.append(t)
+        pos.append(random_cup_position(rng))
+    return CupMotion(np.array(times), np.array(pos))
+
+
+class NaoHeadEnv(gym.Env):
+    """A NAO head that looks at a green cup moving in front of it (P3).
+
+    ## Description
+    The head of a NAO humanoid (yaw and pitch joints) with its top camera (60.9° x 47.6°,
+    640 x 480 geometry, rendered at ``render_scale``) sees a green cup that rests, jumps and
+    moves in 3-D in front of it, optionally behind a sheet of paper. See
+    :mod:`anticipation.world.head` for frames, the camera model and the joint speed model.
+
+    ## Action space
+    ``Box(0, 1, (2,), float32)``: the new commanded joint positions (yaw, pitch), normalised
+    to [0, 1] over yaw [-119.5°, 119.5°] and pitch [-38.5°, 29.5°] (positive pitch looks down).
+    The joints move toward the command with a limited speed; they need not reach it in one step.
+
+    ## Observation space
+    ``Dict``:
+
+    | key      | type                                  | meaning                                  |
+    |----------|---------------------------------------|------------------------------------------|
+    | "image"  | ``Box(0, 255, (rows, cols, 3), uint8)`` | camera image (default 120 x 160)       |
+    | "joints" | ``Box(0, 1, (2,), float32)``          | joint readings (yaw, pitch), normalised  |
+
+    Nothing else about the world is observed; ground truth is in ``info`` for evaluation only.
+
+    ## Rewards
+    ``-e_v`` with ``e_v = ||(0.5, 0.5) - v_true||``, the distance of the cup centre's true
+    projection from the image centre (normalised units; computed from ground truth, clipped
+    to 2 when the cup is behind the camera): a tracking task. Controllers in this library do not
+    use it.
+
+    ## Starting state
+    Head at home (yaw 0, pitch 0, at rest), time 0; the cup on a random trajectory
+    (:func:`random_motion`) unless ``options["motion"]`` gives one.
+
+    ## Episode end
+    No termination; truncation after ``max_steps`` steps of 1/7 s (7 Hz, P3 §III-A).
+
+    ## Arguments
+    ``render_mode`` (``None`` or ``"rgb_array"``: the camera image), ``max_steps`` (300),
+    ``render_scale`` (0.25), ``image_noise`` (0.01), ``fraction_max_speed`` (0.15),
+    ``sheet`` (a :class:`~anticipation.world.head.Sheet` or ``None``).
+    ``reset(options=...)`` accepts ``"motion"`` (a :class:`CupMotion`), ``"sheet"``
+    (a :class:`Sheet` or ``None``) and ``"joints"`` (normalised start position).
+
+    ## Info
+    ``t`` (s), ``cup`` (3,) m, ``cup_image`` (2,) true normalised projection, ``joints_rad``,
+    ``occluded`` (bool).
+
+    ## Version History
+    * v0: initial version.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": SAMPLE_RATE_HZ}
+
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        max_steps: int = 300,
+        render_scale: float = 0.25,
+        image_noise: float = 0.01,
+        fraction_max_speed: float = 0.15,
+        sheet: Sheet | None = None,
+    ):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise gym.error.Error(f"render_mode {render_mode!r} is not one of ['rgb_array']")
+        self.render_mode = render_mode
+        self.max_steps = int(max_steps)
+        self._sheet = sheet
+        self._camera = HeadCamera(render_scale=render_scale)
+        self._image_noise = float(image_noise)
+        self._servo = HeadServo(fraction_max_speed=fraction_max_speed)
+        rows, cols = self._camera.render_shape
+        self.action_space = spaces.Box(0.0, 1.0, shape=(2,), dtype=np.float32)
+        self.observation_space = spaces.Dict(
+            {
+                "image": spaces.Box(0, 255, shape=(rows, cols, 3), dtype=np.uint8),
+                "joints": spaces.Box(0.0, 1.0, shape=(2,), dtype=np.float32),
+            }
+        )
+        self._world: HeadWorld | None = None
+        self._image: np.ndarray | None = None
+        self._steps = 0
+
+    def _obs(self) -> dict[str, np.ndarray]:
+        self._image = self._world.observe()
+        return {"image": self._image, "joints": self._world.joints().astype(np.float32)}
+
+    def _info(self) -> dict[str, Any]:
+        return self._world.ground_truth()
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Start an episode (see the class docstring for ``options``)."""
+        super().reset(seed=seed)
+        options = options or {}
+        motion = options.get("motion")
+        if motion is None:
+            motion = random_motion(self.np_random, (self.max_steps + 1) * DT_S)
+        sheet = options.get("sheet", self._sheet)
+        self._world = HeadWorld(
+            motion=motion,
+            sheet=sheet,
+            camera=self._camera,
+            servo=self._servo,
+            image_noise=self._image_noise,
+            seed=self.np_random,
+        )
+        start = options.get("joints")
+        if start is None:
+            self._world.reset(HOME_JOINTS_RAD)
+        else:
+            self._world.reset(denormalise_joints(np.asarray(start, dtype=float)))
+        self._steps = 0
+        return self._obs(), self._info()
+
+    def step(self, action):
+        """Command new normalised joint positions and advance 1/7 s."""
+        if self._world is None:
+            raise gym.error.ResetNeeded("call reset() before step()")
+        action = np.asarray(action, dtype=float).reshape(2)
+        self._world.command(action)
+        self._world.step(DT_S)
+        self._steps += 1
+        obs = self._obs()
+        info = self._info()
+        v = info["cup_image"]
+        err = float(np.linalg.norm(v - 0.5)) if np.all(np.isfinite(v)) else 2.0
+        reward = -min(err, 2.0)
+        truncated = self._steps >= self.max_steps
+        return obs, reward, False, truncated, info
+
+    def render(self):
+        """The current camera image (``render_mode="rgb_array"``), uint8 (rows, cols, 3)."""
+        if self.render_mode == "rgb_array" and self._image is not None:
+            return self._image.copy()
+        return None
+
+    @property
+    def world(self) -> HeadWorld:
+        """The underlying world (ground truth: for evaluation and scripted experiments)."""
+        if self._world is None:
+            raise gym.error.ResetNeeded("call reset() first")
+        return self._world
+
+
+__all__ = ["NaoHeadEnv", "random_motion", "normalise_joints"]

@@ -1,0 +1,10 @@
+name: p1-distance-setup1-30cm
+description: 'P1 Fig. 8, setup 1: a brick standing on end straight ahead, 30 cm from the robot''s
+  front bumper to its near face; two standing bricks at (0.70, +-0.50) m only distract (P1 §4.1).'
+label: none
+distance_m: 0.3
+robot: {x: 0.0, y: 0.0, heading_deg: 0.0}
+bricks:
+  - {x: 0.6485, y: 0.0, yaw_deg: 90.0, size: [0.115, 0.071, 0.24]}
+  - {x: 0.7, y: 0.5, yaw_deg: 90.0, size: [0.115, 0.071, 0.24]}
+  - {x: 0.7, y: -0.5, yaw_deg: 90.0, size: [0.115, 0.071, 0.24]}

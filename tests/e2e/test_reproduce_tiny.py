@@ -1,0 +1,69 @@
+"""End to end: ``anticipation reproduce --scale tiny`` over every experiment that exists.
+
+Runs the real command line function on the real experiment modules (whichever of P1, P2 and
+P3 are registered), then checks ``results.json`` against its schema, the report files, every
+figure, and that a second run reuses everything. Part of the default suite (marked ``slow``,
+which is not deselected by default); budget: about two minutes on 2 cores.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import imageio.v3 as iio
+import pytest
+
+from anticipation.cli import main
+from anticipation.experiments import all_experiments, experiment_modules
+from anticipation.experiments.schema import check_results
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory) -> tuple[Path, int]:
+    out = tmp_path_factory.mktemp("reproduce_tiny")
+    status = main(["reproduce", "--scale", "tiny", "--out", str(out), "--workers", "1", "--quiet"])
+    return out, status
+
+
+def test_every_experiment_runs_and_results_json_matches_the_schema(tiny_run):
+    out, status = tiny_run
+    results = json.loads((out / "results.json").read_text())
+    check_results(results, source=str(out / "results.json"))
+    failures = {i: e["error"] for i, e in results["experiments"].items() if e["status"] != "ok"}
+    failures.update({e["module"]: e["error"] for e in results["import_errors"]})
+    assert failures == {}, f"failed at tiny scale: {failures}"
+    assert status == 0
+    assert results["scale"] == "tiny" and results["seed"] == 0
+    if not experiment_modules():
+        pytest.skip("no experiment module exists yet")
+    assert set(results["experiments"]) == set(all_experiments())
+    for exp_id, entry in results["experiments"].items():
+        assert entry["title"], exp_id
+        for target in entry["targets"]:
+            assert target["target"] and isinstance(target["meets_target"], bool), exp_id
+
+
+def test_reports_and_figures_exist(tiny_run):
+    out, _ = tiny_run
+    results = json.loads((out / "results.json").read_text())
+    page = (out / "report.html").read_text()
+    md = (out / "report.md").read_text()
+    for exp_id, entry in results["experiments"].items():
+        assert f'id="{exp_id}"' in page and f"(`{exp_id}`)" in md
+        for figure in entry["figures"]:
+            path = out / figure["path"]
+            assert path.is_file() and path.stat().st_size > 0, figure["path"]
+            assert figure["caption"].strip(), figure["path"]
+            if path.suffix == ".gif":  # mental simulations are animated image sequences
+                assert iio.improps(path, index=None).shape[0] > 1, figure["path"]
+
+
+def test_second_run_reuses_every_result(tiny_run):
+    out, _ = tiny_run
+    status = main(["reproduce", "--scale", "tiny", "--out", str(out), "--workers", "1", "--quiet"])
+    assert status == 0
+    results = json.loads((out / "results.json").read_text())
+    assert all(e["cached"] for e in results["experiments"].values())

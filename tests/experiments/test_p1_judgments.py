@@ -1,0 +1,263 @@
+"""P1's judgment experiments (Figs. 9-17) and ``anticipation judge`` on an ideal flat-world
+anticipator: scoring, targets, figures and the CLI's output. The learned models are exercised by
+the end-to-end run; here the anticipator is a known-good stand-in so that every number can be
+predicted."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from anticipation.cli import main, p1_judge
+from anticipation.experiments import _p1_judgments as J
+from anticipation.experiments import p1_fig10, p1_fig13, p1_fig15, p1_fig16
+from anticipation.experiments.base import RunContext
+from anticipation.sensing.retina import frontal_sectors_batch
+
+CENTER = (20.25, 19.5)  # the default retina's robot centre (row, col)
+PX_PER_M = 20.0
+W_EFF = 0.588
+
+
+class MirroredFlatWorld:
+    """Ideal ego-motion of a flat world in the retina's orientation: forward = up, the robot's
+    left on the image's right (mirror reversed). Obstacle pixels move as the robot's exact arc in
+    2 s dictates and are rendered again (nearest pixel)."""
+
+    def step(self, images, commands):
+        out = torch.zeros_like(images)
+        for b in range(len(images)):
+            rows, cols = np.nonzero(images[b].numpy() > 0.5)
+            x = (CENTER[0] - rows) / PX_PER_M
+            y = (cols - CENTER[1]) / PX_PER_M
+            vl, vr = (float(v) / 1000.0 for v in commands[b])
+            w = (vr - vl) / W_EFF
+            th, v = 2.0 * w, (vl + vr) / 2
+            if abs(w) < 1e-12:
+                dx, dy = 2.0 * v, 0.0
+            else:
+                dx, dy = v / w * math.sin(th), v / w * (1 - math.cos(th))
+            px, py = x - dx, y - dy
+            nx = math.cos(th) * px + math.sin(th) * py
+            ny = -math.sin(th) * px + math.cos(th) * py
+            r = np.rint(CENTER[0] - nx * PX_PER_M).astype(int)
+            c = np.rint(CENTER[1] + ny * PX_PER_M).astype(int)
+            ok = (r >= 0) & (r < 40) & (c >= 0) & (c < 40)
+            out[b, r[ok], c[ok]] = 1.0
+        return out
+
+
+def render(points):
+    """Image of (forward px, left px) points relative to the robot centre."""
+    img = np.zeros((40, 40), dtype=np.float32)
+    for fx, ly in points:
+        img[int(round(CENTER[0] - fx)), int(round(CENTER[1] + ly))] = 1.0
+    return img
+
+
+def wall(x0, y0, x1, y1):
+    n = int(max(abs(x1 - x0), abs(y1 - y0))) + 1
+    return [(x0 + (x1 - x0) * t / (n - 1), y0 + (y1 - y0) * t / (n - 1)) for t in range(n)]
+
+
+def passage(w=8.0):
+    return render(wall(4, w, 12, w) + wall(4, -w, 12, -w))
+
+
+def dead_end(w=8.0, depth=14.0):
+    return render(wall(2, w, depth, w) + wall(2, -w, depth, -w) + wall(depth, -w, depth, w))
+
+
+@pytest.fixture
+def flat_world(monkeypatch):
+    """Training runs without training: every run is the ideal flat world."""
+
+    def runs(ctx, q=None):
+        labels = ["F1D1", "F1D2"] if ctx.scale != "tiny" else ["F1D1"]
+        return [J.TrainingRun(lab, f"forward-{lab}", f"denoiser-{lab}-q{q}") for lab in labels]
+
+    monkeypatch.setattr(J, "training_runs", runs)
+    monkeypatch.setattr(J, "load_run", lambda run: MirroredFlatWorld())
+
+
+def deadend_group(n_pairs=2):
+    imgs, labels, names = [], [], []
+    for k in range(n_pairs):
+        imgs += [dead_end(8.0 + 0.5 * k), passage(8.0 + 0.5 * k)]
+        labels += ["dead_end", "passage"]
+        names += [f"p1-deadend-{2 * k + 1:02d}", f"p1-deadend-{2 * k + 2:02d}"]
+    return J.SceneImages(names, np.stack(imgs), labels, np.full(len(imgs), np.nan), CENTER)
+
+
+def distance_group():
+    imgs, names, dist = [], [], []
+    for setup in (1, 2):
+        for cm in range(30, 86, 10):
+            front = cm / 100 * PX_PER_M + 3.0  # the robot's front lies 3 px ahead of its centre
+            imgs.append(render(wall(front, -3, front, 3)))
+            names.append(f"p1-distance-setup{setup}-{cm}cm")
+            dist.append(cm / 100)
+    return J.SceneImages(names, np.stack(imgs), [None] * len(imgs), np.array(dist), CENTER)
+
+
+def test_the_flat_world_reads_correctly_through_the_retina_sectors():
+    # mirror convention: an obstacle on the robot's right is on the image's left
+    img = render(wall(2, -5, 10, -5))
+    left, front, right = frontal_sectors_batch(img[None], CENTER)[0]
+    assert right < left and right < 8
+
+
+def test_fig13_scores_verdicts_and_writes_figures(tmp_path, flat_world, monkeypatch):
+    monkeypatch.setattr(J, "observe_group", lambda ctx, group: deadend_group())
+    ctx = RunContext(tmp_path, scale="quick", progress=False)
+    res = p1_fig13.run(ctx)
+    assert res.values["errors_per_run"] == [0, 0]
+    assert res.values["runs_all_correct"] == 2
+    # only 4 setups here: the target needs all 16
+    assert not res.targets[0].meets
+    table = res.tables["classification per setup and training run"]
+    assert [r["F1D1 verdict"] for r in table] == ["dead_end", "passage"] * 2
+    assert res.values["steps_total"]["per_run"][0] == sum(r["F1D1 steps"] for r in table)
+    for fig in res.figures:
+        assert (tmp_path / fig.path).stat().st_size > 0
+    json.dumps(res.to_json())
+
+
+def test_fig13_counts_misclassifications_by_class(tmp_path, flat_world, monkeypatch):
+    group = deadend_group()
+    wrong = J.SceneImages(
+        group.names,
+        group.images,
+        ["passage", "dead_end", "dead_end", "passage"],
+        group.distances_m,
+        CENTER,
+    )
+    monkeypatch.setattr(J, "observe_group", lambda ctx, g: wrong)
+    res = p1_fig13.run(RunContext(tmp_path, scale="quick", progress=False))
+    assert res.values["misclassified"]["F1D1"] == {"dead_end": [2], "passage": [1], "undecided": []}
+    assert res.values["errors_per_run"] == [2, 2]
+
+
+def test_score_rejects_unknown_labels():
+    with pytest.raises(Exception, match="setup 1 has label None"):
+        p1_fig13.score(["passage"], [None])
+
+
+def test_fig10_slope_matches_the_ideal_world(tmp_path, flat_world, monkeypatch):
+    monkeypatch.setattr(J, "observe_group", lambda ctx, group: distance_group())
+    res = p1_fig10.run(RunContext(tmp_path, scale="quick", progress=False))
+    for s in (1, 2):
+        v = res.values[f"setup{s}"]
+        # the ideal world moves exactly 2 px (10 cm) per step: 10 steps per metre
+        assert v["slope_steps_per_m"] == pytest.approx(10.0, abs=0.8)
+        assert v["steps_min"] == v["steps_max"]
+    assert all(t.meets for t in res.targets)
+    names = {f.path.split("/")[-1] for f in res.figures}
+    assert {"p1_fig10_distance.png", "p1_fig9_approach.png", "p1_fig9_approach.gif"} <= names
+
+
+def test_fig15_sweeps_q_and_counts_errors_per_class(tmp_path, flat_world, monkeypatch):
+    monkeypatch.setattr(J, "observe_group", lambda ctx, group: deadend_group())
+    res = p1_fig15.run(RunContext(tmp_path, scale="quick", progress=False))
+    assert res.values["q"] == p1_fig15.Q_PER_SCALE["quick"]
+    assert res.values["dead_end"]["mean"] == [0.0] * 4
+    assert res.values["passage"]["max"] == [0.0] * 4
+    assert res.targets[0].meets
+
+
+def test_fig16_sweeps_depth_and_times_both_orders(tmp_path, flat_world, monkeypatch):
+    monkeypatch.setattr(J, "observe_group", lambda ctx, group: deadend_group(1))
+    res = p1_fig16.run(RunContext(tmp_path, scale="tiny", progress=False))
+    v = res.values
+    assert v["depths"] == p1_fig16.DEPTHS_PER_SCALE["tiny"]
+    cmp = v["depth_first_vs_level"]
+    assert cmp["same_verdicts_and_counts"]
+    assert cmp["steps_depth_first"] == cmp["steps_level"] <= cmp["computed_level"]
+    # more depth never reduces the depth-first work on a dead end
+    assert v["steps_total"]["mean"] == sorted(v["steps_total"]["mean"])
+    assert res.targets[1].meets
+    # tiny scale measures no depth in 9..12: the error target cannot be met
+    assert not res.targets[0].meets
+    assert any(f.path.endswith("p1_fig17_search.gif") for f in res.figures)
+
+
+# --- the command line ------------------------------------------------------------------------
+@pytest.fixture
+def cli_world(monkeypatch):
+    class FakeScene:
+        label, distance_m = "passage", None
+
+    class FakeRetina:
+        robot_center = CENTER
+
+    image = passage()
+    monkeypatch.setattr(
+        p1_judge, "observe_retina", lambda path, seed: (FakeScene(), FakeRetina(), image)
+    )
+    monkeypatch.setattr(p1_judge, "load_anticipator", lambda models: MirroredFlatWorld())
+
+
+@pytest.mark.parametrize("plan", ["avoid", "search"])
+def test_cli_dead_end_json(tmp_path, cli_world, capsys, plan):
+    seq = tmp_path / "seq.npz"
+    rc = main(
+        [
+            "judge",
+            "dead-end",
+            "scene.yaml",
+            "--models",
+            str(tmp_path),
+            "--plan",
+            plan,
+            "--max-depth",
+            "4",
+            "--json",
+            "--save-sequence",
+            str(seq),
+        ]
+    )
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["verdict"] == "passage" and out["plan"] == plan
+    assert out["steps"] >= 1 and out["sequence"] == str(seq)
+    data = np.load(seq)
+    assert data["images"].shape == (len(data["commands"]) + 1, 40, 40)
+    assert data["sectors"].shape == (len(data["images"]), 3)
+    assert out["ground_truth"]["label"] == "passage"
+
+
+def test_cli_distance_text_and_gif(tmp_path, cli_world, capsys):
+    gif = tmp_path / "approach.gif"
+    rc = main(
+        ["judge", "distance", "s.yaml", "--models", str(tmp_path), "--save-sequence", str(gif)]
+    )
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "prediction steps" in text and gif.stat().st_size > 0
+
+
+def test_cli_rejects_a_models_dir_without_forward(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(
+        p1_judge, "observe_retina", lambda path, seed: (None, None, np.zeros((40, 40)))
+    )
+    rc = main(["judge", "distance", "s.yaml", "--models", str(tmp_path)])
+    assert rc == 2
+    assert f"{tmp_path}: no 'forward/' model directory" in capsys.readouterr().err
+
+
+def test_cli_rejects_bad_depth(capsys):
+    with pytest.raises(SystemExit):
+        main(["judge", "dead-end", "s.yaml", "--models", "m", "--max-depth", "-1"])
+    assert "must be an integer >= 0" in capsys.readouterr().err
+
+
+def test_indistinguishable_pairs_flags_twins_of_different_labels():
+    a, b = dead_end(), passage()
+    images = np.stack([a, a + 0.2 * (b > 0), b, a])
+    labels = ["dead_end", "passage", "passage", "dead_end"]
+    # 1 and 2 differ by < 0.5 everywhere; 4 equals 1 but has the same label
+    assert p1_fig13.indistinguishable_pairs(images, labels) == [[1, 2], [2, 4]]

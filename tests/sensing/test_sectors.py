@@ -1,0 +1,99 @@
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from anticipation.errors import ConfigError
+from anticipation.sensing.sectors import N_SECTORS, SectorSensor, binomial_kernel
+from anticipation.world.envs import p2_circle_scene
+from anticipation.world.omnicam import OmniCamera
+from anticipation.world.scene import Pose
+
+
+@pytest.fixture(scope="module")
+def sensor() -> SectorSensor:
+    return SectorSensor(OmniCamera(noise_std=0.0))
+
+
+def _blob_image(sensor: SectorSensor, bearing_deg: float, dist: float) -> np.ndarray:
+    """A grey image with a 5 x 5 red square whose nearest pixel centre is at ``dist``."""
+    h, w = sensor.camera.image_size
+    img = np.full((h, w, 3), 100, np.uint8)
+    row0, col0 = sensor.robot_center
+    b = math.radians(bearing_deg)
+    # the nearest point of the square is at dist along the bearing; square extends outward
+    rr, cc = np.mgrid[0:h, 0:w]
+    fwd, left = row0 - rr, cc - col0
+    along = fwd * math.cos(b) + left * math.sin(b)
+    across = -fwd * math.sin(b) + left * math.cos(b)
+    square = (along >= dist) & (along <= dist + 6) & (np.abs(across) <= 3)
+    img[square] = (230, 30, 30)
+    return img, square
+
+
+@settings(max_examples=25, deadline=None)
+@given(k=st.integers(0, N_SECTORS - 1), dist=st.floats(20.0, 90.0), jitter=st.floats(-6, 6))
+def test_synthetic_blob_is_measured_in_its_sector(sensor, k, dist, jitter):
+    bearing = -36.0 * k + jitter  # sector k centred on -36 k deg (clockwise); the square
+    # (7 px wide, nearest side at >= 20 px) then stays inside the sector's +-18 deg
+    img, square = _blob_image(sensor, bearing, dist)
+    out = sensor.process(img)
+    assert out.shape == (N_SECTORS,) and out.dtype == np.float32
+    # reference: the nearest thresholded pixel, computed independently from the square
+    rows, cols = np.nonzero(square)
+    row0, col0 = sensor.robot_center
+    nearest = np.hypot(rows - row0, cols - col0).min()
+    assert out[k] == pytest.approx(nearest, abs=1.5)  # smoothing may add or take a pixel
+    others = np.delete(out, k)
+    assert (others > nearest + 5).all()
+
+
+def test_sector_numbering_is_clockwise_with_right_on_image_left(sensor):
+    img, _ = _blob_image(sensor, -90.0, 40.0)  # the robot's right
+    out = sensor.process(img)
+    assert np.argmin(out) == 2  # sector 2 = right (-72 deg .. -108 deg)
+    row0, col0 = sensor.robot_center
+    assert sensor.sector_of_pixel[int(row0), int(col0) - 40] == 2  # image left
+    assert sensor.sector_of_pixel[int(row0) - 40, int(col0)] == 0  # image up = front
+    assert sensor.sector_of_pixel[int(row0) + 40, int(col0)] == 5  # back
+
+
+def test_binomial_kernel():
+    np.testing.assert_allclose(binomial_kernel(2), [0.25, 0.5, 0.25])
+    np.testing.assert_allclose(binomial_kernel(4), np.array([1, 4, 6, 4, 1]) / 16)
+    assert binomial_kernel(0).tolist() == [1.0]
+
+
+def test_smoothing_removes_a_single_noisy_red_pixel(sensor):
+    h, w = sensor.camera.image_size
+    img = np.full((h, w, 3), 100, np.uint8)
+    img[60, 60] = (255, 0, 0)  # contrast 255 -> 64 after 3x3 binomial smoothing: > 50
+    assert sensor.obstacle_mask(img).sum() == 1
+    img[60, 60] = (200, 40, 40)  # contrast 160 -> 40: removed
+    assert sensor.obstacle_mask(img).sum() == 0
+    raw = SectorSensor(sensor.camera, binomial_order=0)
+    assert raw.obstacle_mask(img).sum() == 1
+
+
+def test_p2_circle_at_centre_reads_in_p2s_range():
+    cam = OmniCamera()
+    sensor = SectorSensor(cam)
+    scene = p2_circle_scene()
+    rng = np.random.default_rng(0)
+    centre = sensor.process(cam.render(scene, Pose(0, 0, 0), rng))
+    assert (centre > 45.0).all() and (centre < 72.0).all()
+    fwd = sensor.process(cam.render(scene, Pose(0.25, 0, 0), rng))
+    assert fwd[0] < centre[0] - 5 and fwd[5] > centre[5] + 3
+
+
+def test_bad_parameters():
+    with pytest.raises(ConfigError, match=r"'threshold' = 300.0; allowed: a number in \[0, 255\)"):
+        SectorSensor(threshold=300.0)
+    with pytest.raises(ConfigError, match="'binomial_order' = -1; allowed: an int in"):
+        SectorSensor(binomial_order=-1)
+    with pytest.raises(ConfigError, match=r"image shape \(5, 5, 3\)"):
+        SectorSensor().process(np.zeros((5, 5, 3), np.uint8))
