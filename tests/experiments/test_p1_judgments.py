@@ -261,3 +261,56 @@ def test_indistinguishable_pairs_flags_twins_of_different_labels():
     labels = ["dead_end", "passage", "passage", "dead_end"]
     # 1 and 2 differ by < 0.5 everywhere; 4 equals 1 but has the same label
     assert p1_fig13.indistinguishable_pairs(images, labels) == [[1, 2], [2, 4]]
+
+
+# --- the command line on a real (tiny, untrained) model and a shipped scene ---------------------
+@pytest.fixture(scope="module")
+def tiny_models(tmp_path_factory):
+    """A real but untrained forward model (a denoiser fit costs ~10 s here; its loading is
+    checked separately below)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from _p1_synthetic import make_dataset
+    from anticipation.models.pixel_mlp import PixelForwardModel
+
+    ds = make_dataset(np.random.default_rng(0), n_sequences=8, steps=3)
+    root = tmp_path_factory.mktemp("models")
+    PixelForwardModel(n_hidden=2, epochs=0, progress=False).fit(ds).save(root / "forward")
+    return root
+
+
+def test_load_anticipator_takes_the_denoiser_when_present(tiny_models, tmp_path, monkeypatch):
+    import shutil
+
+    from anticipation.denoise import patches
+
+    assert p1_judge.load_anticipator(tiny_models).denoiser is None
+    root = tmp_path / "m"
+    shutil.copytree(tiny_models / "forward", root / "forward")
+    (root / "denoiser").mkdir()
+    seen = []
+    monkeypatch.setattr(patches.PatchDenoiser, "load", classmethod(lambda cls, p: seen.append(p)))
+    p1_judge.load_anticipator(root)
+    assert seen == [root / "denoiser"]
+
+
+def test_cli_on_a_tiny_model_and_a_shipped_scene(tiny_models, tmp_path, capsys):
+    from anticipation.world.scene import shipped_scene_paths
+
+    scene = sorted(shipped_scene_paths("p1-deadend"))[0]
+    args = ["judge", "dead-end", str(scene), "--models", str(tiny_models), "--json"]
+    outs = []
+    for extra in ([], ["--plan", "search", "--max-depth", "2"]):
+        assert main(args + extra + ["--save-sequence", str(tmp_path / "s.gif")]) == 0
+        outs.append(json.loads(capsys.readouterr().out))
+    for out in outs:
+        assert out["verdict"] in ("dead_end", "passage", None)
+        assert isinstance(out["steps"], int) and out["steps"] >= 0
+        assert out["ground_truth"]["label"] == "dead_end"
+    assert outs[1]["plan"] == "search" and outs[1]["computed_steps"] >= outs[1]["steps"]
+    # the same scene and seed give the same judgment
+    assert main(args) == 0
+    again = json.loads(capsys.readouterr().out)
+    assert (again["verdict"], again["steps"]) == (outs[0]["verdict"], outs[0]["steps"])

@@ -293,10 +293,10 @@ def test_failing_experiment_is_recorded_and_the_run_goes_on(tmp_path, toy):
     register(Experiment("p1.nofig", "p1", "No figure", missing_figure))
     out = tmp_path / "run"
     outcome = _run(out)
-    assert outcome.failed == ["p1.boom", "p1.type", "p1.id", "p1.nofig"]
+    assert outcome.failed == ["p1.boom", "p1.id", "p1.nofig", "p1.type"]  # report order
     doc = json.loads(outcome.results_path.read_text())
     check_results(doc)
-    assert list(doc["experiments"]) == ["p1.boom", "p1.type", "p1.id", "p1.nofig", "p3.toy"]
+    assert list(doc["experiments"]) == ["p1.boom", "p1.id", "p1.nofig", "p1.type", "p3.toy"]
     failed = doc["experiments"]["p1.boom"]
     assert failed["status"] == "failed"
     assert failed["error"] == "ValueError: the simulated robot fell off the table"
@@ -368,13 +368,22 @@ def _exp(exp_id: str) -> Experiment:
 
 
 def test_select_by_paper_and_id_in_report_order():
-    exps = {e.id: e for e in map(_exp, ["p3.fig4", "p1.fig7", "p2.fig10", "p1.onestep"])}
+    names = ["p3.fig4", "p1.fig7", "p2.table1", "p2.fig10", "p1.onestep", "p2.fig9", "p1.fig16"]
+    exps = {e.id: e for e in map(_exp, names)}
     ids = [e.id for e in select_experiments(exps, None)]
-    assert ids == ["p1.fig7", "p1.onestep", "p2.fig10", "p3.fig4"]
-    assert [e.id for e in select_experiments(exps, "p1")] == ["p1.fig7", "p1.onestep"]
+    assert ids == [
+        "p1.onestep",
+        "p1.fig7",
+        "p1.fig16",
+        "p2.fig9",
+        "p2.fig10",
+        "p2.table1",
+        "p3.fig4",
+    ]
+    assert [e.id for e in select_experiments(exps, "p1")] == ["p1.onestep", "p1.fig7", "p1.fig16"]
     assert [e.id for e in select_experiments(exps, ["p3", "p2.fig10"])] == ["p2.fig10", "p3.fig4"]
     assert [e.id for e in select_experiments(exps, "p2.fig10, p1.fig7")] == ["p1.fig7", "p2.fig10"]
-    with pytest.raises(ConfigError, match=r"--only 'p2.fig99' .*allowed: p1, p2, p3, p1.fig7"):
+    with pytest.raises(ConfigError, match=r"--only 'p2.fig99' .*allowed: p1, p2, p3, p1.fig16"):
         select_experiments(exps, "p2.fig99")
 
 
@@ -533,3 +542,5 @@ def test_docs_describe_every_top_level_and_experiment_field():
     fields += list(RESULTS_SCHEMA["$defs"]["target"]["properties"])
     missing = [f for f in fields if f"`{f}`" not in doc]
     assert not missing, f"docs/results-json.md does not describe {missing}"
+    example = doc.split("```json\n", 1)[1].split("```", 1)[0]
+    assert validate(json.loads(example), RESULTS_SCHEMA) == []  # the example is valid

@@ -127,7 +127,8 @@ BAD = [
     (
         "frames",
         np.zeros((F, 39, 40), np.float32),
-        r"field 'frames' has shape \(6, 39, 40\); expected \(F, 40, 40\) retina images or \(F, 10\) sectors",
+        r"field 'frames' has shape \(6, 39, 40\); expected \(F, 40, 40\) retina images or "
+        r"\(F, 10\) sectors",
     ),
     (
         "frames",

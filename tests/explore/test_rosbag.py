@@ -123,7 +123,7 @@ def test_bag_import_gives_expected_pairs(tmp_path, ros, compressed, wheels):
     ds = load_dataset(out, kind="sectors")
     got = [
         (int(ds.frames[s, 0]), int(ds.frames[d, 0]), tuple(float(x) for x in c), int(q), int(k))
-        for s, d, c, q, k in zip(ds.src, ds.dst, ds.commands, ds.sequence, ds.step)
+        for s, d, c, q, k in zip(ds.src, ds.dst, ds.commands, ds.sequence, ds.step, strict=True)
     ]
     want = _expected_pairs()
     assert [g[:2] for g in got] == [w[:2] for w in want]

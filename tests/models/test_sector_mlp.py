@@ -161,3 +161,8 @@ def test_fit_accepts_a_dataset_like_object(rng):
     a = SectorForwardModel(epochs=5).fit(Data())
     b = SectorForwardModel(epochs=5).fit((s, c, t))
     np.testing.assert_allclose(a.w1_.numpy(), b.w1_.numpy())
+
+
+def test_extreme_inputs_give_finite_outputs_without_warnings(fitted):
+    out = fitted.predict(np.full((2, 10), 1e6), np.array([[-1e9, 1e9], [0.0, 0.0]]))
+    assert np.all(np.isfinite(out))

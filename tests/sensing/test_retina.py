@@ -155,3 +155,27 @@ def test_bad_parameters():
         Retina().process(np.zeros((10, 10, 3), np.uint8))
     with pytest.raises(ConfigError, match=r"images shape \(40, 40\); allowed: \(B, H, W\)"):
         frontal_sectors_batch(np.zeros((40, 40)), (20, 20))
+
+
+def test_center_outside_the_image_is_refused():
+    with pytest.raises(ConfigError, match="leaves a sector without pixels"):
+        frontal_sectors(np.zeros((40, 40)), (-30.0, 20.0))
+
+
+def test_a_user_camera_described_by_size_and_centres():
+    # a 300 x 400 frame of another camera: mirror axis at (210, 140), robot centre 8 px below
+    ret = Retina(
+        image_size=(300, 400),
+        center_px=(210.0, 140.0),
+        robot_center_px=(210.0, 148.0),
+        max_radius_px=90.0,
+    )
+    row, col = ret.robot_center
+    assert col == pytest.approx(19.5) and row == pytest.approx(19.5 + 20.0 * (8 / 90.0) ** 2)
+    img = np.full((300, 400, 3), 100, np.uint8)
+    img[140 - 62 : 140 - 58, 205:216] = (230, 20, 20)  # a red bar 60 px ahead of the axis
+    out = ret.process(img)
+    rows = np.nonzero(out.max(axis=1) > 0.5)[0]
+    assert rows.size and abs(19.5 - rows.mean() - 20.0 * (60 / 90.0) ** 2) < 1.0
+    with pytest.raises(ConfigError, match=r"'image_size' = \(0, 5\); allowed: two ints >= 1"):
+        Retina(image_size=(0, 5))

@@ -85,7 +85,7 @@ def test_truncation_and_reset_pose_option():
     np.testing.assert_allclose(info["pose"], [0.1, -0.2, 1.0])
     assert not env.step(np.zeros(2, np.float32))[3]
     assert env.step(np.zeros(2, np.float32))[3]
-    with pytest.raises(SceneError, match="footprint"):
+    with pytest.raises(SceneError, match=r"overlaps bricks\[0\]"):
         env.reset(options={"pose": (0.9, 0.0, 0.0)})  # inside the circle's bricks
 
 

@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from anticipation.errors import ConfigError
@@ -45,8 +45,8 @@ def _reflect_radius(a: float, b: float, f: float, theta: float) -> float:
 def test_unified_model_matches_explicit_mirror_reflection(a, b, theta_deg):
     xi, eta = mirror_parameters(a, b)
     theta = math.radians(theta_deg)
-    if math.cos(theta) + xi <= 0.05:  # beyond the model's (and the mirror's) reach
-        return
+    ecc = math.hypot(a, b) / a
+    assume(math.cos(theta) > -1.0 / ecc + 0.01)  # above the asymptote the mirror is never hit
     expected = _reflect_radius(a, b, 100.0, theta)
     got = 100.0 * eta * math.sin(theta) / (xi + math.cos(theta))
     assert got == pytest.approx(expected, rel=1e-9, abs=1e-9)
@@ -174,3 +174,94 @@ def test_bricks_not_one_flat_colour(cam):
 def test_bad_parameters(kwargs, message):
     with pytest.raises(ConfigError, match=__import__("re").escape(message)):
         OmniCamera(**kwargs)
+
+
+def _occluded(cam: OmniCamera, scene: Scene, pose: Pose, point: np.ndarray, skip: int) -> bool:
+    """Whether another brick (or the robot's body) blocks the line of sight to ``point``."""
+    from anticipation.world.omnicam import _slab
+
+    o = cam.viewpoint(pose)
+    d = point - o
+    dist = np.linalg.norm(d)
+    d = d / dist
+    for k, b in enumerate(scene.bricks):
+        if k == skip:
+            continue
+        cy, sy = math.cos(b.yaw), math.sin(b.yaw)
+        rel = o - np.array([b.x, b.y, 0.0])
+        ol = np.array([cy * rel[0] + sy * rel[1], -sy * rel[0] + cy * rel[1], o[2]])
+        dl = np.array([[cy * d[0] + sy * d[1], -sy * d[0] + cy * d[1], d[2]]])
+        lo = np.array([-b.size[0] / 2, -b.size[1] / 2, 0.0])
+        t, _, _ = _slab(ol, dl, lo, (b.size[0] / 2, b.size[1] / 2, b.size[2]))
+        if t[0] < dist - 1e-6:
+            return True
+    return False
+
+
+def test_every_shipped_scene_shows_its_bricks_where_the_file_says(cam):
+    from anticipation.world.scene import load_scene, shipped_scene_paths
+
+    paths = shipped_scene_paths()
+    if not paths:
+        pytest.skip("no shipped scenes yet")
+    checked = 0
+    for path in paths:
+        scene = load_scene(path)
+        pose = scene.robot
+        mask = _red_mask(cam.render(scene, pose, np.random.default_rng(0)))
+        for k, b in enumerate(scene.bricks):
+            top = np.array([b.x, b.y, b.size[2]])  # the top face's centre
+            uv = cam.project(top[None], pose)
+            if not cam.visible(uv)[0] or _occluded(cam, scene, pose, top, k):
+                continue
+            j, i = np.rint(uv[0]).astype(int)
+            assert mask[i - 1 : i + 2, j - 1 : j + 2].any(), f"{path.name}: bricks[{k}] missing"
+            checked += 1
+    assert checked > 100
+
+
+def test_bad_body_and_texture_seed():
+    with pytest.raises(ConfigError, match=r"'body\[0\]' = 'deck'; allowed: a BodyBox"):
+        OmniCamera(body=("deck",))
+    with pytest.raises(ConfigError, match="'texture_seed' = 1.5; allowed: an int"):
+        OmniCamera(texture_seed=1.5)
+
+
+def test_border_is_visible_where_it_projects(cam):
+    pose = Pose(0.2, 0.1, 0.4)
+    bare = Scene("bare", pose, ())
+    fenced = Scene("fenced", pose, (), Border(1.6, 1.1))
+    rng = np.random.default_rng(0)
+    diff = np.abs(cam.render(fenced, pose, rng).astype(int) - cam.render(bare, pose, rng)).sum(-1)
+    phi = np.linspace(0, 2 * np.pi, 90, endpoint=False)
+    ring = np.stack([1.6 * np.cos(phi), 1.1 * np.sin(phi), np.full_like(phi, 0.03)], 1)
+    uv = cam.project(ring, pose)
+    seen = cam.visible(uv)
+    assert seen.sum() > 45
+    j, i = np.rint(uv[seen]).astype(int).T
+    assert (diff[i, j] > 30).all()
+
+
+def test_floor_texture_is_fixed_to_the_world():
+    cam = OmniCamera(noise_std=0.0)
+    ix = np.arange(cam._texture.shape[1])
+    cam._texture = (
+        np.where(ix < cam._texture.shape[1] // 2, 1.0, -1.0)[None, :]
+        .repeat(cam._texture.shape[0], 0)
+        .astype(np.float32)
+    )  # bright for world x in [0, 2.56) m, dark just below 0
+    for pose in (Pose(-0.6, 0.0, 0.0), Pose(-0.3, 0.5, math.radians(70)), Pose(0.2, -0.4, 3.0)):
+        img = cam.render(Scene("floor", pose, ()), pose, np.random.default_rng(0)).astype(float)
+        ring = [
+            (pose.x + r * math.cos(a), pose.y + r * math.sin(a))
+            for r in (0.8, 1.0, 1.2)
+            for a in np.linspace(0, 2 * math.pi, 24, endpoint=False)
+        ]
+        pts = np.array([(x, y, 0.0) for x, y in ring if abs(x) > 0.03 and abs(x) < 2.5])
+        uv = cam.project(pts, pose)
+        seen = cam.visible(uv)
+        j, i = np.rint(uv[seen]).astype(int).T
+        grey = img[i, j, 0]
+        bright = pts[seen, 0] > 0
+        assert bright.any() and (~bright).any()
+        assert (grey[bright] > 135).all() and (grey[~bright] < 120).all()

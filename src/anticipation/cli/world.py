@@ -99,8 +99,8 @@ def show_figure(scene, out: str | Path, seed: int = 0, camera=None) -> Path:
         _arc(ax, (c0, r0), d, b0, b1, color="tab:red", lw=2)
         t = math.radians((b0 + b1) / 2)
         ax.text(
-            c0 + (d + 2.5) * math.sin(t),
-            r0 - (d + 2.5) * math.cos(t),
+            c0 + min(d + 2.5, 17.0) * math.sin(t),
+            r0 - min(d + 2.5, 17.0) * math.cos(t),
             f"{d:.1f}",
             color="tab:red",
             fontsize=8,

@@ -153,6 +153,7 @@ def run_episode(
     mode: str = "predict",
     a_s_schedule: list[float] | None = None,
     start_joints: np.ndarray | None = None,
+    compensate: bool = True,
 ) -> dict[str, np.ndarray]:
     """Run the predictive action selector in closed loop with the head world.
 
@@ -166,6 +167,7 @@ def run_episode(
             baseline: the head stops while the cup is lost).
         a_s_schedule: ``a_s`` per cycle (default -1 throughout: tracking).
         start_joints: normalised start joints (default home).
+        compensate: self-motion compensation of the predicted feature (:class:`FeatureSource`).
 
     Returns:
         Arrays over cycles: ``v_obs`` (T, 2) with (-1, -1) where not seen, ``v_used`` (T, 2)
@@ -179,7 +181,7 @@ def run_episode(
         options["joints"] = start_joints
     obs, info = env.reset(seed=seed, options=options)
     selector = PredictiveActionSelector(m.self_motion)
-    source = FeatureSource(m.feature, window=FEATURE_WINDOW, mode=mode)
+    source = FeatureSource(m.feature, window=FEATURE_WINDOW, mode=mode, compensate=compensate)
     log: dict[str, list] = {
         k: []
         for k in ("v_obs", "v_used", "predicted", "c_opt", "joints", "command", "a_s", "v_true")
@@ -196,6 +198,7 @@ def run_episode(
         else:
             sel = selector.select(p_in, v_f)
             p_out, c_opt = sel.p_out, sel.c_opt
+            source.executed(selector.visual_effect(c_opt))
         log["v_obs"].append(v_obs)
         log["v_used"].append(np.asarray(v_f, dtype=float))
         log["predicted"].append(predicted)
@@ -300,3 +303,167 @@ def tracking_runs(ctx: RunContext) -> list[dict[str, Any]]:
 def seen_mask(v_obs: np.ndarray) -> np.ndarray:
     """(T,) True where the blob was seen."""
     return np.array([is_seen(v) for v in v_obs])
+
+
+def _load(mdir: Path) -> P3Models:
+    return P3Models(CTRNN.load(mdir / "self_motion"), CTRNN.load(mdir / "feature"), mdir)
+
+
+# -- Fig. 7: occlusion --------------------------------------------------------------------------
+def occlusion_setup(rng: np.random.Generator) -> tuple[CupMotion, Any, int]:
+    """A cup that moves sideways at constant speed behind a sheet of paper.
+
+    The cup (0.6–0.7 m ahead, at a random height) rests 1.5 s, then crosses from one side to
+    the other at 0.07–0.11 m/s; a 0.12 m wide sheet stands 0.35 m ahead, in the middle of the
+    path's line of sight, hiding the cup for about a second.
+
+    Returns:
+        ``(motion, sheet, n_steps)``.
+    """
+    from anticipation.world.head import Sheet
+
+    x = rng.uniform(0.6, 0.7)
+    z = rng.uniform(0.02, 0.10)
+    sign = rng.choice([-1.0, 1.0])
+    y0, y1 = sign * 0.22, -sign * 0.22
+    speed = rng.uniform(0.07, 0.11)
+    duration = abs(y1 - y0) / speed
+    rest = 1.5
+    motion = CupMotion.linear(np.array([x, y0, z]), np.array([x, y1, z]), duration, t0=rest)
+    ys = rng.uniform(-0.02, 0.02)
+    sheet = Sheet(center=(0.35, ys, z), width=0.12, height=0.297)
+    n_steps = int((rest + duration + 1.5) / DT_S)
+    return motion, sheet, n_steps
+
+
+def occlusion_trial(args: tuple[Path, int]) -> dict[str, Any]:
+    """One Fig. 7 trial: the same crossing with P3's predicted feature and with the baseline.
+
+    Three runs of the same crossing: ``predict`` (predicted feature with self-motion
+    compensation), ``literal`` (predicted feature without compensation) and ``stop`` (the head
+    stops while the cup is lost).
+
+    Returns:
+        The three logs and, for each, the observed visual error at the
+        first sample where the cup is seen again after the longest loss (``reappear_error``),
+        the loss's first step and length.
+    """
+    mdir, seed = args
+    m = _load(mdir)
+    rng = resolve_rng(seed)
+    motion, sheet, n_steps = occlusion_setup(rng)
+    world_seed = int(rng.integers(2**31))
+    start_v = motion.position(0.0)
+    # start looking at the cup (the robot has been tracking it): aim the head at it
+    yaw = math.atan2(start_v[1], start_v[0])
+    from anticipation.world.head import normalise_joints
+
+    start = normalise_joints(np.array([yaw, 0.0]))
+    out: dict[str, Any] = {}
+    for mode in ("predict", "literal", "stop"):
+        log = run_episode(
+            m,
+            motion,
+            n_steps,
+            seed=world_seed,
+            sheet=sheet,
+            mode="stop" if mode == "stop" else "predict",
+            start_joints=start,
+            compensate=mode == "predict",
+        )
+        seen = np.all(log["v_obs"] >= 0, axis=1)
+        first, length = _longest_loss(seen)
+        k = first + length
+        err = float(log["e_obs"][k]) if length > 0 and k < n_steps else float("nan")
+        out[mode] = {kk: v.tolist() for kk, v in log.items()}
+        out[mode] |= {"reappear_error": err, "loss_start": first, "loss_length": length}
+    return out
+
+
+def _longest_loss(seen: np.ndarray) -> tuple[int, int]:
+    """Start and length of the longest run of ``False`` in ``seen`` after the first sighting."""
+    best = (0, 0)
+    k = int(np.argmax(seen)) if seen.any() else len(seen)
+    while k < len(seen):
+        if not seen[k]:
+            j = k
+            while j < len(seen) and not seen[j]:
+                j += 1
+            if j - k > best[1]:
+                best = (k, j - k)
+            k = j
+        else:
+            k += 1
+    return best
+
+
+# -- Fig. 8: switching --------------------------------------------------------------------------
+SWITCH_STEPS = (34, 47, 80)
+"""P3 Fig. 8: a_s = +1 from step 34, back to -1 at step 47; the episode ends at 80."""
+
+
+def switch_trial(args: tuple[Path, int]) -> dict[str, Any]:
+    """One Fig. 8 trial: tracking, evasion from step 34, tracking again from step 47.
+
+    The cup is held by a hand: it starts off-centre (a visual error to compensate) and then
+    drifts slowly (a few cm/s) along a smooth random path, as a hand-held cup does.
+
+    Returns:
+        The log, and ``e_switch`` (true visual error at step 34), ``e_back`` (at step 47),
+        ``e_peak`` (largest true error in 34..47), ``e_end`` (at the last step).
+    """
+    mdir, seed = args
+    m = _load(mdir)
+    rng = resolve_rng(seed)
+    on, off, n = SWITCH_STEPS
+    p0 = random_cup_position(rng, yaw_deg=18.0, pitch_deg=(-8.0, 12.0))
+    times, pts = [0.0], [p0]
+    t = 0.0
+    while t < n * DT_S:
+        t += rng.uniform(1.0, 2.0)
+        step = rng.normal(0.0, 0.04, size=3) * np.array([0.5, 1.0, 1.0])
+        pts.append(pts[-1] + step)
+        times.append(t)
+    motion = CupMotion(np.array(times), np.array(pts))
+    schedule = [(-1.0 if (k < on or k >= off) else 1.0) for k in range(n)]
+    log = run_episode(m, motion, n, seed=int(rng.integers(2**31)), a_s_schedule=schedule)
+    e = log["e_true"]
+    res = {k: v.tolist() for k, v in log.items()}
+    return res | {
+        "e_switch": float(e[on]),
+        "e_back": float(e[off]),
+        "e_peak": float(np.max(e[on : off + 1])),
+        "e_end": float(e[-1]),
+    }
+
+
+def pyplot():
+    """Matplotlib's pyplot on the non-interactive Agg backend."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def scale_note(ctx: RunContext) -> str:
+    """One sentence on the sizes used at this scale."""
+    sz = sizes(ctx.scale)
+    return (
+        f"Scale {ctx.scale}: self-motion CTRNN {sz['sm_epochs']} epochs on 5 sequences of "
+        f"{sz['sm_samples']} samples; feature CTRNN {sz['obj_epochs']} epochs on "
+        f"{sz['obj_sequences']} cup sequences of 30-60 samples."
+    )
+
+
+def self_motion_offsets(m: P3Models, c_opt: np.ndarray) -> np.ndarray:
+    """Cumulative predicted visual effect of the executed commands, (T + 1, 2).
+
+    ``S[k]`` is the sum over cycles ``i < k`` of ``v_s(c_i, M2) - v_ref`` (0 where the head
+    stopped, ``c_i = -1``); the same quantity :class:`FeatureSource` accumulates.
+    """
+    sel = PredictiveActionSelector(m.self_motion)
+    effects = np.array([sel.visual_effect(c) for c in range(sel.n_contexts)])
+    steps = np.array([effects[int(c)] if c >= 0 else np.zeros(2) for c in c_opt])
+    return np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])

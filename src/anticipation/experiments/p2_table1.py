@@ -145,12 +145,15 @@ def goal_sequence(job: dict[str, Any]) -> list[dict[str, Any]]:
                 "contact": contact,
                 "path": path,
                 "n_evals": int(plan.n_evals),
+                "in_training_range": bool(
+                    model.sensor_min_[sector] <= target <= model.sensor_max_[sector]
+                ),
             }
         )
     return records
 
 
-def summarise(records: list[dict[str, Any]]) -> dict[str, float]:
+def summarise(records: list[dict[str, Any]]) -> dict[str, Any]:
     """Table 1's rows (percentages, px², links) and the collision count from run records."""
     t = np.array([r["target"] for r in records])
     i = np.array([r["initial"] for r in records])
@@ -209,6 +212,10 @@ def run(ctx: RunContext) -> ExperimentResult:
     for job, recs in zip(jobs, outs, strict=True):
         by_method[job["method"]].extend(recs)
     rows = {m: summarise(by_method[m]) for m in METHODS}
+    in_range = {}
+    for m in METHODS:
+        recs = [r for r in by_method[m] if r["in_training_range"]]
+        in_range[m] = summarise(recs) if recs else None
 
     targets = []
     for m in ("anneal", "powell"):
@@ -264,7 +271,13 @@ def run(ctx: RunContext) -> ExperimentResult:
     return ExperimentResult(
         id=ID,
         title="P2 Table 1: goal-directed movements by SA, Powell and CEM over the chain",
-        values={m: rows[m] for m in METHODS},
+        values={m: rows[m] for m in METHODS}
+        | {
+            "goals_in_training_range": in_range,
+            "share_goals_in_training_range": float(
+                np.mean([r["in_training_range"] for r in by_method["anneal"]])
+            ),
+        },
         paper=PAPER,
         targets=targets,
         figures=figures,
@@ -273,7 +286,10 @@ def run(ctx: RunContext) -> ExperimentResult:
         + f" {n} runs per method ({size['goal_sequences']} sequences of {size['goal_runs']}); "
         f"chains up to {size['goal_max_links']} links; Carter's maxit "
         f"{size['anneal_max_iter']}. Row definitions are in the module docstring; runs "
-        "without a solution execute the lowest-cost sequence found.",
+        "without a solution execute the lowest-cost sequence found. "
+        "'goals_in_training_range' repeats the rows for the runs whose goal value lies inside "
+        "the range the goal sector took in the training data (goals outside it cannot be "
+        "reached in prediction).",
     )
 
 

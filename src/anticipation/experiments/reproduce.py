@@ -37,6 +37,7 @@ import hashlib
 import importlib
 import json
 import platform
+import re
 import sys
 import time
 import traceback
@@ -66,7 +67,13 @@ from anticipation.experiments.base import (
 from anticipation.experiments.schema import FORMAT_VERSION, check_results
 from anticipation.experiments.sweep import describe_executor, open_executor, usable_cpus
 
-__all__ = ["PAPERS", "ReproduceOutcome", "reproduce", "select_experiments"]
+__all__ = [
+    "PAPERS",
+    "ReproduceOutcome",
+    "report_order",
+    "reproduce",
+    "select_experiments",
+]
 
 PAPERS = ("p1", "p2", "p3")
 """Paper ids, in report order."""
@@ -159,7 +166,7 @@ def discover(only_papers: Iterable[str] = PAPERS) -> tuple[dict[str, Experiment]
 def select_experiments(
     experiments: Mapping[str, Experiment], only: Iterable[str] | str | None
 ) -> list[Experiment]:
-    """The experiments ``only`` selects, in report order (paper, then registration order).
+    """The experiments ``only`` selects, in report order (see :func:`report_order`).
 
     Args:
         experiments: id -> experiment.
@@ -169,10 +176,7 @@ def select_experiments(
     Raises:
         ConfigError: a selector that is neither a paper nor a registered experiment id.
     """
-    ordered = sorted(
-        experiments.values(),
-        key=lambda e: PAPERS.index(e.paper) if e.paper in PAPERS else len(PAPERS),
-    )
+    ordered = sorted(experiments.values(), key=report_order)
     selectors = _parse_only(only)
     if selectors is None:
         return ordered
@@ -184,6 +188,18 @@ def select_experiments(
                 f"allowed: {allowed}"
             )
     return [e for e in ordered if e.paper in selectors or e.id in selectors]
+
+
+def report_order(experiment: Experiment) -> tuple:
+    """Sort key of the report order.
+
+    Paper (P1, P2, P3), then ids without a number first (``p1.onestep``), then by name with
+    numbers read as numbers (``p2.fig9``, ``p2.fig10``, ``p2.table1``).
+    """
+    paper = PAPERS.index(experiment.paper) if experiment.paper in PAPERS else len(PAPERS)
+    parts = [p for p in re.split(r"(\d+)", experiment.id.split(".", 1)[-1]) if p]
+    natural = tuple((0, int(p), "") if p.isdigit() else (1, 0, p) for p in parts)
+    return (paper, any(p.isdigit() for p in parts), natural)
 
 
 def _parse_only(only: Iterable[str] | str | None) -> list[str] | None:

@@ -49,6 +49,7 @@ import math
 import os
 import shutil
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -288,15 +289,20 @@ def _random_clear_pose(scene: Any, rng: np.random.Generator, margin_m: float) ->
     )
 
 
-def default_world_factory(camera: Any, noise_mm_s: float) -> WorldFactory:
-    """A factory of :class:`~anticipation.world.pioneer.PioneerWorld` with ``camera``."""
+@dataclass
+class PioneerFactory:
+    """Picklable ``(scene, seed) -> PioneerWorld`` with a fixed camera and speed noise."""
 
-    def make(scene: Any, seed: int) -> Any:
+    camera: Any
+    speed_noise_mm_s: float = 6.0
+
+    def __call__(self, scene: Any, seed: int) -> Any:
+        """A :class:`~anticipation.world.pioneer.PioneerWorld` of ``scene`` seeded ``seed``."""
         from anticipation.world.pioneer import PioneerWorld
 
-        return PioneerWorld(scene, camera=camera, seed=seed, speed_noise_mm_s=noise_mm_s)
-
-    return make
+        return PioneerWorld(
+            scene, camera=self.camera, seed=seed, speed_noise_mm_s=self.speed_noise_mm_s
+        )
 
 
 # ============================================================================ chunk records
@@ -415,6 +421,7 @@ class _Protocol:
         progress: bool = True,
         checkpoint_dir: str | os.PathLike | None = None,
         world_factory: WorldFactory | None = None,
+        workers: int = 1,
     ) -> Dataset:
         """Collect the data in memory and return it as a :class:`Dataset`.
 
@@ -425,8 +432,12 @@ class _Protocol:
             checkpoint_dir: directory for finished chunks; a later call with the same
                 parameters and seed resumes from it. ``None``: no checkpoints.
             world_factory: ``(scene, seed) -> world`` replacing the default
-                :class:`~anticipation.world.pioneer.PioneerWorld` (tests, other simulators).
+                :class:`~anticipation.world.pioneer.PioneerWorld` (tests, other simulators);
+                must be picklable when ``workers > 1``.
+            workers: processes collecting chunks in parallel (the result does not depend on
+                it: every chunk has its own child seed).
         """
+        _check(self.name, "workers", workers, 1, 256, int)
         if isinstance(seed, np.random.Generator):
             entropy = int(seed.integers(0, 2**63 - 1))
         elif seed is None:
@@ -438,7 +449,7 @@ class _Protocol:
                 f"{self.name}: seed {seed!r}; allowed: an int >= 0, a Generator or None"
             )
         camera, sensor = self._camera_and_sensor()
-        factory = world_factory or default_world_factory(camera, self.speed_noise_mm_s)  # type: ignore[attr-defined]
+        factory = world_factory or PioneerFactory(camera, self.speed_noise_mm_s)  # type: ignore[attr-defined]
         scenes = self._scenes()
         plan = self._plan(scenes)
         children = np.random.SeedSequence(entropy).spawn(len(plan))
@@ -446,28 +457,38 @@ class _Protocol:
         ckpt = Path(checkpoint_dir) if checkpoint_dir is not None else None
         if ckpt is not None:
             _prepare_checkpoint(ckpt, key)
-        chunks: list[dict[str, np.ndarray]] = []
         total = sum(a for _, a in plan)
         bar = tqdm(total=total, disable=not progress or None, desc=self.name, unit=self.unit)
-        try:
-            for k, ((scene_idx, amount), child) in enumerate(zip(plan, children, strict=True)):
-                path = None if ckpt is None else ckpt / f"chunk-{k:04d}.npz"
-                if path is not None and path.exists():
-                    with np.load(path) as z:
-                        arrays = {n: z[n] for n in z.files}
-                else:
-                    rng = np.random.default_rng(child)
-                    world = factory(scenes[scene_idx], int(rng.integers(0, 2**63 - 1)))
-                    start = _random_clear_pose(scenes[scene_idx], rng, self.start_margin_m)  # type: ignore[attr-defined]
-                    world.reset(start)
-                    rec = self._run_chunk(world, sensor, rng, amount)
-                    arrays = rec.to_arrays(self._frame_shape(sensor))
-                    arrays["scene"] = np.array([scene_idx], np.int64)
-                    if path is not None:
-                        with atomic_path(path, suffix=".npz") as tmp, open(tmp, "wb") as fh:
-                            np.savez(fh, **arrays)
-                chunks.append(arrays)
+        chunks: list[dict[str, np.ndarray] | None] = [None] * len(plan)
+        todo = []
+        for k, (scene_idx, amount) in enumerate(plan):
+            path = None if ckpt is None else ckpt / f"chunk-{k:04d}.npz"
+            if path is not None and path.exists():
+                with np.load(path) as z:
+                    chunks[k] = {n: z[n] for n in z.files}
                 bar.update(amount)
+            else:
+                todo.append((k, path, (scenes[scene_idx], scene_idx, amount, children[k])))
+
+        def done(k: int, path: Path | None, arrays: dict[str, np.ndarray]) -> None:
+            if path is not None:
+                with atomic_path(path, suffix=".npz") as tmp, open(tmp, "wb") as fh:
+                    np.savez(fh, **arrays)
+            chunks[k] = arrays
+            bar.update(int(plan[k][1]))
+
+        try:
+            if workers > 1 and len(todo) > 1:
+                with ProcessPoolExecutor(max_workers=workers) as pool:
+                    futures = {
+                        pool.submit(_chunk_job, self, factory, sensor, *job): (k, path)
+                        for k, path, job in todo
+                    }
+                    for fut in as_completed(futures):
+                        done(*futures[fut], fut.result())
+            else:
+                for k, path, job in todo:
+                    done(k, path, _chunk_job(self, factory, sensor, *job))
         finally:
             bar.close()
         return self._assemble(chunks, scenes, entropy, camera, sensor, seed)
@@ -480,6 +501,7 @@ class _Protocol:
         progress: bool = True,
         world_factory: WorldFactory | None = None,
         resume: bool = True,
+        workers: int = 1,
     ) -> Path:
         """Collect and write the dataset to ``out_path`` (HDF5, atomically).
 
@@ -488,7 +510,13 @@ class _Protocol:
         """
         out_path = Path(out_path)
         ckpt = out_path.with_name(out_path.name + ".partial") if resume else None
-        ds = self.run(seed, progress=progress, checkpoint_dir=ckpt, world_factory=world_factory)
+        ds = self.run(
+            seed,
+            progress=progress,
+            checkpoint_dir=ckpt,
+            world_factory=world_factory,
+            workers=workers,
+        )
         save_dataset(ds, out_path)
         if ckpt is not None:
             shutil.rmtree(ckpt, ignore_errors=True)
@@ -608,6 +636,25 @@ class _Protocol:
         raise NotImplementedError
 
 
+def _chunk_job(
+    protocol: _Protocol,
+    factory: WorldFactory,
+    sensor: Any,
+    scene: Any,
+    scene_idx: int,
+    amount: int,
+    child: np.random.SeedSequence,
+) -> dict[str, np.ndarray]:
+    """Collect one chunk (module level so that worker processes can run it)."""
+    rng = np.random.default_rng(child)
+    world = factory(scene, int(rng.integers(0, 2**63 - 1)))
+    world.reset(_random_clear_pose(scene, rng, protocol.start_margin_m))  # type: ignore[attr-defined]
+    rec = protocol._run_chunk(world, sensor, rng, amount)
+    arrays = rec.to_arrays(protocol._frame_shape(sensor))
+    arrays["scene"] = np.array([scene_idx], np.int64)
+    return arrays
+
+
 def _prepare_checkpoint(path: Path, key: str) -> None:
     """Create ``path`` for chunks of the run ``key``; drop chunks of a different run."""
     tag = path / "run.json"
@@ -696,42 +743,46 @@ class P1Exploration(_Protocol):
     the retina image (:func:`retina_clearance`): a velocity is *blocked* when it would move
     the robot toward a close obstacle:
 
-    * forward motion (``v_L + v_R > 0``) when the nearest obstacle in the three frontal
+    * forward motion (``v_L + v_R > 0``) when the nearest obstacle in P1's three frontal
       sectors is ``<= front_px`` (default 6.3 px: with the default camera the frontal distance
       reads 5.3 px at 0-10 cm from the bumper, 6.3 px at 15 cm, 7.3 px at 20 cm, so sequences
       reach images at P1's judgment thresholds of 6-8 px and slightly inside them);
-    * backward motion when an obstacle beyond ±126° is ``<= rear_px`` (default 17 px: bricks
-      closer than about 0.3 m behind are hidden by the robot's body, those at 0.3-0.55 m read
-      15.9-16.8 px);
+    * backward motion when an obstacle beyond ±126° reads ``<= rear_px`` (default 15 px; the
+      body hides bricks closer than about 0.3 m behind, those at 0.3-0.55 m read 15.9-16.8 px
+      and nearer-looking edges at ±144° 13-15 px);
     * turning on the spot (``v_L v_R < 0``) when the front reads ``<= turn_front_px``
-      (5.5 px) or the sides (54°..126°) ``<= turn_side_px`` (10 px, about 0.25 m: the corners
-      sweep 0.15 m beyond the sides).
+      (5.5 px, about 10 cm) or a side (54°..126°) ``<= turn_side_px`` (9 px, a brick 0.1-0.2 m
+      beside the robot reads 9.2-9.9 px), and any turn toward a side that reads
+      ``<= turn_side_px``.
 
     A running sequence ends after an image on which its velocity is blocked; the next sequence
-    draws only from unblocked velocities (P2 §2.2's "only forward or backward"); if all are
-    blocked, from the direction (forward or backward) with more room that the bumpers allow.
-    A contact (the simulator's stop at a brick or the invisible arena border) ends the
-    sequence and discards the interval; what :func:`_bumper_block` says is forbidden stays
-    forbidden, contact after contact, until the robot has moved freely for an interval (the
-    body hides the floor right around the robot, so a touched brick may not be in view).
+    draws only from unblocked velocities (P2 §2.2's "only forward or backward"). A contact
+    (the simulator stops the robot where it touches a brick or the arena border, which the
+    retina cannot see) ends the sequence and discards the interval; the bumper then forbids
+    what :func:`_bumper_block` says, contact after contact, until the robot has moved freely
+    for an interval (the body hides the floor right around the robot, so a touched brick
+    may be out of view). If everything is forbidden, only the bumpers' word counts. The
+    thresholds were chosen by sweeping them on the four arenas (600 patterns, seed 1): with
+    (9 px, 15 px) about 10 % of the intervals end in a contact and 30 % of the patterns are
+    zero-velocity ones; (10 px, 17 px) boxed the robot in (45 % contacts, 61 % zero velocity).
 
-    Paper scale: 9 443 intervals in all, split evenly over the four arenas (P1: "about 2 400
-    intervals" each). Each sequence turns its first interval into the zero-velocity pattern,
-    so the number of patterns is about the number of intervals (minus contacts). Short
+    Paper scale: 9 443 patterns in all (P1: "about 2 400 intervals" per arena, "in total
+    9 443"), split evenly over the four arenas; since every sequence turns its first interval
+    into the zero-velocity pattern, patterns and intervals agree up to the contacts. Short
     sequences near obstacles make the zero-velocity share large; ``max_zero_share`` caps it
-    (drops a seeded random subset of zero-velocity patterns), default ``None`` = no cap, as
-    in the paper.
+    (a seeded random subset of each chunk's zero-velocity patterns is dropped and collection
+    goes on until the target is met), default ``None`` = no cap, as in the paper.
 
     Args:
         scenes: scene groups, shipped names or YAML paths; default ``("p1-train",)``.
-        intervals: total 2 s intervals driven (first intervals included), default 9 443.
+        patterns: patterns to collect (zero-velocity ones included), default 9 443.
         max_intervals: intervals per sequence at most, default 5.
         front_px, rear_px, turn_front_px, turn_side_px: the blocking thresholds (retina px).
         max_zero_share: cap on the zero-velocity share in [0, 1), or ``None``.
         speed_noise_mm_s: wheel-speed noise bound of the world (P1 §5: ±6 mm/s).
         keep_rgb: also store the raw camera frames.
         start_margin_m: clearance (m) of the random start pose of each chunk.
-        chunk_intervals: intervals per checkpoint chunk.
+        chunk_patterns: patterns per checkpoint chunk.
         scale: label of the amount (tiny | quick | paper), recorded in the metadata.
         camera: an :class:`~anticipation.world.omnicam.OmniCamera` (default: a default one).
         sensor: a :class:`~anticipation.sensing.retina.Retina` (default: one for ``camera``).
@@ -743,7 +794,7 @@ class P1Exploration(_Protocol):
     paper_section: ClassVar[str] = "P1 §3.1"
     scale_sizes: ClassVar[dict[str, dict[str, Any]]] = {
         "tiny": {"patterns": 240},
-        "quick": {"patterns": 5000},
+        "quick": {"patterns": 4000},
         "paper": {"patterns": 9443},
     }
 
@@ -751,9 +802,9 @@ class P1Exploration(_Protocol):
     patterns: int = 9443
     max_intervals: int = 5
     front_px: float = 6.3
-    rear_px: float = 17.0
+    rear_px: float = 15.0
     turn_front_px: float = 5.5
-    turn_side_px: float = 10.0
+    turn_side_px: float = 9.0
     max_zero_share: float | None = None
     speed_noise_mm_s: float = 6.0
     keep_rgb: bool = False
@@ -799,7 +850,7 @@ class P1Exploration(_Protocol):
         zero = np.zeros(2)
         frame = np.asarray(sensor.process(world.observe()), dtype=np.float32)
         bump = np.zeros(len(vset), dtype=bool)  # what the bumpers forbid until a free move
-        while len(rec.rows) < amount:
+        while self._kept(rec) < amount:
             clear = retina_clearance(frame, center)
             allowed = ~(self.blocked(clear, vset) | bump)
             if not allowed.any():  # boxed in: only the bumpers' word counts
@@ -820,7 +871,7 @@ class P1Exploration(_Protocol):
             prev, frame = self._sense(world, sensor, rec)
             rec.rows.append((prev, prev, zero, zero, seq, 0))
             for step in range(2, self.max_intervals + 1):
-                if len(rec.rows) >= amount:
+                if self._kept(rec) >= amount:
                     break
                 if self.blocked(retina_clearance(frame, center), v[None])[0]:
                     break  # too close: the sequence ends early
@@ -837,42 +888,25 @@ class P1Exploration(_Protocol):
                 prev = cur
                 moves += 1
             rec.lengths.append(moves)
+        zero = [i for i, r in enumerate(rec.rows) if r[5] == 0]
+        excess = len(zero) - _zero_allowance(len(rec.rows) - len(zero), self.max_zero_share)
+        if excess > 0:  # the cap: drop a seeded random subset of the zero-velocity patterns
+            drop = set(rng.choice(zero, size=excess, replace=False).tolist())
+            rec.rows = [r for i, r in enumerate(rec.rows) if i not in drop]
         return rec
 
-    def run(self, seed=0, *, progress=True, checkpoint_dir=None, world_factory=None) -> Dataset:
-        """Collect (see :meth:`_Protocol.run`), then apply ``max_zero_share`` if set."""
-        ds = super().run(
-            seed, progress=progress, checkpoint_dir=checkpoint_dir, world_factory=world_factory
-        )
-        return cap_zero_share(ds, self.max_zero_share, ds.metadata["seed"])
+    def _kept(self, rec: _Chunk) -> int:
+        """Patterns that count toward the target: all moves, zero-velocity ones up to the cap."""
+        zero = sum(1 for r in rec.rows if r[5] == 0)
+        moves = len(rec.rows) - zero
+        return moves + min(zero, _zero_allowance(moves, self.max_zero_share))
 
 
-def cap_zero_share(ds: Dataset, max_share: float | None, seed: int) -> Dataset:
-    """Drop a seeded random subset of zero-velocity patterns so their share is ``<= max_share``.
-
-    Args:
-        ds: a dataset.
-        max_share: the cap in [0, 1), or ``None`` (return ``ds`` unchanged).
-        seed: seed of the choice of dropped patterns.
-    """
+def _zero_allowance(moves: int, max_share: float | None) -> int:
+    """Most zero-velocity patterns beside ``moves`` others with a share ``<= max_share``."""
     if max_share is None:
-        return ds
-    zero = ds.is_zero_velocity
-    n_zero, n_move = int(zero.sum()), int((~zero).sum())
-    keep_zero = min(n_zero, int(math.floor(max_share * n_move / (1.0 - max_share))))
-    if keep_zero == n_zero:
-        return ds
-    rng = np.random.default_rng([int(seed), 0x2E50])
-    dropped = rng.choice(np.flatnonzero(zero), size=n_zero - keep_zero, replace=False)
-    keep = np.ones(ds.n_patterns, dtype=bool)
-    keep[dropped] = False
-    out = ds.subset(keep)
-    stats = out.metadata["stats"]
-    stats["zero_velocity_patterns_before_cap"] = n_zero
-    stats["patterns"] = out.n_patterns
-    stats["zero_velocity_patterns"] = keep_zero
-    stats["zero_velocity_share"] = keep_zero / max(out.n_patterns, 1)
-    return out
+        return 2**62
+    return int(math.floor(max_share * moves / (1.0 - max_share) + 1e-9))
 
 
 # ============================================================================ P2 training

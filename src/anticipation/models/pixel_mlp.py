@@ -504,11 +504,6 @@ class PixelForwardModel(Estimator):
         self._constant_flat = torch.from_numpy(self.constant_.ravel().copy())
         self._init_weights(self._pixels.numel(), rng)
         tiles = self._make_tiles(frames, src[train_idx], dst[train_idx], cmd[train_idx])
-        held_tiles = (
-            self._make_tiles(frames, src[held_idx], dst[held_idx], cmd[held_idx])
-            if held_idx.size
-            else None
-        )
         n_train = train_idx.size
         rprop = {
             "variant": self.variant,
@@ -524,8 +519,13 @@ class PixelForwardModel(Estimator):
             return 2.0 * loss / (n_train * N_PIXELS), grads
 
         def held_loss() -> float:
-            loss, _ = self.loss_and_grad(held_tiles, grad=False)
-            return 2.0 * loss / (held_idx.size * N_PIXELS)
+            # Over all 1 600 pixels: a pixel skipped on the training data may still err here.
+            total = 0.0
+            for s in range(0, held_idx.size, self.tile_patterns):
+                sel = held_idx[s : s + self.tile_patterns]
+                pred = self.predict(frames[src[sel]], cmd[sel])
+                total += float(((pred - torch.from_numpy(frames[dst[sel]])) ** 2).sum())
+            return total / (held_idx.size * N_PIXELS)
 
         with torch.no_grad():
             self.history_ = train_full_batch(
@@ -533,7 +533,7 @@ class PixelForwardModel(Estimator):
                 train_step,
                 epochs=self.epochs,
                 rprop=rprop,
-                held_out_loss=held_loss if held_tiles is not None else None,
+                held_out_loss=held_loss if held_idx.size else None,
                 eval_every=self.eval_every,
                 patience=self.patience,
                 checkpoint_dir=checkpoint_dir,

@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from scipy.special import expit
 
 from anticipation._estimator import Estimator, InstanceOf, Interval, Options
 from anticipation._seeding import torch_generator
@@ -342,7 +343,7 @@ class SectorForwardModel(Estimator):
         else:
             in_mean, in_std, w1, b1, w2, b2, out_mean, out_std = self._np
             z = (np.concatenate([s, c], axis=-1) - in_mean) / in_std
-            h = 1.0 / (1.0 + np.exp(-(z @ w1.T + b1)))
+            h = expit(z @ w1.T + b1)
             out = (h @ w2.T + b2) * out_std + out_mean
         return out[0] if single else out
 

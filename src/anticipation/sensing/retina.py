@@ -81,6 +81,27 @@ def _number(name, value, low, high, unit, closed_low=True):
     return float(value)
 
 
+def _pair(name, value, default, kind):
+    """A validated pair of finite numbers (``kind`` int: positive ints), or ``default``."""
+    if value is None:
+        return tuple(kind(v) for v in default)
+    try:
+        a, b = value
+        ok = all(
+            not isinstance(v, bool)
+            and isinstance(v, int | float | np.integer | np.floating)
+            and math.isfinite(v)
+            and (kind is float or (float(v) == int(v) and v >= 1))
+            for v in (a, b)
+        )
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        what = "two ints >= 1 (px)" if kind is int else "two finite numbers (px)"
+        raise ConfigError(f"Retina: parameter {name!r} = {value!r}; allowed: {what}")
+    return (kind(a), kind(b))
+
+
 class Retina:
     """P1's 40 x 40 retina computed from omnidirectional RGB images (P1 §3.2).
 
@@ -98,6 +119,12 @@ class Retina:
         gray_black: red contrast (0-255 scale) that maps to 1 (black), default 70 (chosen: the
             default camera's brick faces read 66-146 depending on their shading, so that bricks
             come out black as in P1's figures; floor, walls and the robot read about 0).
+        image_size: ``(height, width)`` of the input images (px); default the camera's. With
+            ``center_px`` and ``robot_center_px`` this describes another camera's images (e.g.
+            a real robot's frames) without an :class:`OmniCamera`.
+        center_px: ``(u, v)`` of the mirror axis in the input images; default the camera's.
+        robot_center_px: ``(u, v)`` of the robot's centre in the input images; default the
+            camera's :attr:`~OmniCamera.robot_center_px`.
 
     Attributes:
         robot_center: ``(row, col)`` of the robot's centre in retina pixel-index coordinates.
@@ -113,8 +140,16 @@ class Retina:
         blur_sigma: float = 0.5,
         supersample: int = 4,
         gray_black: float = 70.0,
+        image_size: tuple[int, int] | None = None,
+        center_px: tuple[float, float] | None = None,
+        robot_center_px: tuple[float, float] | None = None,
     ) -> None:
         self.camera = OmniCamera() if camera is None else camera
+        self.image_size = _pair("image_size", image_size, self.camera.image_size, int)
+        self.center_px = _pair("center_px", center_px, self.camera.center_px, float)
+        self.robot_center_px = _pair(
+            "robot_center_px", robot_center_px, self.camera.robot_center_px, float
+        )
         if isinstance(size, bool) or not isinstance(size, int) or not 4 <= size <= 1024:
             raise ConfigError(f"Retina: parameter 'size' = {size!r}; allowed: an int in [4, 1024]")
         if isinstance(supersample, bool) or not isinstance(supersample, int):
@@ -143,7 +178,7 @@ class Retina:
         The forward radial law ``R = R_edge * (r / r_max) ** exponent`` about the image centre.
         """
         uv = np.asarray(uv, dtype=float).reshape(-1, 2)
-        u0, v0 = self.camera.center_px
+        u0, v0 = self.center_px
         du, dv = uv[:, 0] - u0, uv[:, 1] - v0
         r = np.hypot(du, dv)
         big_r = (self.size / 2.0) * (r / self.max_radius_px) ** self.exponent
@@ -161,18 +196,18 @@ class Retina:
         r = self.max_radius_px * (big_r / (self.size / 2.0)) ** (1.0 / self.exponent)
         with np.errstate(invalid="ignore", divide="ignore"):
             scale = np.where(big_r > 0, r / big_r, 0.0)
-        u0, v0 = self.camera.center_px
+        u0, v0 = self.center_px
         return np.stack([u0 + dc * scale, v0 + dr * scale], axis=1)
 
     @property
     def robot_center(self) -> tuple[float, float]:
         """``(row, col)`` of the robot's centre (floor under the rotation axis) in the retina."""
-        rc = self.to_retina(np.array([self.camera.robot_center_px]))[0]
+        rc = self.to_retina(np.array([self.robot_center_px]))[0]
         return (float(rc[0]), float(rc[1]))
 
     def _build(self) -> None:
         n, s = self.size, self.supersample
-        h, w = self.camera.image_size
+        h, w = self.image_size
         fine = n * s
         k = (np.arange(fine) + 0.5) / s - 0.5  # retina index coordinate of each sub-sample
         rr, cc = np.meshgrid(k, k, indexing="ij")
@@ -206,16 +241,16 @@ class Retina:
         """The retina image of one camera frame.
 
         Args:
-            rgb: uint8 (or float, 0-255) ``(H, W, 3)`` image of :attr:`camera`.
+            rgb: uint8 (or float, 0-255) ``(H, W, 3)`` image, ``(H, W) = image_size``.
 
         Returns:
             float32 ``(size, size)`` in [0, 1], 1 = obstacle (red).
         """
         rgb = np.asarray(rgb)
-        if rgb.shape != (*self.camera.image_size, 3):
+        if rgb.shape != (*self.image_size, 3):
             raise ConfigError(
                 f"Retina.process: image shape {rgb.shape}; allowed: "
-                f"{(*self.camera.image_size, 3)} (the camera's image size, RGB)"
+                f"{(*self.image_size, 3)} (the image size this retina was built for, RGB)"
             )
         g = np.maximum(red_contrast(rgb), 0.0).ravel()
         fine_n = self.size * self.supersample
@@ -241,33 +276,49 @@ class Retina:
 
 @functools.lru_cache(maxsize=32)
 def _frontal_geometry(h: int, w: int, row: float, col: float):
-    """Per-pixel sector (0 left, 1 front, 2 right, -1 none) and distance (px) for a centre."""
+    """Pixels of the three frontal sectors, with their distances (px), for a centre.
+
+    Returns:
+        ``(idx, dist, far)``: flat pixel indices ``(M,)`` of the three sectors' pixels ordered
+        left, front, right; their distances ``(M,)`` from the centre; ``bounds (4,)`` such that
+        sector ``k`` is ``idx[bounds[k]:bounds[k + 1]]``; and ``far (3,)``, each sector's
+        farthest pixel distance.
+    """
     rr, cc = np.mgrid[0:h, 0:w].astype(float)
     fwd = row - rr  # image up = robot forward
     left = cc - col  # image right = robot left (mirror reversed)
-    dist = np.hypot(fwd, left)
-    bearing = np.degrees(np.arctan2(left, fwd))  # + = robot's left
+    dist = np.hypot(fwd, left).ravel()
+    bearing = np.degrees(np.arctan2(left, fwd)).ravel()  # + = robot's left
     half = FRONTAL_SECTOR_DEG / 2
-    sector = np.full((h, w), -1, dtype=np.int64)
-    sector[(bearing >= half) & (bearing < 3 * half)] = 0
-    sector[(bearing >= -half) & (bearing < half)] = 1
-    sector[(bearing >= -3 * half) & (bearing < -half)] = 2
-    masks = np.stack([(sector == k).ravel() for k in range(3)])  # (3, h*w)
-    dists = np.where(masks, dist.ravel()[None, :], np.inf)  # (3, h*w)
-    far = np.array([dist.ravel()[masks[k]].max() for k in range(3)])
-    dists.setflags(write=False)
-    far.setflags(write=False)
-    return dists, far
+    members = [
+        np.flatnonzero((bearing >= half) & (bearing < 3 * half)),  # left
+        np.flatnonzero((bearing >= -half) & (bearing < half)),  # front
+        np.flatnonzero((bearing >= -3 * half) & (bearing < -half)),  # right
+    ]
+    if any(m.size == 0 for m in members):
+        raise ConfigError(
+            f"frontal_sectors: center = ({row:g}, {col:g}) leaves a sector without pixels in "
+            f"a {h} x {w} image; allowed: a centre inside the image"
+        )
+    idx = np.concatenate(members)
+    bounds = np.cumsum([0] + [m.size for m in members])
+    far = np.array([dist[m].max() if m.size else 0.0 for m in members])
+    d = dist[idx]
+    for arr in (idx, d, bounds, far):
+        arr.setflags(write=False)
+    return idx, d, bounds, far
 
 
 @functools.lru_cache(maxsize=32)
 def _torch_geometry(h: int, w: int, row: float, col: float, device: str):
-    """:func:`_frontal_geometry` as float32 torch tensors on ``device`` (cached)."""
+    """:func:`_frontal_geometry` as torch tensors on ``device`` (cached)."""
     import torch
 
-    dists, far = _frontal_geometry(h, w, row, col)
+    idx, d, bounds, far = _frontal_geometry(h, w, row, col)
     return (
-        torch.tensor(np.array(dists), dtype=torch.float32, device=device),
+        torch.tensor(np.array(idx), dtype=torch.long, device=device),
+        torch.tensor(np.array(d), dtype=torch.float32, device=device),
+        bounds,
         torch.tensor(np.array(far), dtype=torch.float32, device=device),
     )
 
@@ -323,15 +374,18 @@ def frontal_sectors_batch(images, center, threshold: float = 0.5):
         raise ConfigError(f"frontal_sectors_batch: images shape {shape}; allowed: (B, H, W)")
     b, h, w = shape
     row, col = _check_center(center, h, w)
-    dists, far = _frontal_geometry(h, w, row, col)
     if is_torch:
         import torch
 
-        d, f = _torch_geometry(h, w, row, col, str(images.device))
-        mask = (images.reshape(b, 1, h * w) >= threshold).to(torch.float32)
-        masked = torch.where(mask > 0, d[None], torch.full_like(d[None], float("inf")))
-        out = masked.amin(dim=2)
-        return torch.where(torch.isinf(out), f[None].expand_as(out), out)
-    mask = np.asarray(images).reshape(b, 1, h * w) >= threshold
-    out = np.where(mask, dists[None], np.inf).min(axis=2)
+        idx, d, bounds, far = _torch_geometry(h, w, row, col, str(images.device))
+        vals = images.reshape(b, h * w)[:, idx] >= threshold
+        masked = torch.where(vals, d[None], torch.full_like(d[None], float("inf")))
+        out = torch.stack(
+            [masked[:, bounds[k] : bounds[k + 1]].amin(dim=1) for k in range(3)], dim=1
+        )
+        return torch.where(torch.isinf(out), far[None].expand_as(out), out)
+    idx, d, bounds, far = _frontal_geometry(h, w, row, col)
+    vals = np.asarray(images).reshape(b, h * w)[:, idx] >= threshold
+    masked = np.where(vals, d[None], np.inf)
+    out = np.minimum.reduceat(masked, bounds[:3], axis=1)
     return np.where(np.isinf(out), far[None], out)

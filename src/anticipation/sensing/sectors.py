@@ -16,7 +16,7 @@ Sector numbering (chosen to match P2 §3.2, which calls sector 4 the "back right
 right, 5 back, 6-9 on the left. In the (mirror-reversed) image, "right" is the image's left.
 A sector in which no pixel passes the threshold reports its farthest visible pixel (free as far
 as the mirror sees). Distances are in the pixels of the camera image, whose default scale makes
-P2's circle read 50-70 px from its centre (:class:`~anticipation.world.omnicam.OmniCamera`).
+P2's circle read 49-67 px from its centre (:class:`~anticipation.world.omnicam.OmniCamera`).
 Pixels the robot's body hides (P2 §2.3: the bottom of obstacles close behind the robot) simply
 show no red.
 """

@@ -107,6 +107,12 @@ class PredictiveActionSelector:
             np.asarray(self.v_goal) + self.a_s * dv + self.a_f * np.asarray(v_f), axis=1
         )
 
+    def visual_effect(self, c: int, n_steps: int | None = None) -> np.ndarray:
+        """Predicted visual change ``v_s(c, n) - v_ref`` (2,) of context ``c`` (default n = M2)."""
+        n = self.m2 if n_steps is None else int(n_steps)
+        s = self.self_motion.generate(np.array([int(c)]), n)[0, n]
+        return pattern_selector(s, "v") - self.v_ref
+
     def select(self, p_in: np.ndarray, v_f: np.ndarray) -> Selection:
         """One computation cycle.
 
@@ -138,30 +144,51 @@ class FeatureSource:
     When the feature is lost, the visual feature predictor recognises the last ``window``
     observed samples (fitting its initial context state) once, and its prediction 1, 2, ...
     steps past the window is used at the 1st, 2nd, ... lost cycle, up to ``horizon`` steps
-    (held afterwards). With ``predictor=None`` (or ``mode="stop"``) the last observation is
-    held instead, which makes the selector stop: the "traditional" baseline of P3 §III-B.4.
+    (held afterwards).
+
+    Self-motion compensation (``compensate=True``, the default): the feature predictor was
+    trained with the head at rest, but while tracking the head moves. The caller reports, after
+    each cycle, the visual change its command is predicted to cause (:meth:`executed`; the
+    self-motion predictor's ``v_s(c_opt, M2) - v_ref``, see
+    :meth:`PredictiveActionSelector.visual_effect`). The observed window is then expressed as if
+    the head had stayed at rest (each sample minus the predicted effect of the moves since the
+    window began), the CTRNN predicts the cup in that frame, and the predicted effect of every
+    move since the window began is added back. This combines the two learned predictors only;
+    no camera model or Jacobian is used. With ``compensate=False`` the window is fed as
+    observed (the literal reading of P3).
+
+    With ``mode="stop"`` the caller gets ``None`` while the feature is lost and stops the
+    head: the "traditional" baseline of P3 §III-B.4.
 
     Args:
-        predictor: the visual feature predictor, or ``None``.
+        predictor: the visual feature predictor, or ``None`` (then as ``mode="stop"``).
         window: number of last observed samples recognised, default 8.
         horizon: longest prediction (samples), default 30.
-        mode: ``"predict"`` (P3) or ``"stop"`` (baseline: the head stops while the cup is lost).
+        mode: ``"predict"`` (P3) or ``"stop"`` (baseline).
+        compensate: self-motion compensation of the window and the prediction, default True.
     """
 
     predictor: FeaturePredictor | None = None
     window: int = 8
     horizon: int = 30
     mode: str = "predict"
+    compensate: bool = True
 
     def __post_init__(self) -> None:
         if self.mode not in ("predict", "stop"):
-            raise ConfigError(f"FeatureSource: field 'mode' is {self.mode!r}; allowed 'predict', 'stop'")
+            raise ConfigError(
+                f"FeatureSource: field 'mode' is {self.mode!r}; allowed 'predict', 'stop'"
+            )
+        if self.window < 2:
+            raise ConfigError(f"FeatureSource: field 'window' is {self.window}; allowed >= 2")
         self.reset()
 
     def reset(self) -> None:
         """Forget the observation history."""
-        self._history: list[np.ndarray] = []
+        self._history: list[tuple[np.ndarray, np.ndarray]] = []
+        self._offset = np.zeros(2)
         self._prediction: np.ndarray | None = None
+        self._ref = np.zeros(2)
         self._lost_for = 0
 
     @property
@@ -169,15 +196,21 @@ class FeatureSource:
         """Number of consecutive cycles without an observation."""
         return self._lost_for
 
-    def update(self, v_obs: np.ndarray) -> tuple[np.ndarray | None, bool]:
-        """Take this cycle's observation; return ``(v_f, predicted)``.
+    def executed(self, dv: np.ndarray) -> None:
+        """Report the predicted visual effect ``(2,)`` of the command just sent (0 if none)."""
+        if self.compensate:
+            self._offset = self._offset + np.asarray(dv, dtype=float)
 
-        ``v_f`` is ``None`` in ``"stop"`` mode while the feature is lost (the caller stops the
-        head) or when nothing was ever seen.
+    def update(self, v_obs: np.ndarray) -> tuple[np.ndarray | None, bool]:
+        """Take this cycle's observation ``(2,)`` (``(-1, -1)``: not seen).
+
+        Returns:
+            ``(v_f, predicted)``; ``v_f`` is ``None`` in ``"stop"`` mode while the feature is
+            lost, and when fewer than two samples were ever observed.
         """
         v_obs = np.asarray(v_obs, dtype=float)
         if np.all(v_obs >= 0.0):
-            self._history.append(v_obs)
+            self._history.append((v_obs, self._offset.copy()))
             self._history = self._history[-self.window :]
             self._prediction = None
             self._lost_for = 0
@@ -186,7 +219,10 @@ class FeatureSource:
         if self.mode == "stop" or self.predictor is None or len(self._history) < 2:
             return None, True
         if self._prediction is None:
-            win = np.array(self._history)[None]
-            self._prediction = self.predictor.predict_ahead(win, self.horizon)[0]
+            obs = np.array([h[0] for h in self._history])
+            off = np.array([h[1] for h in self._history])
+            self._ref = off[0]
+            rest_frame = np.clip(obs - (off - self._ref), 0.0, 1.0)
+            self._prediction = self.predictor.predict_ahead(rest_frame[None], self.horizon)[0]
         k = min(self._lost_for, self.horizon) - 1
-        return self._prediction[k], True
+        return self._prediction[k] + (self._offset - self._ref), True

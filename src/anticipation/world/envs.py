@@ -24,8 +24,9 @@ from gymnasium import spaces
 
 from anticipation.errors import ConfigError
 from anticipation.world.omnicam import OmniCamera
-from anticipation.world.robot import INTERVAL_S, move
-from anticipation.world.scene import Brick, Pose, Scene, load_scene, validate_scene
+from anticipation.world.pioneer import PioneerWorld
+from anticipation.world.robot import INTERVAL_S
+from anticipation.world.scene import Brick, Pose, Scene, load_scene
 
 __all__ = ["OmniRobotEnv", "p2_circle_scene", "OBSERVATIONS"]
 
@@ -80,7 +81,7 @@ class OmniRobotEnv(gym.Env):
 
     ## Starting State
     The scene's robot pose, or ``options={"pose": (x, y, heading_rad)}`` in :meth:`reset`
-    (validated against the scene).
+    (validated against the scene by :class:`~anticipation.world.pioneer.PioneerWorld`).
 
     ## Episode End
     Terminated when the robot touches a brick or the border; truncated after
@@ -169,17 +170,17 @@ class OmniRobotEnv(gym.Env):
             self._sense = SectorSensor(self.camera)
             d_max = float(math.hypot(h, w))
             self.observation_space = spaces.Box(0.0, d_max, shape=(N_SECTORS,), dtype=np.float32)
-        self._pose: Pose | None = None
+        self._world: PioneerWorld | None = None
         self._steps = 0
         self._last_rgb: np.ndarray | None = None
 
     def _observe(self) -> np.ndarray:
-        rgb = self.camera.render(self.scene, self._pose, self.np_random)
+        rgb = self._world.observe()
         self._last_rgb = rgb
         return rgb if self._sense is None else self._sense.process(rgb)
 
     def _info(self, executed=(0.0, 0.0), contact_with=None) -> dict[str, Any]:
-        p = self._pose
+        p = self._world.pose
         return {
             "pose": np.array([p.x, p.y, p.heading]),
             "executed": np.asarray(executed, dtype=float),
@@ -189,21 +190,19 @@ class OmniRobotEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Start an episode at the scene's pose (or ``options["pose"]``); ``(obs, info)``."""
         super().reset(seed=seed)
-        pose = self.scene.robot
+        # the world draws speed and camera noise from this env's generator (Gymnasium's rule)
+        self._world = PioneerWorld(
+            self.scene, self.camera, seed=self.np_random, speed_noise_mm_s=self.speed_noise_mm_s
+        )
         if options and options.get("pose") is not None:
             x, y, heading = (float(v) for v in options["pose"])
-            pose = Pose(x, y, heading)
-            validate_scene(
-                Scene(self.scene.name, pose, self.scene.bricks, self.scene.border),
-                "OmniRobotEnv.reset(options['pose'])",
-            )
-        self._pose = pose
+            self._world.reset(Pose(x, y, heading))
         self._steps = 0
         return self._observe(), self._info()
 
     def step(self, action):
         """Run one interval at wheel speeds ``action = (vL, vR)`` (mm/s); Gymnasium's 5-tuple."""
-        if self._pose is None:
+        if self._world is None:
             raise gym.error.ResetNeeded("OmniRobotEnv: call reset() before step()")
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.shape != (2,) or not np.isfinite(a).all():
@@ -212,16 +211,7 @@ class OmniRobotEnv(gym.Env):
                 f"in [-{self.max_speed_mm_s:g}, {self.max_speed_mm_s:g}]"
             )
         a = np.clip(a, -self.max_speed_mm_s, self.max_speed_mm_s)
-        result = move(
-            self.scene,
-            self._pose,
-            float(a[0]),
-            float(a[1]),
-            self.dt,
-            rng=self.np_random,
-            noise_mm_s=self.speed_noise_mm_s,
-        )
-        self._pose = result.pose
+        result = self._world.step(float(a[0]), float(a[1]), self.dt)
         self._steps += 1
         obs = self._observe()
         terminated = bool(result.contact)

@@ -95,7 +95,7 @@ PIONEER_BODY: tuple[BodyBox, ...] = (
 
 _BRICK_RGB = np.array([172.0, 42.0, 36.0], dtype=np.float32)  # red paper (chosen)
 _FLOOR_RGB = np.array([128.0, 127.0, 124.0], dtype=np.float32)  # grey floor (chosen)
-_BORDER_RGB = np.array([196.0, 198.0, 200.0], dtype=np.float32)  # light-grey strip (chosen)
+_BORDER_RGB = np.array([218.0, 218.0, 214.0], dtype=np.float32)  # whitish strip (chosen)
 _WALL_RGB = np.array([196.0, 200.0, 206.0], dtype=np.float32)  # off-white walls (chosen)
 _SKIRT_RGB = np.array([80.0, 82.0, 90.0], dtype=np.float32)  # skirting board (chosen)
 _CEIL_RGB = np.array([225.0, 226.0, 228.0], dtype=np.float32)  # ceiling (chosen)
@@ -177,7 +177,7 @@ class OmniCamera:
         mirror_b_mm: hyperbola semi-axis across the axis (mm), default 32.49 (same source).
         focal_px: focal length of the perspective camera behind the mirror (pixels), default
             150 (chosen: gives ``gamma`` = 79.7 px, so that in P2's circle of bricks the robot
-            at the centre measures 50-70 px to the bricks, P2 §3.2's goal range being 50-65 px).
+            at the centre measures 49-67 px to the bricks, P2 §3.2's goal range being 50-65 px).
         height_m: height of the single viewpoint above the floor (m), default 0.40 (chosen in
             the realistic 0.35-0.45 m range; calibrated so that P1's pixel thresholds mean
             17-100 cm, see :mod:`anticipation.sensing.calibration`).
@@ -227,11 +227,23 @@ class OmniCamera:
         self.offset_m = _check("offset_m", offset_m, -PIONEER_LENGTH / 2, PIONEER_LENGTH / 2, "m")
         self.xi, eta = mirror_parameters(self.mirror_a_mm, self.mirror_b_mm)
         self.gamma = eta * self.focal_px
-        horizon_limit = math.degrees(math.acos(-self.xi)) - 1.0
+        # rays from the inner focus reach the hyperbola's sheet only below its asymptote,
+        # cos(theta) > -1/e (polar form of a conic about its focus)
+        ecc = math.hypot(self.mirror_a_mm, self.mirror_b_mm) / self.mirror_a_mm
+        horizon_limit = math.degrees(math.acos(-1.0 / ecc)) - 1.0
         self.max_view_deg = _check("max_view_deg", max_view_deg, 10.0, horizon_limit, "deg")
         self.lens_view_deg = _check("lens_view_deg", lens_view_deg, 0.0, self.max_view_deg, "deg")
         self.noise_std = _check("noise_std", noise_std, 0.0, 100.0, "grey levels")
         self.body = tuple(body)
+        for i, box in enumerate(self.body):
+            if not isinstance(box, BodyBox):
+                raise ConfigError(
+                    f"OmniCamera: parameter 'body[{i}]' = {box!r}; allowed: a BodyBox"
+                )
+        if isinstance(texture_seed, bool) or not isinstance(texture_seed, int | np.integer):
+            raise ConfigError(
+                f"OmniCamera: parameter 'texture_seed' = {texture_seed!r}; allowed: an int"
+            )
         self.texture_seed = int(texture_seed)
         self._precompute()
 
@@ -382,8 +394,8 @@ class OmniCamera:
         with np.errstate(divide="ignore"):
             self._t_floor = np.where(self._down, self.height_m / -d[:, 2], np.inf)
         t_fin = np.where(self._down, self._t_floor, 0.0)
-        # floor hit relative to the rotation axis, robot frame (m); meaningful for down rays
-        self._floor_fwd = self.offset_m + t_fin * d[:, 0]
+        # floor hit relative to the viewpoint, robot frame (m); meaningful for down rays
+        self._floor_fwd = t_fin * d[:, 0]
         self._floor_left = t_fin * d[:, 1]
         self._texture = _floor_texture(self.texture_seed)
         self._disc_flat = np.flatnonzero(disc)
@@ -515,7 +527,7 @@ class OmniCamera:
             norm = np.hypot(gx, gy)
             facing = -np.sign(gx * dx[m] + gy * dy[m])
             ndotl = facing * (gx * _LIGHT[0] + gy * _LIGHT[1]) / norm
-            shade = _AMBIENT + _DIFFUSE * np.clip(ndotl, 0.0, None)
+            shade = 0.85 + 0.15 * np.clip(ndotl, 0.0, None)  # matt, brighter than the floor
             rgb[m] = _BORDER_RGB * shade[:, None].astype(np.float32)
         m = np.flatnonzero(kind == 4)
         if m.size:

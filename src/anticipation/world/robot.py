@@ -41,7 +41,6 @@ from anticipation.world.scene import (
     Scene,
     brick_polygons,
     inside_ellipse,
-    penetration_depth,
     polygon_distance,
 )
 
@@ -92,14 +91,17 @@ def body_velocity(vl: float, vr: float) -> tuple[float, float]:
     return (vl + vr) / 2000.0, (vr - vl) / (1000.0 * W_EFF)
 
 
-def _arc_xy(x, y, th, v, w, t):
-    """Closed-form arc; works on arrays of ``t``. Returns ``(x, y, heading)``."""
+def _arc_xy(x: float, y: float, th: float, v: float, w: float, t: float):
+    """Closed-form arc for scalars. Returns ``(x, y, heading)`` after time ``t``.
+
+    The chord from start to end has length ``v t sinc(w t / 2)`` and direction
+    ``th + w t / 2``; the series of ``sinc`` is used near 0 to stay exact for straight moves.
+    """
     half = 0.5 * w * t
-    small = np.abs(half) < 1e-6
-    safe = np.where(small, 1.0, half)
-    chord = np.where(small, 1.0 - half * half / 6.0, np.sin(safe) / safe) * v * t
+    sinc = 1.0 - half * half / 6.0 if abs(half) < 1e-6 else math.sin(half) / half
+    chord = sinc * v * t
     mid = th + half
-    return x + chord * np.cos(mid), y + chord * np.sin(mid), th + 2 * half
+    return x + chord * math.cos(mid), y + chord * math.sin(mid), th + 2 * half
 
 
 def arc(pose: Pose, vl: float, vr: float, dt: float = INTERVAL_S) -> Pose:
@@ -121,15 +123,22 @@ def arc(pose: Pose, vl: float, vr: float, dt: float = INTERVAL_S) -> Pose:
         (0.1, 0.0, 0.0)
     """
     v, w = body_velocity(vl, vr)
-    x, y, th = _arc_xy(pose.x, pose.y, pose.heading, v, w, dt)
-    return Pose(float(x), float(y), float(th))
+    return Pose(*_arc_xy(float(pose.x), float(pose.y), float(pose.heading), v, w, dt))
 
 
 def robot_polygon(pose: Pose) -> np.ndarray:
     """The footprint's corners ``(4, 2)`` (m): front-left, rear-left, rear-right, front-right."""
     c, s = math.cos(pose.heading), math.sin(pose.heading)
-    rot = np.array([[c, -s], [s, c]])
-    return _BODY @ rot.T + np.array([pose.x, pose.y])
+    x, y = pose.x, pose.y
+    ax, ay, bx, by = c * _HL, s * _HL, -s * _HW, c * _HW  # half-length and half-width vectors
+    return np.array(
+        [
+            [x + ax + bx, y + ay + by],
+            [x - ax + bx, y - ay + by],
+            [x - ax - bx, y - ay - by],
+            [x + ax - bx, y + ay - by],
+        ]
+    )
 
 
 def camera_position(pose: Pose) -> tuple[float, float]:
@@ -154,6 +163,7 @@ class _Geometry:
         e = self.edges
         n = np.stack([e[..., 1], -e[..., 0]], axis=-1)
         self.normals = n / np.linalg.norm(n, axis=-1, keepdims=True)  # outward for CCW
+        self.axes = self.normals[:, :2]  # a rectangle's two edge normals are its SAT axes
         self.centres = self.polys.mean(axis=1)
         self.radii = np.linalg.norm(self.polys - self.centres[:, None], axis=-1).max(axis=1)
         self.border = scene.border
@@ -182,6 +192,14 @@ def _cross(a, b):
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
+def _robot_edges(robot: np.ndarray, heading: float) -> tuple[np.ndarray, np.ndarray]:
+    """Edge vectors ``(4, 2)`` and outward unit normals ``(4, 2)`` of the footprint."""
+    c, s = math.cos(heading), math.sin(heading)
+    edges = np.roll(robot, -1, axis=0) - robot
+    normals = np.array([[-s, c], [-c, -s], [s, -c], [c, s]])  # left, rear, right, front
+    return edges, normals
+
+
 def _circle_segment_events(pts, c, a, e, n, w, dt):
     """Earliest time each point ``pts (P, 2)`` rotating about ``c`` at ``w`` enters an edge.
 
@@ -191,30 +209,25 @@ def _circle_segment_events(pts, c, a, e, n, w, dt):
     rel = pts - c  # (P, 2)
     r2 = (rel * rel).sum(-1)[:, None]  # (P, 1)
     alpha = np.arctan2(rel[:, 1], rel[:, 0])[:, None]
-    ac = a - c  # (E, 2)
-    aa = (e * e).sum(-1)[None, :]
-    bb = (e * ac).sum(-1)[None, :]
-    cc = (ac * ac).sum(-1)[None, :] - r2
-    disc = bb * bb - aa * cc
+    acx, acy = a[:, 0] - c[0], a[:, 1] - c[1]  # (E,)
+    ex, ey, nx, ny = e[:, 0], e[:, 1], n[:, 0], n[:, 1]
+    aa = ex * ex + ey * ey
+    bb = ex * acx + ey * acy
+    disc = (bb * bb)[None] - aa[None] * ((acx * acx + acy * acy)[None] - r2)  # (P, E)
     ok = disc >= 0
     sq = np.sqrt(np.where(ok, disc, 0.0))
+    s = np.stack([-bb - sq, -bb + sq]) / aa  # (2, P, E) both intersections
+    valid = ok & (s >= -1e-12) & (s <= 1 + 1e-12)
+    qx = acx + s * ex  # intersection point relative to the centre
+    qy = acy + s * ey
+    entering = w * (qx * ny - qy * nx) < 0  # velocity w x q against the outward normal
     sgn = 1.0 if w > 0 else -1.0
-    best = np.full(r2.shape[:1] + aa.shape[1:], np.inf)
-    for root in (-bb - sq, -bb + sq):
-        s = root / aa
-        valid = ok & (s >= -1e-12) & (s <= 1 + 1e-12)
-        q = a[None] + s[..., None] * e[None]  # (P, E, 2)
-        qc = q - c
-        vel = w * np.stack([-qc[..., 1], qc[..., 0]], axis=-1)
-        entering = (vel * n[None]).sum(-1) < 0
-        psi = np.arctan2(qc[..., 1], qc[..., 0])
-        d = np.mod((psi - alpha) * sgn + np.pi, 2 * np.pi) - np.pi  # (-pi, pi]
-        t_back = d / abs(w)
-        d = np.where(t_back >= -_T_EPS, np.where(d < 0, 0.0, d), d + 2 * np.pi)
-        t = d / abs(w)
-        t = np.where(valid & entering & (t <= dt), t, np.inf)
-        best = np.minimum(best, t)
-    return best
+    d = np.mod((np.arctan2(qy, qx) - alpha) * sgn + np.pi, 2 * np.pi) - np.pi  # (-pi, pi]
+    wa = abs(w)
+    d = np.where(d >= 0, d, np.where(d >= -_T_EPS * wa, 0.0, d + 2 * np.pi))
+    t = d / wa
+    t = np.where(valid & entering & (t <= dt), t, np.inf)
+    return t.min(axis=0)
 
 
 def _line_segment_events(pts, u, a, e, n, dt):
@@ -317,10 +330,7 @@ def first_contact(
             polys = geom.polys[idx].reshape(-1, 2)
             a, e = polys, geom.edges[idx].reshape(-1, 2)
             n = geom.normals[idx].reshape(-1, 2)
-            r_edges = np.roll(robot, -1, axis=0) - robot
-            r_norm = np.stack([r_edges[:, 1], -r_edges[:, 0]], axis=-1) / np.linalg.norm(
-                r_edges, axis=-1, keepdims=True
-            )
+            r_edges, r_norm = _robot_edges(robot, pose.heading)
             if rotating:
                 t1 = _circle_segment_events(robot, c, a, e, n, w, dt)  # (4, 4m)
                 t2 = _circle_segment_events(polys, c, robot, r_edges, r_norm, -w, dt)  # (4m, 4)
@@ -355,6 +365,20 @@ def _icc(pose: Pose, v: float, w: float) -> np.ndarray:
     )
 
 
+def _rect_depth(robot, heading, polys, axes):
+    """Separating-axis overlap (m) of the robot rectangle with each of ``polys (K, 4, 2)``.
+
+    ``axes (K, 2, 2)`` are the bricks' two edge directions; the robot's are its heading and
+    its normal. Same meaning as :func:`~anticipation.world.scene.penetration_depth`.
+    """
+    c, s = math.cos(heading), math.sin(heading)
+    own = np.array([[c, s], [-s, c]])
+    ax = np.concatenate([np.broadcast_to(own, axes.shape), axes], axis=1)  # (K, 4, 2)
+    pr = ax @ robot.T  # (K, 4, 4)
+    pb = ax @ polys.transpose(0, 2, 1)
+    return (np.minimum(pr.max(-1), pb.max(-1)) - np.maximum(pr.min(-1), pb.min(-1))).min(-1)
+
+
 def overlap(scene: Scene, pose: Pose) -> str | None:
     """What the footprint at ``pose`` overlaps (deeper than ``OVERLAP_TOL_M``), else ``None``.
 
@@ -367,7 +391,7 @@ def overlap(scene: Scene, pose: Pose) -> str | None:
         near = np.hypot(geom.centres[:, 0] - pose.x, geom.centres[:, 1] - pose.y)
         idx = np.nonzero(near <= ROBOT_RADIUS + geom.radii)[0]
         if idx.size:
-            depth = penetration_depth(robot[None], geom.polys[idx])
+            depth = _rect_depth(robot, pose.heading, geom.polys[idx], geom.axes[idx])
             bad = np.nonzero(depth > OVERLAP_TOL_M)[0]
             if bad.size:
                 return f"bricks[{int(idx[bad[0]])}]"
@@ -475,10 +499,7 @@ def distance_to_front_obstacle(scene: Scene, pose: Pose, max_m: float = 100.0) -
     robot = robot_polygon(pose)
     u = np.array([math.cos(pose.heading), math.sin(pose.heading)])
     a, e, n = (x.reshape(-1, 2) for x in (geom.polys, geom.edges, geom.normals))
-    r_edges = np.roll(robot, -1, axis=0) - robot
-    r_norm = np.stack([r_edges[:, 1], -r_edges[:, 0]], axis=-1) / np.linalg.norm(
-        r_edges, axis=-1, keepdims=True
-    )
+    r_edges, r_norm = _robot_edges(robot, pose.heading)
     t1 = _line_segment_events(robot, u, a, e, n, max_m).min()
     t2 = _line_segment_events(a, -u, robot, r_edges, r_norm, max_m).min()
     return float(min(t1, t2))

@@ -248,17 +248,21 @@ def _number(value: Any, source: str, field_name: str, allowed: str) -> float:
 
 
 def _mapping(value: Any, source: str, field_name: str, required, optional=()) -> dict:
-    keys = ", ".join((*required, *optional))
+    keys = ", ".join(required) + (f" (optional: {', '.join(optional)})" if optional else "")
     if not isinstance(value, dict):
-        raise _fail(source, field_name, f"= {value!r} is not a mapping", f"a mapping of {keys}")
+        raise _fail(
+            source,
+            field_name or "<document>",
+            f"= {value!r} is not a mapping",
+            f"a mapping of keys {keys}",
+        )
+    prefix = f"{field_name}." if field_name else ""
     for key in value:
         if key not in required and key not in optional:
-            prefix = f"{field_name}." if field_name else ""
             raise _fail(source, f"{prefix}{key}", "is an unknown key", f"keys {keys}")
     for key in required:
         if key not in value:
-            prefix = f"{field_name}." if field_name else ""
-            raise _fail(source, f"{prefix}{key}", "is missing", f"required keys {keys}")
+            raise _fail(source, f"{prefix}{key}", "is missing", f"keys {keys}")
     return value
 
 
@@ -334,7 +338,9 @@ def scene_from_dict(d: Any, source: str = "<dict>") -> Scene:
             Brick(
                 _number(rb["x"], source, f"{f}.x", "a finite number (m)"),
                 _number(rb["y"], source, f"{f}.y", "a finite number (m)"),
-                _angle_from_deg(_number(rb["yaw_deg"], source, f"{f}.yaw_deg", "finite (deg)")),
+                _angle_from_deg(
+                    _number(rb["yaw_deg"], source, f"{f}.yaw_deg", "a finite number (deg)")
+                ),
                 size,
             )
         )
@@ -460,6 +466,15 @@ def _flow(value: Any) -> str:
     return yaml.safe_dump(value, default_flow_style=True, width=math.inf, sort_keys=False).strip()
 
 
+def _block_scalar(key: str, value: Any) -> str:
+    """``key: value`` as YAML; readable Unicode where it survives loading, escapes otherwise."""
+    for allow_unicode in (True, False):
+        text = yaml.safe_dump({key: value}, sort_keys=False, width=96, allow_unicode=allow_unicode)
+        if yaml.safe_load(text) == {key: value}:
+            break
+    return text.rstrip("\n").removesuffix("\n...")
+
+
 def dump_scene(scene: Scene) -> str:
     """The YAML text of ``scene``: one line per brick, block style for the rest."""
     d = scene_to_dict(scene)
@@ -474,8 +489,7 @@ def dump_scene(scene: Scene) -> str:
         elif isinstance(value, dict):
             lines.append(f"{key}: {_flow(value)}")
         else:
-            text = yaml.safe_dump({key: value}, sort_keys=False, width=96, allow_unicode=True)
-            lines.append(text.rstrip("\n").removesuffix("\n..."))
+            lines.append(_block_scalar(key, value))
     return "\n".join(lines) + "\n"
 
 

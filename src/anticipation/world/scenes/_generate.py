@@ -42,7 +42,9 @@ STOP_FRONT, SPIN, STOP_ALL, GENTLE, FREE = 0.17, 0.20, 0.26, 0.40, 1.00
 
 def brick(x: float, y: float, yaw_deg: float, size=LYING) -> Brick:
     """A brick with centre ``(x, y)`` (m), yaw in degrees and ``size`` (an NF orientation)."""
-    return Brick(float(round(x, 4)) + 0.0, float(round(y, 4)) + 0.0, math.radians(yaw_deg + 0.0), tuple(size))
+    return Brick(
+        float(round(x, 4)) + 0.0, float(round(y, 4)) + 0.0, math.radians(yaw_deg + 0.0), tuple(size)
+    )
 
 
 def wall(p0, p1, n: int, size=LYING) -> list[Brick]:
@@ -73,46 +75,56 @@ def _on_ellipse(t_deg: float, scale: float) -> tuple[float, float]:
     return scale * ARENA.a * math.cos(t), scale * ARENA.b * math.sin(t)
 
 
+START = {
+    "train-1": Pose(0.0, 0.0, 0.0),
+    "train-2": Pose(0.0, 0.0, 0.0),
+    "train-3": Pose(0.0, 0.0, 0.0),
+    "train-4": Pose(0.0, 0.0, 0.0),
+}
+"""Start poses of the training arenas (clear of every brick)."""
+
+
 def training_scenes() -> list[Scene]:
     """Four different arrangements in the 1.6 x 1.1 m (semi-axes) oval of P1 Fig. 3."""
     fig = "P1 Fig. 3 (training environments; the robot moved only inside the oval border)"
     out = []
-    # 1: single standing and lying bricks scattered over the arena.
-    b1 = []
-    for k, t in enumerate(range(0, 360, 36)):
-        x, y = _on_ellipse(t + 18, 0.80)
-        b1.append(brick(x, y, t + 108, (ON_END, LYING, ON_EDGE)[k % 3]))
-    b1 += [brick(0.0, 0.0, 90.0, ON_END)]
-    out.append(("train-1", "scattered single bricks (on end, lying, on edge) on a ring", b1))
-    # 2: short walls of two or three bricks.
+    # 1: single standing and lying bricks scattered around the arena, the middle free.
+    b1 = [
+        brick(0.95, 0.45, 0.0, ON_END),
+        brick(0.95, -0.50, 30.0, LYING),
+        brick(-0.95, 0.50, 60.0, ON_EDGE),
+        brick(-0.95, -0.45, 0.0, ON_END),
+        brick(0.0, 0.85, 0.0, LYING),
+        brick(0.0, -0.85, 90.0, ON_EDGE),
+        brick(1.40, 0.0, 90.0, ON_END),
+        brick(-1.40, 0.0, 90.0, LYING),
+    ]
+    out.append(("train-1", "single bricks (on end, lying, on edge) scattered around", b1))
+    # 2: short walls of two bricks.
     b2 = (
-        wall((0.55, -0.45), (0.55, 0.15), 2, ON_EDGE)
-        + wall((-0.55, 0.45), (-0.55, -0.15), 2, ON_EDGE)
-        + wall((-0.40, 0.85), (0.40, 0.85), 3, LYING)
-        + wall((0.40, -0.85), (-0.40, -0.85), 3, LYING)
-        + [brick(1.25, 0.35, 60.0, ON_END), brick(-1.25, -0.35, 60.0, ON_END)]
+        wall((0.75, -0.25), (0.75, 0.25), 2, ON_EDGE)
+        + wall((-0.75, 0.25), (-0.75, -0.25), 2, ON_EDGE)
+        + wall((-0.30, 0.90), (0.30, 0.90), 2, LYING)
+        + wall((0.30, -0.90), (-0.30, -0.90), 2, LYING)
     )
-    out.append(("train-2", "short walls of two or three bricks and two single bricks", b2))
-    # 3: bricks lining the border, and a pair in the middle.
-    b3 = [brick(*_on_ellipse(t, 0.90), t + 90, LYING) for t in range(0, 360, 30)]
-    b3 += [brick(0.0, 0.32, 0.0, ON_EDGE), brick(0.0, -0.32, 0.0, ON_EDGE)]
-    out.append(("train-3", "bricks lining the border and a pair in the middle", b3))
-    # 4: corners (L shapes) and clusters.
+    out.append(("train-2", "four short walls of two bricks each", b2))
+    # 3: bricks lining the border.
+    b3 = [brick(*_on_ellipse(t, 0.92), t + 90, LYING) for t in range(0, 360, 30)]
+    out.append(("train-3", "twelve lying bricks lining the border", b3))
+    # 4: corners (L shapes) and single bricks.
     b4 = (
-        [brick(0.75, 0.45, 0.0), brick(0.5725, 0.5675, 90.0)]
-        + [brick(-0.75, -0.45, 0.0), brick(-0.5725, -0.5675, 90.0)]
-        + [brick(-0.7, 0.55, 30.0, ON_EDGE), brick(-0.55, 0.40, 120.0, ON_END)]
-        + [brick(0.7, -0.55, 30.0, ON_EDGE), brick(0.55, -0.40, 120.0, ON_END)]
-        + [brick(1.3, 0.0, 90.0, LYING), brick(-1.3, 0.0, 90.0, LYING)]
-        + [brick(0.0, 0.85, 0.0, ON_END), brick(0.0, -0.85, 0.0, ON_END)]
+        [brick(0.85, 0.45, 0.0), brick(0.6725, 0.5675, 90.0)]
+        + [brick(-0.85, -0.45, 0.0), brick(-0.6725, -0.5675, 90.0)]
+        + [brick(-0.8, 0.55, 30.0, ON_EDGE), brick(0.8, -0.55, 30.0, ON_EDGE)]
+        + [brick(1.35, 0.0, 90.0, LYING), brick(-1.35, 0.0, 90.0, LYING)]
     )
-    out.append(("train-4", "L-shaped corners, clusters and single bricks", b4))
+    out.append(("train-4", "two L-shaped corners and four single bricks", b4))
     scenes = []
     for name, what, bricks in out:
         scenes.append(
             Scene(
                 name=f"p1-{name}",
-                robot=Pose(0.0, 0.0, 0.0) if name != "train-1" else Pose(0.0, -0.45, 0.0),
+                robot=START[name],
                 bricks=tuple(bricks),
                 border=ARENA,
                 label="none",

@@ -1,0 +1,107 @@
+"""P3 Fig. 7: keeping track of a cup hidden behind a sheet of paper (P3 §III-B.4).
+
+Paper: "The object of interest (green cup) was moved behind another object (a piece of paper)
+[...] The loss of the observed visual feature due to occlusion is represented by
+``v_f^(obs) = [-1 -1]``. In such situations, the system relies on the predicted feature
+``v_f^(pred)`` [...] and generates the motor commands to follow it"; traditional systems "stop
+moving entirely". Here, per trial: the head tracks a cup that crosses sideways at constant
+speed behind a 12 cm wide sheet. Three runs of the same crossing (same noise): P3 with the
+predicted feature (self-motion compensated, :class:`FeatureSource`), the literal variant
+(window fed as observed) and the baseline that stops while the cup is lost. Target (issue 6):
+the observed visual error when the cup reappears is smaller with P3's prediction than with the
+stopping baseline in most trials.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from anticipation._seeding import resolve_rng
+from anticipation.experiments import _p3_pipeline as P
+from anticipation.experiments.base import (
+    Experiment,
+    ExperimentResult,
+    Figure,
+    RunContext,
+    Target,
+    register,
+)
+
+ID = "p3.fig7"
+MODES = ("predict", "literal", "stop")
+
+
+def run(ctx: RunContext) -> ExperimentResult:
+    """Run the experiment (see the module docstring)."""
+    m = P.models(ctx)
+    n = P.sizes(ctx.scale)["occlusion_trials"]
+    seeds = [int(s) for s in resolve_rng(ctx.seed + 7).integers(0, 2**31, size=n)]
+    trials = ctx.map(P.occlusion_trial, [(m.directory, s) for s in seeds])
+    err = {mode: np.array([tr[mode]["reappear_error"] for tr in trials]) for mode in MODES}
+    valid = np.array([tr["stop"]["loss_length"] > 0 for tr in trials])
+    wins = int(np.sum((err["predict"] < err["stop"]) & valid))
+    wins_literal = int(np.sum((err["literal"] < err["stop"]) & valid))
+    n_valid = int(valid.sum())
+    tr = trials[0]
+    plt = P.pyplot()
+    fig, ax = plt.subplots(figsize=(7, 3.8))
+    for mode, colour, label in (
+        ("predict", "m", "P3 (predicted feature)"),
+        ("stop", "grey", "baseline: stop while lost"),
+    ):
+        log = tr[mode]
+        v_obs = np.asarray(log["v_obs"])[:, 0]
+        v_used = np.asarray(log["v_used"])[:, 0]
+        pred = np.asarray(log["predicted"], dtype=bool)
+        t = np.arange(len(v_obs))
+        if mode == "predict":
+            ax.plot(t, v_obs, "b-", lw=1.5, label="$v_f^{(obs)}$ x, P3 run (-1: lost)")
+            ax.plot(t[pred], v_used[pred], "o", color=colour, ms=3, label="$v_f^{(pred)}$ x")
+        else:
+            ax.plot(t, v_obs, "-", color=colour, lw=1, label=f"$v_f^{{(obs)}}$ x, {label}")
+        ax.plot(t, np.asarray(log["v_true"])[:, 0], ":", color=colour, lw=0.8)
+    ax.set_xlabel("time step (1/7 s)")
+    ax.set_ylabel("x (normalised image)")
+    ax.set_ylim(-1.1, 1.1)
+    ax.set_title(f"P3 Fig. 7: occlusion (trial 1, {ctx.scale}; dotted: true cup position)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    path, rel = ctx.figure_path("p3_fig7.png")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    target = Target(
+        "visual error at reappearance smaller with P3's predicted feature than with a stopping "
+        "baseline in most trials",
+        {"wins": wins, "trials": n_valid},
+        bool(n_valid > 0 and wins > n_valid / 2),
+        paper="qualitative (one example)",
+    )
+    return ExperimentResult(
+        id=ID,
+        title="P3 Fig. 7: tracking through an occlusion",
+        values={
+            "wins_vs_stop": f"{wins} of {n_valid}",
+            "wins_literal_vs_stop": f"{wins_literal} of {n_valid}",
+            "median_reappear_error": {mode: float(np.nanmedian(err[mode])) for mode in MODES},
+            "reappear_error": {mode: err[mode].tolist() for mode in MODES},
+            "loss_length_steps": [tr["predict"]["loss_length"] for tr in trials],
+        },
+        paper={"behaviour": "the head keeps following the hidden cup"},
+        targets=[target],
+        figures=[
+            Figure(
+                rel,
+                "Paper: while the cup is behind the paper (v_f^(obs) = -1) the head follows the "
+                "predicted feature (magenta). This run: trial 1, P3 with the predicted feature "
+                "and the baseline that stops while the cup is lost.",
+            )
+        ],
+        notes=P.scale_note(ctx)
+        + f" Wins: P3 (self-motion compensated) {wins} of {n_valid}, literal variant "
+        f"{wins_literal} of {n_valid}, against stopping.",
+    )
+
+
+EXPERIMENT = register(
+    Experiment(id=ID, paper="p3", title="P3 Fig. 7: occlusion handling", run=run)
+)

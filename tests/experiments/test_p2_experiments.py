@@ -1,0 +1,122 @@
+"""P2's experiments end to end at tiny scale, and the P2 commands of the CLI."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from anticipation.cli import main
+from anticipation.experiments import _p2_pipeline as P
+from anticipation.experiments.base import RunContext, registered
+
+pytest.importorskip("anticipation.world.pioneer")
+
+P2_IDS = ("p2.fig9", "p2.fig10", "p2.fig11", "p2.table1", "p2.fig13")
+
+
+@pytest.fixture(scope="module")
+def ctx(tmp_path_factory):
+    return RunContext(out_dir=tmp_path_factory.mktemp("p2run"), scale="tiny", seed=3)
+
+
+@pytest.fixture(scope="module")
+def results(ctx):
+    import anticipation.experiments.p2_fig9  # noqa: F401
+    import anticipation.experiments.p2_fig10  # noqa: F401
+    import anticipation.experiments.p2_fig11  # noqa: F401
+    import anticipation.experiments.p2_fig13  # noqa: F401
+    import anticipation.experiments.p2_table1  # noqa: F401
+
+    reg = registered()
+    return {i: reg[i].run(ctx) for i in P2_IDS}
+
+
+def _finite(x):
+    if isinstance(x, dict):
+        return all(_finite(v) for v in x.values())
+    if isinstance(x, list):
+        return all(_finite(v) for v in x)
+    return not isinstance(x, float) or math.isfinite(x)
+
+
+@pytest.mark.parametrize("exp_id", P2_IDS)
+def test_experiment_result_is_complete(results, ctx, exp_id):
+    res = results[exp_id]
+    out = res.to_json()
+    json.dumps(out, allow_nan=False)
+    assert res.id == exp_id and res.figures and res.notes
+    for fig in res.figures:
+        assert (ctx.out_dir / fig.path).is_file()
+    assert "tiny" in res.notes
+
+
+def test_fig10_errors_and_appendix_line(results):
+    v = results["p2.fig10"].values
+    assert len(v["mse_per_sector_px2"]) == len(v["chain_length"]) >= 6
+    assert all(e >= 0 for e in v["mse_per_sector_px2"])
+    np.testing.assert_allclose(
+        v["appendix_prediction_px2"], np.array(v["chain_length"]) * v["one_link_sigma2_px2"]
+    )
+    assert {t.description[:30] for t in results["p2.fig10"].targets}
+
+
+def test_fig11_slope_and_share(results):
+    v = results["p2.fig11"].values
+    assert 0.0 < v["slope"] < 3.0
+    assert 0.0 <= v["decreasing_error_share"] <= 1.0
+
+
+def test_table1_rows(results):
+    res = results["p2.table1"]
+    rows = res.tables["table1"]
+    assert [r["row"] for r in rows][0] == "Found solution (%)"
+    for m in ("anneal", "powell", "cem"):
+        v = res.values[m]
+        assert v["n_runs"] == 2
+        for key in ("found", "exact", "within_one", "closer", "right_direction"):
+            assert 0.0 <= v[key] <= 100.0
+        assert v["exact"] <= v["within_one"]
+    assert len(res.targets) == 4
+
+
+def test_fig13_center_poses(results):
+    v = results["p2.fig13"].values
+    assert v["n_center_headings"] == 8
+    assert len(v["variance_px2"]) == v["n_random_positions"] + 8
+    assert all(d < 0.31 for d in v["distance_m"])
+
+
+def test_artifacts_are_shared(ctx):
+    cache = sorted(p.name for p in ctx.cache_dir.iterdir())
+    assert sum(name.startswith("p2-sector-model") for name in cache) == 1
+    assert sum(name.startswith("p2-train-data") for name in cache) == 1
+
+
+def test_cli_train_plan_judge(ctx, tmp_path, capsys):
+    data = P.dataset_path(ctx, "p2-train")
+    out = tmp_path / "models"
+    assert main(["train", "sector", "--data", str(data), "--out", str(out), "--epochs", "50"]) == 0
+    assert (out / "manifest.json").is_file()
+    from anticipation.world.scene import shipped_scene_paths
+
+    scene = shipped_scene_paths("p2-circle")[0]
+    capsys.readouterr()
+    args = ["plan", "goal", str(scene), "--sector", "0", "--target", "55", "--models", str(out)]
+    assert main([*args, "--method", "powell", "--max-links", "3", "--json"]) == 0
+    plan = json.loads(capsys.readouterr().out)
+    assert plan["task"] == "plan-goal" and plan["sector"] == 0
+    assert len(plan["commands_mm_s"]) == plan["n_links"] <= 3
+    assert len(plan["predicted_px"]) == plan["n_links"] + 1
+    assert main([*args, "--method", "cem", "--max-links", "2"]) == 0
+    text = capsys.readouterr().out
+    assert "goal sector 0" in text and "link" in text
+    assert main(["judge", "center", str(scene), "--models", str(out), "--json"]) == 0
+    verdict = json.loads(capsys.readouterr().out)
+    assert verdict["verdict"] in ("center", "not_center")
+    assert len(verdict["frontal_px"]) == 11 and verdict["n_prediction_steps"] == 10
+
+
+def test_cli_errors(tmp_path, capsys):
+    assert main(["judge", "center", "nowhere.yaml", "--models", str(tmp_path)]) == 2
+    assert "no sector model here" in capsys.readouterr().err
