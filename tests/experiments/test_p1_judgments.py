@@ -314,3 +314,26 @@ def test_cli_on_a_tiny_model_and_a_shipped_scene(tiny_models, tmp_path, capsys):
     assert main(args) == 0
     again = json.loads(capsys.readouterr().out)
     assert (again["verdict"], again["steps"]) == (outs[0]["verdict"], outs[0]["steps"])
+
+
+def test_fig10_with_an_anticipator_that_never_arrives(tmp_path, flat_world, monkeypatch):
+    class StandStill:
+        def step(self, images, commands):
+            return images.clone()
+
+    monkeypatch.setattr(J, "observe_group", lambda ctx, group: distance_group())
+    monkeypatch.setattr(J, "load_run", lambda run: StandStill())
+    res = p1_fig10.run(RunContext(tmp_path, scale="quick", progress=False))
+    v = res.values["setup1"]
+    assert v["undecided"] == 2 * len(v["distance_m"])
+    assert all(np.isnan(v["steps_mean"]))
+    assert not any(t.meets for t in res.targets)
+    json.dumps(res.to_json(), allow_nan=False)
+
+
+def test_column_stats_ignores_capped_runs():
+    mean, lo, hi = p1_fig10.column_stats(np.array([[1.0, np.nan, np.nan], [3.0, 4.0, np.nan]]))
+    np.testing.assert_array_equal(mean[:2], [2.0, 4.0])
+    np.testing.assert_array_equal(lo[:2], [1.0, 4.0])
+    np.testing.assert_array_equal(hi[:2], [3.0, 4.0])
+    assert np.isnan(mean[2]) and np.isnan(lo[2]) and np.isnan(hi[2])

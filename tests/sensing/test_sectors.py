@@ -53,13 +53,17 @@ def test_synthetic_blob_is_measured_in_its_sector(sensor, k, dist, jitter):
 
 
 def test_sector_numbering_is_clockwise_with_right_on_image_left(sensor):
-    img, _ = _blob_image(sensor, -90.0, 40.0)  # the robot's right
+    img, _ = _blob_image(sensor, -72.0, 40.0)  # front right
     out = sensor.process(img)
-    assert np.argmin(out) == 2  # sector 2 = right (-72 deg .. -108 deg)
+    assert np.argmin(out) == 2  # sector 2 = -54 deg .. -90 deg
     row0, col0 = sensor.robot_center
-    assert sensor.sector_of_pixel[int(row0), int(col0) - 40] == 2  # image left
-    assert sensor.sector_of_pixel[int(row0) - 40, int(col0)] == 0  # image up = front
-    assert sensor.sector_of_pixel[int(row0) + 40, int(col0)] == 5  # back
+    r, c = round(row0), round(col0)
+    assert sensor.sector_of_pixel[r - 12, c - 40] == 2  # image left and a bit up
+    assert sensor.sector_of_pixel[r + 12, c - 40] == 3  # image left and a bit down
+    assert sensor.sector_of_pixel[r - 40, c] == 0  # image up = front
+    assert sensor.sector_of_pixel[r + 40, c] == 5  # back
+    assert sensor.sector_of_pixel[r + 30, c - 22] == 4  # back right (P2 §3.2)
+    assert sensor.sector_of_pixel[r - 12, c + 40] == 8  # front left
 
 
 def test_binomial_kernel():
@@ -97,3 +101,13 @@ def test_bad_parameters():
         SectorSensor(binomial_order=-1)
     with pytest.raises(ConfigError, match=r"image shape \(5, 5, 3\)"):
         SectorSensor().process(np.zeros((5, 5, 3), np.uint8))
+
+
+def test_a_user_camera_described_by_size_and_centre():
+    sensor = SectorSensor(image_size=(100, 120), robot_center_px=(60.0, 50.0))
+    img = np.full((100, 120, 3), 90, np.uint8)
+    img[40:43, 60 - 30 : 60 - 25] = (240, 10, 10)  # image left, a little up: front right
+    out = sensor.process(img)
+    assert np.argmin(out) == 2 and out[2] == pytest.approx(math.hypot(9, 25), abs=1.5)
+    with pytest.raises(ConfigError, match="'visible' has bool"):
+        SectorSensor(image_size=(100, 120), visible=np.ones((5, 5), bool))

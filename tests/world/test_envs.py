@@ -108,3 +108,16 @@ def test_render_mode_returns_the_camera_image():
     frame = env.render()
     assert frame.shape == (*env.unwrapped.camera.image_size, 3) and frame.dtype == np.uint8
     assert OmniRobotEnv().render() is None
+
+
+def test_scene_by_shipped_name_and_by_path(tmp_path):
+    from anticipation.world.scene import load_shipped, save_scene
+
+    env = OmniRobotEnv("p1-train/train-1")
+    assert env.scene == load_shipped("p1-train/train-1")
+    path = save_scene(env.scene, tmp_path / "t.yaml")
+    assert OmniRobotEnv(path).scene == env.scene
+    with pytest.raises(SceneError, match="cannot read the scene file"):
+        OmniRobotEnv(str(tmp_path / "missing.yaml"))
+    with pytest.raises(ConfigError, match="option 'scene' = 3"):
+        OmniRobotEnv(3)

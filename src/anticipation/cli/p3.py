@@ -1,8 +1,160 @@
-"""Commands of the ``p3`` area (filled in by the issue that builds it)."""
+"""Commands of the ``p3`` area: record, train the CTRNNs, run the head (P3).
+
+```
+anticipation p3 record self-motion|object --out FILE.h5 [--seed N]
+anticipation train ctrnn (--data FILE.h5 | --recording self-motion|object) --out MODEL_DIR
+                         [--epochs N] [--seed N] [--closed-loop R]
+anticipation p3 track --models DIR --out DIR [--scenario jumps|occlusion|switch]
+                      [--mode predict|literal|stop] [--seed N] [--json]
+```
+
+``train ctrnn`` fits one CTRNN (P3 §II-B) on a recording (``--data``) or records one first in
+the simulated head world (``--recording``). ``p3 track`` runs the predictive action selector in
+closed loop with the head world; ``--models DIR`` holds ``self_motion/`` and ``feature/`` model
+directories (as written by ``train ctrnn --out DIR/self_motion`` and ``--out DIR/feature``).
+It writes ``episode.npz`` (the log) and ``episode.png``, and prints a summary (one JSON object
+with ``--json``).
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from anticipation.errors import ConfigError, ModelFileError
+
+# closed-loop ratio used for each recording kind (see experiments/_p3_pipeline.py)
+_CLOSED_LOOP = {"self-motion": 1.0, "object": 0.0}
+
+
+def _record(kind: str, seed: int):
+    from anticipation.experiments._p3_pipeline import SM_STEP_DEG
+    from anticipation.explore.head_recording import record_object_motion, record_self_motion
+
+    if kind == "self-motion":
+        return record_self_motion(step_deg=SM_STEP_DEG, seed=seed)
+    return record_object_motion(seed=seed)
+
+
+def _cmd_record(args: argparse.Namespace) -> int:
+    from anticipation.explore.head_recording import save_recording
+
+    rec = _record(args.kind, args.seed)
+    save_recording(rec, args.out)
+    print(f"recorded {len(rec.sequences)} {args.kind} sequences; wrote {args.out}")
+    return 0
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from anticipation.explore.head_recording import load_recording
+    from anticipation.models.ctrnn import CTRNN
+
+    if (args.data is None) == (args.recording is None):
+        raise ConfigError("train ctrnn: give exactly one of --data FILE or --recording KIND")
+    if args.epochs < 1:
+        raise ConfigError(f"train ctrnn: --epochs must be an int >= 1; got {args.epochs}")
+    rec = load_recording(args.data) if args.data else _record(args.recording, args.seed)
+    ratio = _CLOSED_LOOP[rec.kind] if args.closed_loop is None else args.closed_loop
+    net = CTRNN(n_epochs=args.epochs, closed_loop=float(ratio), seed=args.seed, progress=None)
+    net.fit(rec.sequences)
+    net.save(args.out)
+    print(
+        f"trained CTRNN ({net.n_io_} I/O + {net.n_context} context units) on "
+        f"{len(rec.sequences)} {rec.kind} sequences, {args.epochs} epochs; final MSE "
+        f"{net.final_loss_:.3g}; wrote {args.out}"
+    )
+    return 0
+
+
+def _cmd_track(args: argparse.Namespace) -> int:
+    from anticipation._atomic import atomic_path
+    from anticipation._seeding import resolve_rng
+    from anticipation.experiments import _p3_pipeline as P
+    from anticipation.models.ctrnn import CTRNN
+
+    mdir = Path(args.models)
+    for sub in ("self_motion", "feature"):
+        if not (mdir / sub / "manifest.json").is_file():
+            raise ModelFileError(
+                f"{mdir / sub}: no CTRNN model directory; train one with 'anticipation train "
+                f"ctrnn --recording {sub.replace('_', '-').replace('feature', 'object')} --out "
+                f"{mdir / sub}'"
+            )
+    m = P.P3Models(CTRNN.load(mdir / "self_motion"), CTRNN.load(mdir / "feature"), mdir)
+    rng = resolve_rng(args.seed)
+    mode = "stop" if args.mode == "stop" else "predict"
+    compensate = args.mode == "predict"
+    schedule = None
+    sheet = None
+    start = None
+    if args.scenario == "jumps":
+        from anticipation.world.head import DT_S, CupMotion
+
+        motion = CupMotion.jumps(P.jump_targets(rng, 5), hold_s=28 * DT_S)
+        n_steps = int(motion.duration / DT_S)
+    elif args.scenario == "occlusion":
+        import math
+
+        from anticipation.world.head import normalise_joints
+
+        motion, sheet, n_steps = P.occlusion_setup(rng)
+        p0 = motion.position(0.0)
+        start = normalise_joints(np.array([math.atan2(p0[1], p0[0]), 0.0]))
+    else:
+        from anticipation.world.head import CupMotion, random_cup_position
+
+        on, off, n_steps = P.SWITCH_STEPS
+        motion = CupMotion.static(random_cup_position(rng, yaw_deg=18.0))
+        schedule = [(-1.0 if (k < on or k >= off) else 1.0) for k in range(n_steps)]
+    log = P.run_episode(
+        m,
+        motion,
+        n_steps,
+        seed=int(rng.integers(2**31)),
+        sheet=sheet,
+        mode=mode,
+        a_s_schedule=schedule,
+        start_joints=start,
+        compensate=compensate,
+    )
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    with atomic_path(out / "episode.npz") as tmp, open(tmp, "wb") as fh:
+        np.savez(fh, **log)
+    plt = P.pyplot()
+    fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
+    t = np.arange(n_steps)
+    axes[0].plot(t, log["e_obs"], label="observed visual error")
+    axes[0].plot(t, log["e_true"], ":", label="true visual error")
+    axes[0].legend(fontsize=7)
+    axes[1].plot(t, log["joints"])
+    axes[1].set_ylabel("joints")
+    axes[2].step(t, log["c_opt"], where="post")
+    axes[2].set_ylabel("c_opt")
+    axes[2].set_xlabel("time step (1/7 s)")
+    fig.tight_layout()
+    with atomic_path(out / "episode.png", suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=100, format="png")
+    plt.close(fig)
+    seen = ~np.isnan(log["e_obs"])
+    summary = {
+        "scenario": args.scenario,
+        "mode": args.mode,
+        "n_steps": int(n_steps),
+        "fraction_seen": float(seen.mean()),
+        "median_observed_error": float(np.nanmedian(log["e_obs"])) if seen.any() else None,
+        "final_true_error": float(log["e_true"][-1]),
+        "episode": str(out / "episode.npz"),
+    }
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        for k, v in summary.items():
+            print(f"{k}: {v}")
+    return 0
 
 
 def register(
@@ -11,3 +163,32 @@ def register(
     judge: argparse._SubParsersAction,
 ) -> None:
     """Add this area's commands to the top-level, ``train`` and ``judge`` sub-parsers."""
+    tr = train.add_parser("ctrnn", help="train a P3 CTRNN (self-motion or feature predictor)")
+    tr.add_argument("--data", help="recording file (HDF5) written by 'p3 record'")
+    tr.add_argument("--recording", choices=("self-motion", "object"), help="record one first")
+    tr.add_argument("--out", required=True, help="model directory to write")
+    tr.add_argument("--epochs", type=int, default=3000, help="BPTT epochs (default 3000)")
+    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument(
+        "--closed-loop",
+        type=float,
+        default=None,
+        help="closed-loop ratio in [0, 1] (default: 1 for self-motion, 0 for object)",
+    )
+    tr.set_defaults(handler=_cmd_train)
+
+    p3 = commands.add_parser("p3", help="P3: the NAO head's predictive action selector")
+    sub = p3.add_subparsers(dest="p3_command", metavar="COMMAND", required=True)
+    rec = sub.add_parser("record", help="record training sequences in the head world")
+    rec.add_argument("kind", choices=("self-motion", "object"))
+    rec.add_argument("--out", required=True, help="HDF5 file to write")
+    rec.add_argument("--seed", type=int, default=0)
+    rec.set_defaults(handler=_cmd_record)
+    tk = sub.add_parser("track", help="run the selector in closed loop with the head world")
+    tk.add_argument("--models", required=True, help="directory with self_motion/ and feature/")
+    tk.add_argument("--out", required=True, help="output directory")
+    tk.add_argument("--scenario", choices=("jumps", "occlusion", "switch"), default="jumps")
+    tk.add_argument("--mode", choices=("predict", "literal", "stop"), default="predict")
+    tk.add_argument("--seed", type=int, default=0)
+    tk.add_argument("--json", action="store_true", help="print one JSON object")
+    tk.set_defaults(handler=_cmd_track)

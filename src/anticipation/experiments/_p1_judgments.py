@@ -329,6 +329,13 @@ def save_strip(
     plt.close(fig)
 
 
+def pick_frames(n: int, at_most: int) -> list[int]:
+    """Indices of at most ``at_most`` of ``n`` frames, evenly spread, first and last included."""
+    if n <= at_most:
+        return list(range(n))
+    return sorted({int(round(i)) for i in np.linspace(0, n - 1, at_most)})
+
+
 def min_mean_max(values: np.ndarray, axis: int = 0) -> dict[str, list[float]]:
     """``{"mean", "min", "max"}`` of ``values`` along ``axis`` (over training runs)."""
     v = np.asarray(values, dtype=np.float64)

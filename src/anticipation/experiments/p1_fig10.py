@@ -32,6 +32,8 @@ ID = "p1.fig10"
 FIG9_DISTANCES_M = {1: 0.60, 2: 0.575}
 SLOPE_TOLERANCE = 0.25
 """Allowed relative deviation of the fitted slope from the expected one ("close", P1 §4.1)."""
+STRIP_FRAMES = 12
+"""Most frames per row of the Fig. 9 strip (longer simulations are shown subsampled)."""
 MIN_CORRELATION = 0.95
 """Pearson correlation of mean steps with real distance required for "linear"."""
 
@@ -40,6 +42,20 @@ def setup_of(name: str) -> int:
     """The setup number (1 or 2) in a distance scene's name, e.g. ``p1-distance-setup2-57.5cm``."""
     m = re.search(r"setup(\d+)", name)
     return int(m.group(1)) if m else 0
+
+
+def column_stats(steps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean, min and max of ``steps`` (runs, distances) over runs, ignoring ``nan`` (capped).
+
+    A column without any finite value gives ``nan`` for all three (without numpy's warnings).
+    """
+    finite = np.isfinite(steps)
+    count = finite.sum(axis=0)
+    mean = np.where(finite, steps, 0.0).sum(axis=0) / np.maximum(count, 1)
+    lo = np.where(finite, steps, np.inf).min(axis=0)
+    hi = np.where(finite, steps, -np.inf).max(axis=0)
+    none = count == 0
+    return (np.where(none, np.nan, mean), np.where(none, np.nan, lo), np.where(none, np.nan, hi))
 
 
 def run(ctx: RunContext) -> ExperimentResult:
@@ -70,13 +86,13 @@ def run(ctx: RunContext) -> ExperimentResult:
         order = sel[np.argsort(scenes.distances_m[sel])]
         d = scenes.distances_m[order]
         st = steps[:, order]
-        mean = np.nanmean(st, axis=0) if np.isfinite(st).any() else np.full(len(d), np.nan)
-        lo, hi = np.nanmin(st, axis=0), np.nanmax(st, axis=0)
+        mean, lo, hi = column_stats(st)
         ok = np.isfinite(mean)
         slope, offset = np.polyfit(d[ok], mean[ok], 1) if ok.sum() >= 2 else (np.nan, np.nan)
         r = np.corrcoef(d[ok], mean[ok])[0, 1] if ok.sum() >= 3 and np.std(mean[ok]) > 0 else 0.0
-        spread = hi - lo
+        spread = hi - lo  # nan where every run hit the step cap: not within one step
         within_one = bool(np.all(spread[:-1] <= 1)) if len(spread) > 1 else True
+        largest = float(np.max(spread[:-1])) if len(spread) > 1 else 0.0
         fit[s] = (slope, offset)
         values[f"setup{s}"] = {
             "distance_m": d.tolist(),
@@ -112,7 +128,7 @@ def run(ctx: RunContext) -> ExperimentResult:
             Target(
                 f"setup {s}: min and max steps over training runs within one step at every "
                 "distance but the farthest",
-                measured=f"largest spread {float(np.nanmax(spread[:-1], initial=0)):g} steps",
+                measured=f"largest spread {largest:g} steps",
                 meets=within_one and n > 1,
                 paper="within one step",
             ),
@@ -151,12 +167,11 @@ def _figures(ctx, scenes, setups, steps, fit, expected, runs, outs) -> list[Figu
             continue
         order = sel[np.argsort(scenes.distances_m[sel])]
         d = scenes.distances_m[order] * 100
-        st = steps[:, order]
-        mean = np.nanmean(st, axis=0)
+        mean, lo, hi = column_stats(steps[:, order])
         ax.errorbar(
             d,
             mean,
-            yerr=[mean - np.nanmin(st, axis=0), np.nanmax(st, axis=0) - mean],
+            yerr=[mean - lo, hi - mean],
             fmt="o",
             ms=3,
             capsize=2,
@@ -190,7 +205,7 @@ def _figures(ctx, scenes, setups, steps, fit, expected, runs, outs) -> list[Figu
         i = sel[np.argmin(np.abs(scenes.distances_m[sel] - dist))]
         seq, sec = outs[0]["images"][i], outs[0]["sectors"][i]
         row = [J.annotate(im, scenes.center, x) for im, x in zip(seq, sec, strict=True)]
-        rows.append(row)
+        rows.append([row[j] for j in J.pick_frames(len(row), STRIP_FRAMES)])
         titles.append(f"setup {s}, {scenes.distances_m[i] * 100:g} cm")
         frames = row if frames is None else frames
     if rows:

@@ -178,18 +178,16 @@ def _figures(ctx, scenes, tr, out, labels) -> list[Figure]:
     gif, rel_gif = ctx.figure_path("p1_fig12_avoidance.gif")
     J.save_gif(gif, frames)
     cmds = out["commands"][k]
+    shown = J.pick_frames(len(frames), 24)
+    labels = [
+        f"{j}: ({cmds[j][0]:g}, {cmds[j][1]:g})" if j < len(cmds) else f"{j}: stop" for j in shown
+    ]
     strip, rel_strip = ctx.figure_path("p1_fig12_avoidance.png")
     J.save_strip(
         strip,
-        [frames[i : i + 8] for i in range(0, len(frames), 8)],
-        [""] * ((len(frames) + 7) // 8),
-        [
-            [
-                (f"({cmds[j][0]:g}, {cmds[j][1]:g})" if j < len(cmds) else "stop")
-                for j in range(i, min(i + 8, len(frames)))
-            ]
-            for i in range(0, len(frames), 8)
-        ],
+        [[frames[j] for j in shown[i : i + 8]] for i in range(0, len(shown), 8)],
+        [""] * ((len(shown) + 7) // 8),
+        [labels[i : i + 8] for i in range(0, len(shown), 8)],
     )
     verdict = out["verdicts"][k] or "undecided"
     figs += [

@@ -210,10 +210,12 @@ def _fig17(ctx, scenes, out, tr, k, depth) -> list[Figure]:
     gif, rel_gif = ctx.figure_path("p1_fig17_search.gif")
     J.save_gif(gif, frames)
     png, rel_png = ctx.figure_path("p1_fig17_search.png")
+    shown = J.pick_frames(len(frames), 30)
     J.save_strip(
         png,
-        [frames[i : i + 10] for i in range(0, len(frames), 10)],
-        [""] * ((len(frames) + 9) // 10),
+        [[frames[j] for j in shown[i : i + 10]] for i in range(0, len(shown), 10)],
+        [""] * ((len(shown) + 9) // 10),
+        [[f"step {j}" for j in shown[i : i + 10]] for i in range(0, len(shown), 10)],
     )
     what = "the path that found the exit" if verdict == "passage" else "the deepest path tried"
     return [

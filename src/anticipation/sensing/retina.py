@@ -98,7 +98,7 @@ def _pair(name, value, default, kind):
         ok = False
     if not ok:
         what = "two ints >= 1 (px)" if kind is int else "two finite numbers (px)"
-        raise ConfigError(f"Retina: parameter {name!r} = {value!r}; allowed: {what}")
+        raise ConfigError(f"parameter {name!r} = {value!r}; allowed: {what}")
     return (kind(a), kind(b))
 
 

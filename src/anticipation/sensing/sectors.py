@@ -12,8 +12,10 @@ P2 §2.4, step by step (:meth:`SectorSensor.process`):
 
 Sector numbering (chosen to match P2 §3.2, which calls sector 4 the "back right" one): sector
 ``k`` is centred on the robot-frame bearing ``-36° * k``, i.e. sector 0 is the front (bearings
--18°..18°) and the numbers run clockwise seen from above: 1 front-right, 2 right, 3 and 4 back
-right, 5 back, 6-9 on the left. In the (mirror-reversed) image, "right" is the image's left.
+-18°..18°) and the numbers run clockwise seen from above: 1 (-36°) and 2 (-72°) front right, 3
+(-108°) and 4 (-144°) back right, 5 the back (180°), 6-9 on the left (144° ... 36°); straight
+right (-90°) is the border of sectors 2 and 3. In the (mirror-reversed) image, the robot's right
+is the image's left.
 A sector in which no pixel passes the threshold reports its farthest visible pixel (free as far
 as the mirror sees). Distances are in the pixels of the camera image, whose default scale makes
 P2's circle read 49-67 px from its centre (:class:`~anticipation.world.omnicam.OmniCamera`).
@@ -30,7 +32,7 @@ import scipy.ndimage as ndi
 from scipy.special import comb
 
 from anticipation.errors import ConfigError
-from anticipation.sensing.retina import red_contrast
+from anticipation.sensing.retina import _pair, red_contrast
 from anticipation.world.omnicam import OmniCamera
 
 __all__ = ["SectorSensor", "N_SECTORS"]
@@ -56,6 +58,13 @@ class SectorSensor:
             default 50 (chosen: lit red bricks read 80-140, floor, walls and body about 0).
         binomial_order: order of the binomial smoothing filter, default 2 (3 taps; chosen,
             P2 names no size); 0 disables smoothing.
+        image_size: ``(height, width)`` of the input images (px); default the camera's.
+        robot_center_px: ``(u, v)`` of the robot's centre in the input images; default the
+            camera's :attr:`~anticipation.world.omnicam.OmniCamera.robot_center_px`. With
+            ``image_size`` this describes another camera's frames.
+        visible: boolean ``(H, W)``, the pixels that see the world (a sector's "farthest
+            visible pixel" is taken among them); default the camera's mirror disc, or every
+            pixel when ``image_size`` differs from the camera's.
 
     Attributes:
         robot_center: ``(row, col)`` of the robot's centre in the camera image (pixel-index
@@ -63,9 +72,30 @@ class SectorSensor:
     """
 
     def __init__(
-        self, camera: OmniCamera | None = None, *, threshold: float = 50.0, binomial_order: int = 2
+        self,
+        camera: OmniCamera | None = None,
+        *,
+        threshold: float = 50.0,
+        binomial_order: int = 2,
+        image_size: tuple[int, int] | None = None,
+        robot_center_px: tuple[float, float] | None = None,
+        visible: np.ndarray | None = None,
     ) -> None:
         self.camera = OmniCamera() if camera is None else camera
+        self.image_size = _pair("image_size", image_size, self.camera.image_size, int)
+        self.robot_center_px = _pair(
+            "robot_center_px", robot_center_px, self.camera.robot_center_px, float
+        )
+        if visible is None:
+            same = self.image_size == tuple(self.camera.image_size)
+            visible = self.camera.visible_mask() if same else np.ones(self.image_size, bool)
+        visible = np.asarray(visible)
+        if visible.shape != self.image_size or visible.dtype != bool:
+            raise ConfigError(
+                f"SectorSensor: parameter 'visible' has {visible.dtype} {visible.shape}; "
+                f"allowed: a bool array of shape {self.image_size}"
+            )
+        self._visible = visible
         if (
             isinstance(threshold, bool)
             or not isinstance(threshold, int | float)
@@ -93,7 +123,7 @@ class SectorSensor:
     @property
     def robot_center(self) -> tuple[float, float]:
         """``(row, col)`` of the robot's centre in the camera image."""
-        u, v = self.camera.robot_center_px
+        u, v = self.robot_center_px
         return (v, u)
 
     @staticmethod
@@ -102,7 +132,7 @@ class SectorSensor:
         return -SECTOR_DEG * np.arange(N_SECTORS)
 
     def _build(self) -> None:
-        h, w = self.camera.image_size
+        h, w = self.image_size
         row, col = self.robot_center
         rr, cc = np.mgrid[0:h, 0:w].astype(float)
         fwd, left = row - rr, cc - col  # image up = forward, image right = robot's left
@@ -111,8 +141,7 @@ class SectorSensor:
         # sector k covers clockwise bearings  -36k - 18 .. -36k + 18
         cw = np.mod(-bearing + SECTOR_DEG / 2, 360.0)
         sector = np.minimum((cw // SECTOR_DEG).astype(np.int64), N_SECTORS - 1)
-        visible = self.camera._disc.copy()
-        flat = np.flatnonzero(visible.ravel())
+        flat = np.flatnonzero(self._visible.ravel())
         sec = sector.ravel()[flat]
         order = np.argsort(sec, kind="stable")
         self._pix = flat[order]
@@ -129,10 +158,10 @@ class SectorSensor:
     def obstacle_mask(self, rgb: np.ndarray) -> np.ndarray:
         """Steps 1-3: boolean ``(H, W)``, ``True`` where the smoothed red contrast passes."""
         rgb = np.asarray(rgb)
-        if rgb.shape != (*self.camera.image_size, 3):
+        if rgb.shape != (*self.image_size, 3):
             raise ConfigError(
                 f"SectorSensor.process: image shape {rgb.shape}; allowed: "
-                f"{(*self.camera.image_size, 3)} (the camera's image size, RGB)"
+                f"{(*self.image_size, 3)} (the image size this sensor was built for, RGB)"
             )
         g = red_contrast(rgb)
         if self.binomial_order > 0:

@@ -2,11 +2,15 @@
 
 At each branching point the robot may curve left, ``(vL, vR) = (20, 50)`` mm/s, or right,
 ``(50, 20)``; each branch lasts two prediction steps (4 s). The direction tried first alternates
-with the depth, left at the root, so that the first path tried is a zig-zag forward (Fig. 1).
+with the depth (left at the root by default), so that the first path tried is a zig-zag
+forward (Fig. 1).
 After every prediction step the stop conditions of §4.2 are read from the mental image: a dead
 end cuts the branch, a passage ends the whole search with the verdict ``"passage"``. A branch
 that reaches the maximum depth (the number of decisions along a path) without either is a leaf.
-When no path finds a passage, the arrangement is a dead end.
+When no path finds a passage, the arrangement is a dead end. (P1 says only that the stop
+conditions are "derived from the mental image as in section 4.2", where they are read after
+every prediction step; reading them only at the end of a 4-s branch would let a branch drive
+through an obstacle in its middle step, so they are read after every step here.)
 
 P1 counts the prediction steps of this depth-first search (8001 for all 16 setups at depth 10).
 Running it literally means one image per forward call, which leaves the batched rollout engine
@@ -112,8 +116,9 @@ class RecursiveSearch:
             Fig. 17). 0 only reads the start image.
         left_mm_s: the left move ``(vL, vR)``, (20, 50) mm/s; the right move is the swapped pair.
         steps_per_branch: prediction steps per branch, 2 (a 4-s movement interval).
-        first: the direction tried first at the root, ``"left"`` (Fig. 1); it alternates with
-            the depth.
+        first: the direction tried first at the root, default ``"left"`` (P1 Fig. 1 marks it
+            with L or R, but only its caption survives, so this is a choice); it alternates
+            with the depth.
         stop: the stop conditions of P1 §4.2 (6/8 px dead end, 20 px passage).
         order: ``"level"`` (batched, the default) or ``"depth_first"`` (one image at a time, the
             literal recursion; same verdicts and counts).

@@ -22,11 +22,11 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from anticipation.errors import ConfigError
+from anticipation.errors import ConfigError, SceneError
 from anticipation.world.omnicam import OmniCamera
 from anticipation.world.pioneer import PioneerWorld
 from anticipation.world.robot import INTERVAL_S
-from anticipation.world.scene import Brick, Pose, Scene, load_scene
+from anticipation.world.scene import Pose, Scene, load_scene, load_shipped
 
 __all__ = ["OmniRobotEnv", "p2_circle_scene", "OBSERVATIONS"]
 
@@ -35,19 +35,27 @@ OBSERVATIONS = ("rgb", "retina", "sectors")
 
 
 def p2_circle_scene() -> Scene:
-    """P2 Fig. 1: 15 NF bricks on edge in a circle of inner diameter 1.80 m, robot at the centre."""
-    thickness = 0.071
-    radius = 0.90 + thickness / 2
-    bricks = tuple(
-        Brick(
-            radius * math.cos(math.radians(24.0 * k)),
-            radius * math.sin(math.radians(24.0 * k)),
-            math.radians(24.0 * k + 90.0),  # from degrees, so that the scene saves exactly
-            (0.24, thickness, 0.115),
-        )
-        for k in range(15)
+    """P2 Fig. 1: the shipped circle of 15 bricks (inner diameter 1.80 m), robot at the centre."""
+    return load_shipped("p2-circle/circle")
+
+
+def _scene_arg(scene: Scene | str | Path | None) -> Scene:
+    if scene is None:
+        return p2_circle_scene()
+    if isinstance(scene, Scene):
+        return scene
+    if isinstance(scene, str | Path):
+        path = Path(scene)
+        if path.exists():
+            return load_scene(path)
+        try:
+            return load_shipped(str(scene))
+        except SceneError:
+            return load_scene(path)  # neither: report the missing file
+    raise ConfigError(
+        f"OmniRobotEnv: option 'scene' = {scene!r}; allowed: a Scene, a scene file path, a "
+        "shipped scene name such as 'p1-train/train-1', or None"
     )
-    return Scene("p2-circle", Pose(0.0, 0.0, 0.0), bricks, label="center", description="P2 Fig. 1")
 
 
 class OmniRobotEnv(gym.Env):
@@ -88,10 +96,11 @@ class OmniRobotEnv(gym.Env):
     ``max_episode_steps`` steps (default 100).
 
     ## Arguments
-    ``scene`` (a :class:`Scene`, a path to a scene YAML file, or ``None`` for
-    :func:`p2_circle_scene`), ``observation`` (default ``"retina"``), ``camera`` (default
-    ``OmniCamera()``), ``max_speed_mm_s`` (60), ``speed_noise_mm_s`` (6, P1 §5), ``dt`` (2 s,
-    P1 §3.1), ``max_episode_steps`` (100), ``render_mode`` (``None`` or ``"rgb_array"``).
+    ``scene`` (a :class:`Scene`, a path to a scene YAML file, a shipped scene's name such as
+    ``"p1-train/train-1"``, or ``None`` for :func:`p2_circle_scene`), ``observation`` (default
+    ``"retina"``), ``camera`` (default ``OmniCamera()``), ``max_speed_mm_s`` (60),
+    ``speed_noise_mm_s`` (6, P1 §5), ``dt`` (2 s, P1 §3.1), ``max_episode_steps`` (100),
+    ``render_mode`` (``None`` or ``"rgb_array"``). Actions outside the bounds are clipped.
 
     The info dict holds the ground-truth ``pose`` ``(x, y, heading)`` (evaluation only), the
     ``executed`` wheel speeds and ``contact_with`` (``None``, ``"bricks[k]"`` or
@@ -138,11 +147,7 @@ class OmniRobotEnv(gym.Env):
                 f"OmniRobotEnv: option 'max_episode_steps' = {max_episode_steps!r}; "
                 "allowed: an int >= 1"
             )
-        if scene is None:
-            scene = p2_circle_scene()
-        elif isinstance(scene, str | Path):
-            scene = load_scene(scene)
-        self.scene = scene
+        self.scene = _scene_arg(scene)
         self.observation = observation
         self.camera = OmniCamera() if camera is None else camera
         self.max_speed_mm_s = float(max_speed_mm_s)

@@ -265,6 +265,10 @@ class OmniCamera:
             "gamma_px": self.gamma,
         }
 
+    def visible_mask(self) -> np.ndarray:
+        """Boolean ``(H, W)``: the pixels inside the mirror's disc (they see something)."""
+        return self._disc.copy()
+
     def visible(self, uv: np.ndarray) -> np.ndarray:
         """Whether image points ``(N, 2)`` ``(u, v)`` see the world (bool ``(N,)``).
 

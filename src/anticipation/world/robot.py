@@ -3,16 +3,17 @@
 Kinematics (P1 §3.1, P2 §2.1; constants from ARIA/P2OS, see ``papers/README.md``): the wheel
 speeds ``vL, vR`` (mm/s) give the forward speed ``v = (vL + vR) / 2`` and the turn rate
 ``omega = (vR - vL) / W_EFF`` about the rotation axis, which lies at the centre of the
-0.626 x 0.505 m footprint (bumpers included; ARIA lists the 2-AT's front and rear lengths as
-equal, and no better evidence for an offset axis was found). With the speeds constant over an
-interval the axis moves on a circular arc, integrated in closed form by :func:`arc`.
+0.626 x 0.505 m footprint (bumpers included): ARIA's robot parameter file ``params/p2at.p``
+gives RobotLength 626, RobotWidth 505, RobotLengthFront = RobotLengthRear = 313 mm and
+DiffConvFactor 0.0034. With the speeds constant over an interval the axis moves on a circular
+arc, integrated in closed form by :func:`arc`.
 
 Speed noise (P1 §5: "the velocity fluctuates around +-6 mm/s"): during each interval every wheel
 runs at its command plus an independent draw from a normal distribution with standard deviation
-``noise_mm_s / 2``, truncated at ``+-noise_mm_s`` (redrawn outside), i.e. within +-6 mm/s with
-95 % of the draws inside +-2 sigma of the untruncated normal. A stop command ``(0, 0)`` is held
-exactly (the controller holds zero speed), but its noise is still drawn so that the random
-stream does not depend on the commands.
+``sigma = noise_mm_s / 2``, truncated at ``+-noise_mm_s = +-2 sigma`` (draws outside are
+redrawn): always within +-6 mm/s, standard deviation 0.88 sigma = 2.6 mm/s. A stop command
+``(0, 0)`` is held exactly (the controller holds zero speed), but its noise is still drawn so
+that the random stream does not depend on the commands.
 
 Contact (exact, vectorised numpy): the footprint is a rectangle moving rigidly on the arc (a
 rotation about the instantaneous centre of curvature, or a translation when ``omega == 0``).
