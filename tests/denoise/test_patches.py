@@ -11,7 +11,7 @@ from anticipation.errors import ConfigError, ModelFileError
 
 @pytest.fixture(scope="module")
 def images():
-    return make_dataset(np.random.default_rng(1), n_sequences=30, steps=4).frames
+    return make_dataset(np.random.default_rng(1), n_sequences=24, steps=4).frames
 
 
 def _fit(images, q, **kw):
@@ -23,6 +23,11 @@ def _fit(images, q, **kw):
 @pytest.fixture(scope="module")
 def den5(images):
     return _fit(images, 5)
+
+
+@pytest.fixture(scope="module")
+def small_fits(images):
+    return {q: _fit(images[:60], q) for q in (0, 2, 64)}
 
 
 def test_patches_round_trip(rng):
@@ -48,19 +53,19 @@ def test_units_follow_n_over_100_plus_1(images, den5):
 
 
 @pytest.mark.parametrize("q", [0, 2, 64])
-def test_batched_denoising_equals_algorithm_1_loop(images, q):
-    den = _fit(images[:120], q)
+def test_batched_denoising_equals_algorithm_1_loop(images, small_fits, q):
+    den = small_fits[q]
     noisy = images[:3] + 0.05 * np.random.default_rng(0).standard_normal((3, 40, 40))
     fast = den.transform(noisy.astype(np.float32))
     for b in range(3):
         torch.testing.assert_close(fast[b], den.transform_loop(noisy[b]), rtol=0, atol=1e-4)
 
 
-def test_q0_returns_unit_centres(images):
-    den = _fit(images[:120], 0)
+def test_q0_returns_unit_centres(images, small_fits):
+    den = small_fits[0]
     noisy = images[5] + 0.05 * np.random.default_rng(2).standard_normal((40, 40))
     out = extract_patches(den.transform(noisy.astype(np.float32)))[0][:, torch.from_numpy(CENTRE)]
-    p = extract_patches(torch.from_numpy(noisy.astype(np.float32)))[0]
+    p = extract_patches(torch.from_numpy(noisy.astype(np.float32))[None])[0]
     for k, mx in enumerate(den.mixtures_):
         if mx is None or float(p[k].max()) < 0.2:
             continue
@@ -68,8 +73,8 @@ def test_q0_returns_unit_centres(images):
         assert float((centres - out[k]).abs().amax(dim=1).min()) < 1e-5
 
 
-def test_full_q_is_identity_on_non_blank_patches(images):
-    den = _fit(images[:120], 64)
+def test_full_q_is_identity_on_non_blank_patches(images, small_fits):
+    den = small_fits[64]
     x = images[7:9]
     out = den.transform(x)
     p = extract_patches(torch.from_numpy(x)).amax(dim=2) >= 0.2

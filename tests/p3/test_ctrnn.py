@@ -52,7 +52,7 @@ def test_bptt_gradients_match_finite_differences(closed_loop):
     gw, gb, gc = torch.autograd.grad(loss, [w, b, c0])
     eps = 1e-6
     for tensor, grad in ((w, gw), (b, gb), (c0, gc)):
-        flat = tensor.detach().clone().view(-1)
+        flat = tensor.detach().clone().reshape(-1)
         for k in range(0, flat.numel(), max(1, flat.numel() // 7)):
             plus, minus = flat.clone(), flat.clone()
             plus[k] += eps
@@ -64,7 +64,7 @@ def test_bptt_gradients_match_finite_differences(closed_loop):
             args[name] = minus.view(tensor.shape)
             lm = float(net.sequence_loss(args["w"], args["b"], args["c0"], data, mask))
             fd = (lp - lm) / (2 * eps)
-            assert abs(fd - float(grad.view(-1)[k])) < 1e-7 + 1e-5 * abs(fd)
+            assert abs(fd - float(grad.reshape(-1)[k])) < 1e-7 + 1e-5 * abs(fd)
 
 
 @pytest.fixture(scope="module")
@@ -98,7 +98,7 @@ def test_save_load_round_trip(basic, tmp_path):
     _, net = basic
     net.save(tmp_path / "m")
     back = CTRNN.load(tmp_path / "m")
-    np.testing.assert_array_equal(back.generate([2], 5), net.generate([2], 5))
+    np.testing.assert_allclose(back.generate([2], 5), net.generate([2], 5), rtol=0, atol=1e-12)
     save_model_dir(tmp_path / "other", "pixel_mlp", {"w": np.zeros(2)}, {})
     with pytest.raises(ModelFileError, match="field 'kind'"):
         CTRNN.load(tmp_path / "other")

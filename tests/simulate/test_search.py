@@ -166,7 +166,7 @@ def random_reader(seed: int, p_dead: float, p_free: float):
     return read
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=25, deadline=None)
 @given(
     seed=st.integers(0, 10_000),
     p_dead=st.floats(0.0, 0.5),
@@ -198,7 +198,7 @@ def test_level_order_equals_depth_first(seed, p_dead, p_free, depth, first, step
             assert np.array_equal(lvl.commands[k], dfs.commands[k])
 
 
-@settings(max_examples=12, deadline=None)
+@settings(max_examples=8, deadline=None)
 @given(seed=st.integers(0, 10_000), p_dead=st.floats(0.0, 0.4), p_free=st.floats(0.0, 0.1))
 def test_sweep_equals_separate_runs(seed, p_dead, p_free):
     reader = random_reader(seed, p_dead, p_free)

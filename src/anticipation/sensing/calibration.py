@@ -265,15 +265,11 @@ def _figure(cal: dict, path: Path) -> None:
     ax1.plot(d, [r["retina_px"] for r in cal["distance_table"]], "o", ms=3, label="rendered")
     for t, mean in cal["thresholds"].items():
         ax1.axhline(float(t), color="grey", lw=0.6, ls=":")
-        cm = mean["first_above_cm"]
-        ax1.text(
-            d[-1],
-            float(t),
-            f"{t} px ~ {cm:g} cm" if cm is not None else f"{t} px",
-            va="bottom",
-            ha="right",
-            fontsize=8,
-        )
+        geo, first = mean["geometric_cm"], mean["first_above_cm"]
+        text = f"{t} px = {geo:.0f} cm" if geo is not None else f"{t} px"
+        if first is not None:
+            text += f" (rendered: > {t} px from {first:g} cm)"
+        ax1.text(d[-1], float(t), text, va="bottom", ha="right", fontsize=8)
     ax1.set_xlabel("brick distance from the robot's front (cm)")
     ax1.set_ylabel("front-sector distance (retina px)")
     ax1.set_title("Distance calibration (lying NF brick ahead)")
