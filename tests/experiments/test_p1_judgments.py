@@ -76,8 +76,9 @@ def dead_end(w=8.0, depth=14.0):
 def flat_world(monkeypatch):
     """Training runs without training: every run is the ideal flat world."""
 
-    def runs(ctx, q=None):
+    def runs(ctx, q=5, denoiser_runs=None):
         labels = ["F1D1", "F1D2"] if ctx.scale != "tiny" else ["F1D1"]
+        labels = labels[:denoiser_runs] if denoiser_runs is not None else labels
         return [J.TrainingRun(lab, f"forward-{lab}", f"denoiser-{lab}-q{q}") for lab in labels]
 
     monkeypatch.setattr(J, "training_runs", runs)
@@ -164,6 +165,7 @@ def test_fig15_sweeps_q_and_counts_errors_per_class(tmp_path, flat_world, monkey
     monkeypatch.setattr(J, "observe_group", lambda ctx, group: deadend_group())
     res = p1_fig15.run(RunContext(tmp_path, scale="quick", progress=False))
     assert res.values["q"] == p1_fig15.Q_PER_SCALE["quick"]
+    assert res.values["runs_per_q"] == 1  # one denoiser training per q at quick scale
     assert res.values["dead_end"]["mean"] == [0.0] * 4
     assert res.values["passage"]["max"] == [0.0] * 4
     assert res.targets[0].meets

@@ -348,6 +348,56 @@ def test_ctrl_c_in_the_cli_exits_130_and_writes_nothing(tmp_path, registry, caps
     assert not (out / "results.json").exists() and not (out / "report.html").exists()
 
 
+SLOW_RUN = """
+import sys, time
+from anticipation.experiments import reproduce as rep
+from anticipation.experiments.base import Experiment, ExperimentResult, register
+
+rep.experiment_modules = lambda: []
+
+
+def run(ctx):
+    def build(tmp):
+        (tmp / "half.bin").write_bytes(b"0" * 1000)
+        print("building", flush=True)
+        time.sleep(60)
+
+    ctx.artifact("slow", {}, build)
+    return ExperimentResult("p1.slow", "slow")
+
+
+register(Experiment("p1.slow", "p1", "slow", run))
+from anticipation.cli import main
+
+sys.exit(main(["reproduce", "--scale", "tiny", "--out", sys.argv[1], "--workers", "1"]))
+"""
+
+
+def test_sigterm_is_handled_like_ctrl_c(tmp_path):
+    import signal
+    import subprocess
+
+    script = tmp_path / "slow_run.py"
+    script.write_text(SLOW_RUN)
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, str(script), str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert proc.stdout.readline().strip() == "building"
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert "interrupted; no partial files were left behind" in err
+    assert sorted(p.name for p in out.rglob("*")) == ["cache"]
+
+
 def test_module_that_fails_to_import_is_a_failure_of_its_paper(tmp_path, registry, monkeypatch):
     monkeypatch.setattr(rep, "experiment_modules", lambda: ["p2_does_not_exist_xyz"])
     register(Experiment("p1.ok", "p1", "ok", lambda ctx: ExperimentResult("p1.ok", "ok")))

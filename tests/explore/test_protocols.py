@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from anticipation.errors import ConfigError
+from anticipation.errors import ConfigError, ExperimentError
 from anticipation.explore import protocols as P
 from anticipation.explore.dataset import load_dataset
 from anticipation.explore.protocols import (
@@ -213,7 +213,7 @@ def test_p1_early_end_triggers_in_front_of_a_wall(camera):
     """Driving at a wall, sequences end on images within P1's thresholds, before contact."""
     from anticipation.world.scene import Brick, Pose, Scene
 
-    wall = tuple(Brick(1.0, y, math.pi / 2) for y in (-0.36, -0.12, 0.12, 0.36))
+    wall = tuple(Brick(0.88, y, math.pi / 2) for y in (-0.36, -0.12, 0.12, 0.36))
     scene = Scene("wall", Pose(0.0, 0.0, 0.0), wall)
 
     class Forward(PioneerFactory):
@@ -222,22 +222,48 @@ def test_p1_early_end_triggers_in_front_of_a_wall(camera):
             w.reset = lambda pose=None: Pose(0.0, 0.0, 0.0)
             return w
 
-    p = P1Exploration(scenes=(scene,), patterns=6, camera=camera, start_margin_m=0.0)
-    vset = np.array([[60.0, 60.0]])
+    p = P1Exploration(scenes=(scene,), patterns=3, camera=camera, start_margin_m=0.0)
     orig = P.p1_velocity_set
-    try:
-        P.p1_velocity_set = lambda: vset
+    try:  # only forward at 60 mm/s: 0.12 m per interval toward a wall 0.51 m ahead
+        P.p1_velocity_set = lambda: np.array([[60.0, 60.0]])
         ds = p.run(0, progress=False, world_factory=Forward(camera, 0.0))
     finally:
         P.p1_velocity_set = orig
-    first = ds.sequence == ds.sequence.min()
-    moves = first & ~ds.is_zero_velocity
-    assert moves.sum() == 4  # 0.63 m to go at 0.12 m per interval
     ret = Retina(camera)
-    last = ds.dst[np.flatnonzero(moves)[-1]]
-    front = retina_clearance(ds.frames[last], ret.robot_center).front
-    assert front <= p.front_px
+    early = 0
+    for s in np.unique(ds.sequence[ds.commands[:, 0] == 60.0]):
+        rows = np.flatnonzero((ds.sequence == s) & ~ds.is_zero_velocity)
+        fronts = [retina_clearance(ds.frames[ds.src[i]], ret.robot_center).front for i in rows]
+        assert all(f > p.front_px for f in fronts)  # it drove on only while not too close
+        end = retina_clearance(ds.frames[ds.dst[rows[-1]]], ret.robot_center).front
+        if rows.size < p.max_intervals - 1:
+            assert end <= p.front_px  # it stopped at an image within P1's thresholds
+            assert end >= 5.0  # ... at most slightly inside them, before touching
+            early += 1
+    assert early == 1 and ds.n_patterns == 3  # zero + 2 moves: images 0.39, 0.27, 0.15 m
     assert ds.metadata["stats"]["contacts"] == 0
+
+
+def test_no_progress_is_an_error(camera):
+    from anticipation.world.scene import Brick, Pose, Scene
+
+    wall = tuple(Brick(0.38, y, math.pi / 2) for y in (-0.36, -0.12, 0.12, 0.36))
+    scene = Scene("stuck", Pose(0.0, 0.0, 0.0), wall)
+
+    class Stuck(PioneerFactory):
+        def __call__(self, sc, seed):
+            w = super().__call__(sc, seed)
+            w.reset = lambda pose=None: Pose(0.0, 0.0, 0.0)
+            return w
+
+    p = P1Exploration(scenes=(scene,), patterns=5, camera=camera, start_margin_m=0.0)
+    orig = P.p1_velocity_set
+    try:
+        P.p1_velocity_set = lambda: np.array([[60.0, 60.0]])
+        with pytest.raises(ExperimentError, match=r"'stuck': 100 intervals gave 0 of 5 patterns"):
+            p.run(0, progress=False, world_factory=Stuck(camera, 0.0))
+    finally:
+        P.p1_velocity_set = orig
 
 
 def test_zero_share_cap(camera):

@@ -173,3 +173,51 @@ def test_bag_errors_name_the_problem(tmp_path):
     (tmp_path / "junk.bag").write_bytes(b"not a bag")
     with pytest.raises(ImportBagError, match="not a readable ROS 1 or ROS 2 bag"):
         read_bag_pairs(tmp_path / "junk.bag", "/cam", "/cmd")
+
+
+def test_bag_of_rendered_frames_goes_through_the_same_retina(tmp_path):
+    """A bag of simulated camera frames gives exactly the retina images of the simulator."""
+    from anticipation.sensing.retina import Retina
+    from anticipation.world.omnicam import OmniCamera
+    from anticipation.world.pioneer import PioneerWorld
+    from anticipation.world.scene import load_shipped
+
+    cam = OmniCamera()
+    world = PioneerWorld(load_shipped("p2-circle/circle"), camera=cam, seed=0, speed_noise_mm_s=0)
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    T = ts.types
+    frames = []
+    bag = tmp_path / "sim"
+    with Writer2(bag, version=9) as w:
+        ci = w.add_connection("/omni/compressed", "sensor_msgs/msg/CompressedImage", typestore=ts)
+        cc = w.add_connection("/cmd_vel", "geometry_msgs/msg/Twist", typestore=ts)
+        v3 = T["geometry_msgs/msg/Vector3"]
+        for k in range(13):  # one frame per second for 12 s; 0-6 s forward, 6-12 s turning
+            t = float(k)
+            vl, vr = (40.0, 40.0) if t < 6 else (-20.0, 20.0)
+            ns = int((T0 + t) * 1e9)
+            if k in (0, 6):
+                lin, ang = (vl + vr) / 2000.0, (vr - vl) / 1000.0 / W_EFF
+                msg = T["geometry_msgs/msg/Twist"](
+                    linear=v3(x=lin, y=0.0, z=0.0), angular=v3(x=0.0, y=0.0, z=ang)
+                )
+                w.write(cc, ns, ts.serialize_cdr(msg, "geometry_msgs/msg/Twist"))
+            img = world.observe()
+            frames.append(img)
+            stamp = T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9)
+            header = T["std_msgs/msg/Header"](stamp=stamp, frame_id="omni")
+            data = np.frombuffer(iio.imwrite("<bytes>", img, extension=".png"), np.uint8)
+            msg = T["sensor_msgs/msg/CompressedImage"](header=header, format="png", data=data)
+            w.write(ci, ns, ts.serialize_cdr(msg, "sensor_msgs/msg/CompressedImage"))
+            world.step(vl, vr, 1.0)
+    out = import_bag(
+        bag, "/omni/compressed", "/cmd_vel", tmp_path / "d.h5", progress=False, keep_rgb=True
+    )
+    ds = load_dataset(out, kind="retina")
+    # sequences start at 0 s and 6 s; frames every 2 s after a 2 s settle: 2-4-6, 8-10-12
+    assert ds.commands.tolist() == [[40.0, 40.0]] * 2 + [[-20.0, 20.0]] * 2
+    assert ds.step.tolist() == [2, 3, 2, 3]
+    retina = Retina(cam)
+    used = [2, 4, 6, 8, 10, 12]
+    np.testing.assert_array_equal(ds.rgb, np.stack([frames[k] for k in used]))
+    np.testing.assert_array_equal(ds.frames, np.stack([retina.process(frames[k]) for k in used]))

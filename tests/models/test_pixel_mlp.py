@@ -81,14 +81,15 @@ def test_initial_weights_uniform_in_range(data):
 
 def test_never_seeing_pixels_are_skipped_and_constant(model, data):
     vis = visible_mask()
-    # every skipped pixel is one the synthetic mirror never shows
-    assert not np.any(~model.active_ & vis & (data.frames.std(axis=0) > 1e-3))
-    assert not np.any(model.active_ & ~vis)
+    targets = data.frames[data.dst]
+    np.testing.assert_array_equal(~model.active_, targets.std(axis=0) < model.skip_tol)
+    assert not np.any(model.active_ & ~vis)  # what the mirror never shows has no MLP
+    np.testing.assert_allclose(model.constant_, targets.mean(axis=0), atol=1e-6)
     out = model.predict(data.frames[:2], data.commands[:2]).numpy()
+    skipped = int((~model.active_).sum())
     np.testing.assert_array_equal(
-        out[:, ~model.active_], np.broadcast_to(model.constant_[~model.active_], (2, int((~model.active_).sum())))
+        out[:, ~model.active_], np.broadcast_to(model.constant_[~model.active_], (2, skipped))
     )
-    assert np.abs(model.constant_[~model.active_]).max() < 1e-5
 
 
 def test_same_seed_same_model(data):

@@ -47,8 +47,13 @@ def test_projection_with_yaw_and_pitch():
     np.testing.assert_allclose(CAM.project(p, np.array([math.pi / 2, 0.0]))[0], [320, 240])
     # pitch +30 deg looks down; camera at Ry(30 deg) @ offset, axis (cos 30, 0, -sin 30)
     a = math.radians(30)
-    cam = np.array([0.0587 * math.cos(a) + 0.0636 * math.sin(a), 0.0,
-                    -0.0587 * math.sin(a) + 0.0636 * math.cos(a)])
+    cam = np.array(
+        [
+            0.0587 * math.cos(a) + 0.0636 * math.sin(a),
+            0.0,
+            -0.0587 * math.sin(a) + 0.0636 * math.cos(a),
+        ]
+    )
     p = cam + 0.8 * np.array([math.cos(a), 0.0, -math.sin(a)])
     np.testing.assert_allclose(CAM.project(p[None], np.array([0.0, a]))[0], [320, 240], atol=1e-9)
     # the same point seen with the head level is lower in the image (larger row)
@@ -57,8 +62,11 @@ def test_projection_with_yaw_and_pitch():
 
 @settings(max_examples=30, deadline=None)
 @given(
-    st.floats(0.05, 0.95), st.floats(0.05, 0.95), st.floats(0.2, 2.0),
-    st.floats(-1.0, 1.0), st.floats(-0.6, 0.5),
+    st.floats(0.05, 0.95),
+    st.floats(0.05, 0.95),
+    st.floats(0.2, 2.0),
+    st.floats(-1.0, 1.0),
+    st.floats(-0.6, 0.5),
 )
 def test_point_at_inverts_projection(x, y, d, yaw, pitch):
     q = np.array([yaw, pitch])
@@ -67,7 +75,9 @@ def test_point_at_inverts_projection(x, y, d, yaw, pitch):
 
 
 def test_joint_normalisation():
-    np.testing.assert_allclose(normalise_joints([math.radians(-119.5), math.radians(-38.5)]), [0, 0])
+    np.testing.assert_allclose(
+        normalise_joints([math.radians(-119.5), math.radians(-38.5)]), [0, 0]
+    )
     np.testing.assert_allclose(normalise_joints([math.radians(119.5), math.radians(29.5)]), [1, 1])
     q = np.array([0.3, -0.2])
     np.testing.assert_allclose(denormalise_joints(normalise_joints(q)), q)

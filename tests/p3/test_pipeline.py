@@ -32,18 +32,60 @@ def test_recordings_round_trip_and_are_deterministic(tmp_path):
 def test_cli_train_and_track(tmp_path, capsys):
     rec = tmp_path / "obj.h5"
     save_recording(record_object_motion(n_sequences=3, length_range=(30, 30), seed=0), rec)
-    assert main(["train", "ctrnn", "--recording", "self-motion", "--epochs", "300",
-                 "--out", str(tmp_path / "m" / "self_motion")]) == 0
-    assert main(["train", "ctrnn", "--data", str(rec), "--epochs", "5",
-                 "--out", str(tmp_path / "m" / "feature")]) == 0
+    assert (
+        main(
+            [
+                "train",
+                "ctrnn",
+                "--recording",
+                "self-motion",
+                "--epochs",
+                "300",
+                "--out",
+                str(tmp_path / "m" / "self_motion"),
+            ]
+        )
+        == 0
+    )
+    assert (
+        main(
+            [
+                "train",
+                "ctrnn",
+                "--data",
+                str(rec),
+                "--epochs",
+                "5",
+                "--out",
+                str(tmp_path / "m" / "feature"),
+            ]
+        )
+        == 0
+    )
     capsys.readouterr()
-    assert main(["p3", "track", "--models", str(tmp_path / "m"), "--out", str(tmp_path / "o"),
-                 "--scenario", "switch", "--json"]) == 0
+    assert (
+        main(
+            [
+                "p3",
+                "track",
+                "--models",
+                str(tmp_path / "m"),
+                "--out",
+                str(tmp_path / "o"),
+                "--scenario",
+                "switch",
+                "--json",
+            ]
+        )
+        == 0
+    )
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert summary["n_steps"] == 80
     assert (tmp_path / "o" / "episode.npz").is_file()
-    assert main(["p3", "track", "--models", str(tmp_path / "nothing"), "--out",
-                 str(tmp_path / "o2")]) == 2
+    assert (
+        main(["p3", "track", "--models", str(tmp_path / "nothing"), "--out", str(tmp_path / "o2")])
+        == 2
+    )
 
 
 @pytest.mark.slow
@@ -55,8 +97,10 @@ def test_tiny_scale_experiments_run_end_to_end(tmp_path):
     import anticipation.experiments.p3_fig8  # noqa: F401
 
     ctx = RunContext(tmp_path, scale="tiny", seed=0)
-    results = {i: registered()[i].run(ctx).to_json() for i in
-               ("p3.fig4", "p3.fig5", "p3.fig6", "p3.fig7", "p3.fig8")}
+    results = {
+        i: registered()[i].run(ctx).to_json()
+        for i in ("p3.fig4", "p3.fig5", "p3.fig6", "p3.fig7", "p3.fig8")
+    }
     for r in results.values():
         for f in r["figures"]:
             assert (tmp_path / f["path"]).is_file()

@@ -64,6 +64,8 @@ def test_recall_lengths_and_switching_a_s():
     assert stub.calls == [([0, 1, 2, 3, 4], 4), ([1], 3)]
     sel.a_s = 1.0  # settable while running
     assert sel.select(np.array([0.5, 0.5]), np.array([0.3, 0.5])).c_opt == 2
+    # recalled sequences depend only on (c, M): the second cycle recalls only the new one
+    assert stub.calls == [([0, 1, 2, 3, 4], 4), ([1], 3), ([2], 3)]
 
 
 def test_pattern_selector():

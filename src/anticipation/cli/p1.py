@@ -1,8 +1,76 @@
-"""Commands of the ``p1`` area (filled in by the issue that builds it)."""
+"""Commands of the ``p1`` area: train P1's forward model and patch denoiser.
+
+```
+anticipation train forward  --data DATASET --out MODEL_DIR [--epochs N] [--variant rprop+|irprop-]
+                            [--held-out F] [--patience N] [--checkpoint DIR] [--seed N]
+anticipation train denoiser --data DATASET --out MODEL_DIR [--q Q] [--max-images N] [--seed N]
+```
+
+``DATASET`` is a P1 exploration dataset (``anticipation collect p1``); the forward model learns
+its patterns, the denoiser its frames. Both write a model directory (``weights.safetensors`` and
+``manifest.json``) that ``anticipation judge`` reads. Progress bars go to stderr; an
+interrupted ``train forward --checkpoint DIR`` resumes from its last checkpoint.
+"""
 
 from __future__ import annotations
 
 import argparse
+import time
+
+import numpy as np
+
+from anticipation.errors import ConfigError
+
+
+def _train_forward(args: argparse.Namespace) -> int:
+    from anticipation.explore.dataset import load_dataset
+    from anticipation.models.pixel_mlp import PixelForwardModel
+
+    if args.epochs < 1:
+        raise ConfigError(f"--epochs must be an int >= 1; got {args.epochs}")
+    data = load_dataset(args.data, kind="retina")
+    model = PixelForwardModel(
+        epochs=args.epochs,
+        variant=args.variant,
+        held_out=args.held_out,
+        patience=args.patience,
+        seed=args.seed,
+        progress=True,
+    )
+    start = time.perf_counter()
+    model.fit(data, checkpoint_dir=args.checkpoint)
+    model.save(args.out)
+    h = model.history_
+    held = f", held-out MSE {min(h.held_out_loss):.4g} at epoch {h.best_epoch}" if (
+        h.held_out_loss
+    ) else ""
+    print(
+        f"trained {int(model.active_.sum())} per-pixel MLPs on {len(data.src)} patterns, "
+        f"{len(h.train_loss)} RPROP ({args.variant}) epochs in {time.perf_counter() - start:.0f} s; "
+        f"training MSE {h.train_loss[-1]:.4g}{held}; wrote {args.out}"
+    )
+    return 0
+
+
+def _train_denoiser(args: argparse.Namespace) -> int:
+    from anticipation.denoise.patches import PatchDenoiser
+    from anticipation.explore.dataset import load_dataset
+
+    data = load_dataset(args.data, kind="retina")
+    frames = np.asarray(data.frames, dtype=np.float32)
+    if args.max_images is not None and frames.shape[0] > args.max_images:
+        rng = np.random.default_rng(args.seed)
+        frames = frames[np.sort(rng.choice(frames.shape[0], args.max_images, replace=False))]
+    den = PatchDenoiser(n_components=args.q, seed=args.seed, progress=True)
+    start = time.perf_counter()
+    den.fit(frames)
+    den.save(args.out)
+    units = [mx.n_units for mx in den.mixtures_ if mx is not None]
+    print(
+        f"fitted {len(units)} tile mixtures (q = {args.q}, mean m = {np.mean(units):.1f}) on "
+        f"{frames.shape[0]} images in {time.perf_counter() - start:.0f} s; wrote {args.out}"
+    )
+    return 0
 
 
 def register(
@@ -10,4 +78,21 @@ def register(
     train: argparse._SubParsersAction,
     judge: argparse._SubParsersAction,
 ) -> None:
-    """Add this area's commands to the top-level, ``train`` and ``judge`` sub-parsers."""
+    """Add ``train forward`` and ``train denoiser``."""
+    fwd = train.add_parser("forward", help="train P1's per-pixel MLP forward model (RPROP)")
+    fwd.add_argument("--data", required=True, help="P1 exploration dataset (HDF5)")
+    fwd.add_argument("--out", required=True, help="model directory to write")
+    fwd.add_argument("--epochs", type=int, default=2000, help="RPROP epochs (P1: 2000)")
+    fwd.add_argument("--variant", choices=("rprop+", "irprop-"), default="rprop+")
+    fwd.add_argument("--held-out", type=float, default=0.0, help="fraction of sequences held out")
+    fwd.add_argument("--patience", type=int, default=None, help="early-stopping patience (epochs)")
+    fwd.add_argument("--checkpoint", default=None, help="checkpoint directory (resumable)")
+    fwd.add_argument("--seed", type=int, default=0)
+    fwd.set_defaults(handler=_train_forward)
+    den = train.add_parser("denoiser", help="train P1's mixture-of-PPCA patch denoiser")
+    den.add_argument("--data", required=True, help="P1 exploration dataset (HDF5)")
+    den.add_argument("--out", required=True, help="model directory to write")
+    den.add_argument("--q", type=int, default=5, help="principal components per unit (P1: 5)")
+    den.add_argument("--max-images", type=int, default=None, help="subsample the frames")
+    den.add_argument("--seed", type=int, default=0)
+    den.set_defaults(handler=_train_denoiser)

@@ -16,7 +16,9 @@ failed, 2 on a bad option, 130 on Ctrl-C.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 
 from anticipation.experiments.base import SCALES
 
@@ -101,20 +103,34 @@ def register(
     parser.set_defaults(handler=run)
 
 
+def _terminated(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt(f"terminated by signal {signum}")
+
+
 def run(args: argparse.Namespace) -> int:
-    """Handle ``anticipation reproduce``; return the exit status (1 if an experiment failed)."""
+    """Handle ``anticipation reproduce``; return the exit status (1 if an experiment failed).
+
+    SIGTERM (``timeout``, a batch scheduler's time limit) is handled like Ctrl-C: the
+    temporary files of the stage being built are removed and the worker processes shut down.
+    """
     from anticipation.experiments.reproduce import reproduce
 
-    outcome = reproduce(
-        args.out,
-        scale=args.scale,
-        seed=args.seed,
-        only=args.only,
-        workers=args.workers,
-        scheduler=args.scheduler,
-        rerun=args.rerun,
-        progress=False if args.quiet else None,
-    )
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminated) if in_main_thread else None
+    try:
+        outcome = reproduce(
+            args.out,
+            scale=args.scale,
+            seed=args.seed,
+            only=args.only,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            rerun=args.rerun,
+            progress=False if args.quiet else None,
+        )
+    finally:
+        if in_main_thread:
+            signal.signal(signal.SIGTERM, previous)
     summary = outcome.results["summary"]
     print(
         f"{summary['experiments']} experiments ({summary['failed']} failed), targets met "

@@ -24,9 +24,6 @@ import numpy as np
 
 from anticipation.experiments.base import RunContext, stable_hash
 
-RUNS_PER_SCALE = {"tiny": (1, 1), "quick": (1, 2), "paper": (2, 3)}
-"""(forward-model trainings, mixture-model trainings) per scale; P1 §4.1 uses 2 x 3 = 6."""
-
 
 @dataclass(frozen=True)
 class TrainingRun:
@@ -106,21 +103,29 @@ def _natural_key(text: str) -> list[Any]:
     return [int(t) if t.isdigit() else t for t in re.split(r"(\d+(?:\.\d+)?)", text)]
 
 
-def training_runs(ctx: RunContext, q: int | None = None) -> list[TrainingRun]:
-    """The training-run combinations of this scale (forward runs x denoiser runs).
+def training_runs(
+    ctx: RunContext, q: int = 5, denoiser_runs: int | None = None
+) -> list[TrainingRun]:
+    """The training-run combinations of this scale: forward runs x denoiser runs.
+
+    The numbers per scale are ``_p1_pipeline.RUNS`` (P1 §4.1: 2 x 3 = 6 at paper scale).
 
     Args:
-        ctx: the run context (its scale sets the numbers, :data:`RUNS_PER_SCALE`).
-        q: principal components of the denoiser (``None``: the pipeline's default, P1's 5).
+        ctx: the run context.
+        q: principal components of the denoiser (P1: 5).
+        denoiser_runs: use only the first this many denoiser trainings (a budget cut for
+            sweeps that train a denoiser per value); ``None``: all of the scale's.
     """
     from anticipation.experiments import _p1_pipeline as pipe
 
-    n_fwd, n_den = RUNS_PER_SCALE[ctx.scale]
+    n_fwd, n_den = pipe.RUNS[ctx.scale]
+    if denoiser_runs is not None:
+        n_den = min(n_den, denoiser_runs)
     runs = []
     for i in range(n_fwd):
         fwd = pipe.p1_forward(ctx, run=i)
         for j in range(n_den):
-            den = pipe.p1_denoiser(ctx, run=j) if q is None else pipe.p1_denoiser(ctx, run=j, q=q)
+            den = pipe.p1_denoiser(ctx, run=j, q=q)
             runs.append(TrainingRun(f"F{i + 1}D{j + 1}", str(fwd), str(den)))
     return runs
 

@@ -56,7 +56,7 @@ SIZES: dict[str, dict[str, Any]] = {
         "sm_samples": 8,
         "sm_epochs": 3000,
         "obj_sequences": 46,
-        "obj_epochs": 500,
+        "obj_epochs": 800,
         "jump_trials": 4,
         "jumps_per_trial": 6,
         "hold_steps": 28,

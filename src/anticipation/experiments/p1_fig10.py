@@ -32,6 +32,9 @@ ID = "p1.fig10"
 FIG9_DISTANCES_M = {1: 0.60, 2: 0.575}
 SLOPE_TOLERANCE = 0.25
 """Allowed relative deviation of the fitted slope from the expected one ("close", P1 §4.1)."""
+STEP_CAP = {"tiny": 15, "quick": 60, "paper": 60}
+"""Step cap per simulation (``DistancePlan.max_steps``): 60 steps are 6 m at 10 cm a step, far
+beyond the farthest test distance; tiny scale bounds the smoke test's time."""
 STRIP_FRAMES = 12
 """Most frames per row of the Fig. 9 strip (longer simulations are shown subsampled)."""
 MIN_CORRELATION = 0.95
@@ -62,7 +65,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     """Run the experiment (see the module docstring)."""
     scenes = J.observe_group(ctx, "p1-distance")
     runs = J.training_runs(ctx)
-    plan = DistancePlan()
+    plan = DistancePlan(max_steps=STEP_CAP[ctx.scale])
     n = len(runs)
     outs = ctx.map(
         J.run_plan_task,
@@ -128,7 +131,11 @@ def run(ctx: RunContext) -> ExperimentResult:
             Target(
                 f"setup {s}: min and max steps over training runs within one step at every "
                 "distance but the farthest",
-                measured=f"largest spread {largest:g} steps",
+                measured=(
+                    f"largest spread {largest:g} steps"
+                    if np.isfinite(largest)
+                    else "no run reached the obstacle at some distance"
+                ),
                 meets=within_one and n > 1,
                 paper="within one step",
             ),
@@ -194,7 +201,11 @@ def _figures(ctx, scenes, setups, steps, fit, expected, runs, outs) -> list[Figu
             rel,
             "P1 Fig. 10: prediction steps to reach the obstacle versus its real distance; "
             "P1 found the mean linear with nearly the expected slope (dotted, drawn through the "
-            "fitted offset) and one extra step for the far lying brick of setup 2.",
+            "fitted offset) and one extra step for the far lying brick of setup 2. This run: "
+            + "; ".join(
+                f"setup {s}: slope {fit[s][0]:.1f} steps/m (expected {expected:g})" for s in fit
+            )
+            + ".",
         )
     ]
     rows, titles, frames = [], [], None

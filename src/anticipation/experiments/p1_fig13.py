@@ -28,6 +28,9 @@ from anticipation.simulate.plans import AvoidancePlan
 ID = "p1.fig13"
 PAPER_STEPS = {"mean": 265, "min": 228, "max": 293}
 ANIMATED_SETUP = 16
+STEP_CAP = {"tiny": 30, "quick": 200, "paper": 200}
+"""Step cap per simulation (``AvoidancePlan.max_steps``); P1 needed about 17 steps per setup.
+The tiny scale's untrained models rarely stop, so its cap only bounds the smoke test's time."""
 
 
 def score(verdicts: list[str | None], labels: list[str | None]) -> dict[str, list[int]]:
@@ -67,7 +70,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     """Run the experiment (see the module docstring)."""
     scenes = J.observe_group(ctx, "p1-deadend")
     runs = J.training_runs(ctx)
-    plan = AvoidancePlan()
+    plan = AvoidancePlan(max_steps=STEP_CAP[ctx.scale])
     n = len(runs)
     outs = ctx.map(
         J.run_plan_task,
@@ -154,6 +157,7 @@ def _figures(ctx, scenes, tr, out, labels) -> list[Figure]:
         J.annotate(seq[-1], center, sec[-1])
         for seq, sec in zip(out["images"], out["sectors"], strict=True)
     ]
+    n_ok = sum(v == lab for v, lab in zip(out["verdicts"], labels, strict=True))
     titles = [
         f"{k + 1}: {(v or 'undecided').replace('_', ' ')} ({'ok' if v == lab else 'wrong'})"
         for k, (v, lab) in enumerate(zip(out["verdicts"], labels, strict=True))
@@ -167,8 +171,9 @@ def _figures(ctx, scenes, tr, out, labels) -> list[Figure]:
         Figure(
             rel_png,
             "P1 Fig. 13: final mental images of the simulated obstacle avoidance for the 16 "
-            f"setups (training run {tr.label}); the paper's run classified all 16 correctly. "
-            "Green: robot centre; red: the three frontal sector distances.",
+            f"setups; the paper's run classified all 16 correctly, this run ({tr.label}, the "
+            f"best of this scale's) {n_ok} of {len(finals)}. Green: robot centre; red: the "
+            "three frontal sector distances.",
         )
     ]
     k = min(ANIMATED_SETUP, len(finals)) - 1

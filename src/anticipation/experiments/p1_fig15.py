@@ -22,13 +22,16 @@ from anticipation.experiments.base import (
     Target,
     register,
 )
-from anticipation.experiments.p1_fig13 import score
+from anticipation.experiments.p1_fig13 import STEP_CAP, score
 from anticipation.simulate.plans import AvoidancePlan
 
 ID = "p1.fig15"
 Q_PER_SCALE = {"tiny": [0, 5], "quick": [0, 2, 5, 12], "paper": [0, 1, 2, 3, 5, 8, 12, 20]}
 """The q values swept per scale (P1 shows the range 0 ... beyond 5; the exact grid is not
 given)."""
+DENOISER_RUNS_PER_SCALE = {"tiny": 1, "quick": 1, "paper": None}
+"""Denoiser trainings per q (``None``: all of the scale's, i.e. P1's six combinations at paper
+scale); each q needs its own mixtures, so quick scale trains one per q."""
 GOOD_RANGE = (1, 5)
 MAX_MEAN_ERRORS = 1.0
 
@@ -37,8 +40,9 @@ def run(ctx: RunContext) -> ExperimentResult:
     """Run the experiment (see the module docstring)."""
     scenes = J.observe_group(ctx, "p1-deadend")
     qs = Q_PER_SCALE[ctx.scale]
-    plan = AvoidancePlan()
-    tasks = [(q, tr) for q in qs for tr in J.training_runs(ctx, q=q)]
+    plan = AvoidancePlan(max_steps=STEP_CAP[ctx.scale])
+    cut = DENOISER_RUNS_PER_SCALE[ctx.scale]
+    tasks = [(q, tr) for q in qs for tr in J.training_runs(ctx, q=q, denoiser_runs=cut)]
     n = len(tasks)
     outs = ctx.map(
         J.run_plan_task,

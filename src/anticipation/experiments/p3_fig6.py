@@ -63,16 +63,20 @@ def run(ctx: RunContext) -> ExperimentResult:
     sel = (t >= lo) & (t <= hi)
     vx = np.where(r0["v_obs"][:, 0] >= 0, r0["v_obs"][:, 0], np.nan)
     ax.plot(t[sel], vx[sel], "b-", lw=2, label="observed $v_f$ (x)")
-    rmse, rmse_hold, n = {}, {}, {}
+    rmse, rmse_hold, n, med, med_hold = {}, {}, {}, {}, {}
     for h in HORIZONS:
         steps, pred, obs, held = predictions(m, r0, h)
         n[h] = int(len(steps))
         if len(steps):
-            rmse[h] = float(np.sqrt(np.mean(np.sum((pred - obs) ** 2, axis=1))))
-            rmse_hold[h] = float(np.sqrt(np.mean(np.sum((held - obs) ** 2, axis=1))))
+            e = np.linalg.norm(pred - obs, axis=1)
+            e_hold = np.linalg.norm(held - obs, axis=1)
+            rmse[h] = float(np.sqrt(np.mean(e**2)))
+            rmse_hold[h] = float(np.sqrt(np.mean(e_hold**2)))
+            med[h] = float(np.median(e))
+            med_hold[h] = float(np.median(e_hold))
             ax.plot(steps, pred[:, 0], ".-", ms=3, lw=0.7, label=f"predicted, P = {h}")
         else:
-            rmse[h] = rmse_hold[h] = float("nan")
+            rmse[h] = rmse_hold[h] = med[h] = med_hold[h] = float("nan")
     ax.set_xlabel("time step (1/7 s)")
     ax.set_ylabel("x (normalised image)")
     ax.set_title(f"P3 Fig. 6: feature prediction for several P ({ctx.scale})")
@@ -87,6 +91,8 @@ def run(ctx: RunContext) -> ExperimentResult:
         values={
             "rmse_by_P": {str(h): rmse[h] for h in HORIZONS},
             "rmse_hold_last_by_P": {str(h): rmse_hold[h] for h in HORIZONS},
+            "median_error_by_P": {str(h): med[h] for h in HORIZONS},
+            "median_error_hold_last_by_P": {str(h): med_hold[h] for h in HORIZONS},
             "n_points_by_P": {str(h): n[h] for h in HORIZONS},
             "steps": list(STEPS),
         },
@@ -101,7 +107,9 @@ def run(ctx: RunContext) -> ExperimentResult:
             )
         ],
         notes=P.scale_note(ctx)
-        + " RMSE is the Euclidean error in normalised image units over the plotted points.",
+        + " Errors are Euclidean, in normalised image units, over the plotted points. The RMSE "
+        "is dominated by the cup's jumps, which no predictor of the past can foresee; between "
+        "jumps the cup rests, so holding the last observation is a strong yardstick.",
     )
 
 

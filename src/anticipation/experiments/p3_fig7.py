@@ -102,6 +102,4 @@ def run(ctx: RunContext) -> ExperimentResult:
     )
 
 
-EXPERIMENT = register(
-    Experiment(id=ID, paper="p3", title="P3 Fig. 7: occlusion handling", run=run)
-)
+EXPERIMENT = register(Experiment(id=ID, paper="p3", title="P3 Fig. 7: occlusion handling", run=run))

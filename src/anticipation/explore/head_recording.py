@@ -196,7 +196,9 @@ def record_object_motion(
         p0 = world.camera.point_at(start, dist, HOME_JOINTS_RAD)
         p1 = world.camera.point_at(end, dist, HOME_JOINTS_RAD)
         motion = (
-            CupMotion.static(p0) if name == "idle" else CupMotion.linear(p0, p1, (length - 1) * DT_S)
+            CupMotion.static(p0)
+            if name == "idle"
+            else CupMotion.linear(p0, p1, (length - 1) * DT_S)
         )
         world.motion = motion
         world.reset(HOME_JOINTS_RAD)
@@ -204,7 +206,9 @@ def record_object_motion(
         for k in range(length):
             v = _sample(world)
             if not is_seen(v):
-                raise DatasetError(f"record_object_motion: cup not seen in sequence {len(seqs)}, sample {k}")
+                raise DatasetError(
+                    f"record_object_motion: cup not seen in sequence {len(seqs)}, sample {k}"
+                )
             rows.append(v)
             cup.append(motion.position(world.t))
             world.step(DT_S)
@@ -261,9 +265,17 @@ def load_recording(path: str | os.PathLike, kind: str | None = None) -> Sequence
         meta = json.loads(f.attrs["metadata"])
     dim = 4 if got == "self-motion" else 2
     if samples.ndim != 2 or samples.shape[1] != dim:
-        raise DatasetError(f"{path}: dataset 'samples' has shape {samples.shape}; expected (N, {dim})")
-    if lengths.sum() != len(samples) or cup.shape != (len(samples), 3) or len(names) != len(lengths):
-        raise DatasetError(f"{path}: datasets 'lengths', 'cup' and attribute 'names' disagree with 'samples'")
+        raise DatasetError(
+            f"{path}: dataset 'samples' has shape {samples.shape}; expected (N, {dim})"
+        )
+    if (
+        lengths.sum() != len(samples)
+        or cup.shape != (len(samples), 3)
+        or len(names) != len(lengths)
+    ):
+        raise DatasetError(
+            f"{path}: datasets 'lengths', 'cup' and attribute 'names' disagree with 'samples'"
+        )
     if not np.all(np.isfinite(samples)) or samples.min() < 0 or samples.max() > 1:
         raise DatasetError(f"{path}: dataset 'samples' has values outside [0, 1]")
     cuts = np.cumsum(lengths)[:-1]

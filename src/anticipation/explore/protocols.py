@@ -59,7 +59,7 @@ from tqdm.auto import tqdm
 
 from anticipation import __version__
 from anticipation._atomic import atomic_path, write_text_atomic
-from anticipation.errors import ConfigError
+from anticipation.errors import ConfigError, ExperimentError
 from anticipation.explore.dataset import Dataset, new_metadata, save_dataset
 
 SCALES = ("tiny", "quick", "paper")
@@ -697,6 +697,22 @@ def _check(cls: str, name: str, value: Any, low: float, high: float, kind: type 
         )
 
 
+STALL_FACTOR = 20
+"""A chunk that drives more than ``max(100, STALL_FACTOR * amount)`` intervals stops with an
+error: the robot is making no progress (no room, or thresholds that block every move)."""
+
+
+def _check_progress(rec: _Chunk, kept: int, amount: int, world: Any, name: str) -> None:
+    limit = max(100, STALL_FACTOR * amount)
+    if rec.intervals >= limit and kept < amount:
+        scene = getattr(getattr(world, "scene", None), "name", "?")
+        raise ExperimentError(
+            f"{name} in scene {scene!r}: {rec.intervals} intervals gave {kept} of {amount} "
+            f"patterns; the robot makes no progress (check the scene's free space, or lower "
+            f"the blocking thresholds)"
+        )
+
+
 def _record_contact(rec: _Chunk, res: Any, seq: int, step: int, v: np.ndarray) -> None:
     rec.contacts.append(
         {
@@ -851,6 +867,7 @@ class P1Exploration(_Protocol):
         frame = np.asarray(sensor.process(world.observe()), dtype=np.float32)
         bump = np.zeros(len(vset), dtype=bool)  # what the bumpers forbid until a free move
         while self._kept(rec) < amount:
+            _check_progress(rec, self._kept(rec), amount, world, self.name)
             clear = retina_clearance(frame, center)
             allowed = ~(self.blocked(clear, vset) | bump)
             if not allowed.any():  # boxed in: only the bumpers' word counts
@@ -1010,6 +1027,7 @@ class P2TrainExploration(_Protocol):
         bump = np.zeros(len(vset), dtype=bool)
         kept = 0
         while kept < amount:
+            _check_progress(rec, kept, amount, world, self.name)
             allowed = self.allowed(frame, bearings, vset) & ~bump
             if not allowed.any():
                 allowed = ~bump
@@ -1170,6 +1188,13 @@ class P2TestExploration(_Protocol):
         frame = np.asarray(sensor.process(world.observe()), dtype=np.float32)
         kept = 0
         while kept < amount:
+            _check_progress(
+                rec,
+                kept * (self.n_intervals - 1),
+                amount * (self.n_intervals - 1),
+                world,
+                self.name,
+            )
             mark = (len(rec.frames), len(rec.poses), len(rec.rgb), len(rec.rows))
             seq = rec.sequences
             previous = np.zeros(2)

@@ -83,7 +83,7 @@ def summary_figure(ds: Dataset, out_path: str | os.PathLike, *, n_samples: int =
     ax.set_xlabel("moving patterns per sequence")
     ax.set_ylabel("sequences")
     ax.set_title(
-        f"{ds.n_patterns} patterns, {np.unique(ds.sequence).size} sequences, "
+        f"{ds.n_patterns} patterns in {np.unique(ds.sequence).size} sequences with patterns, "
         f"zero-velocity share {zero_share:.1%}"
     )
     picks = np.linspace(0, ds.n_frames - 1, n_samples).round().astype(int) if ds.n_frames else []

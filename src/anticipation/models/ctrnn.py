@@ -1,4 +1,4 @@
-"""A Tani-lab continuous-time recurrent neural network with self-organised initial states (P3 §II-B).
+"""A Tani-lab continuous-time RNN with self-organised initial context states (P3 §II-B).
 
 P3 builds both of its predictors from the CTRNN of its reference [6] (Tani-lab style, e.g.
 Yamashita & Tani 2008): leaky-integrator units with time constants, sigmoid activations,
@@ -244,7 +244,9 @@ class CTRNN(Estimator):
         """Training loss: masked MSE of closed-/open-loop outputs against ``data``.
 
         Args:
-            weights: (N, D + C); bias: (N,); c0: (S, C) initial context potentials.
+            weights: (N, D + C) weights.
+            bias: (N,) biases.
+            c0: (S, C) initial context potentials.
             data: (S, T, D) sequences padded to a common length T.
             mask: (S, T) 1 where a sample exists (the first sample is never scored).
 
@@ -287,12 +289,21 @@ class CTRNN(Estimator):
             mask[k, : len(s)] = 1.0
         self.n_io_ = d
         bound = 1.0 / np.sqrt(d + c)
-        weights = ((torch.rand((n, d + c), generator=gen, dtype=_DTYPE) * 2 - 1) * bound).requires_grad_()
+        weights = (
+            (torch.rand((n, d + c), generator=gen, dtype=_DTYPE) * 2 - 1) * bound
+        ).requires_grad_()
         bias = ((torch.rand((n,), generator=gen, dtype=_DTYPE) * 2 - 1) * bound).requires_grad_()
-        c0 = (torch.randn((s_count, c), generator=gen, dtype=_DTYPE) * self.init_context_std).requires_grad_()
+        c0 = (
+            torch.randn((s_count, c), generator=gen, dtype=_DTYPE) * self.init_context_std
+        ).requires_grad_()
         opt = torch.optim.Adam([weights, bias, c0], lr=self.learning_rate)
         losses = []
-        bar = tqdm(range(self.n_epochs), desc="CTRNN BPTT", disable=None if self.progress is None else not self.progress, leave=False)
+        bar = tqdm(
+            range(self.n_epochs),
+            desc="CTRNN BPTT",
+            disable=None if self.progress is None else not self.progress,
+            leave=False,
+        )
         for _ in bar:
             opt.zero_grad()
             loss = self.sequence_loss(weights, bias, c0, data, mask)
@@ -304,7 +315,9 @@ class CTRNN(Estimator):
         self.initial_context_ = c0.detach().clone()
         self.first_samples_ = data[:, 0].clone()
         with torch.no_grad():
-            self.final_loss_ = float(self.sequence_loss(self.weights_, self.bias_, self.initial_context_, data, mask))
+            self.final_loss_ = float(
+                self.sequence_loss(self.weights_, self.bias_, self.initial_context_, data, mask)
+            )
         self.loss_curve_ = np.asarray(losses)
         self.data_hash_ = self.sequences_hash(seqs)
         return self
@@ -384,22 +397,34 @@ class CTRNN(Estimator):
                 f"CTRNN.recognize: 'observations' has shape {tuple(obs.shape)}; expected "
                 f"(B, K >= 1, {self.n_io_})"
             )
-        m = torch.ones(obs.shape[:2], dtype=_DTYPE) if mask is None else torch.as_tensor(np.asarray(mask), dtype=_DTYPE)
+        m = (
+            torch.ones(obs.shape[:2], dtype=_DTYPE)
+            if mask is None
+            else torch.as_tensor(np.asarray(mask), dtype=_DTYPE)
+        )
         b, k, _ = obs.shape
         obs = obs.clamp(0.0, 1.0)
         s = self.n_sequences_
         x0 = obs[:, 0]
         with torch.no_grad():  # best stored initial state per window
-            u0 = self._initial_potentials(x0.repeat_interleave(s, 0), self.initial_context_.repeat(b, 1))
-            out, _ = self._rollout(u0, k - 1, teacher=obs.repeat_interleave(s, 0), ratio=self.closed_loop)
-            err = (((out - obs.repeat_interleave(s, 0)) ** 2).sum(-1) * m.repeat_interleave(s, 0)).sum(-1)
+            u0 = self._initial_potentials(
+                x0.repeat_interleave(s, 0), self.initial_context_.repeat(b, 1)
+            )
+            out, _ = self._rollout(
+                u0, k - 1, teacher=obs.repeat_interleave(s, 0), ratio=self.closed_loop
+            )
+            err = (
+                ((out - obs.repeat_interleave(s, 0)) ** 2).sum(-1) * m.repeat_interleave(s, 0)
+            ).sum(-1)
             best = err.view(b, s).argmin(1)
         c0 = self.initial_context_[best].clone().requires_grad_()
         if k > 1 and n_iter > 0:
             opt = torch.optim.Adam([c0], lr=learning_rate)
             for _ in range(n_iter):
                 opt.zero_grad()
-                out, _ = self._rollout(self._initial_potentials(x0, c0), k - 1, teacher=obs, ratio=self.closed_loop)
+                out, _ = self._rollout(
+                    self._initial_potentials(x0, c0), k - 1, teacher=obs, ratio=self.closed_loop
+                )
                 loss = (((out - obs) ** 2).sum(-1) * m).sum()
                 loss.backward()
                 opt.step()
@@ -467,13 +492,18 @@ class CTRNN(Estimator):
         try:
             net = cls(**hp)
         except TypeError as exc:
-            raise ModelFileError(f"{path}/manifest.json: field 'hyperparameters' invalid: {exc}") from exc
+            raise ModelFileError(
+                f"{path}/manifest.json: field 'hyperparameters' invalid: {exc}"
+            ) from exc
         for name in ("weights", "bias", "initial_context", "first_samples", "loss_curve"):
             if name not in tensors:
                 raise ModelFileError(f"{path}: tensor {name!r} missing")
         n_io = int(manifest.get("extra", {}).get("n_io", -1))
         n = n_io + net.n_context
-        if tensors["weights"].shape != (n, n) or tensors["initial_context"].shape[1] != net.n_context:
+        if (
+            tensors["weights"].shape != (n, n)
+            or tensors["initial_context"].shape[1] != net.n_context
+        ):
             raise ModelFileError(
                 f"{path}: tensor 'weights' has shape {tuple(tensors['weights'].shape)}, expected "
                 f"({n}, {n}) for n_io={n_io}, n_context={net.n_context}"

@@ -13,9 +13,10 @@ hidden bias as −θ; here ``b = −θ``. Every weight and bias is initialised u
 **Speed scaling.** Wheel speeds arrive in mm/s and are divided by ``speed_scale`` (default
 60 mm/s, the largest speed of P1's exploration set), so that they lie in [−1, 1] like the pixels.
 
-**Skipped pixels.** Pixels whose training target never changes (standard deviation below
-``skip_tol`` over all training targets: outside the mirror's disk, under the robot's cover) get
-no perceptron; they always predict their constant training mean. ``active_`` marks the pixels
+**Skipped pixels.** Pixels whose training target never changes beyond sensor noise (standard
+deviation below ``skip_tol`` = 0.01 over all training targets: outside the mirror's disk, under
+the robot's cover; the simulated camera's noise alone gives them a standard deviation of about
+0.002) get no perceptron; they always predict their training mean. ``active_`` marks the pixels
 that do have one.
 
 **Implementation.** The 1 600 (or fewer, see above) perceptrons form one locally connected layer.
@@ -204,7 +205,7 @@ class PixelForwardModel(Estimator):
         held_out: float = 0.0,
         patience: int | None = None,
         eval_every: int = 10,
-        skip_tol: float = 1e-6,
+        skip_tol: float = 0.01,
         chunk_pixels: int = 32,
         tile_patterns: int = 512,
         seed: int | np.random.Generator | None = 0,

@@ -21,7 +21,7 @@ NOT_SEEN = np.array([-1.0, -1.0])
 
 
 def green_mask(rgb: np.ndarray, min_green: float = 0.3, margin: float = 0.15) -> np.ndarray:
-    """Boolean mask ``(H, W)`` of green pixels of an image ``(H, W, 3)`` (uint8 or float in [0, 1])."""
+    """Boolean mask ``(H, W)`` of the green pixels of an ``(H, W, 3)`` image (uint8 or float)."""
     img = np.asarray(rgb)
     if img.ndim != 3 or img.shape[2] != 3:
         raise ConfigError(f"green_mask: field 'rgb' has shape {img.shape}; expected (H, W, 3)")

@@ -89,6 +89,7 @@ class PredictiveActionSelector:
                     f"PredictiveActionSelector: field {name!r} is {getattr(self, name)}; "
                     "allowed >= 1"
                 )
+        self._memo: dict[tuple, np.ndarray] = {}
         s0 = np.asarray(self.self_motion.first_samples_)[self.idle_index]
         self.v_ref = pattern_selector(s0, "v").astype(float)
         self.p_ref = pattern_selector(s0, "p").astype(float)
@@ -98,10 +99,22 @@ class PredictiveActionSelector:
         """N_c, the number of context indices of the self-motion predictor."""
         return int(self.self_motion.n_sequences_)
 
+    def recall(self, contexts: tuple[int, ...], n_steps: int) -> np.ndarray:
+        """``selfMotionPredictor(c)`` of Algorithm 1: the recalled sequences (B, n + 1, D).
+
+        A recalled sequence depends only on the context and the length (it is generated from
+        the stored initial context state), so each one is generated once and memoised; this
+        changes no result of Algorithm 1.
+        """
+        key = (tuple(int(c) for c in contexts), int(n_steps))
+        if key not in self._memo:
+            self._memo[key] = np.asarray(self.self_motion.generate(np.array(key[0]), key[1]))
+        return self._memo[key]
+
     def values(self, v_f: np.ndarray) -> np.ndarray:
         """``V(c)`` for every context ``c``, shape (N_c,) (first loop of Algorithm 1)."""
         n_c = self.n_contexts
-        s = self.self_motion.generate(np.arange(n_c), self.m1)[:, self.m1]
+        s = self.recall(tuple(range(n_c)), self.m1)[:, self.m1]
         dv = pattern_selector(s, "v") - self.v_ref
         return np.linalg.norm(
             np.asarray(self.v_goal) + self.a_s * dv + self.a_f * np.asarray(v_f), axis=1
@@ -110,7 +123,7 @@ class PredictiveActionSelector:
     def visual_effect(self, c: int, n_steps: int | None = None) -> np.ndarray:
         """Predicted visual change ``v_s(c, n) - v_ref`` (2,) of context ``c`` (default n = M2)."""
         n = self.m2 if n_steps is None else int(n_steps)
-        s = self.self_motion.generate(np.array([int(c)]), n)[0, n]
+        s = self.recall((int(c),), n)[0, n]
         return pattern_selector(s, "v") - self.v_ref
 
     def select(self, p_in: np.ndarray, v_f: np.ndarray) -> Selection:
@@ -125,7 +138,7 @@ class PredictiveActionSelector:
         """
         vals = self.values(v_f)
         c_opt = int(np.argmin(vals))
-        s = self.self_motion.generate(np.array([c_opt]), self.m2)[0, self.m2]
+        s = self.recall((c_opt,), self.m2)[0, self.m2]
         dp = pattern_selector(s, "p") - self.p_ref
         return Selection(np.asarray(p_in, dtype=float) + dp, c_opt, vals)
 

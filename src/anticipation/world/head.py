@@ -209,6 +209,8 @@ class Cup:
 class Sheet:
     """A vertical rectangular sheet of paper (default A4 portrait) facing the robot.
 
+    The sheet lies in the plane ``x = center[0]`` (perpendicular to the robot's forward axis).
+
     Attributes:
         center: (x, y, z) of the sheet's centre in the world frame (m).
         width: horizontal extent (m), default 0.21.
@@ -514,6 +516,24 @@ def _hit_cup(
     return t_best, shade
 
 
+_NOISE_BANKS: dict[int, np.ndarray] = {}
+
+
+def _noise_slice(rng: np.random.Generator, n: int) -> np.ndarray:
+    """``n`` standard-normal values: a random window of a fixed bank (cheaper than drawing).
+
+    The bank (8 frames' worth, float32) is drawn once per image size from a fixed seed; each
+    frame takes a window at an offset drawn from ``rng``, so the noise still depends only on
+    the world's seed.
+    """
+    bank = _NOISE_BANKS.get(n)
+    if bank is None:
+        bank = np.random.default_rng(20260101).standard_normal(8 * n, dtype=np.float32)
+        _NOISE_BANKS[n] = bank
+    start = int(rng.integers(0, 7 * n))
+    return bank[start : start + n]
+
+
 def render(
     camera: HeadCamera,
     rays: np.ndarray,
@@ -534,7 +554,8 @@ def render(
         cup: cup shape and colour.
         sheet: the occluder or ``None``.
         rng: generator for pixel noise.
-        noise: pixel noise standard deviation (fraction of 255).
+        noise: pixel noise standard deviation (fraction of 255); Gaussian per pixel and
+            channel (:func:`_noise_slice`).
     """
     rows, cols, _ = rays.shape
     rot, origin = camera.pose(joints_rad)
@@ -542,7 +563,19 @@ def render(
     # background: a wall whose colour varies with the elevation of the ray
     w = np.clip(0.5 + dirs[:, 2], 0.0, 1.0)[:, None]
     img = w * _BACKGROUND_TOP + (1 - w) * _BACKGROUND_BOTTOM
-    t_cup, shade = _hit_cup(origin, dirs, np.asarray(cup_pos, dtype=float), cup)
+    # only rays inside the cone that bounds the cup can hit it
+    centre = np.asarray(cup_pos, dtype=float)
+    to_cup = centre - origin
+    dist = float(np.linalg.norm(to_cup))
+    bound = math.hypot(cup.radius, cup.height / 2)
+    t_cup = np.full(dirs.shape[0], np.inf)
+    shade = np.zeros(dirs.shape[0])
+    if dist > bound:
+        near = np.nonzero(dirs @ (to_cup / dist) >= math.cos(math.asin(bound / dist)))[0]
+    else:
+        near = np.arange(dirs.shape[0])
+    if near.size:
+        t_cup[near], shade[near] = _hit_cup(origin, dirs[near], centre, cup)
     if sheet is not None:
         t_sheet, _ = _hit_sheet(origin, dirs, sheet)
     else:
@@ -553,5 +586,5 @@ def render(
     if sheet is not None:
         img[sheet_px] = np.asarray(sheet.colour)
     if noise > 0:
-        img = img + rng.normal(0.0, noise, size=img.shape)
+        img = img + noise * _noise_slice(rng, img.size).reshape(img.shape)
     return (np.clip(img, 0.0, 1.0) * 255 + 0.5).astype(np.uint8).reshape(rows, cols, 3)

@@ -1,0 +1,180 @@
+"""P1's shared pipeline stages: exploration data, forward models, denoisers (P1 §3).
+
+Every P1 experiment gets its data and models from these functions; each stage is built once
+through ``ctx.artifact`` (cached by its parameters and the run's seed) and returns a *path*:
+
+* :func:`p1_dataset` ``(ctx) -> Path`` of the P1 exploration dataset (HDF5, ``explore.collect``).
+* :func:`p1_split` ``(ctx) -> (train, held_out)`` Datasets: 10 % of the exploration *sequences*
+  are kept out of every model's training, for the one-step evidence (``p1.onestep``).
+* :func:`p1_forward` ``(ctx, run) -> Path`` of a ``PixelForwardModel`` directory (training run
+  ``run`` = 0, 1, ...; each run has its own seed).
+* :func:`p1_denoiser` ``(ctx, run, q=5) -> Path`` of a ``PatchDenoiser`` directory. The Neural
+  Gas initialisation of a run is computed once and shared by every q.
+
+:data:`RUNS` gives the training-run combinations per scale (P1 §4.1: the forward model trained
+twice and the mixture three times, 2 × 3 = 6 at paper scale). Sizes per scale are in
+:data:`FORWARD_SIZES` and :data:`DENOISER_SIZES`:
+
+* ``paper``: 9 443 patterns, 2 000 epochs of RPROP (rprop+, no early stopping), every frame
+  for the denoiser, Neural Gas t_max = 3 000·m — P1's and the thesis' recipe.
+* ``quick``: 5 000 patterns; 150 epochs with 10 % of the training sequences held out for early
+  stopping (the best held-out epoch is kept; a feasibility study saw held-out error flatten after
+  ~300 epochs on this amount of data, so this is a budget choice); the denoiser on 1 500 frames
+  with Neural Gas t_max = 300·m.
+* ``tiny``: seconds-long smoke sizes.
+
+These signatures are used by the P1 judgment experiments; keep them stable.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from anticipation.experiments.base import RunContext
+
+RUNS: dict[str, tuple[int, int]] = {"tiny": (1, 1), "quick": (1, 2), "paper": (2, 3)}
+"""(forward-model trainings, denoiser trainings) per scale."""
+
+HELD_OUT_FRACTION = 0.1
+"""Fraction of exploration sequences kept out of all training (the one-step evaluation set)."""
+
+FORWARD_SIZES: dict[str, dict[str, Any]] = {
+    "tiny": {"epochs": 15, "held_out": 0.0, "patience": None},
+    "quick": {"epochs": 150, "held_out": 0.1, "patience": 60, "eval_every": 10},
+    "paper": {"epochs": 2000, "held_out": 0.0, "patience": None},
+}
+"""PixelForwardModel keyword arguments per scale (the rest are P1's defaults)."""
+
+DENOISER_SIZES: dict[str, dict[str, Any]] = {
+    "tiny": {"max_images": 200, "t_max_per_unit": 50.0, "n_iter": 10},
+    "quick": {"max_images": 1500, "t_max_per_unit": 300.0, "n_iter": 30},
+    "paper": {"max_images": None, "t_max_per_unit": 3000.0, "n_iter": 30},
+}
+"""Denoiser sizes per scale: training frames (subsampled), Neural Gas steps per unit, EM steps."""
+
+STAGE_VERSION = 1
+
+
+def p1_dataset(ctx: RunContext) -> Path:
+    """The P1 exploration dataset of this scale and seed (built by ``explore.collect``)."""
+
+    def build(tmp: Path) -> None:
+        from anticipation.explore.protocols import collect
+
+        collect(
+            "p1",
+            ctx.scale,
+            seed=ctx.seed_for("p1.dataset"),
+            out_path=tmp / "p1.h5",
+            progress=getattr(ctx, "progress", None) is not False,
+        )
+
+    art = ctx.artifact("p1-dataset", {"scale": ctx.scale, "v": STAGE_VERSION}, build)
+    return art / "p1.h5"
+
+
+def p1_split(ctx: RunContext) -> tuple[Any, Any]:
+    """``(train, held_out)``: the dataset split by whole sequences (held-out fraction 0.1)."""
+    from anticipation.explore.dataset import load_dataset
+
+    data = load_dataset(p1_dataset(ctx), kind="retina")
+    return data.split_by_sequence(HELD_OUT_FRACTION, rng=ctx.seed_for("p1.split"))
+
+
+def denoiser_frames(ctx: RunContext, run: int) -> np.ndarray:
+    """The training frames of denoiser run ``run``: the training split's frames, subsampled to
+    ``DENOISER_SIZES[scale]["max_images"]`` with the run's seed."""
+    train, _ = p1_split(ctx)
+    used = np.unique(np.concatenate([train.src, train.dst]))
+    frames = np.asarray(train.frames, dtype=np.float32)[used]
+    cap = DENOISER_SIZES[ctx.scale]["max_images"]
+    if cap is not None and frames.shape[0] > cap:
+        rng = np.random.default_rng(ctx.seed_for("p1.denoiser.frames", run))
+        frames = frames[np.sort(rng.choice(frames.shape[0], cap, replace=False))]
+    return frames
+
+
+def p1_forward(ctx: RunContext, run: int = 0) -> Path:
+    """Model directory of forward-model training run ``run`` (a ``PixelForwardModel``)."""
+    sizes = FORWARD_SIZES[ctx.scale]
+    data_path = p1_dataset(ctx)
+
+    params = {"data": str(data_path), "run": run, "sizes": sizes, "v": STAGE_VERSION}
+    # Checkpoints live beside the cache under the stage's key: an interrupted training resumes.
+    ckpt = ctx.cache_dir / f".p1-forward-{ctx.artifact_key('p1-forward', params)}.checkpoint"
+
+    def build(tmp: Path) -> None:
+        import shutil
+
+        from anticipation.models.pixel_mlp import PixelForwardModel
+
+        train, _ = p1_split(ctx)
+        model = PixelForwardModel(
+            seed=ctx.seed_for("p1.forward", run), progress=getattr(ctx, "progress", None), **sizes
+        )
+        model.fit(train, checkpoint_dir=ckpt, checkpoint_every=25)
+        model.save(tmp / "model")
+        shutil.rmtree(ckpt, ignore_errors=True)
+
+    return ctx.artifact("p1-forward", params, build) / "model"
+
+
+def _neural_gas(ctx: RunContext, run: int) -> Path:
+    sizes = DENOISER_SIZES[ctx.scale]
+    data_path = p1_dataset(ctx)
+
+    def build(tmp: Path) -> None:
+        from anticipation.denoise.patches import PatchDenoiser
+
+        den = PatchDenoiser(
+            t_max_per_unit=sizes["t_max_per_unit"],
+            seed=ctx.seed_for("p1.denoiser", run),
+            progress=getattr(ctx, "progress", None),
+        )
+        centres = den.neural_gas_init(denoiser_frames(ctx, run))
+        np.savez(tmp / "centres.npz", **{f"tile{k}": c for k, c in enumerate(centres)})
+
+    art = ctx.artifact(
+        "p1-neural-gas",
+        {"data": str(data_path), "run": run, "sizes": sizes, "v": STAGE_VERSION},
+        build,
+    )
+    return art / "centres.npz"
+
+
+def p1_denoiser(ctx: RunContext, run: int = 0, q: int = 5) -> Path:
+    """Model directory of denoiser training run ``run`` with q components (a ``PatchDenoiser``).
+
+    Args:
+        ctx: the run context.
+        run: training-run index (its own seed and its own subsample of frames).
+        q: principal components per unit, 0..64 (P1: 5).
+    """
+    sizes = DENOISER_SIZES[ctx.scale]
+    ng_path = _neural_gas(ctx, run)
+
+    def build(tmp: Path) -> None:
+        from anticipation.denoise.patches import N_TILES, PatchDenoiser
+
+        data = np.load(ng_path)
+        centres = [data[f"tile{k}"] for k in range(N_TILES)]
+        den = PatchDenoiser(
+            n_components=q,
+            t_max_per_unit=sizes["t_max_per_unit"],
+            n_iter=sizes["n_iter"],
+            seed=ctx.seed_for("p1.denoiser", run),
+            progress=getattr(ctx, "progress", None),
+        )
+        # the EM's own stream: the Neural Gas above consumed the run's seed already
+        den.fit(denoiser_frames(ctx, run), means_init=centres)
+        den.save(tmp / "model")
+
+    art = ctx.artifact(
+        "p1-denoiser",
+        {"ng": str(ng_path), "run": run, "q": int(q), "sizes": sizes, "v": STAGE_VERSION},
+        build,
+    )
+    return art / "model"

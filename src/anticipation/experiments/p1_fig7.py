@@ -1,0 +1,283 @@
+"""P1 Fig. 7: a simulated turn with and without denoising, against the world's true images.
+
+From start poses in the four training arenas (random clear poses, seeded), the robot's true
+images under 20 intervals of the turn (v_L, v_R) = (25, −25) mm/s are rendered by the simulated
+world (no wheel-speed noise, so the truth is exactly the commanded movement). From the first true
+image only, the anticipator of training run 0 simulates the same 20 steps raw (forward model
+only) and with the patch denoiser for q = 0, 1, 5 and 20 (denoiser run 0 for each q).
+
+Errors to the truth at each step:
+
+* **pixel level**: mean squared error over the image; "image unchanged" (the start image kept)
+  is the baseline;
+* **obstacle level**: obstacles are the 8-connected blobs of pixels ≥ 0.5 with at least
+  ``MIN_BLOB_PX`` pixels; predicted and true blobs are matched one-to-one by centroid
+  (Hungarian assignment, gate ``GATE_PX``); a true blob without a partner has *vanished*
+  (faded, or merged into a neighbour), a predicted blob without one is *spurious*; matched
+  pairs give the centroid error.
+
+Targets (issue 4): with q = 5 the denoised rollout is closer to the truth at step 20 than the raw
+one and than "image unchanged"; over 20 steps at most one true obstacle in ten vanishes or
+merges.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from anticipation.experiments import _p1_pipeline as pipe
+from anticipation.experiments.base import (
+    Experiment,
+    ExperimentResult,
+    Figure,
+    RunContext,
+    Target,
+    register,
+)
+
+ID = "p1.fig7"
+TURN = (25.0, -25.0)
+STEPS = 20
+QS = (0, 1, 5, 20)
+THRESHOLD = 0.5
+MIN_BLOB_PX = 2
+GATE_PX = 5.0
+STARTS = {"tiny": 2, "quick": 8, "paper": 16}
+VANISH_TARGET = 0.1
+
+
+def blobs(image: np.ndarray) -> np.ndarray:
+    """Centroids (K, 2) (row, col) of the obstacle blobs of a retina image (module docstring)."""
+    from scipy import ndimage
+
+    lab, n = ndimage.label(np.asarray(image) >= THRESHOLD, structure=np.ones((3, 3)))
+    if n == 0:
+        return np.zeros((0, 2))
+    idx = np.arange(1, n + 1)
+    sizes = ndimage.sum(np.ones_like(lab), lab, idx)
+    cents = np.array(ndimage.center_of_mass(np.ones_like(lab), lab, idx)).reshape(-1, 2)
+    return cents[sizes >= MIN_BLOB_PX]
+
+
+def match_blobs(pred: np.ndarray, true: np.ndarray) -> dict[str, float]:
+    """Match predicted and true blob centroids; count, vanished, spurious, centroid error."""
+    from scipy.optimize import linear_sum_assignment
+
+    out = {"true": len(true), "pred": len(pred), "vanished": len(true), "spurious": len(pred)}
+    out["centroid_err_sum"], out["matched"] = 0.0, 0
+    if len(true) and len(pred):
+        d = np.linalg.norm(true[:, None] - pred[None], axis=2)
+        r, c = linear_sum_assignment(np.where(d <= GATE_PX, d, 1e6))
+        ok = d[r, c] <= GATE_PX
+        out["matched"] = int(ok.sum())
+        out["vanished"] = len(true) - out["matched"]
+        out["spurious"] = len(pred) - out["matched"]
+        out["centroid_err_sum"] = float(d[r, c][ok].sum())
+    return out
+
+
+def _start_poses(scene: Any, rng: np.random.Generator, n: int) -> list[Any]:
+    from anticipation.world.robot import brick_clearance, overlap
+    from anticipation.world.scene import Pose
+
+    poses = []
+    a, b = (scene.border.a, scene.border.b) if scene.border is not None else (1.0, 1.0)
+    for _ in range(20_000):
+        if len(poses) == n:
+            break
+        x, y = rng.uniform(-a, a), rng.uniform(-b, b)
+        if (x / a) ** 2 + (y / b) ** 2 > 0.8:
+            continue
+        pose = Pose(x, y, rng.uniform(-math.pi, math.pi))
+        # close enough to bricks to see them, clear enough to spin on the spot
+        if overlap(scene, pose) is None and 0.3 <= brick_clearance(scene, pose) <= 0.9:
+            poses.append(pose)
+    return poses
+
+
+def true_turns(ctx: RunContext, n_starts: int) -> np.ndarray:
+    """The world's images (S, STEPS + 1, 40, 40) of the turn from ``n_starts`` start poses."""
+    from anticipation.sensing.retina import Retina
+    from anticipation.world.pioneer import PioneerWorld
+    from anticipation.world.scene import load_scene, shipped_scene_paths
+
+    def build(tmp):
+        rng = np.random.default_rng(ctx.seed_for(ID, "starts"))
+        paths = shipped_scene_paths("p1-train")
+        seqs = []
+        for i in range(n_starts):
+            scene = load_scene(paths[i % len(paths)])
+            world = PioneerWorld(scene, seed=ctx.seed_for(ID, "world", i), speed_noise_mm_s=0.0)
+            retina = Retina(world.camera)
+            for pose in _start_poses(scene, rng, 50):
+                world.reset(pose)
+                frames = [retina.process(world.observe())]
+                for _ in range(STEPS):
+                    if world.step(*TURN).contact:
+                        break
+                    frames.append(retina.process(world.observe()))
+                if len(frames) == STEPS + 1 and (np.asarray(frames[0]) >= THRESHOLD).sum() > 4:
+                    seqs.append(np.stack(frames))
+                    break
+        np.save(tmp / "truth.npy", np.stack(seqs).astype(np.float32))
+
+    art = ctx.artifact("p1-fig7-truth", {"n": n_starts, "turn": TURN, "steps": STEPS}, build)
+    return np.load(art / "truth.npy")
+
+
+def _obstacle_curve(pred: np.ndarray, truth: np.ndarray) -> dict[str, list[float]]:
+    keys = ("true", "pred", "vanished", "spurious", "matched", "centroid_err_sum")
+    per_step = {k: np.zeros(pred.shape[1]) for k in keys}
+    for s in range(pred.shape[0]):
+        for t in range(pred.shape[1]):
+            m = match_blobs(blobs(pred[s, t]), blobs(truth[s, t]))
+            for k in keys:
+                per_step[k][t] += m[k]
+    tot = np.maximum(per_step["true"], 1)
+    return {
+        "count_true": per_step["true"].tolist(),
+        "count_pred": per_step["pred"].tolist(),
+        "vanished_fraction": (per_step["vanished"] / tot).tolist(),
+        "spurious_per_true": (per_step["spurious"] / tot).tolist(),
+        "centroid_err_px": (
+            per_step["centroid_err_sum"] / np.maximum(per_step["matched"], 1)
+        ).tolist(),
+        "vanished_total": float(per_step["vanished"][1:].sum()),
+        "true_total": float(per_step["true"][1:].sum()),
+    }
+
+
+def run(ctx: RunContext) -> ExperimentResult:
+    """Simulate the turn raw and denoised and score it against the truth."""
+    import imageio.v2 as imageio
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from anticipation.denoise.patches import PatchDenoiser
+    from anticipation.models.pixel_mlp import PixelForwardModel
+    from anticipation.simulate.rollout import Anticipator
+
+    truth = true_turns(ctx, STARTS[ctx.scale])
+    fwd = PixelForwardModel.load(pipe.p1_forward(ctx, run=0))
+    cmds = np.tile(np.array(TURN, np.float32), (STEPS, 1))
+    start = truth[:, 0]
+    sims: dict[str, np.ndarray] = {"raw": Anticipator(fwd).rollout(start, cmds).numpy()}
+    for q in QS:
+        den = PatchDenoiser.load(pipe.p1_denoiser(ctx, run=0, q=q))
+        sims[f"q={q}"] = Anticipator(fwd, den).rollout(start, cmds).numpy()
+    sims["unchanged"] = np.repeat(start[:, None], STEPS + 1, axis=1)
+    pixel = {k: ((v - truth) ** 2).mean(axis=(0, 2, 3)).tolist() for k, v in sims.items()}
+    obstacle = {k: _obstacle_curve(v, truth) for k, v in sims.items()}
+    q5 = "q=5"
+    vanish_rate = obstacle[q5]["vanished_total"] / max(obstacle[q5]["true_total"], 1.0)
+    # ---- figures: strip, GIF, curves
+    strip_path, strip_rel = ctx.figure_path("p1_fig7_strip.png")
+    rows = [("world (truth)", truth[0]), ("raw", sims["raw"][0]), ("denoised q=5", sims[q5][0])]
+    cols = list(range(0, STEPS + 1, 2))
+    fig, axes = plt.subplots(len(rows), len(cols), figsize=(1.1 * len(cols), 1.25 * len(rows)))
+    for r, (name, seq) in enumerate(rows):
+        for c, t in enumerate(cols):
+            ax = axes[r, c]
+            ax.imshow(np.clip(seq[t], 0, 1), cmap="gray_r", vmin=0, vmax=1)
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if r == 0:
+                ax.set_title(f"{t}", fontsize=8)
+        axes[r, 0].set_ylabel(name, fontsize=7)
+    fig.suptitle(f"turn (25, −25) mm/s, steps 0..{STEPS}", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(strip_path, dpi=110)
+    plt.close(fig)
+    gif_path, gif_rel = ctx.figure_path("p1_fig7.gif")
+    frames = []
+    for t in range(STEPS + 1):
+        row = np.concatenate(
+            [np.pad(np.clip(seq[t], 0, 1), 2, constant_values=0.5) for _, seq in rows], axis=1
+        )
+        big = np.kron(1.0 - row, np.ones((4, 4)))
+        frames.append((big * 255).astype(np.uint8))
+    imageio.mimsave(gif_path, frames, duration=0.4, loop=0)
+    curve_path, curve_rel = ctx.figure_path("p1_fig7_errors.png")
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    steps = np.arange(STEPS + 1)
+    for k in sims:
+        style = "--" if k in ("raw", "unchanged") else "-"
+        axes[0].plot(steps, pixel[k], style, label=k)
+        axes[1].plot(steps, obstacle[k]["vanished_fraction"], style, label=k)
+        axes[2].plot(steps, obstacle[k]["spurious_per_true"], style, label=k)
+    axes[0].set_ylabel("pixel MSE to truth")
+    axes[0].set_yscale("log")
+    axes[1].set_ylabel("vanished / merged obstacles (fraction)")
+    axes[2].set_ylabel("spurious obstacles per true one")
+    for ax in axes:
+        ax.set_xlabel("prediction step")
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(curve_path, dpi=110)
+    plt.close(fig)
+    table = []
+    for k in sims:
+        o = obstacle[k]
+        table.append(
+            {
+                "rollout": k,
+                "pixel MSE step 1": pixel[k][1],
+                "pixel MSE step 10": pixel[k][10],
+                "pixel MSE step 20": pixel[k][STEPS],
+                "vanished/merged over 20 steps": o["vanished_total"] / max(o["true_total"], 1),
+                "spurious per true (step 20)": o["spurious_per_true"][STEPS],
+                "centroid error px (step 20)": o["centroid_err_px"][STEPS],
+                "blobs true/pred (step 20)": f"{o['count_true'][STEPS]:.0f}/"
+                f"{o['count_pred'][STEPS]:.0f}",
+            }
+        )
+    closer = pixel[q5][STEPS] < pixel["raw"][STEPS] and pixel[q5][STEPS] < pixel["unchanged"][STEPS]
+    return ExperimentResult(
+        id=ID,
+        title="P1 Fig. 7: a simulated turn (25, −25) raw and denoised vs the world",
+        values={
+            "n_starts": int(truth.shape[0]),
+            "pixel_mse": pixel,
+            "obstacle": obstacle,
+            "q5_vanished_rate": vanish_rate,
+        },
+        targets=[
+            Target(
+                "q = 5: pixel MSE at step 20 below the raw rollout's and below 'image unchanged'",
+                {k: pixel[k][STEPS] for k in ("q=5", "raw", "unchanged")},
+                closer,
+            ),
+            Target(
+                f"q = 5: at most {VANISH_TARGET:.0%} of true obstacles vanish or merge over 20 "
+                "steps of the (25, −25) turn",
+                vanish_rate,
+                vanish_rate <= VANISH_TARGET,
+            ),
+        ],
+        figures=[
+            Figure(strip_rel, "P1 Fig. 7 showed raw predictions turning to noise within a few "
+                   "steps and denoised ones staying clean. Here: the world's images (top), the raw "
+                   "rollout and the q = 5 denoised rollout, every second step."),
+            Figure(gif_rel, "Animation of the same: truth | raw | denoised (q = 5)."),
+            Figure(curve_rel, "Errors to the truth per step, mean over start poses: pixel MSE, "
+                   "vanished/merged and spurious obstacles, for raw, q = 0, 1, 5, 20 and 'image "
+                   "unchanged'."),
+        ],
+        tables={"rollout errors": table},
+        notes=f"{truth.shape[0]} start poses in the four training arenas; scale {ctx.scale}.",
+    )
+
+
+EXPERIMENT = register(
+    Experiment(
+        id=ID,
+        paper="p1",
+        title="P1 Fig. 7: rollout of a turn raw vs denoised, pixel and obstacle errors",
+        run=run,
+    )
+)

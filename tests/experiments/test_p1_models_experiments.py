@@ -1,0 +1,78 @@
+import json
+import math
+
+import numpy as np
+import pytest
+
+from anticipation.experiments.base import RunContext, registered
+
+
+@pytest.fixture(scope="module")
+def ctx(tmp_path_factory):
+    return RunContext(out_dir=tmp_path_factory.mktemp("p1models"), scale="tiny", seed=0,
+                      progress=False)
+
+
+def test_pipeline_stages_are_cached_and_loadable(ctx):
+    from anticipation.denoise.patches import PatchDenoiser
+    from anticipation.experiments import _p1_pipeline as pipe
+    from anticipation.models.pixel_mlp import PixelForwardModel
+
+    fwd = pipe.p1_forward(ctx, run=0)
+    assert pipe.p1_forward(ctx, run=0) == fwd  # second call: the cached artifact
+    model = PixelForwardModel.load(fwd)
+    assert model.epochs == pipe.FORWARD_SIZES["tiny"]["epochs"]
+    train, held = pipe.p1_split(ctx)
+    assert not set(np.unique(train.sequence)) & set(np.unique(held.sequence))
+    den = PatchDenoiser.load(pipe.p1_denoiser(ctx, run=0, q=2))
+    assert den.n_components == 2
+    assert pipe.p1_denoiser(ctx, run=0, q=2) != pipe.p1_denoiser(ctx, run=0, q=3)
+
+
+def test_onestep_experiment(ctx):
+    import anticipation.experiments.p1_onestep  # noqa: F401
+
+    res = registered()["p1.onestep"].run(ctx)
+    out = res.to_json()
+    json.dumps(out)
+    rows = {r["class"]: r for r in res.values["per_class"]}
+    assert "standing still" in rows and "rotation" in rows
+    for r in rows.values():
+        assert r["mse_model"] >= 0 and math.isfinite(r["mse_model"])
+    # the ego-motion baseline beats "unchanged" for moving classes (it knows the geometry)
+    assert rows["rotation"]["mse_ego_motion"] < rows["rotation"]["mse_unchanged"]
+    assert isinstance(out["targets"][0]["meets_target"], bool)
+    for fig in res.figures:
+        assert (ctx.out_dir / fig.path).is_file()
+
+
+def test_fig7_experiment(ctx):
+    import anticipation.experiments.p1_fig7 as fig7
+
+    res = registered()["p1.fig7"].run(ctx)
+    json.dumps(res.to_json())
+    pix = res.values["pixel_mse"]
+    assert set(pix) == {"raw", "q=0", "q=1", "q=5", "q=20", "unchanged"}
+    assert all(len(v) == fig7.STEPS + 1 for v in pix.values())
+    assert pix["raw"][0] == pytest.approx(0.0)
+    assert len(res.targets) == 2
+    for fig in res.figures:
+        assert (ctx.out_dir / fig.path).is_file()
+
+
+def test_blob_matching_on_hand_made_images():
+    from anticipation.experiments.p1_fig7 import blobs, match_blobs
+
+    img = np.zeros((40, 40))
+    img[5:8, 5:8] = 1.0
+    img[20:23, 30:33] = 1.0
+    true = blobs(img)
+    np.testing.assert_allclose(sorted(true.tolist()), [[6, 6], [21, 31]])
+    merged = img.copy()
+    merged[5:23, 5:33] = 1.0  # one big blob covering both
+    m = match_blobs(blobs(merged), true)
+    assert m["vanished"] >= 1
+    shifted = np.roll(img, 1, axis=1)
+    m = match_blobs(blobs(shifted), true)
+    assert m["vanished"] == 0 and m["spurious"] == 0
+    assert m["centroid_err_sum"] == pytest.approx(2.0)
