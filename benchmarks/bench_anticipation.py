@@ -28,7 +28,7 @@ import numpy as np
 import torch
 
 from anticipation.denoise.mppca import MixturePPCA
-from anticipation.denoise.patches import D, N_TILES, PatchDenoiser
+from anticipation.denoise.patches import N_TILES, D, PatchDenoiser
 from anticipation.models.pixel_mlp import PixelForwardModel
 
 
@@ -93,7 +93,9 @@ def main() -> None:
     fwd = make_forward(rng)
     den = make_denoiser(rng, args.units, args.q)
     rate, bw = gemm_rate(), bandwidth()
-    print(f"threads {args.threads}; GEMM {rate / 1e9:.1f} GFLOP/s; copy bandwidth {bw / 1e9:.2f} GB/s")
+    print(
+        f"threads {args.threads}; GEMM {rate / 1e9:.1f} GFLOP/s; copy bandwidth {bw / 1e9:.2f} GB/s"
+    )
     n_p = 1600
     f_flops = 2 * n_p * 15 * (123 + 1)  # per image: hidden layer + output
     d_flops = 2 * N_TILES * D * args.units * (args.q + 1)  # per image: the one matmul per tile
@@ -139,9 +141,11 @@ def main() -> None:
     print(f"speed-up denoise vs per-tile per-unit loop:   {t_dloop / t_d1:8.1f}x")
     print(f"speed-up per image, batch 256 vs single:      {t_s1 / (t_s256 / 256):8.1f}x")
     print(f"speed-up expand vs batched copies:            {t_e_naive / t_e:8.1f}x")
-    print(f"targets: step 1 image {t_s1 * 1e3:.2f} ms (<= 2 ms: {t_s1 <= 2e-3}); "
-          f"batch 256 {t_s256 / 256 * 1e6:.0f} µs/image (<= 200: {t_s256 / 256 <= 200e-6}); "
-          f"expand {t_e / 1024 * 1e6:.1f} µs/candidate (<= 30: {t_e / 1024 <= 30e-6})")
+    print(
+        f"targets: step 1 image {t_s1 * 1e3:.2f} ms (<= 2 ms: {t_s1 <= 2e-3}); "
+        f"batch 256 {t_s256 / 256 * 1e6:.0f} µs/image (<= 200: {t_s256 / 256 <= 200e-6}); "
+        f"expand {t_e / 1024 * 1e6:.1f} µs/candidate (<= 30: {t_e / 1024 <= 30e-6})"
+    )
 
 
 if __name__ == "__main__":

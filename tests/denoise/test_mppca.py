@@ -40,11 +40,13 @@ def test_one_unit_equals_sklearn_probabilistic_pca(q, seed):
     np.testing.assert_allclose(
         ours.explained_variance_[0], ref.explained_variance_ * scale, rtol=1e-8
     )
-    np.testing.assert_allclose(ours.unit_covariances()[0], ref.get_covariance() * scale,
-                               rtol=1e-7, atol=1e-10)
+    np.testing.assert_allclose(
+        ours.unit_covariances()[0], ref.get_covariance() * scale, rtol=1e-7, atol=1e-10
+    )
     # same subspace (eigenvector signs are arbitrary)
-    np.testing.assert_allclose(np.abs(ours.components_[0].T @ ref.components_.T), np.eye(q),
-                               atol=1e-6)
+    np.testing.assert_allclose(
+        np.abs(ours.components_[0].T @ ref.components_.T), np.eye(q), atol=1e-6
+    )
 
 
 def test_mixture_recovers_known_subspaces(rng):
@@ -106,8 +108,11 @@ def test_same_seed_same_fit(rng):
 
 
 def test_validation_messages():
-    with pytest.raises(ConfigError, match=r"'n_components' parameter of MixturePPCA must be an "
-                                          r"int in \[0, 4\]"):
+    with pytest.raises(
+        ConfigError,
+        match=r"'n_components' parameter of MixturePPCA must be an "
+        r"int in \[0, 4\]",
+    ):
         MixturePPCA(n_components=5).fit(np.zeros((10, 4)))
     with pytest.raises(ConfigError, match="The 'init' parameter of MixturePPCA must be one of"):
         MixturePPCA(init="kmeans").fit(np.zeros((10, 4)))

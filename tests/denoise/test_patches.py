@@ -3,8 +3,8 @@ import json
 import numpy as np
 import pytest
 import torch
-from _p1_synthetic import make_dataset
 
+from _p1_synthetic import make_dataset
 from anticipation.denoise.patches import CENTRE, PatchDenoiser, compose_tiles, extract_patches
 from anticipation.errors import ConfigError, ModelFileError
 
@@ -100,8 +100,9 @@ def test_denoising_removes_noise(images, den5):
 def test_save_load_round_trip_and_refusals(den5, images, tmp_path):
     path = den5.save(tmp_path / "den")
     back = PatchDenoiser.load(path)
-    torch.testing.assert_close(back.transform(images[:4]), den5.transform(images[:4]), rtol=0,
-                               atol=0)
+    torch.testing.assert_close(
+        back.transform(images[:4]), den5.transform(images[:4]), rtol=0, atol=0
+    )
     man = json.loads((path / "manifest.json").read_text())
     man["hyperparameters"]["n_components"] = 3
     (path / "manifest.json").write_text(json.dumps(man))
@@ -114,8 +115,11 @@ def test_save_load_round_trip_and_refusals(den5, images, tmp_path):
 
 
 def test_validation():
-    with pytest.raises(ConfigError, match=r"The 'n_components' parameter of PatchDenoiser must "
-                                          r"be an int in \[0, 64\]"):
+    with pytest.raises(
+        ConfigError,
+        match=r"The 'n_components' parameter of PatchDenoiser must "
+        r"be an int in \[0, 64\]",
+    ):
         PatchDenoiser(n_components=65).fit(np.zeros((2, 40, 40)))
     with pytest.raises(ConfigError, match=r"images must have shape \[B, 40, 40\]"):
         PatchDenoiser().fit(np.zeros((2, 30, 30)))

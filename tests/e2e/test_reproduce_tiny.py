@@ -22,14 +22,15 @@ pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
-def tiny_run(tmp_path_factory) -> tuple[Path, int]:
+def tiny_run(tmp_path_factory) -> tuple[Path, int, set[str]]:
     out = tmp_path_factory.mktemp("reproduce_tiny")
+    expected = set(all_experiments())  # what exists before the run
     status = main(["reproduce", "--scale", "tiny", "--out", str(out), "--workers", "1", "--quiet"])
-    return out, status
+    return out, status, expected
 
 
 def test_every_experiment_runs_and_results_json_matches_the_schema(tiny_run):
-    out, status = tiny_run
+    out, status, expected = tiny_run
     results = json.loads((out / "results.json").read_text())
     check_results(results, source=str(out / "results.json"))
     failures = {i: e["error"] for i, e in results["experiments"].items() if e["status"] != "ok"}
@@ -39,7 +40,7 @@ def test_every_experiment_runs_and_results_json_matches_the_schema(tiny_run):
     assert results["scale"] == "tiny" and results["seed"] == 0
     if not experiment_modules():
         pytest.skip("no experiment module exists yet")
-    assert set(results["experiments"]) == set(all_experiments())
+    assert expected <= set(results["experiments"]) <= set(all_experiments())
     for exp_id, entry in results["experiments"].items():
         assert entry["title"], exp_id
         for target in entry["targets"]:
@@ -47,7 +48,7 @@ def test_every_experiment_runs_and_results_json_matches_the_schema(tiny_run):
 
 
 def test_reports_and_figures_exist(tiny_run):
-    out, _ = tiny_run
+    out, _, _ = tiny_run
     results = json.loads((out / "results.json").read_text())
     page = (out / "report.html").read_text()
     md = (out / "report.md").read_text()
@@ -62,7 +63,7 @@ def test_reports_and_figures_exist(tiny_run):
 
 
 def test_second_run_reuses_every_result(tiny_run):
-    out, _ = tiny_run
+    out, _, _ = tiny_run
     status = main(["reproduce", "--scale", "tiny", "--out", str(out), "--workers", "1", "--quiet"])
     assert status == 0
     results = json.loads((out / "results.json").read_text())

@@ -9,8 +9,9 @@ from anticipation.experiments.base import RunContext, registered
 
 @pytest.fixture(scope="module")
 def ctx(tmp_path_factory):
-    return RunContext(out_dir=tmp_path_factory.mktemp("p1models"), scale="tiny", seed=0,
-                      progress=False)
+    return RunContext(
+        out_dir=tmp_path_factory.mktemp("p1models"), scale="tiny", seed=0, progress=False
+    )
 
 
 def test_pipeline_stages_are_cached_and_loadable(ctx):

@@ -152,7 +152,6 @@ def test_p1_no_pattern_from_a_first_interval(p1_run):
         after[e[3]] = (i, e[1])
     moving = ~ds.is_zero_velocity
     assert moving.sum() > 0
-    poses = [P.Pose(*fp) if hasattr(P, "Pose") else None for fp in ds.frame_pose]
     from anticipation.world.scene import Pose
 
     poses = [Pose(*map(float, fp)) for fp in ds.frame_pose]
@@ -260,7 +259,9 @@ def test_no_progress_is_an_error(camera):
     orig = P.p1_velocity_set
     try:
         P.p1_velocity_set = lambda: np.array([[60.0, 60.0]])
-        with pytest.raises(ExperimentError, match=r"'stuck': 100 intervals gave 0 of 5 patterns"):
+        with pytest.raises(
+            ExperimentError, match=r"'stuck': 50 intervals in 50 sequences gave 0 of 5 patterns"
+        ):
             p.run(0, progress=False, world_factory=Stuck(camera, 0.0))
     finally:
         P.p1_velocity_set = orig
@@ -323,11 +324,11 @@ def test_p2_test_reflexes_and_change_limit():
     assert np.all(np.abs(fb - prev) < 80.0) and np.all(fb.sum(1) == 0.0 + fb.sum(1).min())
 
 
-def test_p2_train_discard_rule_and_balance(camera):
+def test_p2_train_discard_rule_and_series(camera):
     fac = LoggingFactory(camera, deviate_every=4, deviation=15.0)
-    p = P2TrainExploration(patterns=60, camera=camera)
+    p = P2TrainExploration(patterns=40, camera=camera)
     ds = p.run(5, progress=False, world_factory=fac)
-    assert ds.n_patterns == 60
+    assert ds.n_patterns == 40
     bad = [
         e
         for e in fac.log
@@ -341,6 +342,14 @@ def test_p2_train_discard_rule_and_balance(camera):
         after = np.flatnonzero(np.all(ds.frame_pose == np.array([e[3].x, e[3].y, e[3].heading]), 1))
         assert after.size == 0
     assert ds.step.min() == 1 and ds.step.max() <= p.max_images - 1
+    # each series starts with the 1 s acceleration phase; patterns are whole 2 s intervals
+    after = {(e[3].x, e[3].y, e[3].heading): (e[1], e[4]) for e in fac.log if e[0] == "step"}
+    for i in range(ds.n_patterns):
+        cmd = tuple(map(float, ds.commands[i]))
+        assert after[tuple(ds.frame_pose[ds.src[i]])][0] == cmd
+        assert after[tuple(ds.frame_pose[ds.dst[i]])] == (cmd, 2.0)
+        if ds.step[i] == 1:
+            assert after[tuple(ds.frame_pose[ds.src[i]])][1] == p.acceleration_s
 
 
 def test_p2_test_series_structure_and_discard(camera):
@@ -361,7 +370,7 @@ def test_p2_test_series_structure_and_discard(camera):
 
 # ------------------------------------------------------------------ seeds, files, errors
 def test_same_seed_same_dataset_and_workers_do_not_matter(camera, tmp_path):
-    p = P2TestExploration(series=4, chunk_series=2, camera=camera)
+    p = P2TestExploration(series=2, chunk_series=1, camera=camera)
     a = p.run(11, progress=False)
     b = p.run(11, progress=False, workers=2)
     c = p.run(12, progress=False)

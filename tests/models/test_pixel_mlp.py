@@ -3,10 +3,10 @@ import json
 import numpy as np
 import pytest
 import torch
-from _p1_synthetic import make_dataset, visible_mask
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from _p1_synthetic import make_dataset, visible_mask
 from anticipation.errors import ConfigError, DatasetError, ModelFileError, NotFittedError
 from anticipation.models.pixel_mlp import PixelForwardModel, neighbourhood_index
 
@@ -62,9 +62,7 @@ def test_chunk_size_does_not_change_predictions(model, data):
 def test_expand_equals_batched_predict(model, b, vl, vr, seed):
     rng = np.random.default_rng(seed)
     img = rng.random((40, 40)).astype(np.float32)
-    cmds = np.array([[vl, vr]] * b, dtype=np.float32) + rng.normal(0, 5, (b, 2)).astype(
-        np.float32
-    )
+    cmds = np.array([[vl, vr]] * b, dtype=np.float32) + rng.normal(0, 5, (b, 2)).astype(np.float32)
     ref = model.predict(np.repeat(img[None], b, 0), cmds)
     got = model.predict_expand(img, cmds)
     assert got.shape == (b, 40, 40)
@@ -106,8 +104,10 @@ def test_gradients_match_finite_differences(data):
     m.fit(data)
     for name in ("weights_in_", "bias_in_", "weights_out_", "bias_out_"):
         setattr(m, name, getattr(m, name).double())
-    tiles = [(a.double(), t.double()) for a, t in m._make_tiles(data.frames, data.src, data.dst,
-                                                                  data.commands)]
+    tiles = [
+        (a.double(), t.double())
+        for a, t in m._make_tiles(data.frames, data.src, data.dst, data.commands)
+    ]
     _, grads = m.loss_and_grad(tiles)
     rng = np.random.default_rng(0)
     for param, grad in zip(m._params(), grads, strict=True):

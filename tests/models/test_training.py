@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 import torch
-from _p1_synthetic import make_dataset
 
+from _p1_synthetic import make_dataset
 from anticipation.errors import ConfigError
 from anticipation.models.pixel_mlp import PixelForwardModel
 from anticipation.models.training import Rprop, train_full_batch

@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
 import torch
-from _p1_synthetic import make_dataset
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from _p1_synthetic import make_dataset
 from anticipation.denoise.patches import PatchDenoiser
 from anticipation.errors import ConfigError
 from anticipation.models.pixel_mlp import PixelForwardModel
@@ -49,8 +49,15 @@ def test_rollout_shapes_and_equals_manual_steps(b, t, keep):
     cur = x
     manual = [x]
     for i in range(t):
-        cur = torch.stack([torch.roll(c, int(v) // 20, dims=1) for c, v in
-                           zip(cur, cmds[:, i, 0], strict=True)]) * 0.5
+        cur = (
+            torch.stack(
+                [
+                    torch.roll(c, int(v) // 20, dims=1)
+                    for c, v in zip(cur, cmds[:, i, 0], strict=True)
+                ]
+            )
+            * 0.5
+        )
         manual.append(cur)
     if keep:
         torch.testing.assert_close(frames, torch.stack(manual, dim=1))

@@ -41,12 +41,15 @@ def _train_forward(args: argparse.Namespace) -> int:
     model.fit(data, checkpoint_dir=args.checkpoint)
     model.save(args.out)
     h = model.history_
-    held = f", held-out MSE {min(h.held_out_loss):.4g} at epoch {h.best_epoch}" if (
-        h.held_out_loss
-    ) else ""
+    held = (
+        f", held-out MSE {min(h.held_out_loss):.4g} at epoch {h.best_epoch}"
+        if (h.held_out_loss)
+        else ""
+    )
     print(
         f"trained {int(model.active_.sum())} per-pixel MLPs on {len(data.src)} patterns, "
-        f"{len(h.train_loss)} RPROP ({args.variant}) epochs in {time.perf_counter() - start:.0f} s; "
+        f"{len(h.train_loss)} RPROP ({args.variant}) epochs in "
+        f"{time.perf_counter() - start:.0f} s; "
         f"training MSE {h.train_loss[-1]:.4g}{held}; wrote {args.out}"
     )
     return 0

@@ -84,6 +84,8 @@ def _plan(args: argparse.Namespace) -> int:
 
     if not 0 <= args.sector <= 9:
         raise ConfigError(f"--sector must be an int in [0, 9]; got {args.sector}")
+    from anticipation.experiments._p2_pipeline import too_close_px
+
     model = SectorForwardModel.load(sector_model_dir(args.models))
     scene, start = observe_sectors(args.scene, args.seed)
     plan = plan_goal(
@@ -94,6 +96,7 @@ def _plan(args: argparse.Namespace) -> int:
         make_optimizer(args.method),
         seed=args.seed,
         max_links=args.max_links,
+        min_distance_px=too_close_px(),
     )
     if args.json:
         print(

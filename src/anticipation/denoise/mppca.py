@@ -291,19 +291,22 @@ class MixturePPCA(BaseEM):
         s2s = torch.as_tensor(self.noise_variance_).clone()
         lead_vec = torch.zeros(m, d, dtype=torch.float64)
         lead_val = torch.zeros(m, dtype=torch.float64)
-        covs = torch.zeros(m, d, d, dtype=torch.float64)
-        has = nk > 0
-        for i in torch.nonzero(has).flatten().tolist():
-            sel = torch.nonzero(resp[:, i] > self.resp_tol).flatten()
-            if sel.numel() == 0:
-                has[i] = False
-                continue
-            r = resp[sel, i]
-            xs = x[sel]
-            mu = (r[:, None] * xs).sum(0) / r.sum()
-            z = (xs - mu) * r.sqrt()[:, None]
-            covs[i] = z.T @ z / r.sum()
-            means[i] = mu
+        # Sparse, vectorised weighted covariances: only pairs (n, i) with r_ni > resp_tol,
+        # grouped by unit into a padded (m, L, d) block, so one batched matmul gives every S_i.
+        n_idx, u_idx = torch.nonzero(resp > self.resp_tol, as_tuple=True)
+        order = torch.argsort(u_idx, stable=True)
+        n_idx, u_idx = n_idx[order], u_idx[order]
+        r = resp[n_idx, u_idx]
+        counts = torch.bincount(u_idx, minlength=m)
+        rs = torch.zeros(m, dtype=torch.float64).index_add_(0, u_idx, r)
+        has = rs > 0
+        mu = torch.zeros(m, d, dtype=torch.float64).index_add_(0, u_idx, r[:, None] * x[n_idx])
+        means[has] = mu[has] / rs[has, None]
+        offsets = torch.cumsum(counts, 0) - counts
+        pos = torch.arange(n_idx.numel()) - offsets[u_idx]
+        z = torch.zeros(m, int(counts.max()) if n_idx.numel() else 0, d, dtype=torch.float64)
+        z[u_idx, pos] = (x[n_idx] - means[u_idx]) * r.sqrt()[:, None]
+        covs = torch.bmm(z.transpose(1, 2), z) / rs.clamp_min(1e-300)[:, None, None]
         idx = torch.nonzero(has).flatten()
         if idx.numel():
             evals, evecs = torch.linalg.eigh(covs[idx])  # ascending

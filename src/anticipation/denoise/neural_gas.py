@@ -166,8 +166,7 @@ class NeuralGas(Estimator):
         x = np.asarray(x, dtype=np.float64)
         if x.ndim != 2 or x.shape[0] < self.n_units:
             raise ConfigError(
-                f"NeuralGas.fit: x must be (N, d) with N >= n_units={self.n_units}; got "
-                f"{x.shape}"
+                f"NeuralGas.fit: x must be (N, d) with N >= n_units={self.n_units}; got {x.shape}"
             )
         (self.cluster_centers_,) = neural_gas_many(
             [x],

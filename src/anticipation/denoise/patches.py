@@ -85,7 +85,8 @@ def _images(x: Any) -> torch.Tensor:
         t = t.unsqueeze(0)
     if t.ndim != 3 or tuple(t.shape[1:]) != (SIZE, SIZE):
         raise ConfigError(
-            f"PatchDenoiser: images must have shape [B, 40, 40]; got {tuple(torch.as_tensor(x).shape)}"
+            "PatchDenoiser: images must have shape [B, 40, 40]; got "
+            f"{tuple(torch.as_tensor(x).shape)}"
         )
     return t
 
@@ -172,7 +173,7 @@ class PatchDenoiser(Estimator):
         return per_tile, background
 
     def n_units_for(self, n_patches: int) -> int:
-        """m = N // units_per_patch + 1 (P1), capped by ``max_units`` and by N; 0 if N = 0."""
+        """M = N // units_per_patch + 1 (P1), capped by ``max_units`` and by N; 0 if N = 0."""
         if n_patches == 0:
             return 0
         m = n_patches // self.units_per_patch + 1
@@ -181,8 +182,11 @@ class PatchDenoiser(Estimator):
         return min(m, n_patches)
 
     def neural_gas_init(self, images: Any) -> list[np.ndarray]:
-        """The Neural Gas centres of every tile (independent of q; may be cached and passed to
-        :meth:`fit` as ``means_init`` to fit several q on the same initialisation)."""
+        """The Neural Gas centres of every tile, a list of 100 arrays (m_k, 64).
+
+        They do not depend on q: pass them to :meth:`fit` as ``means_init`` to fit several q on
+        the same initialisation (same images and seed).
+        """
         self._validate_params()
         per_tile, _ = self.training_patches(images)
         m = [self.n_units_for(x.shape[0]) for x in per_tile]
@@ -311,9 +315,16 @@ class PatchDenoiser(Estimator):
         """Denoise images [B, 40, 40] (torch or NumPy) -> float32 tensor [B, 40, 40]."""
         self._check_is_fitted()
         x = _images(images)
-        return torch.cat(
-            [self._transform_chunk(x[i : i + self.chunk]) for i in range(0, x.shape[0], self.chunk)]
-        ) if x.shape[0] else x.clone()
+        return (
+            torch.cat(
+                [
+                    self._transform_chunk(x[i : i + self.chunk])
+                    for i in range(0, x.shape[0], self.chunk)
+                ]
+            )
+            if x.shape[0]
+            else x.clone()
+        )
 
     @torch.no_grad()
     def transform_loop(self, image: Any) -> torch.Tensor:

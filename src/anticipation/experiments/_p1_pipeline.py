@@ -85,8 +85,11 @@ def p1_split(ctx: RunContext) -> tuple[Any, Any]:
 
 
 def denoiser_frames(ctx: RunContext, run: int) -> np.ndarray:
-    """The training frames of denoiser run ``run``: the training split's frames, subsampled to
-    ``DENOISER_SIZES[scale]["max_images"]`` with the run's seed."""
+    """The training frames (M, 40, 40) of denoiser run ``run``.
+
+    The frames of the training split, subsampled to ``DENOISER_SIZES[scale]["max_images"]`` with
+    the run's seed.
+    """
     train, _ = p1_split(ctx)
     used = np.unique(np.concatenate([train.src, train.dst]))
     frames = np.asarray(train.frames, dtype=np.float32)[used]

@@ -18,11 +18,11 @@ from anticipation.experiments.base import RunContext
 
 SIZES: dict[str, dict[str, Any]] = {
     "tiny": {
-        "epochs": 150,
+        "epochs": 100,
         "goal_sequences": 2,
         "goal_runs": 1,
         "goal_max_links": 3,
-        "anneal_max_iter": 60,
+        "anneal_max_iter": 40,
         "rotation_positions": 4,
         "center_headings": 8,
         "fig11_deviations": 20,
@@ -57,6 +57,24 @@ CIRCLE_GROUP = "p2-circle"
 """Scene group of P2's circle of 15 bricks (P2 Fig. 1)."""
 FRONT_SECTOR = 0
 """The sector centred on the robot's heading in SectorSensor's numbering."""
+
+
+def too_close_px() -> np.ndarray:
+    """Per-sector "too close" distances [10] px: the p2 exploration protocols' thresholds.
+
+    The sector straight behind (centre bearing beyond ±162°) uses ``near_astern_px``, the others
+    ``near_px`` (:func:`anticipation.explore.protocols.sector_nearest`); the planners'
+    proximity penalty punishes predicted poses closer than these (P2 §2.6), so that plans stay
+    where the exploration itself was allowed to go.
+    """
+    from anticipation.explore.protocols import P2TrainExploration
+    from anticipation.sensing.sectors import SectorSensor
+
+    b = (SectorSensor.sector_bearings_deg() + 180.0) % 360.0 - 180.0
+    b = np.where(b == -180.0, 180.0, b)
+    near = float(P2TrainExploration.near_px)
+    astern = float(P2TrainExploration.near_astern_px)
+    return np.where(np.abs(b) > 162.0, astern, near)
 
 
 def sizes(ctx: RunContext) -> dict[str, Any]:

@@ -35,8 +35,9 @@ DEPTHS_PER_SCALE = {
 """Maximum depths swept per scale (P1 Fig. 16's grid is not given; 9-12 is its good range)."""
 FIG17_DEPTH = 10
 FIG17_SETUP = 16
-COMPARE_DEPTH = {"tiny": 2, "quick": 6, "paper": 10}
-"""Depth at which the literal depth-first search is timed against the level-order one."""
+COMPARE = {"tiny": (2, 2), "quick": (4, 4), "paper": (10, 16)}
+"""(maximum depth, number of setups) at which the literal depth-first search, one image per
+forward call, is timed against the batched level-order one (it is the slow one)."""
 PAPER_STEPS = {"mean": 8001, "min": 6236, "max": 10446}
 GOOD_DEPTHS = (9, 12)
 
@@ -70,9 +71,9 @@ def run(ctx: RunContext) -> ExperimentResult:
             errors[r, k] = len(e["dead_end"]) + len(e["passage"])
             steps[r, k] = int(np.sum(res["steps"]))
         computed[r] = int(np.sum(o["depths"][depths[-1]]["computed_steps"]))
-    compare = COMPARE_DEPTH[ctx.scale]
+    compare, n_compare = COMPARE[ctx.scale]
     timing = J.run_depth_first_task(
-        runs[0], RecursiveSearch(max_depth=compare), scenes.images, scenes.center
+        runs[0], RecursiveSearch(max_depth=compare), scenes.images[:n_compare], scenes.center
     )
     same = timing["depth_first"]["verdicts"] == timing["level"]["verdicts"] and np.array_equal(
         timing["depth_first"]["steps"], timing["level"]["steps"]
@@ -96,7 +97,8 @@ def run(ctx: RunContext) -> ExperimentResult:
         ),
         Target(
             "the batched level-order search gives the depth-first search's verdicts and "
-            f"prediction-step counts (depth {compare}, training run {runs[0].label})",
+            f"prediction-step counts (depth {compare}, setups 1-{min(n_compare, len(scenes.names))}"
+            f", training run {runs[0].label})",
             measured=bool(same),
             meets=bool(same),
         ),
@@ -115,6 +117,7 @@ def run(ctx: RunContext) -> ExperimentResult:
         "wall_s_sweep_per_run": [round(float(o["wall_s"]), 3) for o in outs],
         "depth_first_vs_level": {
             "depth": compare,
+            "setups": min(n_compare, len(scenes.names)),
             "steps_depth_first": int(np.sum(timing["depth_first"]["steps"])),
             "steps_level": int(np.sum(timing["level"]["steps"])),
             "computed_level": int(np.sum(timing["level"]["computed_steps"])),

@@ -260,13 +260,19 @@ def run(ctx: RunContext) -> ExperimentResult:
             ),
         ],
         figures=[
-            Figure(strip_rel, "P1 Fig. 7 showed raw predictions turning to noise within a few "
-                   "steps and denoised ones staying clean. Here: the world's images (top), the raw "
-                   "rollout and the q = 5 denoised rollout, every second step."),
+            Figure(
+                strip_rel,
+                "P1 Fig. 7 showed raw predictions turning to noise within a few "
+                "steps and denoised ones staying clean. Here: the world's images (top), the raw "
+                "rollout and the q = 5 denoised rollout, every second step.",
+            ),
             Figure(gif_rel, "Animation of the same: truth | raw | denoised (q = 5)."),
-            Figure(curve_rel, "Errors to the truth per step, mean over start poses: pixel MSE, "
-                   "vanished/merged and spurious obstacles, for raw, q = 0, 1, 5, 20 and 'image "
-                   "unchanged'."),
+            Figure(
+                curve_rel,
+                "Errors to the truth per step, mean over start poses: pixel MSE, "
+                "vanished/merged and spurious obstacles, for raw, q = 0, 1, 5, 20 and 'image "
+                "unchanged'.",
+            ),
         ],
         tables={"rollout errors": table},
         notes=f"{truth.shape[0]} start poses in the four training arenas; scale {ctx.scale}.",

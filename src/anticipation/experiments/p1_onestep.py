@@ -84,7 +84,9 @@ class FlatWorldEgoMotion:
             p = arc(self._origin, vl, vr, 2.0)
             c, s = math.cos(p.heading), math.sin(p.heading)
             new = self._floor
-            old = np.stack([p.x + c * new[:, 0] - s * new[:, 1], p.y + s * new[:, 0] + c * new[:, 1]], 1)
+            old = np.stack(
+                [p.x + c * new[:, 0] - s * new[:, 1], p.y + s * new[:, 0] + c * new[:, 1]], 1
+            )
             self._cache[key] = self._to_retina(old)
         return self._cache[key]
 
@@ -152,9 +154,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     names = [r["class"] for r in rows]
     w = 0.27
     for i, k in enumerate(err):
-        axes[0].bar(
-            np.arange(len(rows)) + (i - 1) * w, [r[f"mse_{k}"] for r in rows], w, label=k
-        )
+        axes[0].bar(np.arange(len(rows)) + (i - 1) * w, [r[f"mse_{k}"] for r in rows], w, label=k)
     axes[0].set_xticks(np.arange(len(rows)), names)
     axes[0].set_ylabel("mean squared pixel error")
     axes[0].set_title(f"one-step error on {len(x)} held-out patterns ({ctx.scale})")
@@ -207,11 +207,17 @@ def run(ctx: RunContext) -> ExperimentResult:
             )
         ],
         figures=[
-            Figure(rel, "One-step mean squared error per movement class on held-out sequences "
-                   "(model, image unchanged, flat-world ego-motion shift), and the training and "
-                   "held-out loss of the forward model. P1 gives no number; it shows examples."),
-            Figure(ex_rel, "Held-out examples: start image, true next image, the model's "
-                   "prediction, the ego-motion baseline."),
+            Figure(
+                rel,
+                "One-step mean squared error per movement class on held-out sequences "
+                "(model, image unchanged, flat-world ego-motion shift), and the training and "
+                "held-out loss of the forward model. P1 gives no number; it shows examples.",
+            ),
+            Figure(
+                ex_rel,
+                "Held-out examples: start image, true next image, the model's "
+                "prediction, the ego-motion baseline.",
+            ),
         ],
         tables={"one-step error per movement class": rows},
         notes="Held-out = 10 % of exploration sequences, excluded from every model's training.",

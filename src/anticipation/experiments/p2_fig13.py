@@ -30,6 +30,8 @@ ID = "p2.fig13"
 RADIUS_M = 0.30
 """Largest distance of the random positions from the centre."""
 PAPER_MAX_CENTER_DIST_M = 0.10
+POSES_PER_JOB = 8
+"""Poses observed per :meth:`RunContext.map` task (each task builds one world and sensor)."""
 
 
 def observe_poses(job: dict[str, Any]) -> np.ndarray:
@@ -69,8 +71,10 @@ def run(ctx: RunContext) -> ExperimentResult:
     center = P.circle_center(scene)
     rand, cen = poses(ctx, center)
     all_poses = np.concatenate([rand, cen])
+    chunks = np.array_split(np.arange(len(all_poses)), max(1, len(all_poses) // POSES_PER_JOB))
     jobs = [
-        {"scene": scene, "seed": ctx.seed * 1000 + i, "poses": [p]} for i, p in enumerate(all_poses)
+        {"scene": scene, "seed": ctx.seed * 1000 + i, "poses": all_poses[idx].tolist()}
+        for i, idx in enumerate(chunks)
     ]
     sensors = np.concatenate(ctx.map(observe_poses, jobs))
     j = judge_center(model, sensors, front_sector=P.FRONT_SECTOR)

@@ -96,7 +96,7 @@ def goal_sequence(job: dict[str, Any]) -> list[dict[str, Any]]:
     Args:
         job: ``method``, ``sequence`` (index), ``n_runs``, ``seed``, ``model_dir``, ``scene``,
             ``start`` (x, y, heading of the sequence's first pose), ``max_links``,
-            ``anneal_max_iter``.
+            ``anneal_max_iter``, ``min_distance_px`` (proximity thresholds, [10] px).
     """
     from anticipation.models.sector_mlp import SectorForwardModel
     from anticipation.sensing.sectors import SectorSensor
@@ -121,7 +121,14 @@ def goal_sequence(job: dict[str, Any]) -> list[dict[str, Any]]:
         target = float(goals.uniform(*GOAL_RANGE_PX))
         start = np.asarray(sensor.process(world.observe()), dtype=np.float64)
         plan = plan_goal(
-            model, start, sector, target, optimizer, seed=planner_rng, max_links=job["max_links"]
+            model,
+            start,
+            sector,
+            target,
+            optimizer,
+            seed=planner_rng,
+            max_links=job["max_links"],
+            min_distance_px=job["min_distance_px"],
         )
         path = [(world.pose.x, world.pose.y, world.pose.heading)]
         contact = False
@@ -203,6 +210,7 @@ def run(ctx: RunContext) -> ExperimentResult:
             "start": (cx, cy, scene.robot.heading),
             "max_links": size["goal_max_links"],
             "anneal_max_iter": size["anneal_max_iter"],
+            "min_distance_px": P.too_close_px().tolist(),
         }
         for m in METHODS
         for s in range(size["goal_sequences"])
@@ -289,7 +297,8 @@ def run(ctx: RunContext) -> ExperimentResult:
         "without a solution execute the lowest-cost sequence found. "
         "'goals_in_training_range' repeats the rows for the runs whose goal value lies inside "
         "the range the goal sector took in the training data (goals outside it cannot be "
-        "reached in prediction).",
+        "reached in prediction). Proximity penalty: predicted sector values below the "
+        "exploration's too-close thresholds (50 px, 48.5 px straight behind), weight 10.",
     )
 
 

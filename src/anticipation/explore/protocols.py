@@ -698,18 +698,18 @@ def _check(cls: str, name: str, value: Any, low: float, high: float, kind: type 
 
 
 STALL_FACTOR = 20
-"""A chunk that drives more than ``max(100, STALL_FACTOR * amount)`` intervals stops with an
-error: the robot is making no progress (no room, or thresholds that block every move)."""
+"""A chunk whose intervals plus sequences exceed ``max(100, STALL_FACTOR * amount)`` stops with
+an error: the robot is making no progress (no room, or thresholds that block every move)."""
 
 
 def _check_progress(rec: _Chunk, kept: int, amount: int, world: Any, name: str) -> None:
     limit = max(100, STALL_FACTOR * amount)
-    if rec.intervals >= limit and kept < amount:
+    if rec.intervals + rec.sequences >= limit and kept < amount:
         scene = getattr(getattr(world, "scene", None), "name", "?")
         raise ExperimentError(
-            f"{name} in scene {scene!r}: {rec.intervals} intervals gave {kept} of {amount} "
-            f"patterns; the robot makes no progress (check the scene's free space, or lower "
-            f"the blocking thresholds)"
+            f"{name} in scene {scene!r}: {rec.intervals} intervals in {rec.sequences} "
+            f"sequences gave {kept} of {amount} patterns; the robot makes no progress (check "
+            "the scene's free space, or lower the blocking thresholds)"
         )
 
 
@@ -944,7 +944,9 @@ class P2TrainExploration(_Protocol):
     adjust toward a balanced distribution" (P2 Fig. 4). An interval whose measured speed
     deviates from the command by more than ``max_deviation_mm_s`` (10 mm/s) on a wheel is
     discarded and ends the series (measured = executed x share of the interval moved, so a
-    contact always trips it; the simulator's ±6 mm/s noise alone never does).
+    contact always trips it; the simulator's ±6 mm/s noise alone never does). A contact is
+    recorded, and the bumper forbids moving toward it until a free move, as in
+    :class:`P1Exploration`.
 
     Thresholds, measured with the default camera and sensor: a brick ahead reads 43 px at
     0-0.1 m from the bumper, 49 px at 0.2 m and 55 px at 0.3 m (``near_px`` = 50, about 0.2 m:
@@ -1037,17 +1039,17 @@ class P2TrainExploration(_Protocol):
                 w = 1.0 + np.maximum(0.0, counts.mean() - counts[idx])
             j = int(rng.choice(idx, p=w / w.sum()))
             v = vset[j]
-            bump[:] = False
             seq = rec.sequences
             rec.sequences += 1
             moves = 0
             res = world.step(v[0], v[1], self.acceleration_s) if self.acceleration_s else None
             if res is not None and res.contact:
                 _record_contact(rec, res, seq, 0, v)
-                bump = _bumper_block(vset, v)
+                bump |= _bumper_block(vset, v)
                 frame = np.asarray(sensor.process(world.observe()), dtype=np.float32)
                 rec.lengths.append(0)
                 continue
+            bump[:] = False  # moved freely
             prev, frame = self._sense(world, sensor, rec)
             for step in range(1, self.max_images):
                 if kept >= amount:
@@ -1059,7 +1061,7 @@ class P2TrainExploration(_Protocol):
                 measured = _measured(res, 2.0)
                 if res.contact:
                     _record_contact(rec, res, seq, step, v)
-                    bump = _bumper_block(vset, v)
+                    bump |= _bumper_block(vset, v)
                 if res.contact or np.any(np.abs(measured - v) > self.max_deviation_mm_s):
                     rec.discarded += 1
                     frame = np.asarray(sensor.process(world.observe()), dtype=np.float32)
@@ -1085,7 +1087,8 @@ class P2TestExploration(_Protocol):
     (0, 0)). An image is taken at the end of each interval; the first interval is discarded,
     leaving seven patterns (``step`` 2..8) "under identical conditions". The wheel speed is
     monitored in the last ``monitor_s`` (0.7 s) of each interval; if it deviates by more
-    than ``max_deviation_mm_s`` (10 mm/s) the whole series is discarded.
+    than ``max_deviation_mm_s`` (10 mm/s) the whole series is discarded; so is a series in
+    which the robot touches something (recorded as a contact).
 
     Obstacle reflexes (P2 §2.3), from the sector image before each interval
     (:func:`sector_nearest`, thresholds as in :class:`P2TrainExploration`): an obstacle in

@@ -111,8 +111,7 @@ def _pattern_arrays(dataset: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
         ) from exc
     if frames.ndim != 3 or frames.shape[1:] != (SIZE, SIZE):
         raise DatasetError(
-            f"PixelForwardModel.fit: field 'frames' must have shape (F, 40, 40); got "
-            f"{frames.shape}"
+            f"PixelForwardModel.fit: field 'frames' must have shape (F, 40, 40); got {frames.shape}"
         )
     n = src.shape[0]
     if src.shape != (n,) or dst.shape != (n,) or cmd.shape != (n, 2) or n == 0:
@@ -262,8 +261,12 @@ class PixelForwardModel(Estimator):
     def _forward_active(self, a: torch.Tensor) -> torch.Tensor:
         """Outputs of the active pixels' MLPs for input matrix ``a`` (1 603, B) -> (P, B)."""
         n_in, n_p, b = self.n_inputs, self._pixels.numel(), a.shape[1]
+        if b == 1:
+            return self._forward_single(a)
         out = torch.empty(n_p, b, dtype=torch.float32)
-        c = self.chunk_pixels
+        # Small batches: bigger chunks (fewer, larger matmuls); the gathered block stays at
+        # about 256 KB either way.
+        c = min(n_p, max(self.chunk_pixels, 65536 // (n_in * b)))
         buf = torch.empty(min(c, n_p) * n_in * b, dtype=torch.float32)
         for p0 in range(0, n_p, c):
             p1 = min(p0 + c, n_p)
@@ -277,6 +280,29 @@ class PixelForwardModel(Estimator):
                 self.bias_out_[p0:p1, None, None], self.weights_out_[p0:p1, None, :], h
             )
             out[p0:p1] = y[:, 0, :]
+        return out
+
+    def _transposed_weights(self) -> torch.Tensor:
+        """φ as (P, 123, n_hidden), cached until the weights change (single-image path)."""
+        w = self.weights_in_
+        key = (w.data_ptr(), w._version)
+        if getattr(self, "_wt_key", None) != key:
+            self._wt = w.transpose(1, 2).contiguous()
+            self._wt_key = key
+        return self._wt
+
+    def _forward_single(self, a: torch.Tensor) -> torch.Tensor:
+        """One image: row vector × (123, H) per pixel, the layout a GEMM handles best at B = 1."""
+        n_in, n_p = self.n_inputs, self._pixels.numel()
+        wt = self._transposed_weights()
+        x = a[:, 0][self._index].view(n_p, 1, n_in)
+        out = torch.empty(n_p, 1, dtype=torch.float32)
+        c = 400
+        for p0 in range(0, n_p, c):
+            p1 = min(p0 + c, n_p)
+            h = torch.baddbmm(self.bias_in_[p0:p1, None, :], x[p0:p1], wt[p0:p1])  # (c, 1, H)
+            h.sigmoid_()
+            out[p0:p1, 0] = (h[:, 0, :] * self.weights_out_[p0:p1]).sum(1) + self.bias_out_[p0:p1]
         return out
 
     def _compose(self, active_out: torch.Tensor) -> torch.Tensor:
@@ -326,17 +352,22 @@ class PixelForwardModel(Estimator):
         if x.shape[0] != 1:
             raise ConfigError(f"predict_expand takes one image; got {x.shape[0]}")
         m = _as_tensor(commands, "commands", (2,)) / float(self.speed_scale)
-        n_in = self.n_inputs
+        n_in, n_p, k = self.n_inputs, self._pixels.numel(), m.shape[0]
         a = self._input_matrix(x, torch.zeros(1, 2))[:, 0]
-        xin = a[self._index].view(-1, n_in)  # (P, 123), motors zero
-        base = torch.baddbmm(
-            self.bias_in_[:, :, None], self.weights_in_[:, :, : n_in - 2], xin[:, : n_in - 2, None]
-        )[:, :, 0]  # (P, H)
-        wm = self.weights_in_[:, :, n_in - 2 :]  # (P, H, 2)
-        z = base[:, :, None] + torch.matmul(wm, m.T)  # (P, H, K)
-        z.sigmoid_()
-        y = torch.baddbmm(self.bias_out_[:, None, None], self.weights_out_[:, None, :], z)
-        return self._compose(y[:, 0, :])
+        xin = a[self._index].view(n_p, n_in, 1)  # (P, 123, 1), motors zero
+        base = torch.baddbmm(self.bias_in_[:, :, None], self.weights_in_, xin)  # (P, H, 1)
+        out = torch.empty(n_p, k, dtype=torch.float32)
+        mt = m.T.contiguous()
+        c = max(1, min(n_p, 65536 // (self.n_hidden * k)))  # (c, H, K) block of ~256 KB
+        for p0 in range(0, n_p, c):
+            p1 = min(p0 + c, n_p)
+            z = torch.matmul(self.weights_in_[p0:p1, :, n_in - 2 :], mt)  # (c, H, K)
+            z.add_(base[p0:p1]).sigmoid_()
+            y = torch.baddbmm(
+                self.bias_out_[p0:p1, None, None], self.weights_out_[p0:p1, None, :], z
+            )
+            out[p0:p1] = y[:, 0, :]
+        return self._compose(out)
 
     # ------------------------------------------------------------------ reference
     @torch.no_grad()

@@ -10,7 +10,8 @@ where ``o`` are the chain's predictions: the first penalty keeps speeds inside t
 the training data (beyond it the network extrapolates), the second punishes predicted poses too
 close to the obstacles, i.e. any predicted sector distance below ``d_min`` px (P2 §2.6 says only
 "too close"; by default ``d_min`` is the smallest sector value of the training data, so that no
-plan leads the model outside what it has seen). All three are pure batched functions.
+plan leads the model outside what it has seen; the experiments and the CLI pass the exploration
+protocol's own too-close thresholds instead). All three are pure batched functions.
 
 :func:`plan_goal` grows the chain from one link until the predicted value is within 0.5 px of
 the goal (the resolution limit), restarting the optimisation from zero speeds for each length.
@@ -114,7 +115,8 @@ class GoalObjective:
         v_max: speed limit of the speed penalty, mm/s (default 60).
         speed_weight: weight ``w_v`` of the speed penalty, px²/(mm/s)² (default 1).
         min_distance_px: ``d_min`` of the proximity penalty, scalar or [D] px; ``None`` disables.
-        proximity_weight: weight ``w_o`` of the proximity penalty (default 1).
+        proximity_weight: weight ``w_o`` of the proximity penalty (default 10: a shortfall of
+            1 px costs as much as a goal error of about 3 px; P2 gives no value).
     """
 
     chain: Chain
@@ -124,7 +126,7 @@ class GoalObjective:
     v_max: float = V_MAX
     speed_weight: float = 1.0
     min_distance_px: Any = None
-    proximity_weight: float = 1.0
+    proximity_weight: float = 10.0
     n_evals: int = field(default=0, init=False)
 
     def __post_init__(self) -> None:
@@ -535,7 +537,7 @@ def plan_goal(
     v_max: float = V_MAX,
     speed_weight: float = 1.0,
     min_distance_px: Any = "auto",
-    proximity_weight: float = 1.0,
+    proximity_weight: float = 10.0,
 ) -> GoalPlan:
     """Find a command sequence whose predicted sector ``sector`` reaches ``target`` (P2 §2.6).
 
@@ -558,7 +560,7 @@ def plan_goal(
         min_distance_px: ``d_min`` of the proximity penalty; ``"auto"`` (default) uses the
             smallest training sensor value of a model that has ``sensor_min_``, else none;
             ``None`` disables the penalty.
-        proximity_weight: weight of the proximity penalty.
+        proximity_weight: weight of the proximity penalty (default 10).
 
     Returns:
         A :class:`GoalPlan`.
