@@ -339,3 +339,14 @@ def test_column_stats_ignores_capped_runs():
     np.testing.assert_array_equal(lo[:2], [1.0, 4.0])
     np.testing.assert_array_equal(hi[:2], [3.0, 4.0])
     assert np.isnan(mean[2]) and np.isnan(lo[2]) and np.isnan(hi[2])
+
+
+def test_pick_frames_and_annotate():
+    assert J.pick_frames(5, 12) == [0, 1, 2, 3, 4]
+    picked = J.pick_frames(61, 12)
+    assert picked[0] == 0 and picked[-1] == 60 and len(picked) == 12
+    img = passage()
+    rgb = J.annotate(img, CENTER, np.array([5.0, 10.0, 15.0]), scale=4)
+    assert rgb.shape == (160, 160, 3) and rgb.dtype == np.uint8
+    # obstacle pixels are black, free floor white, the sector arcs red
+    assert (rgb[..., 0] > 200).any() and (rgb.reshape(-1, 3) == [220, 0, 0]).all(axis=1).any()

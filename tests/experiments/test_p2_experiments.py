@@ -10,8 +10,6 @@ from anticipation.cli import main
 from anticipation.experiments import _p2_pipeline as P
 from anticipation.experiments.base import RunContext, registered
 
-pytest.importorskip("anticipation.world.pioneer")
-
 P2_IDS = ("p2.fig9", "p2.fig10", "p2.fig11", "p2.table1", "p2.fig13")
 
 

@@ -120,3 +120,31 @@ def test_train_full_batch_plain_loop():
     )
     assert len(hist.train_loss) == 50 and hist.best_epoch == 50
     assert hist.train_loss[-1] < 1e-3
+
+
+def test_cli_train_commands_are_wired(tmp_path, capsys):
+    from anticipation.cli import build_parser, main
+
+    args = build_parser().parse_args(
+        [
+            "train",
+            "forward",
+            "--data",
+            "d.h5",
+            "--out",
+            "m",
+            "--epochs",
+            "7",
+            "--variant",
+            "irprop-",
+            "--held-out",
+            "0.1",
+        ]
+    )
+    assert (args.epochs, args.variant, args.held_out) == (7, "irprop-", 0.1)
+    args = build_parser().parse_args(["train", "denoiser", "--data", "d.h5", "--out", "m"])
+    assert args.q == 5
+    missing = str(tmp_path / "missing.h5")
+    assert main(["train", "forward", "--data", missing, "--out", str(tmp_path / "m")]) == 2
+    assert "missing.h5" in capsys.readouterr().err
+    assert main(["train", "forward", "--data", missing, "--out", "m", "--epochs", "0"]) == 2

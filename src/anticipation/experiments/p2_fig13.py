@@ -90,7 +90,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     ax = axes[0]
     P.draw_circle(ax, scene)
     for (x, y, h), c in zip(rand, is_c[:n_rand], strict=True):
-        ax.arrow(x, y, 0.06 * np.cos(h), 0.06 * np.sin(h), head_width=0.025, color="k")
+        ax.arrow(x, y, 0.1 * np.cos(h), 0.1 * np.sin(h), head_width=0.03, color="k")
         if c:
             ax.add_patch(plt.Circle((x, y), 0.04, fill=False, color="tab:green", lw=1.5))
     ax.plot(*center, "+", color="tab:red", ms=10)

@@ -323,16 +323,15 @@ def _figure(ctx: RunContext, scene: Any, by_method: dict, rows: dict) -> Figure:
     keys = [k for k, _, higher in ROWS if higher]
     x = np.arange(len(keys))
     w = 0.16
-    for j, (name, vals) in enumerate(
-        [
-            ("paper SA", PAPER["anneal"]),
-            ("paper Powell", PAPER["powell"]),
-            ("SA", rows["anneal"]),
-            ("Powell", rows["powell"]),
-            ("CEM", rows["cem"]),
-        ]
-    ):
-        ax.bar(x + (j - 2) * w, [vals[k] for k in keys], w, label=name, alpha=0.9 if j > 1 else 0.4)
+    bars = [
+        ("paper SA", PAPER["anneal"], colors["anneal"], 0.35),
+        ("paper Powell", PAPER["powell"], colors["powell"], 0.35),
+        ("SA", rows["anneal"], colors["anneal"], 1.0),
+        ("Powell", rows["powell"], colors["powell"], 1.0),
+        ("CEM", rows["cem"], colors["cem"], 1.0),
+    ]
+    for j, (name, vals, color, alpha) in enumerate(bars):
+        ax.bar(x + (j - 2) * w, [vals[k] for k in keys], w, label=name, color=color, alpha=alpha)
     ax.set_xticks(x, [k.replace("_", " ") for k in keys], rotation=20, fontsize=8)
     ax.set_ylabel("% of runs")
     ax.set_title(f"Table 1 rows ({ctx.scale} scale)")

@@ -869,9 +869,11 @@ class P1Exploration(_Protocol):
         while self._kept(rec) < amount:
             _check_progress(rec, self._kept(rec), amount, world, self.name)
             clear = retina_clearance(frame, center)
+            if bump.all():  # every direction bumped: start over from the image alone
+                bump[:] = False
             allowed = ~(self.blocked(clear, vset) | bump)
             if not allowed.any():  # boxed in: only the bumpers' word counts
-                allowed = ~bump if (~bump).any() else np.ones(len(vset), dtype=bool)
+                allowed = ~bump
             v = vset[rng.choice(np.flatnonzero(allowed))]
             seq = rec.sequences
             rec.sequences += 1
@@ -1030,6 +1032,8 @@ class P2TrainExploration(_Protocol):
         kept = 0
         while kept < amount:
             _check_progress(rec, kept, amount, world, self.name)
+            if bump.all():  # every direction bumped: start over from the image alone
+                bump[:] = False
             allowed = self.allowed(frame, bearings, vset) & ~bump
             if not allowed.any():
                 allowed = ~bump

@@ -570,7 +570,10 @@ class PixelForwardModel(Estimator):
                 patience=self.patience,
                 checkpoint_dir=checkpoint_dir,
                 checkpoint_every=checkpoint_every,
-                fingerprint={"model": self._hyper(), "data_hash": self.data_hash_},
+                fingerprint={
+                    "model": {k: v for k, v in self._hyper().items() if k != "progress"},
+                    "data_hash": self.data_hash_,
+                },
                 callback=callback,
                 progress=self.progress,
                 desc="forward model (RPROP)",

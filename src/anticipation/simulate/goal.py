@@ -590,7 +590,7 @@ def plan_goal(
         proximity_weight=proximity_weight,
     )
     attempts: list[dict[str, Any]] = []
-    best: tuple[float, np.ndarray, np.ndarray, float] | None = None
+    best: Any = None
     total = 0
     for n in range(1, max_links + 1):
         res = optimizer.minimize(objective, np.zeros((n, 2)), rng)
@@ -607,6 +607,5 @@ def plan_goal(
             best = (cost, commands, predicted, error)
         if abs(error) <= tolerance_px:
             return GoalPlan(commands, predicted, True, n, error, total, attempts)
-    assert best is not None
-    _, commands, predicted, error = best
+    _, commands, predicted, error = best  # max_links >= 1, so at least one attempt exists
     return GoalPlan(commands, predicted, False, len(commands), error, total, attempts)
