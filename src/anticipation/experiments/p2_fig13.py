@@ -76,7 +76,7 @@ def run(ctx: RunContext) -> ExperimentResult:
         {"scene": scene, "seed": ctx.seed * 1000 + i, "poses": all_poses[idx].tolist()}
         for i, idx in enumerate(chunks)
     ]
-    sensors = np.concatenate(ctx.map(observe_poses, jobs))
+    sensors = np.concatenate(ctx.map(observe_poses, jobs, desc=f"{ID} observe"))
     j = judge_center(model, sensors, front_sector=P.FRONT_SECTOR)
     dist = np.hypot(all_poses[:, 0] - center[0], all_poses[:, 1] - center[1])
     is_c = np.asarray(j.is_center, bool)

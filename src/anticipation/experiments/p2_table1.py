@@ -215,7 +215,7 @@ def run(ctx: RunContext) -> ExperimentResult:
         for m in METHODS
         for s in range(size["goal_sequences"])
     ]
-    outs = ctx.map(goal_sequence, jobs)
+    outs = ctx.map(goal_sequence, jobs, desc=f"{ID} goal runs")
     by_method: dict[str, list[dict[str, Any]]] = {m: [] for m in METHODS}
     for job, recs in zip(jobs, outs, strict=True):
         by_method[job["method"]].extend(recs)
