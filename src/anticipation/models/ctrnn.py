@@ -81,7 +81,9 @@ def ctrnn_step(
     """
     d = x.shape[1]
     h = torch.cat([x, torch.sigmoid(u[:, d:])], dim=1)
-    return u + inv_tau * (h @ weights.T + bias - u)
+    # W h as a broadcast product and sum rather than a BLAS matmul: for these tiny matrices
+    # a threaded BLAS call costs far more than the arithmetic (30x on a loaded 2-core machine)
+    return u + inv_tau * ((h[:, None, :] * weights).sum(-1) + bias - u)
 
 
 class CTRNN(Estimator):
