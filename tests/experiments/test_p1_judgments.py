@@ -166,8 +166,9 @@ def test_fig15_sweeps_q_and_counts_errors_per_class(tmp_path, flat_world, monkey
     res = p1_fig15.run(RunContext(tmp_path, scale="quick", progress=False))
     assert res.values["q"] == p1_fig15.Q_PER_SCALE["quick"]
     assert res.values["runs_per_q"] == 1  # one denoiser training per q at quick scale
-    assert res.values["dead_end"]["mean"] == [0.0] * 4
-    assert res.values["passage"]["max"] == [0.0] * 4
+    n_q = len(p1_fig15.Q_PER_SCALE["quick"])
+    assert res.values["dead_end"]["mean"] == [0.0] * n_q
+    assert res.values["passage"]["max"] == [0.0] * n_q
     assert res.targets[0].meets
 
 

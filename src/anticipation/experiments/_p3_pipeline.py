@@ -65,9 +65,9 @@ SIZES: dict[str, dict[str, Any]] = {
     },
     "paper": {
         "sm_samples": 8,
-        "sm_epochs": 5000,
+        "sm_epochs": 6000,
         "obj_sequences": 46,
-        "obj_epochs": 2000,
+        "obj_epochs": 3000,
         "jump_trials": 6,
         "jumps_per_trial": 6,
         "hold_steps": 28,

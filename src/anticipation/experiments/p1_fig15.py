@@ -26,9 +26,10 @@ from anticipation.experiments.p1_fig13 import STEP_CAP, score
 from anticipation.simulate.plans import AvoidancePlan
 
 ID = "p1.fig15"
-Q_PER_SCALE = {"tiny": [0, 5], "quick": [0, 2, 5, 12], "paper": [0, 1, 2, 3, 5, 8, 12, 20]}
+Q_PER_SCALE = {"tiny": [0, 5], "quick": [0, 5, 20], "paper": [0, 1, 2, 3, 5, 8, 12, 20]}
 """The q values swept per scale (P1 shows the range 0 ... beyond 5; the exact grid is not
-given)."""
+given). Every q trains its own mixtures (the Neural Gas start is shared), so quick scale keeps
+the two ends P1 describes and its default."""
 DENOISER_RUNS_PER_SCALE = {"tiny": 1, "quick": 1, "paper": None}
 """Denoiser trainings per q (``None``: all of the scale's, i.e. P1's six combinations at paper
 scale); each q needs its own mixtures, so quick scale trains one per q."""

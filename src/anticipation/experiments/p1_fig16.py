@@ -29,10 +29,15 @@ from anticipation.simulate.search import RecursiveSearch
 ID = "p1.fig16"
 DEPTHS_PER_SCALE = {
     "tiny": [1, 2, 3],
-    "quick": [2, 4, 6, 8, 10],
+    "quick": [2, 4, 6, 9],
     "paper": [2, 4, 6, 8, 9, 10, 11, 12, 13, 14],
 }
 """Maximum depths swept per scale (P1 Fig. 16's grid is not given; 9-12 is its good range)."""
+RUNS_PER_SCALE = {"tiny": 1, "quick": 1, "paper": None}
+"""Training runs searched (the first ones; ``None``: all, P1's six at paper scale). The search
+is the costly judgment: with a model whose mental images rarely meet a stop condition the tree
+is nearly full (16 x 1 022 branches x 2 steps at depth 9, about 2.5 min on 2 busy cores at
+the ~5 ms per batched image-step measured here), so quick scale searches one run."""
 FIG17_DEPTH = 10
 FIG17_SETUP = 16
 COMPARE = {"tiny": (2, 2), "quick": (4, 4), "paper": (10, 16)}
@@ -45,7 +50,7 @@ GOOD_DEPTHS = (9, 12)
 def run(ctx: RunContext) -> ExperimentResult:
     """Run the experiment (see the module docstring)."""
     scenes = J.observe_group(ctx, "p1-deadend")
-    runs = J.training_runs(ctx)
+    runs = J.training_runs(ctx)[: RUNS_PER_SCALE[ctx.scale]]
     depths = DEPTHS_PER_SCALE[ctx.scale]
     shown_depth = FIG17_DEPTH if FIG17_DEPTH in depths else depths[-1]
     search = RecursiveSearch(max_depth=shown_depth)

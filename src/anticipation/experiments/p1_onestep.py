@@ -96,6 +96,8 @@ class FlatWorldEgoMotion:
 
         out = np.array(images, dtype=np.float32, copy=True)
         for b, (img, (vl, vr)) in enumerate(zip(images, commands, strict=True)):
+            if vl == 0 and vr == 0:
+                continue  # no movement: the image is unchanged (exactly, not resampled)
             src = self._source_coords(vl, vr)
             ok = self._valid & np.isfinite(src).all(axis=1)
             vals = map_coordinates(

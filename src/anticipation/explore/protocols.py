@@ -937,9 +937,10 @@ class P2TrainExploration(_Protocol):
     ``acceleration_s`` (1 s) acceleration phase, then records an image and one more after each
     2 s interval, up to ``max_images`` (6) images, i.e. five intervals (``step`` 1..5). The
     series ends early when an obstacle is too close (:func:`sector_nearest`, thresholds
-    ``near_px`` and ``near_astern_px``) in the half the robot is moving toward. Then the next
-    series may only move away: forward (``v_L v_R >= 0``, ``v_L + v_R > 0``) if the nearest
-    obstacle is behind (bearing beyond ±90°), backward if it is ahead. Otherwise the series
+    ``near_px`` and ``near_astern_px``) in the half the robot is moving toward
+    (:meth:`allowed`). Then the next series may only move away: forward (``v_L v_R >= 0``,
+    ``v_L + v_R > 0``) if the obstacle is behind (sector centres beyond ±90°), backward if it
+    is ahead, the roomier way if both are. Otherwise the series
     draws from all 48 pairs, favouring the pairs that are rarer so far (weight
     ``1 + max(0, mean count - count)``, ``balance=True``): near obstacles rotations
     (``v_L v_R < 0``) are impossible, so P2 chose them with a higher probability elsewhere "to
@@ -1012,12 +1013,23 @@ class P2TrainExploration(_Protocol):
         self.scenes = tuple(self.scenes)
 
     def allowed(self, sectors: np.ndarray, bearings: np.ndarray, vset: np.ndarray) -> np.ndarray:
-        """Mask over ``vset``: what P2 §2.2 allows given the current sector image."""
-        urgency, bearing = sector_nearest(sectors, bearings, self.near_px, self.near_astern_px)
-        if urgency > 1.0:
-            return np.ones(len(vset), dtype=bool)
-        way = -1 if abs(bearing) < 90.0 else 1  # obstacle ahead: back off; behind: go forward
-        return movement_class(vset) == way
+        """Mask over ``vset``: what P2 §2.2 allows given the current sector image.
+
+        With ``a`` and ``b`` the urgencies (distance / threshold, :func:`sector_nearest`) of the
+        half ahead (sector centres within ±90°) and the half behind: forward pairs need
+        ``a > 1`` (nothing too close ahead), backward pairs ``b > 1``, rotations both. When
+        both halves are too close, only the roomier direction (larger urgency) is allowed, so
+        that the robot can still work its way out.
+        """
+        b = (np.asarray(bearings, dtype=np.float64) + 180.0) % 360.0 - 180.0
+        s = np.asarray(sectors, dtype=np.float64)
+        ahead = np.abs(b) < 90.0
+        a_urg = sector_nearest(s[ahead], b[ahead], self.near_px, self.near_astern_px)[0]
+        b_urg = sector_nearest(s[~ahead], b[~ahead], self.near_px, self.near_astern_px)[0]
+        cls = movement_class(vset)
+        fwd = (a_urg > 1.0) or (b_urg <= 1.0 and a_urg >= b_urg)
+        bwd = (b_urg > 1.0) or (a_urg <= 1.0 and b_urg > a_urg)
+        return np.where(cls == 1, fwd, np.where(cls == -1, bwd, min(a_urg, b_urg) > 1.0))
 
     def _plan(self, scenes: list[Any]) -> list[tuple[int, int]]:
         return _chunked(_split(self.patterns, len(scenes)), self.chunk_patterns)
