@@ -443,3 +443,23 @@ def test_scale_sizes_and_parameter_errors():
         P2TestExploration(series=1).run(-1, progress=False)
     assert dataclasses.is_dataclass(P1Exploration)
     assert isinstance(Clearance(1, 2, 3, 1, 0.0).front, int)
+
+
+def test_wedged_robot_is_put_down_again():
+    from anticipation.world.robot import brick_clearance
+    from anticipation.world.scene import load_shipped
+
+    class Fake:
+        scene = load_shipped("p2-circle/circle")
+        poses = []
+
+        def reset(self, pose):
+            self.poses.append(pose)
+
+    rec, world, rng = P._Chunk(), Fake(), np.random.default_rng(0)
+    rec.stuck = P.RESCUE_AFTER - 1
+    assert not P._maybe_rescue(rec, world, rng, 0.15) and not world.poses
+    rec.stuck += 1
+    assert P._maybe_rescue(rec, world, rng, 0.15)
+    assert rec.rescues == 1 and rec.stuck == 0
+    assert brick_clearance(Fake.scene, world.poses[0]) >= 0.15

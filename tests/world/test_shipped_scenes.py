@@ -8,10 +8,12 @@ import numpy as np
 import pytest
 
 from anticipation.world.robot import (
+    PIONEER_LENGTH,
     PIONEER_WIDTH,
     border_inside,
     brick_clearance,
     distance_to_front_obstacle,
+    move,
     overlap,
     sector_distances,
 )
@@ -102,6 +104,65 @@ def test_avoidance_rules_cannot_escape_a_dead_end(path):
         verdict, poses, _ = _generate.avoidance_verdict(scene, rng=rng, noise_mm_s=6.0)
         assert verdict == scene.label
         assert max(abs(math.remainder(p.heading, 2 * math.pi)) for p in poses) < math.radians(90)
+        if scene.label == "passage":
+            _drive_on_through_the_gap(scene, poses[-1], rng)
+
+
+def _drive_on_through_the_gap(scene, pose, rng, max_steps=10):
+    """Keep applying the rules after the 'passage' verdict: the robot passes the exit gap
+    (its rear bumper beyond the two bricks bounding the widest gap) without touching a brick
+    and without a dead-end stop on the way."""
+    polys = brick_polygons(scene.bricks)
+    k = int(np.argmax(_gaps(scene)))
+    far = max(polys[k][:, 0].max(), polys[k + 1][:, 0].max())
+    for _ in range(max_steps):
+        if pose.x - PIONEER_LENGTH / 2 > far:
+            return
+        left, front, right = sector_distances(scene, pose) - _generate.FRONT
+        assert front > _generate.STOP_FRONT, scene.name
+        cmd = _generate.avoidance_command(left, front, right)
+        res = move(scene, pose, *cmd, rng=rng, noise_mm_s=6.0)
+        assert not res.contact, scene.name
+        pose = res.pose
+    raise AssertionError(f"{scene.name}: still short of the exit gap at x = {far:.3f} m")
+
+
+def test_deadend_difference_lies_within_the_retina_range():
+    """Every brick -- hence every closing wall and every exit gap -- begins at most 0.85 m
+    ahead of the front bumper at the start pose, inside the retina's range (about 0.95 m)."""
+    for path in shipped_scene_paths("p1-deadend"):
+        s = load_scene(path)
+        for poly in brick_polygons(s.bricks):
+            ahead = (poly - [s.robot.x, s.robot.y]) @ [
+                math.cos(s.robot.heading),
+                math.sin(s.robot.heading),
+            ]
+            assert ahead.min() - PIONEER_LENGTH / 2 <= 0.85, s.name
+
+
+def test_deadend_start_images_tell_dead_ends_from_passages():
+    """P1 Fig. 13 judges from the start image alone, so every dead end's start retina must
+    differ from every passage's by clearly more than the camera noise (> 0.3 in some pixel;
+    another noise seed changes a retina pixel by at most about 0.05).
+    """
+    from anticipation.sensing.retina import Retina
+    from anticipation.world.pioneer import PioneerWorld
+
+    scenes = [load_scene(p) for p in shipped_scene_paths("p1-deadend")]
+    images, retina = [], None
+    for k, s in enumerate(scenes):
+        world = PioneerWorld(s, seed=k)
+        if retina is None:
+            retina = Retina(world.camera) if hasattr(world, "camera") else Retina()
+        images.append(retina.process(world.observe()))
+    dead = [im for im, s in zip(images, scenes, strict=True) if s.label == "dead_end"]
+    open_ = [im for im, s in zip(images, scenes, strict=True) if s.label == "passage"]
+    diffs = np.array([[np.abs(a - b).max() for b in open_] for a in dead])
+    assert diffs.shape == (8, 8)
+    assert diffs.min() > 0.3
+    # the same arrangement rendered with another noise seed stays the same image
+    again = retina.process(PioneerWorld(scenes[0], seed=99).observe())
+    assert np.abs(again - images[0]).max() < 0.1
 
 
 def _point_polygon_distance(x, poly):

@@ -319,6 +319,8 @@ class _Chunk:
     intervals: int = 0
     sequences: int = 0
     lengths: list[int] = field(default_factory=list)
+    stuck: int = 0  # contacts since the last free move
+    rescues: int = 0
 
     def add_frame(self, frame: np.ndarray, pose: Any, rgb: np.ndarray | None) -> int:
         self.frames.append(np.asarray(frame, dtype=np.float32))
@@ -340,7 +342,9 @@ class _Chunk:
             "sequence": np.asarray([r[4] for r in rows], np.int64),
             "step": np.asarray([r[5] for r in rows], np.int64),
             "lengths": np.asarray(self.lengths, np.int64),
-            "counts": np.array([self.discarded, self.intervals, self.sequences], np.int64),
+            "counts": np.array(
+                [self.discarded, self.intervals, self.sequences, self.rescues], np.int64
+            ),
             "contacts": np.frombuffer(json.dumps(self.contacts).encode(), dtype=np.uint8),
         }
 
@@ -558,7 +562,7 @@ class _Protocol:
         }
         contacts, lengths, per_scene = [], [], {}
         f_off = s_off = 0
-        discarded = intervals = sequences = 0
+        discarded = intervals = sequences = rescues = 0
         for arrays in chunks:
             n_seq = int(arrays["counts"][2])
             frames.append(arrays["frames"])
@@ -579,6 +583,7 @@ class _Protocol:
             per_scene[name] = per_scene.get(name, 0) + int(arrays["src"].size)
             discarded += int(arrays["counts"][0])
             intervals += int(arrays["counts"][1])
+            rescues += int(arrays["counts"][3])
             sequences += n_seq
             f_off += arrays["frames"].shape[0]
             s_off += n_seq
@@ -604,6 +609,7 @@ class _Protocol:
                 "discarded": discarded,
                 "contacts": len(contacts),
                 "contacts_with_border": sum(c["with"] == "border" for c in contacts),
+                "rescues": rescues,
                 "sequence_lengths": np.bincount(np.asarray(lengths, np.int64)).tolist()
                 if lengths
                 else [],
@@ -713,7 +719,23 @@ def _check_progress(rec: _Chunk, kept: int, amount: int, world: Any, name: str) 
         )
 
 
+RESCUE_AFTER = 8
+"""After this many contacts without a free move in between, the robot is wedged (e.g. two
+corners against a ring of bricks, where every move touches): the experimenter puts it down
+again at a random clear spot (counted as ``rescues`` in the metadata)."""
+
+
+def _maybe_rescue(rec: _Chunk, world: Any, rng: np.random.Generator, margin: float) -> bool:
+    if rec.stuck < RESCUE_AFTER:
+        return False
+    world.reset(_random_clear_pose(world.scene, rng, margin))
+    rec.stuck = 0
+    rec.rescues += 1
+    return True
+
+
 def _record_contact(rec: _Chunk, res: Any, seq: int, step: int, v: np.ndarray) -> None:
+    rec.stuck += 1
     rec.contacts.append(
         {
             "sequence": seq,
@@ -868,6 +890,9 @@ class P1Exploration(_Protocol):
         bump = np.zeros(len(vset), dtype=bool)  # what the bumpers forbid until a free move
         while self._kept(rec) < amount:
             _check_progress(rec, self._kept(rec), amount, world, self.name)
+            if _maybe_rescue(rec, world, rng, self.start_margin_m):
+                bump[:] = False
+                frame = np.asarray(sensor.process(world.observe()), dtype=np.float32)
             clear = retina_clearance(frame, center)
             if bump.all():  # every direction bumped: start over from the image alone
                 bump[:] = False
@@ -887,6 +912,7 @@ class P1Exploration(_Protocol):
                 rec.lengths.append(0)
                 continue
             bump[:] = False  # moved freely for a whole interval
+            rec.stuck = 0
             prev, frame = self._sense(world, sensor, rec)
             rec.rows.append((prev, prev, zero, zero, seq, 0))
             for step in range(2, self.max_intervals + 1):
@@ -1044,6 +1070,9 @@ class P2TrainExploration(_Protocol):
         kept = 0
         while kept < amount:
             _check_progress(rec, kept, amount, world, self.name)
+            if _maybe_rescue(rec, world, rng, self.start_margin_m):
+                bump[:] = False
+                frame = np.asarray(sensor.process(world.observe()), dtype=np.float32)
             if bump.all():  # every direction bumped: start over from the image alone
                 bump[:] = False
             allowed = self.allowed(frame, bearings, vset) & ~bump
@@ -1066,6 +1095,7 @@ class P2TrainExploration(_Protocol):
                 rec.lengths.append(0)
                 continue
             bump[:] = False  # moved freely
+            rec.stuck = 0
             prev, frame = self._sense(world, sensor, rec)
             for step in range(1, self.max_images):
                 if kept >= amount:

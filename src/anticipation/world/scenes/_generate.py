@@ -173,28 +173,46 @@ def distance_scenes() -> list[Scene]:
 # ---------------------------------------------------------------------------------------------
 
 
-def _u(half_width: float, closed: bool) -> list[Brick]:
-    """A straight pocket (closed) or corridor (open) of bricks on edge, 1.3 m deep.
+DEADEND_REACH = 1.10
+"""x (m, from the rotation axis) of the near face of every closing wall and of every exit gap
+of P1 Fig. 11: 0.787 m ahead of the front bumper, well inside the retina's range (about
+0.95 m; 85 cm reads about 18.5 px, see ``docs/calibration.json``), so the start image alone
+shows whether the arrangement is closed or open."""
 
-    The walls' inner faces are ``half_width`` left and right of the robot's axis; the end wall
-    (when ``closed``) stands 0.1 m beyond the side walls, at x = 1.45 m.
+
+def _u(half_width: float, closed: bool) -> list[Brick]:
+    """A straight pocket (closed) or corridor (open) of bricks on edge.
+
+    The side walls' inner faces are ``half_width`` left and right of the robot's axis and run
+    from x = 0.35 m to :data:`DEADEND_REACH`; the end wall (when ``closed``) has its near face
+    at x = :data:`DEADEND_REACH`, flush with the side walls' ends.
     """
     c = half_width + ON_EDGE[1] / 2
-    side = wall((0.35, c), (1.35, c), 4, ON_EDGE)
-    end = wall((1.45, half_width - 0.03), (1.45, 0.03 - half_width), 3, ON_EDGE) if closed else []
+    side = wall((0.35, c), (DEADEND_REACH, c), 3, ON_EDGE)
+    x_end = DEADEND_REACH + ON_EDGE[1] / 2
+    end = wall((x_end, half_width - 0.03), (x_end, 0.03 - half_width), 3, ON_EDGE) if closed else []
     return side + end + _mirror(side)
 
 
 def _sparse(half_width: float, closed: bool) -> list[Brick]:
-    """Single bricks standing on end along two lines (and across the end when ``closed``)."""
+    """Single bricks standing on end along two lines (and across the end when ``closed``).
+
+    The side bricks' inner faces are ``half_width`` from the axis, at x = 0.45, 0.75, 1.05 m;
+    the end row's near faces at x = :data:`DEADEND_REACH` - 0.0155 m.
+    """
     c = half_width + ON_END[1] / 2
-    side = [brick(x, c, 0.0, ON_END) for x in (0.45, 0.85, 1.25)]
-    end = [brick(1.6, y, 90.0, ON_END) for y in (0.32, 0.0, -0.32)] if closed else []
+    side = [brick(x, c, 0.0, ON_END) for x in (0.45, 0.75, 1.05)]
+    x_end = DEADEND_REACH - 0.0155 + ON_END[1] / 2
+    ys = (0.36, 0.12, -0.12, -0.36)
+    end = [brick(x_end, y, 90.0, ON_END) for y in ys] if closed else []
     return side + end + _mirror(side)
 
 
 def _arc(radius: float, centre_x: float, angles_deg) -> list[Brick]:
-    """Bricks standing on end at ``angles_deg`` on a circle around ``(centre_x, 0)``."""
+    """Bricks standing on end at ``angles_deg`` on a circle around ``(centre_x, 0)``.
+
+    Each brick's centre lies on the circle, its 0.115 m face tangent to it.
+    """
     return [
         brick(
             centre_x + radius * math.cos(math.radians(t)),
@@ -215,15 +233,19 @@ def _deadend_arrangements() -> list[tuple[str, str, list[Brick], str]]:
     """The 8 arrangements ``(key, label, bricks in order along the walls, what)``.
 
     Four dead ends, each followed by its passage twin (the same kind of walls with an exit
-    wider than the robot). All open towards -x; the robot's axis at the origin. The dead ends
-    are narrow (at most 1.2 m across where the robot stands): whenever the §4.2 rules make the
-    robot spin away from a near wall, its front meets another wall (front sector <= 17 cm)
-    before it could face the entrance, so the simulation stops with 'dead end'. Round pockets
-    wider than about 1.4 m let the rules turn the robot around (found with
-    :func:`avoidance_verdict`) and are avoided.
+    wider than the robot). All open towards -x; the robot's axis at the origin. What closes a
+    dead end (its end wall) or opens a passage (its exit gap) lies at x <= :data:`DEADEND_REACH`
+    + 0.04 m, i.e. at most about 0.83 m ahead of the front bumper, inside the retina's range: a
+    dead end's start image differs clearly from every passage's (checked by
+    ``tests/world/test_shipped_scenes.py``). The dead ends are narrow (at most 1.5 m across):
+    whenever the §4.2 rules make the robot spin away from a near wall, its front meets another
+    wall (front sector <= 17 cm) before it could face the entrance, so the simulation stops
+    with 'dead end' (checked with :func:`avoidance_verdict`).
     """
-    v_left = wall((0.35, 0.80), (1.55, 0.12), 4, ON_EDGE)
-    funnel_left = wall((0.35, 0.85), (1.55, 0.55), 4, ON_EDGE)
+    reach = DEADEND_REACH
+    v_left = wall((0.35, 0.70), (reach, 0.14), 3, ON_EDGE)
+    funnel_left = wall((0.35, 0.80), (reach, 0.50), 3, ON_EDGE)
+    r = 0.55
     return [
         ("u", "dead_end", _u(0.45, True), "a straight pocket 0.90 m wide of bricks on edge"),
         ("corridor", "passage", _u(0.45, False), "the pocket without its end wall: a corridor"),
@@ -234,14 +256,14 @@ def _deadend_arrangements() -> list[tuple[str, str, list[Brick], str]]:
         (
             "horseshoe",
             "dead_end",
-            _arc(0.6, 0.6, range(80, -81, -20)),
-            "a horseshoe of 9 bricks on end, radius 0.6 m",
+            _arc(r, reach - r + ON_END[1] / 2, range(80, -81, -20)),
+            f"a horseshoe of 9 bricks on end, radius {r} m",
         ),
         (
             "arc-exit",
             "passage",
-            _arc(1.0, 0.4, (80, 60, 40, -40, -60, -80)),
-            "an arc of bricks on end, radius 1.0 m, with a wide exit ahead",
+            _arc(r, reach - r + ON_END[1] / 2, (80, 60, -60, -80)),
+            f"the horseshoe (radius {r} m) without its 5 middle bricks: a wide exit ahead",
         ),
     ]
 
@@ -281,6 +303,31 @@ def deadend_scenes() -> list[Scene]:
     return sorted(scenes, key=lambda s: s.name)
 
 
+def avoidance_command(left: float, front: float, right: float) -> tuple[float, float]:
+    """P1 §4.2's rule for the next wheel speeds (mm/s) from the three frontal sectors.
+
+    Args:
+        left: distance (m) beyond the front-bumper radius to the nearest brick in the left 36°
+            sector (``inf`` when the sector is empty).
+        front: the same for the front sector (m).
+        right: the same for the right sector (m).
+
+    Returns:
+        ``(v_left, v_right)`` in mm/s: a spin away from an obstacle within :data:`SPIN`, a
+        gentle turn away from one within :data:`STOP_ALL` .. :data:`GENTLE`, else straight on.
+        The stop conditions ('dead end', 'passage') are checked by :func:`avoidance_verdict`.
+    """
+    if right <= SPIN and right < left:
+        return -30.0, 30.0  # obstacle on the right: spin left
+    if left <= SPIN and left < right:
+        return 30.0, -30.0
+    if STOP_ALL <= right <= GENTLE and right < left:
+        return 20.0, 50.0  # turn leftward
+    if STOP_ALL <= left <= GENTLE and left < right:
+        return 50.0, 20.0
+    return 60.0, 60.0
+
+
 def avoidance_verdict(
     scene: Scene,
     max_steps: int = 60,
@@ -290,13 +337,16 @@ def avoidance_verdict(
     """Run P1 §4.2's obstacle-avoidance rules on the true geometry (ground truth).
 
     The sector distances are :func:`~anticipation.world.robot.sector_distances` minus the
-    front-bumper radius, compared with P1's pixel thresholds in metres (module constants).
-    The moves are executed by :func:`~anticipation.world.robot.move` (contact stops), with
-    speed noise when ``rng`` and ``noise_mm_s`` are given.
+    front-bumper radius, compared with P1's pixel thresholds in metres (module constants);
+    :func:`avoidance_command` picks the wheel speeds. The moves are executed by
+    :func:`~anticipation.world.robot.move` (contact stops), with speed noise when ``rng`` and
+    ``noise_mm_s`` are given.
 
     Returns:
-        ``(verdict, poses, contact)``: ``"dead_end"``, ``"passage"`` or ``"undecided"`` after
-        ``max_steps`` 2 s steps, the poses visited, and whether any step touched a brick.
+        ``(verdict, poses, contact)``: ``"dead_end"`` (front sector within :data:`STOP_FRONT`
+        or all three within :data:`STOP_ALL`), ``"passage"`` (all three beyond :data:`FREE`)
+        or ``"undecided"`` after ``max_steps`` 2 s steps, the poses visited, and whether any
+        step touched a brick.
     """
     pose = scene.robot
     poses = [pose]
@@ -307,17 +357,9 @@ def avoidance_verdict(
             return "dead_end", poses, contact
         if min(left, front, right) >= FREE:
             return "passage", poses, contact
-        if right <= SPIN and right < left:
-            cmd = (-30.0, 30.0)  # obstacle on the right: spin left
-        elif left <= SPIN and left < right:
-            cmd = (30.0, -30.0)
-        elif STOP_ALL <= right <= GENTLE and right < left:
-            cmd = (20.0, 50.0)  # turn leftward
-        elif STOP_ALL <= left <= GENTLE and left < right:
-            cmd = (50.0, 20.0)
-        else:
-            cmd = (60.0, 60.0)
-        res = move(scene, pose, *cmd, rng=rng, noise_mm_s=noise_mm_s)
+        res = move(
+            scene, pose, *avoidance_command(left, front, right), rng=rng, noise_mm_s=noise_mm_s
+        )
         contact |= res.contact
         pose = res.pose
         poses.append(pose)
