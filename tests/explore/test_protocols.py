@@ -292,7 +292,7 @@ def test_sector_nearest_and_p2_near_obstacle_rules():
     behind[5] = 49.0
     assert p.allowed(behind, bearings, v).all()
     side_back = free.copy()
-    side_back[3] = 49.0  # -108 deg: behind the robot's middle
+    side_back[3] = 45.0  # -108 deg: behind the robot's middle
     assert np.array_equal(p.allowed(side_back, bearings, v), movement_class(v) == 1)
 
 

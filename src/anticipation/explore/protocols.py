@@ -966,10 +966,10 @@ class P2TrainExploration(_Protocol):
     ``near_px`` and ``near_astern_px``) in the half the robot is moving toward
     (:meth:`allowed`). Then the next series may only move away: forward (``v_L v_R >= 0``,
     ``v_L + v_R > 0``) if the obstacle is behind (sector centres beyond ±90°), backward if it
-    is ahead, the roomier way if both are. Otherwise the series
-    draws from all 48 pairs, favouring the pairs that are rarer so far (weight
-    ``1 + max(0, mean count - count)``, ``balance=True``): near obstacles rotations
-    (``v_L v_R < 0``) are impossible, so P2 chose them with a higher probability elsewhere "to
+    is ahead, the roomier way if both are. Otherwise the series draws from all 48 pairs,
+    favouring the pairs that are rarer so far (weight ``(1 + max(0, mean count - count)) **
+    balance_power``, ``balance=True``): near obstacles rotations (``v_L v_R < 0``) are
+    impossible, so P2 chose them with a higher probability elsewhere "to
     adjust toward a balanced distribution" (P2 Fig. 4). An interval whose measured speed
     deviates from the command by more than ``max_deviation_mm_s`` (10 mm/s) on a wheel is
     discarded and ends the series (measured = executed x share of the interval moved, so a
@@ -978,10 +978,14 @@ class P2TrainExploration(_Protocol):
     :class:`P1Exploration`.
 
     Thresholds, measured with the default camera and sensor: a brick ahead reads 43 px at
-    0-0.1 m from the bumper, 49 px at 0.2 m and 55 px at 0.3 m (``near_px`` = 50, about 0.2 m:
-    one 12 cm interval cannot reach it); straight behind, the body hides bricks closer than
-    0.3 m and the visible edge reads 47.8 px from 0.3 to 0.55 m and 48.9 px at 0.6 m
-    (``near_astern_px`` = 48.5). In the circle's centre the robot reads 49-68 px.
+    0-0.1 m from the bumper, 45 px at 0.15 m, 49 px at 0.2 m and 55 px at 0.3 m, a brick beside
+    the robot 44.5 px at 0.1-0.3 m (``near_px`` = 46); straight behind, the body hides bricks
+    closer than 0.3 m and the visible edge reads 47.8 px from 0.3 to 0.55 m and 48.9 px at 0.6 m
+    (``near_astern_px`` = 48.5). In the circle's centre the robot reads 49-68 px. With
+    ``near_px`` = 50 the robot counted as near in most of the circle, rotations were hardly
+    ever allowed and made up 8 % of the patterns (2 000 patterns, seed 0); with 46 and
+    ``balance_power`` 3 they make up 27 % (600 patterns; 18/48 = 37.5 % would be uniform) and
+    every cell of the 7 x 7 histogram holds 3-29 patterns.
 
     Paper scale: 5 466 patterns (kept intervals).
 
@@ -993,6 +997,7 @@ class P2TrainExploration(_Protocol):
         near_px, near_astern_px: too-close thresholds (camera px).
         max_deviation_mm_s: discard threshold (mm/s), default 10.
         balance: favour rarer velocity pairs, default True.
+        balance_power: exponent of the balancing weight, default 3.
         speed_noise_mm_s, keep_rgb, start_margin_m, scale, camera: as for
             :class:`P1Exploration`.
         chunk_patterns: patterns per checkpoint chunk.
@@ -1013,10 +1018,11 @@ class P2TrainExploration(_Protocol):
     patterns: int = 5466
     max_images: int = 6
     acceleration_s: float = 1.0
-    near_px: float = 50.0
+    near_px: float = 46.0
     near_astern_px: float = 48.5
     max_deviation_mm_s: float = 10.0
     balance: bool = True
+    balance_power: float = 3.0
     speed_noise_mm_s: float = 6.0
     keep_rgb: bool = False
     start_margin_m: float = 0.15
@@ -1033,6 +1039,7 @@ class P2TrainExploration(_Protocol):
         _check(n, "near_px", self.near_px, 0.0, 1e4)
         _check(n, "near_astern_px", self.near_astern_px, 0.0, 1e4)
         _check(n, "max_deviation_mm_s", self.max_deviation_mm_s, 0.0, 1e3)
+        _check(n, "balance_power", self.balance_power, 0.0, 10.0)
         _check(n, "speed_noise_mm_s", self.speed_noise_mm_s, 0.0, 100.0)
         _check(n, "start_margin_m", self.start_margin_m, 0.0, 1.0)
         _check(n, "chunk_patterns", self.chunk_patterns, 1, 10**7, int)
@@ -1081,7 +1088,7 @@ class P2TrainExploration(_Protocol):
             idx = np.flatnonzero(allowed)
             w = np.ones(idx.size)
             if self.balance:
-                w = 1.0 + np.maximum(0.0, counts.mean() - counts[idx])
+                w = (1.0 + np.maximum(0.0, counts.mean() - counts[idx])) ** self.balance_power
             j = int(rng.choice(idx, p=w / w.sum()))
             v = vset[j]
             seq = rec.sequences
@@ -1172,7 +1179,7 @@ class P2TestExploration(_Protocol):
     n_intervals: int = 8
     max_change_mm_s: float = 80.0
     monitor_s: float = 0.7
-    near_px: float = 50.0
+    near_px: float = 46.0
     near_astern_px: float = 48.5
     max_deviation_mm_s: float = 10.0
     speed_noise_mm_s: float = 6.0

@@ -234,8 +234,8 @@ def _deadend_arrangements() -> list[tuple[str, str, list[Brick], str]]:
 
     Four dead ends, each followed by its passage twin (the same kind of walls with an exit
     wider than the robot). All open towards -x; the robot's axis at the origin. What closes a
-    dead end (its end wall) or opens a passage (its exit gap) lies at x <= :data:`DEADEND_REACH`
-    + 0.04 m, i.e. at most about 0.83 m ahead of the front bumper, inside the retina's range: a
+    dead end (its end wall) or opens a passage (its exit gap) begins at x <= :data:`DEADEND_REACH`,
+    i.e. at most 0.787 m ahead of the front bumper, inside the retina's range (0.95 m): a
     dead end's start image differs clearly from every passage's (checked by
     ``tests/world/test_shipped_scenes.py``). The dead ends are narrow (at most 1.5 m across):
     whenever the §4.2 rules make the robot spin away from a near wall, its front meets another
