@@ -144,8 +144,10 @@ def run(ctx: RunContext) -> ExperimentResult:
         row = {"class": name, "patterns": int(mask.sum())}
         for k, e in err.items():
             row[f"mse_{k}"] = float(e[mask].mean())
-        row["model / unchanged"] = row["mse_model"] / max(row["mse_unchanged"], 1e-12)
-        row["model / ego_motion"] = row["mse_model"] / max(row["mse_ego_motion"], 1e-12)
+        # (standing still: both baselines are exact, so no ratio)
+        for base in ("unchanged", "ego_motion"):
+            denom = row[f"mse_{base}"]
+            row[f"model / {base}"] = row["mse_model"] / denom if denom > 0 else None
         rows.append(row)
         if name != "standing still":
             ratios[name] = row["model / unchanged"]

@@ -275,7 +275,11 @@ def train_full_batch(
                     history.best_epoch = epoch
                     for b, p in zip(best, params, strict=True):
                         b.copy_(p)
-                elif patience is not None and epoch - history.best_epoch >= patience:
+                elif (
+                    patience is not None
+                    and epoch - history.best_epoch >= patience
+                    and epoch < epochs
+                ):
                     history.stopped_early = True
             bar.update(1)
             bar.set_postfix(loss=f"{loss:.4g}")
