@@ -276,6 +276,9 @@ def run(ctx: RunContext) -> ExperimentResult:
     )
     figures = [_figure(ctx, scene, by_method, rows)]
     n = rows["anneal"]["n_runs"]
+    from anticipation.explore.protocols import P2TrainExploration
+
+    near, astern = P2TrainExploration.near_px, P2TrainExploration.near_astern_px
     return ExperimentResult(
         id=ID,
         title="P2 Table 1: goal-directed movements by SA, Powell and CEM over the chain",
@@ -298,7 +301,8 @@ def run(ctx: RunContext) -> ExperimentResult:
         "'goals_in_training_range' repeats the rows for the runs whose goal value lies inside "
         "the range the goal sector took in the training data (goals outside it cannot be "
         "reached in prediction). Proximity penalty: predicted sector values below the "
-        "exploration's too-close thresholds (50 px, 48.5 px straight behind), weight 10.",
+        f"exploration's too-close thresholds ({near:g} px, {astern:g} px straight behind), "
+        "weight 10.",
     )
 
 
