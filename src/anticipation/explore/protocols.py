@@ -59,6 +59,7 @@ from tqdm.auto import tqdm
 
 from anticipation import __version__
 from anticipation._atomic import atomic_path, write_text_atomic
+from anticipation._json import jsonable as _jsonable
 from anticipation.errors import ConfigError, ExperimentError
 from anticipation.explore.dataset import Dataset, new_metadata, save_dataset
 
@@ -213,20 +214,6 @@ def sector_nearest(
 WorldFactory = Callable[[Any, int], Any]
 """``(scene, seed) -> world`` with ``reset(pose)``, ``step(vl, vr, dt) -> MoveResult``,
 ``observe() -> uint8 (H, W, 3)`` and ``pose`` (see ``anticipation.world.pioneer``)."""
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, float | int | str | bool) or value is None:
-        return value
-    return repr(value)
 
 
 def describe(obj: Any) -> dict[str, Any]:

@@ -20,25 +20,12 @@ from safetensors.torch import load_file, save_file
 
 from anticipation import __version__
 from anticipation._atomic import atomic_dir
+from anticipation._json import jsonable as _jsonable
 from anticipation.errors import ModelFileError
 
 FORMAT_VERSION = 1
 MANIFEST = "manifest.json"
 WEIGHTS = "weights.safetensors"
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, Path):
-        return str(value)
-    return value
 
 
 def save_model_dir(
