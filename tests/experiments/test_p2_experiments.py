@@ -118,3 +118,38 @@ def test_cli_train_plan_judge(ctx, tmp_path, capsys):
 def test_cli_errors(tmp_path, capsys):
     assert main(["judge", "center", "nowhere.yaml", "--models", str(tmp_path)]) == 2
     assert "no sector model here" in capsys.readouterr().err
+
+
+def test_seen_patterns_drops_blind_frames():
+    from types import SimpleNamespace
+
+    blind = P.blind_px()
+    assert blind.shape == (10,) and np.all(blind > 100.0)  # beyond any brick of the circle
+    frames = np.full((4, 10), 60.0)
+    frames[2, 1] = blind[1]  # frame 2 sees no obstacle in sector 1
+    ds = SimpleNamespace(frames=frames, src=np.array([0, 1, 2, 3]), dst=np.array([1, 2, 3, 0]))
+    assert P.seen_patterns(ds).tolist() == [True, False, False, True]
+    frames[2, 1] = blind[1] - 0.5  # a large but real distance is kept
+    assert P.seen_patterns(ds).all()
+
+
+def test_table1_contact_episodes():
+    from anticipation.experiments.p2_table1 import summarise
+
+    def rec(run, contact):
+        return {
+            "run": run,
+            "contact": contact,
+            "target": 55.0,
+            "initial": 50.0,
+            "final": 54.0,
+            "n_links": 2,
+            "found": True,
+            "prediction_mse_per_sector": 1.0,
+        }
+
+    # two sequences: runs 0-4 and 0-1; a pinned robot's repeated contacts are one episode
+    records = [rec(0, False), rec(1, True), rec(2, True), rec(3, False), rec(4, True)]
+    records += [rec(0, True), rec(1, True)]
+    rows = summarise(records)
+    assert (rows["collisions"], rows["contact_episodes"]) == (5, 3)

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from anticipation.errors import ConfigError, ModelFileError
+from anticipation.errors import ConfigError, DatasetError, ModelFileError
 
 FRONT_SECTOR = 0
 """Index of the frontal sector in the SectorSensor's numbering."""
@@ -65,7 +65,18 @@ def _train(args: argparse.Namespace) -> int:
 
     if args.epochs < 1:
         raise ConfigError(f"--epochs must be an int >= 1; got {args.epochs}")
+    from anticipation.experiments._p2_pipeline import seen_patterns
+
     data = load_dataset(args.data, kind="sectors")
+    seen = seen_patterns(data)
+    if not seen.any():
+        raise DatasetError(
+            f"{args.data}: every pattern has a frame with a blind sector (no obstacle seen); "
+            "nothing to train on"
+        )
+    if not seen.all():
+        print(f"left out {int((~seen).sum())} patterns with a blind sector (no obstacle seen)")
+        data = data.subset(seen)
     model = SectorForwardModel(
         epochs=args.epochs, seed=args.seed, rprop_variant=args.rprop, progress=None
     )

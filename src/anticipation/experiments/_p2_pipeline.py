@@ -85,12 +85,18 @@ def sizes(ctx: RunContext) -> dict[str, Any]:
 def scale_note(ctx: RunContext) -> str:
     """One sentence for an experiment's notes saying which sizes this run used."""
     s = sizes(ctx)
+    blind = (
+        " The sector model is trained without the p2-train patterns that have a blind sector "
+        "(no obstacle seen, the robot pressed against a brick; _p2_pipeline.seen_patterns)."
+    )
     if ctx.scale == "paper":
-        return "Paper scale: the paper's sizes (3 000 RPROP epochs on about 5 466 patterns)."
+        return (
+            "Paper scale: the paper's sizes (3 000 RPROP epochs on about 5 466 patterns)." + blind
+        )
     return (
         f"Scale {ctx.scale!r}: smaller than the paper (the protocols' {ctx.scale} dataset sizes, "
         f"{s['epochs']} RPROP epochs instead of 3 000, {s['goal_sequences']}×{s['goal_runs']} "
-        f"goal runs per method instead of 2×50); numbers are indicative only."
+        f"goal runs per method instead of 2×50); numbers are indicative only." + blind
     )
 
 
@@ -111,8 +117,47 @@ def load(ctx: RunContext, protocol: str) -> Any:
     return load_dataset(dataset_path(ctx, protocol), kind="sectors")
 
 
+def blind_px() -> np.ndarray:
+    """Per-sector "no obstacle seen" values [10] px of the default :class:`SectorSensor`.
+
+    A sector in which no pixel is red reports its farthest visible pixel (104-129 px with the
+    default camera, against 41-77 px for any brick of the circle). This happens only when the
+    robot stands pressed against a brick and a front sector looks out through the gap beside
+    it; it is not a distance to the circle, and P2's data, collected "without getting into
+    physical contact with any obstacle" (P2 §2.2), never contain it.
+    """
+    from anticipation.sensing.sectors import SectorSensor
+
+    sensor = SectorSensor()
+    return np.asarray(
+        sensor.process(np.zeros((*sensor.image_size, 3), dtype=np.uint8)), dtype=np.float64
+    )
+
+
+def seen_patterns(ds: Any, tol_px: float = 1e-3) -> np.ndarray:
+    """Mask [P] of the patterns whose two frames see an obstacle in every sector.
+
+    Args:
+        ds: a sector :class:`~anticipation.explore.dataset.Dataset`.
+        tol_px: a frame's sector counts as blind within this distance of :func:`blind_px`.
+
+    Returns:
+        bool [P]; ``False`` for the patterns that start or end at a frame with a blind sector.
+        Such a pattern jumps by up to 80 px in one sector, and in P2's squared-error training
+        a single one outweighs thousands of ordinary patterns. p2-train, paper scale, seed 0:
+        60 of 5 466 patterns; trained with them, the model's error on p2-test was 1.27 px² per
+        sector after one link and 5.55 px² after seven (Fig. 10), without them 1.06 and
+        1.97 px². :func:`model_dir` and ``anticipation train`` leave them out.
+    """
+    blind = (np.abs(np.asarray(ds.frames, dtype=np.float64) - blind_px()) < tol_px).any(axis=1)
+    return ~(blind[ds.src] | blind[ds.dst])
+
+
 def model_dir(ctx: RunContext) -> Path:
-    """Train the sector model on ``p2-train`` once per run; return its model directory."""
+    """Train the sector model on ``p2-train`` once per run; return its model directory.
+
+    The patterns with a blind sector (:func:`seen_patterns`) are left out of the training set.
+    """
     from anticipation.explore.dataset import load_dataset
     from anticipation.models.sector_mlp import SectorForwardModel
 
@@ -121,9 +166,10 @@ def model_dir(ctx: RunContext) -> Path:
 
     def build(tmp: Path) -> None:
         data = load_dataset(data_path, kind="sectors")
+        data = data.subset(seen_patterns(data))
         SectorForwardModel(epochs=epochs, seed=ctx.seed).fit(data).save(tmp / "model")
 
-    params = {"data": str(data_path.parent.name), "epochs": epochs}
+    params = {"data": str(data_path.parent.name), "epochs": epochs, "drop_blind": True}
     return ctx.artifact("p2-sector-model", params, build) / "model"
 
 

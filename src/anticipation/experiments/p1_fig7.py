@@ -14,7 +14,9 @@ Errors to the truth at each step:
   ``MIN_BLOB_PX`` pixels; predicted and true blobs are matched one-to-one by centroid
   (Hungarian assignment, gate ``GATE_PX``); a true blob without a partner has *vanished*
   (faded, or merged into a neighbour), a predicted blob without one is *spurious*; matched
-  pairs give the centroid error.
+  pairs give the centroid error. The retina's values are bimodal (quick-scale exploration
+  frames: median 0.04, 90 % of pixels below 0.24, obstacle pixels at 1.0), so the threshold
+  hardly matters: blobs per frame were 6.20, 6.12, 6.05 and 5.97 at 0.3, 0.4, 0.5 and 0.6.
 
 Targets (issue 4): with q = 5 the denoised rollout is closer to the truth at step 20 than the raw
 one and than "image unchanged"; over 20 steps at most one true obstacle in ten vanishes or

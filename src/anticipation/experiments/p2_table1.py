@@ -16,7 +16,9 @@ prediction; *exact hit* — final value within 0.5 px of the goal (the resolutio
 initial value; *right direction* — it changed in the direction of the goal; *mean squared
 error/link* — ``(final − goal)²`` in the goal sector divided by the run's number of links,
 averaged over runs; *mean number of links* — over runs with a solution; *collisions* — runs in
-which the robot touched a brick.
+which the robot touched a brick (reported besides: *contact episodes*, the colliding runs whose
+previous run did not collide, since a robot pinned against a brick collides again in the next
+runs).
 """
 
 from __future__ import annotations
@@ -178,6 +180,14 @@ def summarise(records: list[dict[str, Any]]) -> dict[str, Any]:
         "mse_per_link": float(np.mean((f - t) ** 2 / links)),
         "mean_links": float(links[found].mean()) if found.any() else float("nan"),
         "collisions": int(sum(r["contact"] for r in records)),
+        # a robot left touching a brick often stays pinned there, so its next runs collide too;
+        # an episode is a colliding run whose predecessor in the sequence did not collide
+        "contact_episodes": int(
+            sum(
+                r["contact"] and not (k > 0 and prev["contact"] and prev["run"] == r["run"] - 1)
+                for k, (prev, r) in enumerate(zip([None, *records[:-1]], records, strict=True))
+            )
+        ),
         "prediction_mse_per_sector_per_link": float(
             np.mean([r["prediction_mse_per_sector"] / r["n_links"] for r in records])
         ),
