@@ -57,6 +57,7 @@ def test_fig7_experiment(ctx):
     assert all(len(v) == fig7.STEPS + 1 for v in pix.values())
     assert pix["raw"][0] == pytest.approx(0.0)
     assert len(res.targets) == 2
+    assert 0.0 <= res.values["one_step_vanished_rate"] <= 1.0
     for fig in res.figures:
         assert (ctx.out_dir / fig.path).is_file()
 

@@ -19,9 +19,14 @@ twice and the mixture three times, 2 × 3 = 6 at paper scale). Sizes per scale a
   for the denoiser, Neural Gas t_max = 3 000·m — P1's and the thesis' recipe.
 * ``quick``: 4 000 patterns; 150 epochs with 10 % of the training sequences held out for early
   stopping (the best held-out epoch is kept; a feasibility study saw held-out error flatten after
-  ~300 epochs on this amount of data, so this is a budget choice); the denoiser on 1 500 of the
+  ~300 epochs on this amount of data, so this is a budget choice; at 150 epochs the held-out
+  error still falls slowly, 0.0109 -> 0.0107 over the last 10 epochs). Measured with seed 0:
+  200 epochs (+45 s) improved the one-step ratios (0.28/0.30/0.19 vs 0.30/0.32/0.21) but not
+  Fig. 7 (q = 5 step-20 MSE 0.160 vs 0.130) nor the dead-end judgments (Fig. 13 errors per run
+  2 and 6 vs 0 and 1); with two training runs those counts vary as much between runs as between
+  settings, so 150 stays as the cheaper one. The denoiser is trained on 1 500 of the
   ~3 600 training frames (mean m = 7 units per tile; P1 had 63) with Neural Gas t_max = 300·m.
-  Measured (seed 0, one run): every training frame (mean m = 17) cost +100 s on 2 cores, left
+  Measured (seed 0, both runs): every training frame (mean m = 17) cost +100 s on 2 cores, left
   Fig. 7 unchanged (q = 5 step-20 MSE 0.137 vs 0.130, vanished 49 % vs 50 %) and made the
   judgments worse (Fig. 13 errors per run 3 and 6 vs 0 and 1; Fig. 15 q = 5: 3 passage errors vs
   0), so the subsample stays.
@@ -47,7 +52,7 @@ HELD_OUT_FRACTION = 0.1
 
 FORWARD_SIZES: dict[str, dict[str, Any]] = {
     "tiny": {"epochs": 15, "held_out": 0.0, "patience": None},
-    "quick": {"epochs": 200, "held_out": 0.1, "patience": 60, "eval_every": 10},
+    "quick": {"epochs": 150, "held_out": 0.1, "patience": 60, "eval_every": 10},
     "paper": {"epochs": 2000, "held_out": 0.0, "patience": None},
 }
 """PixelForwardModel keyword arguments per scale (the rest are P1's defaults)."""

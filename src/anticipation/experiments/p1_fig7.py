@@ -18,6 +18,9 @@ Errors to the truth at each step:
   frames: median 0.04, 90 % of pixels below 0.24, obstacle pixels at 1.0), so the threshold
   hardly matters: blobs per frame were 6.20, 6.12, 6.05 and 5.97 at 0.3, 0.4, 0.5 and 0.6.
 
+Diagnostic: the same obstacle-level score for one forward step from every *true* image (no
+chaining, no denoiser), ``one_step_vanished_rate``: what the forward model alone loses per step.
+
 Targets (issue 4): with q = 5 the denoised rollout is closer to the truth at step 20 than the raw
 one and than "image unchanged"; over 20 steps at most one true obstacle in ten vanishes or
 merges.
@@ -177,6 +180,17 @@ def run(ctx: RunContext) -> ExperimentResult:
     obstacle = {k: _obstacle_curve(v, truth) for k, v in sims.items()}
     q5 = "q=5"
     vanish_rate = obstacle[q5]["vanished_total"] / max(obstacle[q5]["true_total"], 1.0)
+    # Diagnostic: one forward step from every *true* image (no chaining, no denoiser): how many
+    # obstacles the forward model alone loses per step, a floor for the chained rollouts.
+    n_s = truth.shape[0]
+    one = fwd.predict(
+        truth[:, :-1].reshape(-1, *truth.shape[2:]), np.tile(cmds[:1], (n_s * STEPS, 1))
+    )
+    one_step = _obstacle_curve(
+        np.concatenate([truth[:, :1], one.numpy().reshape(n_s, STEPS, *truth.shape[2:])], axis=1),
+        truth,
+    )
+    one_step_vanished = one_step["vanished_total"] / max(one_step["true_total"], 1.0)
     # ---- figures: strip, GIF, curves
     strip_path, strip_rel = ctx.figure_path("p1_fig7_strip.png")
     rows = [("world (truth)", truth[0]), ("raw", sims["raw"][0]), ("denoised q=5", sims[q5][0])]
@@ -247,6 +261,7 @@ def run(ctx: RunContext) -> ExperimentResult:
             "pixel_mse": pixel,
             "obstacle": obstacle,
             "q5_vanished_rate": vanish_rate,
+            "one_step_vanished_rate": one_step_vanished,
         },
         targets=[
             Target(
@@ -277,7 +292,12 @@ def run(ctx: RunContext) -> ExperimentResult:
             ),
         ],
         tables={"rollout errors": table},
-        notes=f"{truth.shape[0]} start poses in the four training arenas; scale {ctx.scale}.",
+        notes=(
+            f"{truth.shape[0]} start poses in the four training arenas; scale {ctx.scale}. "
+            "Diagnostic: one forward step from each true image (no chaining, no denoiser) "
+            f"already loses {one_step_vanished:.0%} of the obstacles per step, so the chained "
+            "rollouts' vanish rate is bounded by the forward model, not the denoiser."
+        ),
     )
 
 

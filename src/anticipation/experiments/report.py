@@ -71,11 +71,13 @@ def format_value(value: Any, max_len: int = _MAX_CELL) -> str:
         return "—"
     if isinstance(value, bool):
         return "true" if value else "false"
+    if isinstance(value, int) and len(str(value)) > max_len:
+        value = float(value) if abs(value) < 1e300 else math.copysign(math.inf, value)
     if isinstance(value, int):
         return str(value)
     if isinstance(value, float):
         if not math.isfinite(value):
-            return str(value)
+            return str(value)[:max_len]
         if value != 0 and (abs(value) >= 1e5 or abs(value) < 1e-3):
             return f"{value:.3e}"
         return f"{value:.4g}"
