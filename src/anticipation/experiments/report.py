@@ -72,16 +72,17 @@ def format_value(value: Any, max_len: int = _MAX_CELL) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, int) and len(str(value)) > max_len:
-        value = float(value) if abs(value) < 1e300 else math.copysign(math.inf, value)
+        value = float(value) if abs(value) < 1e300 else (math.inf if value > 0 else -math.inf)
     if isinstance(value, int):
         return str(value)
     if isinstance(value, float):
         if not math.isfinite(value):
-            return str(value)[:max_len]
-        if value != 0 and (abs(value) >= 1e5 or abs(value) < 1e-3):
-            return f"{value:.3e}"
-        return f"{value:.4g}"
-    if isinstance(value, str):
+            text = str(value)
+        elif value != 0 and (abs(value) >= 1e5 or abs(value) < 1e-3):
+            text = f"{value:.3e}"
+        else:
+            text = f"{value:.4g}"
+    elif isinstance(value, str):
         text = value
     elif isinstance(value, list):
         if len(value) > 12 and all(_is_number(v) for v in value):
