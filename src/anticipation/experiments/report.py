@@ -71,7 +71,7 @@ def format_value(value: Any, max_len: int = _MAX_CELL) -> str:
         return "—"
     if isinstance(value, bool):
         return "true" if value else "false"
-    if isinstance(value, int) and len(str(value)) > max_len:
+    if isinstance(value, int) and abs(value) >= 10 ** (max_len - 1):  # too long to print
         value = float(value) if abs(value) < 1e300 else (math.inf if value > 0 else -math.inf)
     if isinstance(value, int):
         return str(value)
