@@ -83,7 +83,7 @@ def format_value(value: Any, max_len: int = _MAX_CELL) -> str:
         else:
             text = f"{value:.4g}"
     elif isinstance(value, str):
-        text = value
+        text = value or '""'
     elif isinstance(value, list):
         if len(value) > 12 and all(_is_number(v) for v in value):
             nums = [float(v) for v in value]
