@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from anticipation.errors import ConfigError, ExperimentError
-from anticipation.explore import protocols as P
+from anticipation.explore import _protocol_base as B
+from anticipation.explore import p1_protocol as P1
 from anticipation.explore.dataset import load_dataset
 from anticipation.explore.protocols import (
     PROTOCOLS,
@@ -222,12 +223,12 @@ def test_p1_early_end_triggers_in_front_of_a_wall(camera):
             return w
 
     p = P1Exploration(scenes=(scene,), patterns=3, camera=camera, start_margin_m=0.0)
-    orig = P.p1_velocity_set
+    orig = P1.p1_velocity_set
     try:  # only forward at 60 mm/s: 0.12 m per interval toward a wall 0.51 m ahead
-        P.p1_velocity_set = lambda: np.array([[60.0, 60.0]])
+        P1.p1_velocity_set = lambda: np.array([[60.0, 60.0]])
         ds = p.run(0, progress=False, world_factory=Forward(camera, 0.0))
     finally:
-        P.p1_velocity_set = orig
+        P1.p1_velocity_set = orig
     ret = Retina(camera)
     early = 0
     for s in np.unique(ds.sequence[ds.commands[:, 0] == 60.0]):
@@ -256,15 +257,15 @@ def test_no_progress_is_an_error(camera):
             return w
 
     p = P1Exploration(scenes=(scene,), patterns=5, camera=camera, start_margin_m=0.0)
-    orig = P.p1_velocity_set
+    orig = P1.p1_velocity_set
     try:
-        P.p1_velocity_set = lambda: np.array([[60.0, 60.0]])
+        P1.p1_velocity_set = lambda: np.array([[60.0, 60.0]])
         with pytest.raises(
             ExperimentError, match=r"'stuck': 50 intervals in 50 sequences gave 0 of 5 patterns"
         ):
             p.run(0, progress=False, world_factory=Stuck(camera, 0.0))
     finally:
-        P.p1_velocity_set = orig
+        P1.p1_velocity_set = orig
 
 
 def test_zero_share_cap(camera):
@@ -456,10 +457,10 @@ def test_wedged_robot_is_put_down_again():
         def reset(self, pose):
             self.poses.append(pose)
 
-    rec, world, rng = P._Chunk(), Fake(), np.random.default_rng(0)
-    rec.stuck = P.RESCUE_AFTER - 1
-    assert not P._maybe_rescue(rec, world, rng, 0.15) and not world.poses
+    rec, world, rng = B._Chunk(), Fake(), np.random.default_rng(0)
+    rec.stuck = B.RESCUE_AFTER - 1
+    assert not B._maybe_rescue(rec, world, rng, 0.15) and not world.poses
     rec.stuck += 1
-    assert P._maybe_rescue(rec, world, rng, 0.15)
+    assert B._maybe_rescue(rec, world, rng, 0.15)
     assert rec.rescues == 1 and rec.stuck == 0
     assert brick_clearance(Fake.scene, world.poses[0]) >= 0.15
