@@ -166,6 +166,26 @@ def run_plan_task(
     }
 
 
+def map_plan(
+    ctx: Any, plan: Any, runs: list[TrainingRun], scenes: Any, keep: bool, desc: str
+) -> list[dict[str, Any]]:
+    """Simulate ``plan`` on every scene of ``scenes`` for each training run, on ``ctx``'s executor.
+
+    Returns:
+        One :func:`run_plan_task` result per run, in the order of ``runs``.
+    """
+    n = len(runs)
+    return ctx.map(
+        run_plan_task,
+        list(runs),
+        [plan] * n,
+        [scenes.images] * n,
+        [scenes.center] * n,
+        [keep] * n,
+        desc=desc,
+    )
+
+
 def run_search_task(
     run: TrainingRun,
     search: Any,

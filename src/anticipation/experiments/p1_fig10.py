@@ -67,15 +67,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     runs = J.training_runs(ctx)
     plan = DistancePlan(max_steps=STEP_CAP[ctx.scale])
     n = len(runs)
-    outs = ctx.map(
-        J.run_plan_task,
-        runs,
-        [plan] * n,
-        [scenes.images] * n,
-        [scenes.center] * n,
-        [True] * n,
-        desc=f"{ID} approach",
-    )
+    outs = J.map_plan(ctx, plan, runs, scenes, keep=True, desc=f"{ID} approach")
     steps = np.array([o["steps"] for o in outs], dtype=np.float64)  # (runs, scenes)
     undecided = np.array([[v is None for v in o["verdicts"]] for o in outs])
     steps[undecided] = np.nan

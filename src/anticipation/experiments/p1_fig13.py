@@ -72,15 +72,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     runs = J.training_runs(ctx)
     plan = AvoidancePlan(max_steps=STEP_CAP[ctx.scale])
     n = len(runs)
-    outs = ctx.map(
-        J.run_plan_task,
-        runs,
-        [plan] * n,
-        [scenes.images] * n,
-        [scenes.center] * n,
-        [True] * n,
-        desc=f"{ID} avoidance",
-    )
+    outs = J.map_plan(ctx, plan, runs, scenes, keep=True, desc=f"{ID} avoidance")
     verdicts = [o["verdicts"] for o in outs]
     steps = np.array([o["steps"] for o in outs], dtype=np.int64)  # (runs, setups)
     totals = steps.sum(axis=1)

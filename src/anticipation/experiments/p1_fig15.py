@@ -44,16 +44,9 @@ def run(ctx: RunContext) -> ExperimentResult:
     plan = AvoidancePlan(max_steps=STEP_CAP[ctx.scale])
     cut = DENOISER_RUNS_PER_SCALE[ctx.scale]
     tasks = [(q, tr) for q in qs for tr in J.training_runs(ctx, q=q, denoiser_runs=cut)]
-    n = len(tasks)
-    outs = ctx.map(
-        J.run_plan_task,
-        [tr for _, tr in tasks],
-        [plan] * n,
-        [scenes.images] * n,
-        [scenes.center] * n,
-        [False] * n,
-        desc=f"{ID} q sweep",
-    )
+    runs = [tr for _, tr in tasks]
+    n = len(runs)
+    outs = J.map_plan(ctx, plan, runs, scenes, keep=False, desc=f"{ID} q sweep")
     err = {q: {"dead_end": [], "passage": [], "steps": []} for q in qs}
     for (q, _), o in zip(tasks, outs, strict=True):
         e = score(o["verdicts"], scenes.labels)
