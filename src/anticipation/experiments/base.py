@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from anticipation import __version__
-from anticipation._atomic import atomic_dir
+from anticipation._atomic import atomic_dir, atomic_path
 
 SCALES = ("tiny", "quick", "paper")
 """``tiny``: the end-to-end test (seconds); ``quick``: the default (minutes on 2 cores);
@@ -228,6 +228,20 @@ class RunContext:
         """Return ``(absolute path, path relative to out_dir)`` for a figure file ``name``."""
         path = self.figures_dir / name
         return path, str(path.relative_to(self.out_dir))
+
+    def save_figure(self, fig: Any, name: str, dpi: int = 110) -> str:
+        """Write ``fig`` to ``figures/name`` atomically, close it and return its relative path.
+
+        The format follows the suffix of ``name`` (``.png`` by default).
+        """
+        import matplotlib.pyplot as plt
+
+        path, rel = self.figure_path(name)
+        fmt = Path(name).suffix.lstrip(".") or "png"
+        with atomic_path(path, suffix=Path(name).suffix) as tmp:
+            fig.savefig(tmp, dpi=dpi, format=fmt)
+        plt.close(fig)
+        return rel
 
     def artifact(self, stage: str, params: dict[str, Any], build: Callable[[Path], None]) -> Path:
         """Return the cached directory of ``stage`` for ``params``, building it if needed.

@@ -157,8 +157,6 @@ def _figures(ctx, scenes, setups, steps, fit, expected, runs, outs) -> list[Figu
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from anticipation._atomic import atomic_path
-
     fig, axes = plt.subplots(1, 2, figsize=(8, 3.2), sharey=True)
     for ax, s in zip(axes, (1, 2), strict=True):
         sel = np.flatnonzero(setups == s)
@@ -184,10 +182,7 @@ def _figures(ctx, scenes, setups, steps, fit, expected, runs, outs) -> list[Figu
         ax.legend(fontsize=7)
     axes[0].set_ylabel("prediction steps")
     fig.tight_layout()
-    path, rel = ctx.figure_path("p1_fig10_distance.png")
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
+    rel = ctx.save_figure(fig, "p1_fig10_distance.png", dpi=110)
     figs = [
         Figure(
             rel,

@@ -117,8 +117,6 @@ def _figure(ctx, qs, values) -> Figure:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from anticipation._atomic import atomic_path
-
     fig, axes = plt.subplots(1, 2, figsize=(7, 2.8), sharey=True)
     for ax, cls, title in zip(
         axes, ("dead_end", "passage"), ("dead ends", "passages"), strict=True
@@ -136,10 +134,7 @@ def _figure(ctx, qs, values) -> Figure:
         ax.set_xlabel("q (principal components)")
     axes[0].set_ylabel("classification errors (of 8)")
     fig.tight_layout()
-    path, rel = ctx.figure_path("p1_fig15_errors_vs_q.png")
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
+    rel = ctx.save_figure(fig, "p1_fig15_errors_vs_q.png", dpi=110)
     return Figure(
         rel,
         "P1 Fig. 15: classification errors over the dead ends (left) and passages (right) versus "

@@ -168,8 +168,6 @@ def _plot(ctx, depths, err_stats, step_stats) -> Figure:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from anticipation._atomic import atomic_path
-
     fig, (a, b) = plt.subplots(1, 2, figsize=(7.5, 2.8))
     m = np.array(err_stats["mean"])
     a.errorbar(
@@ -196,10 +194,7 @@ def _plot(ctx, depths, err_stats, step_stats) -> Figure:
     b.set_xlabel("maximum search depth")
     b.set_ylabel("prediction steps, 16 setups")
     fig.tight_layout()
-    path, rel = ctx.figure_path("p1_fig16_errors_vs_depth.png")
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
+    rel = ctx.save_figure(fig, "p1_fig16_errors_vs_depth.png", dpi=110)
     return Figure(
         rel,
         "P1 Fig. 16: classification errors over the 16 setups versus the maximum search depth "

@@ -192,7 +192,6 @@ def run(ctx: RunContext) -> ExperimentResult:
     )
     one_step_vanished = one_step["vanished_total"] / max(one_step["true_total"], 1.0)
     # ---- figures: strip, GIF, curves
-    strip_path, strip_rel = ctx.figure_path("p1_fig7_strip.png")
     rows = [("world (truth)", truth[0]), ("raw", sims["raw"][0]), ("denoised q=5", sims[q5][0])]
     cols = list(range(0, STEPS + 1, 2))
     fig, axes = plt.subplots(len(rows), len(cols), figsize=(1.1 * len(cols), 1.25 * len(rows)))
@@ -207,8 +206,7 @@ def run(ctx: RunContext) -> ExperimentResult:
         axes[r, 0].set_ylabel(name, fontsize=7)
     fig.suptitle(f"turn (25, −25) mm/s, steps 0..{STEPS}", fontsize=9)
     fig.tight_layout()
-    fig.savefig(strip_path, dpi=110)
-    plt.close(fig)
+    strip_rel = ctx.save_figure(fig, "p1_fig7_strip.png", dpi=110)
     gif_path, gif_rel = ctx.figure_path("p1_fig7.gif")
     frames = []
     for t in range(STEPS + 1):
@@ -218,7 +216,6 @@ def run(ctx: RunContext) -> ExperimentResult:
         big = np.kron(1.0 - row, np.ones((4, 4)))
         frames.append((big * 255).astype(np.uint8))
     imageio.mimsave(gif_path, frames, duration=0.4, loop=0)
-    curve_path, curve_rel = ctx.figure_path("p1_fig7_errors.png")
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
     steps = np.arange(STEPS + 1)
     for k in sims:
@@ -234,8 +231,7 @@ def run(ctx: RunContext) -> ExperimentResult:
         ax.set_xlabel("prediction step")
     axes[0].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(curve_path, dpi=110)
-    plt.close(fig)
+    curve_rel = ctx.save_figure(fig, "p1_fig7_errors.png", dpi=110)
     table = []
     for k in sims:
         o = obstacle[k]

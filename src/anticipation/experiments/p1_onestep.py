@@ -153,7 +153,6 @@ def run(ctx: RunContext) -> ExperimentResult:
             ratios[name] = row["model / unchanged"]
     hist = getattr(model, "history_", None)
     # --- figure: errors per class, and the training curves
-    path, rel = ctx.figure_path("p1_onestep.png")
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     names = [r["class"] for r in rows]
     w = 0.27
@@ -173,10 +172,8 @@ def run(ctx: RunContext) -> ExperimentResult:
         axes[1].legend()
         axes[1].set_title("forward-model training (run 0)")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    rel = ctx.save_figure(fig, "p1_onestep.png", dpi=110)
     # --- figure: examples
-    ex_path, ex_rel = ctx.figure_path("p1_onestep_examples.png")
     moving = np.flatnonzero(~still)
     pick = moving[np.linspace(0, len(moving) - 1, min(4, len(moving))).astype(int)]
     fig, axes = plt.subplots(len(pick), 4, figsize=(7, 1.9 * len(pick) + 0.3), squeeze=False)
@@ -191,8 +188,7 @@ def run(ctx: RunContext) -> ExperimentResult:
                 axes[r, c].set_title(title, fontsize=9)
         axes[r, 0].set_ylabel(f"({cmd[i, 0]:.0f}, {cmd[i, 1]:.0f})", fontsize=8)
     fig.tight_layout()
-    fig.savefig(ex_path, dpi=110)
-    plt.close(fig)
+    ex_rel = ctx.save_figure(fig, "p1_onestep_examples.png", dpi=110)
     meets = bool(ratios) and all(v < RATIO_TARGET for v in ratios.values())
     return ExperimentResult(
         id=ID,

@@ -76,9 +76,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     ax.set_title(f"P2 Fig. 10 ({ctx.scale} scale, {len(series)} series)")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    path, rel = ctx.figure_path("p2_fig10.png")
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    rel = ctx.save_figure(fig, "p2_fig10.png", dpi=120)
 
     upto7 = mse[ns <= 7]
     targets = [

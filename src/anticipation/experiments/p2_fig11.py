@@ -92,9 +92,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     ax.set_title(f"P2 Fig. 11 ({ctx.scale} scale)")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    path, rel = ctx.figure_path("p2_fig11.png")
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    rel = ctx.save_figure(fig, "p2_fig11.png", dpi=120)
     return ExperimentResult(
         id=ID,
         title="P2 Fig. 11: response of the forward model to small input deviations",

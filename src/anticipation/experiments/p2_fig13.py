@@ -108,9 +108,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     ax.set_title("imagined frontal values")
     ax.legend(fontsize=6, ncol=2)
     fig.tight_layout()
-    path, rel = ctx.figure_path("p2_fig13.png")
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    rel = ctx.save_figure(fig, "p2_fig13.png", dpi=120)
 
     targets = [
         Target(

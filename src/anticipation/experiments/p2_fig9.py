@@ -56,9 +56,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     ax.set_title(f"P2 Fig. 9 ({ctx.scale} scale, {len(series)} series)")
     ax.legend()
     fig.tight_layout()
-    path, rel = ctx.figure_path("p2_fig9.png")
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    rel = ctx.save_figure(fig, "p2_fig9.png", dpi=120)
     return ExperimentResult(
         id=ID,
         title="P2 Fig. 9: mean squared distance of the sector values from the series' start",

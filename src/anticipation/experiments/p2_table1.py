@@ -351,9 +351,7 @@ def _figure(ctx: RunContext, scene: Any, by_method: dict, rows: dict) -> Figure:
     ax.set_title(f"Table 1 rows ({ctx.scale} scale)")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    path, rel = ctx.figure_path("p2_table1.png")
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    rel = ctx.save_figure(fig, "p2_table1.png", dpi=120)
     return Figure(
         rel,
         "P2 Table 1 / Fig. 12: the paper's SA and Powell rows beside this run's SA, Powell and "

@@ -63,9 +63,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     ax.set_ylabel("jumps")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    path, rel = ctx.figure_path("p3_fig4.png")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    rel = ctx.save_figure(fig, "p3_fig4.png", dpi=110)
     target = Target(
         f"median residual visual error after a saccade < {TARGET} over >= {MIN_JUMPS} jumps",
         {"median": median, "n_jumps": int(residuals.size)},

@@ -82,9 +82,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     ax.set_title(f"P3 Fig. 6: feature prediction for several P ({ctx.scale})")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    path, rel = ctx.figure_path("p3_fig6.png")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    rel = ctx.save_figure(fig, "p3_fig6.png", dpi=110)
     return ExperimentResult(
         id=ID,
         title="P3 Fig. 6: feature predictor output vs observation for several P",

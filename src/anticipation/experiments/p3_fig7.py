@@ -66,9 +66,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     ax.set_title(f"P3 Fig. 7: occlusion (trial 1, {ctx.scale}; dotted: true cup position)")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    path, rel = ctx.figure_path("p3_fig7.png")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    rel = ctx.save_figure(fig, "p3_fig7.png", dpi=110)
     target = Target(
         "visual error at reappearance smaller with P3's predicted feature than with a stopping "
         "baseline in most trials",

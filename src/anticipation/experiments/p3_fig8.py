@@ -54,9 +54,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     ax.set_title(f"P3 Fig. 8: switching tracking / evasion ({ctx.scale})")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    path, rel = ctx.figure_path("p3_fig8.png")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    rel = ctx.save_figure(fig, "p3_fig8.png", dpi=110)
     target = Target(
         f"evasion raises the visual error (peak in steps {on}-{off} >= error at {on} + {RISE}) "
         "in every trial",
