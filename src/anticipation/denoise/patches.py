@@ -260,6 +260,7 @@ class PatchDenoiser(Estimator):
         mats = torch.zeros(N_TILES, D, m_max * (q + 1))
         off = torch.zeros(N_TILES, m_max, q)
         w = torch.zeros(N_TILES, m_max, q)
+        scales = torch.ones(N_TILES, m_max, q)
         inv_s2 = torch.zeros(N_TILES, m_max)
         const = torch.full((N_TILES, m_max), float("inf"))
         cen_c = torch.zeros(N_TILES, m_max, TILE * TILE)
@@ -274,16 +275,25 @@ class PatchDenoiser(Estimator):
             s2 = torch.from_numpy(mx.noise_variance_)
             full = q == D
             i_s2 = torch.zeros_like(s2) if full else 1.0 / s2
-            mats[k, :, : mk * q] = u.permute(1, 0, 2).reshape(D, mk * q).float()
+            wk = 1.0 / lam - i_s2[:, None]
+            # Scale each component by sqrt|w| so that Σ_q w_q y_q² = sign · ‖y'‖² (one norm).
+            scale = wk.abs().clamp_min(1e-12).sqrt()
+            mats[k, :, : mk * q] = (u * scale[:, None, :]).permute(1, 0, 2).reshape(D, mk * q)
             mats[k, :, m_max * q : m_max * q + mk] = c.T.float()
-            off[k, :mk] = torch.einsum("md,mdq->mq", c, u).float()
-            w[k, :mk] = (1.0 / lam - i_s2[:, None]).float()
+            off[k, :mk] = (torch.einsum("md,mdq->mq", c, u) * scale).float()
+            w[k, :mk] = wk.float()
+            scales[k, :mk] = scale.float()
             inv_s2[k, :mk] = i_s2.float()
             logdet = torch.log(lam).sum(-1) + (0.0 if full else (D - q) * torch.log(s2))
             const[k, :mk] = ((c * c).sum(-1) * i_s2 + logdet).float()
             cen_c[k, :mk] = c[:, CENTRE].float()
             cen_u[k, :mk] = u[:, CENTRE, :].float()
         self._mats, self._off, self._w, self._inv_s2 = mats, off, w, inv_s2
+        self._scale = scales
+        # Σ_q w_q y_q² = sign · ‖scaled y‖² when every w has one sign: w = 1/λ − 1/σ² ≤ 0 for
+        # q < d (λ ≥ σ², the mean of the discarded eigenvalues); w = 1/λ > 0 for q = d.
+        live = w[scales > 0] if q else w.reshape(-1)
+        self._w_sign = -1.0 if bool((live <= 0).all()) else 1.0 if bool((live >= 0).all()) else 0.0
         self._const, self._cen_c, self._cen_u = const, cen_c, cen_u
         self._has_mix = torch.tensor([mx is not None for mx in self.mixtures_])
         self._bg = torch.from_numpy(np.asarray(self.background_, dtype=np.float32))
@@ -294,17 +304,19 @@ class PatchDenoiser(Estimator):
         q, m_max = self.n_components, self._m_max
         p = extract_patches(x).transpose(0, 1).contiguous()  # (100, B, 64)
         z = torch.bmm(p, self._mats)  # (100, B, m(q+1))
-        y = z[:, :, : m_max * q].reshape(N_TILES, b, m_max, q) - self._off[:, None]
+        y = z[:, :, : m_max * q].view(N_TILES, b, m_max, q).sub_(self._off[:, None])  # sqrt|w|·y
         xc = z[:, :, m_max * q :]  # (100, B, m)
         xx = (p * p).sum(-1, keepdim=True)  # (100, B, 1)
         dist = (xx - 2.0 * xc) * self._inv_s2[:, None] + self._const[:, None]
-        if q:
-            dist = dist + (y * y * self._w[:, None]).sum(-1)
+        if q and self._w_sign:
+            dist.add_(torch.linalg.vector_norm(y, dim=-1).square_(), alpha=self._w_sign)
+        elif q:
+            dist.add_((y * y * (self._w / self._scale.square())[:, None]).sum(-1))
         j = dist.argmin(dim=2)  # (100, B)
         tiles = torch.arange(N_TILES)[:, None]
         out = self._cen_c[tiles, j]  # (100, B, 16)
         if q:
-            yj = y[tiles, torch.arange(b)[None, :], j]  # (100, B, q)
+            yj = y[tiles, torch.arange(b)[None, :], j] / self._scale[tiles, j]  # (100, B, q)
             out = out + torch.einsum("kbpq,kbq->kbp", self._cen_u[tiles, j], yj)
         blank = (p.amax(dim=2) < self.blank_threshold) | ~self._has_mix[:, None]
         out = torch.where(blank[:, :, None], self._bg[:, None, :], out)

@@ -291,19 +291,26 @@ class PixelForwardModel(Estimator):
             self._wt_key = key
         return self._wt
 
-    def _forward_single(self, a: torch.Tensor) -> torch.Tensor:
-        """One image: row vector × (123, H) per pixel, the layout a GEMM handles best at B = 1."""
+    def _motor_weights(self) -> torch.Tensor:
+        """φ's two motor columns as a contiguous (P, H, 2), cached until the weights change."""
+        w = self.weights_in_
+        key = (w.data_ptr(), w._version)
+        if getattr(self, "_wm_key", None) != key:
+            self._wm = w[:, :, self.n_inputs - 2 :].contiguous()
+            self._wm_key = key
+        return self._wm
+
+    def _forward_hidden_single(self, a: torch.Tensor) -> torch.Tensor:
+        """Hidden pre-activations (P, H) of one image's input column ``a`` (1 603, 1)."""
         n_in, n_p = self.n_inputs, self._pixels.numel()
         wt = self._transposed_weights()
-        x = a[:, 0][self._index].view(n_p, 1, n_in)
-        out = torch.empty(n_p, 1, dtype=torch.float32)
-        c = 400
-        for p0 in range(0, n_p, c):
-            p1 = min(p0 + c, n_p)
-            h = torch.baddbmm(self.bias_in_[p0:p1, None, :], x[p0:p1], wt[p0:p1])  # (c, 1, H)
-            h.sigmoid_()
-            out[p0:p1, 0] = (h[:, 0, :] * self.weights_out_[p0:p1]).sum(1) + self.bias_out_[p0:p1]
-        return out
+        x = torch.index_select(a[:, 0], 0, self._index).view(n_p, 1, n_in)
+        return torch.baddbmm(self.bias_in_[:, None, :], x, wt)[:, 0, :]
+
+    def _forward_single(self, a: torch.Tensor) -> torch.Tensor:
+        """One image: row vector × (123, H) per pixel, the layout a GEMM handles best at B = 1."""
+        h = self._forward_hidden_single(a).sigmoid_()
+        return ((h * self.weights_out_).sum(1) + self.bias_out_)[:, None]
 
     def _compose(self, active_out: torch.Tensor) -> torch.Tensor:
         """Scatter (P, B) active outputs and the constants into images (B, 40, 40)."""
@@ -352,21 +359,27 @@ class PixelForwardModel(Estimator):
         if x.shape[0] != 1:
             raise ConfigError(f"predict_expand takes one image; got {x.shape[0]}")
         m = _as_tensor(commands, "commands", (2,)) / float(self.speed_scale)
-        n_in, n_p, k = self.n_inputs, self._pixels.numel(), m.shape[0]
-        a = self._input_matrix(x, torch.zeros(1, 2))[:, 0]
-        xin = a[self._index].view(n_p, n_in, 1)  # (P, 123, 1), motors zero
-        base = torch.baddbmm(self.bias_in_[:, :, None], self.weights_in_, xin)  # (P, H, 1)
+        n_in, n_p, h_n, k = self.n_inputs, self._pixels.numel(), self.n_hidden, m.shape[0]
+        a = self._input_matrix(x, torch.zeros(1, 2))
+        base = self._forward_hidden_single(a)  # (P, H): the shared neighbourhood part + bias
+        # One GEMM per chunk: z = [φ_L, φ_R, base] (c·H, 3) @ [v_L; v_R; 1] (3, K).
+        w3 = torch.cat([self._motor_weights(), base[:, :, None]], dim=2).view(n_p * h_n, 3)
+        m3 = torch.cat([m.T, torch.ones(1, k)]).contiguous()
         out = torch.empty(n_p, k, dtype=torch.float32)
-        mt = m.T.contiguous()
-        c = max(1, min(n_p, 65536 // (self.n_hidden * k)))  # (c, H, K) block of ~256 KB
+        # ~128 pixels per chunk at K = 1 024 (a 7.5 MB hidden block): fewer, larger calls;
+        # the Python overhead of small chunks costs more than the cache misses of large ones.
+        c = max(1, min(n_p, (1 << 21) // (h_n * k)))
+        zbuf = torch.empty(min(c, n_p) * h_n * k, dtype=torch.float32)
         for p0 in range(0, n_p, c):
             p1 = min(p0 + c, n_p)
-            z = torch.matmul(self.weights_in_[p0:p1, :, n_in - 2 :], mt)  # (c, H, K)
-            z.add_(base[p0:p1]).sigmoid_()
-            y = torch.baddbmm(
-                self.bias_out_[p0:p1, None, None], self.weights_out_[p0:p1, None, :], z
+            z = torch.mm(w3[p0 * h_n : p1 * h_n], m3, out=zbuf[: (p1 - p0) * h_n * k].view(-1, k))
+            z.sigmoid_()
+            torch.baddbmm(
+                self.bias_out_[p0:p1, None, None],
+                self.weights_out_[p0:p1, None, :],
+                z.view(p1 - p0, h_n, k),
+                out=out[p0:p1].view(p1 - p0, 1, k),
             )
-            out[p0:p1] = y[:, 0, :]
         return self._compose(out)
 
     # ------------------------------------------------------------------ reference
