@@ -97,21 +97,17 @@ class Rprop:
             self.params, grads, self.delta, self.prev_grad, self.prev_update, strict=True
         ):
             prod = g * g_prev
-            factor = torch.ones_like(g)
-            factor[prod > 0] = self.eta_plus
-            factor[prod < 0] = self.eta_minus
-            delta.mul_(factor).clamp_(self.delta_min, self.delta_max)
             flipped = prod < 0
-            g_eff = g.clone()
-            g_eff[flipped] = 0.0
+            factor = torch.where(prod > 0, self.eta_plus, 1.0).masked_fill_(flipped, self.eta_minus)
+            delta.mul_(factor).clamp_(self.delta_min, self.delta_max)
+            g_eff = g.masked_fill(flipped, 0.0)
             if self.variant == "irprop-":
                 p.addcmul_(g_eff.sign(), delta, value=-1.0)
             else:  # rprop+: backtrack the previous update where the sign flipped
-                update = -g_eff.sign() * delta
-                update[flipped] = -upd_prev[flipped]
+                update = g_eff.sign().mul_(delta).neg_()
+                update = torch.where(flipped, upd_prev.neg(), update)
                 p.add_(update)
-                update[flipped] = 0.0
-                upd_prev.copy_(update)
+                upd_prev.copy_(update.masked_fill_(flipped, 0.0))
             g_prev.copy_(g_eff)
 
     def state_tensors(self) -> dict[str, torch.Tensor]:
