@@ -359,7 +359,7 @@ class PixelForwardModel(Estimator):
         if x.shape[0] != 1:
             raise ConfigError(f"predict_expand takes one image; got {x.shape[0]}")
         m = _as_tensor(commands, "commands", (2,)) / float(self.speed_scale)
-        n_in, n_p, h_n, k = self.n_inputs, self._pixels.numel(), self.n_hidden, m.shape[0]
+        n_p, h_n, k = self._pixels.numel(), self.n_hidden, m.shape[0]
         a = self._input_matrix(x, torch.zeros(1, 2))
         base = self._forward_hidden_single(a)  # (P, H): the shared neighbourhood part + bias
         # One GEMM per chunk: z = [φ_L, φ_R, base] (c·H, 3) @ [v_L; v_R; 1] (3, K).
