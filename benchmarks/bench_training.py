@@ -1,7 +1,8 @@
 """Wall time of one full-batch training epoch of P1's forward model, beside its baselines.
 
 At paper scale (9 443 patterns, 1 600 pixels, 123–15–1 MLPs) one epoch is the hand-written
-forward and backward pass of :meth:`PixelForwardModel.loss_and_grad` plus one RPROP step. Beside
+forward and backward pass of :meth:`PixelForwardModel._loss_and_packed_grad` (the packed
+training layout that ``fit`` uses) plus one RPROP step. Beside
 it, in the same run:
 
 * the epoch's floating-point work (forward 2·123·15 + 2·15, backward 2·123·15 + small terms per
@@ -66,7 +67,8 @@ def main() -> None:
     model = PixelForwardModel(epochs=0, skip_tol=0.0, progress=False).fit(data)
     n_p = int(model.active_.sum())
     tiles = model._make_tiles(data.frames, data.src, data.dst, data.commands)
-    opt = Rprop(model._params())
+    packed = model._pack()  # the training layout (see models/pixel_mlp.py)
+    opt = Rprop(packed)
     a, b = torch.randn(1024, 1024), torch.randn(1024, 1024)
     a @ b
     t = time.perf_counter()
@@ -74,11 +76,11 @@ def main() -> None:
         a @ b
     rate = 5 * 2 * 1024**3 / (time.perf_counter() - t)
     flops = args.patterns * n_p * (2 * 123 * 15 + 2 * 15 + 2 * 123 * 15 + 8 * 15)
-    model.loss_and_grad(tiles[:1])
+    model._loss_and_packed_grad(tiles[:1], packed)
     times = []
     for _ in range(2):
         t = time.perf_counter()
-        _, grads = model.loss_and_grad(tiles)
+        _, grads = model._loss_and_packed_grad(tiles, packed)
         opt.step(grads)
         times.append(time.perf_counter() - t)
     epoch = min(times)

@@ -26,7 +26,13 @@ Each image of a batch becomes one column of a matrix ``A`` with 1 600 pixel rows
 matrix multiply, in chunks of ``chunk_pixels`` pixels so the gathered block stays in cache. The
 result is exactly the per-pixel MLP of Eq. 1 (a test compares it with a loop over the pixels).
 Training uses hand-written gradients over tiles of pixels × patterns and full-batch RPROP
-(:mod:`anticipation.models.training`).
+(:mod:`anticipation.models.training`). During training the weights live in a *packed* layout
+(:meth:`PixelForwardModel._pack`): per pixel a (16, 128) matrix holding φ (15 × 123), the hidden
+biases as a 124th input column fed by a row of ones, and zeros (one padding hidden unit with
+β = 0, four padding inputs fed by the zero row). Small-matrix GEMM kernels run 10–25 % faster on
+16 × 128 blocks than on 15 × 123 ones, and the hidden-bias gradient falls out of the weight
+GEMM. The padding never changes a result: padding inputs are always zero and the padding
+unit's output weight is held at zero, so their gradients vanish and RPROP never moves them.
 """
 
 from __future__ import annotations
@@ -430,7 +436,10 @@ class PixelForwardModel(Estimator):
     def _make_tiles(
         self, frames: np.ndarray, src: np.ndarray, dst: np.ndarray, cmd: np.ndarray
     ) -> list[tuple[torch.Tensor, torch.Tensor]]:
-        """Split patterns into tiles: (A (1 603, n) contiguous, targets (P, n))."""
+        """Split patterns into tiles: (A (1 604, n) contiguous, targets (P, n)).
+
+        ``A`` is :meth:`_input_matrix` plus a row of ones (the packed layout's bias input).
+        """
         tiles = []
         t = self.tile_patterns
         pix = self._pixels.numpy()
@@ -440,33 +449,92 @@ class PixelForwardModel(Estimator):
             a = self._input_matrix(
                 torch.from_numpy(frames[src[sl]]), torch.from_numpy(np.ascontiguousarray(cmd[sl]))
             )
+            a = torch.cat([a, torch.ones(1, a.shape[1])])
             tgt = torch.from_numpy(np.ascontiguousarray(flat[dst[sl]][:, pix].T))
             tiles.append((a, tgt))
         return tiles
+
+    def _packed_shape(self) -> tuple[int, int]:
+        """(hidden units, inputs) of the packed layout: H + 1 and 124 rounded up to 8."""
+        return self.n_hidden + 1, -(-(self.n_inputs + 1) // 8) * 8
+
+    def _pack(self) -> list[torch.Tensor]:
+        """The training parameters [W (P, H', K'), β' (P, H'), α (P,)] (module docstring).
+
+        Copies of the current weights; :meth:`_unpack` writes them back.
+        """
+        n_p, h, n_in = self._pixels.numel(), self.n_hidden, self.n_inputs
+        hp, kp = self._packed_shape()
+        dt = self.weights_in_.dtype
+        w = torch.zeros(n_p, hp, kp, dtype=dt)
+        w[:, :h, :n_in] = self.weights_in_
+        w[:, :h, n_in] = self.bias_in_
+        beta = torch.zeros(n_p, hp, dtype=dt)
+        beta[:, :h] = self.weights_out_
+        return [w, beta, self.bias_out_.clone()]
+
+    def _unpack(self, packed: list[torch.Tensor]) -> None:
+        """Set the model's weights from packed training parameters (contiguous copies)."""
+        w, beta, alpha = packed
+        h, n_in = self.n_hidden, self.n_inputs
+        self.weights_in_ = w[:, :h, :n_in].contiguous()
+        self.bias_in_ = w[:, :h, n_in].contiguous()
+        self.weights_out_ = beta[:, :h].contiguous()
+        self.bias_out_ = alpha.clone()
+
+    def _packed_index(self) -> torch.Tensor:
+        """Gather index of the packed layout: per pixel its 123 inputs, the ones row, zeros."""
+        n_p, n_in = self._pixels.numel(), self.n_inputs
+        kp = self._packed_shape()[1]
+        idx = torch.full((n_p, kp), N_PIXELS, dtype=torch.int64)  # the zero row
+        idx[:, :n_in] = self._index.view(n_p, n_in)
+        idx[:, n_in] = N_PIXELS + 3  # the ones row of _make_tiles
+        return idx.reshape(-1)
 
     def loss_and_grad(
         self, tiles: list[tuple[torch.Tensor, torch.Tensor]], *, grad: bool = True
     ) -> tuple[float, list[torch.Tensor]]:
         """Loss L = ½ Σ_patterns Σ_active pixels (f_p − t_p)² and its gradients.
 
-        Hand-written back-propagation through Eq. 1, over tiles of ``chunk_pixels`` pixels ×
-        ``tile_patterns`` patterns with preallocated buffers (no autograd, and the
-        N × 1 600 × 123 input tensor is never materialised).
-
         Args:
             tiles: from :meth:`_make_tiles`.
             grad: also compute gradients (otherwise an empty list is returned).
 
         Returns:
-            ``(L, [dL/dφ, dL/db, dL/dβ, dL/dα])`` with the parameters' shapes.
+            ``(L, [dL/dφ, dL/db, dL/dβ, dL/dα])`` with the shapes of :meth:`_params`.
         """
-        n_in, h_n, n_p = self.n_inputs, self.n_hidden, self._pixels.numel()
+        loss, g = self._loss_and_packed_grad(tiles, self._pack(), grad=grad)
+        if not grad:
+            return loss, []
+        h, n_in = self.n_hidden, self.n_inputs
+        return loss, [
+            g[0][:, :h, :n_in].contiguous(),
+            g[0][:, :h, n_in].contiguous(),
+            g[1][:, :h].contiguous(),
+            g[2],
+        ]
+
+    def _loss_and_packed_grad(
+        self,
+        tiles: list[tuple[torch.Tensor, torch.Tensor]],
+        packed: list[torch.Tensor],
+        *,
+        grad: bool = True,
+    ) -> tuple[float, list[torch.Tensor]]:
+        """:meth:`loss_and_grad` on packed parameters (:meth:`_pack`); gradients packed too.
+
+        Hand-written back-propagation through Eq. 1, over tiles of ``chunk_pixels`` pixels ×
+        ``tile_patterns`` patterns with preallocated buffers (no autograd, and the
+        N × 1 600 × 123 input tensor is never materialised).
+        """
+        w_in, w_out, b_out = packed
+        n_p, (h_n, n_in) = self._pixels.numel(), self._packed_shape()
+        index = self._packed_index()
         c = self.chunk_pixels
-        g = [torch.zeros_like(p) for p in self._params()] if grad else []
+        g = [torch.zeros_like(p) for p in packed] if grad else []
         total = 0.0
         max_n = max(a.shape[1] for a, _ in tiles)
         cmax = min(c, n_p)
-        w_in, b_in, w_out, b_out = self._params()
         dt = w_in.dtype
         xbuf = torch.empty(cmax * n_in * max_n, dtype=dt)
         hbuf = torch.empty(cmax * h_n * max_n, dtype=dt)
@@ -475,13 +543,13 @@ class PixelForwardModel(Estimator):
         for p0 in range(0, n_p, c):
             p1 = min(p0 + c, n_p)
             k = p1 - p0
-            idx = self._index[p0 * n_in : p1 * n_in]
+            idx = index[p0 * n_in : p1 * n_in]
             for a, tgt in tiles:
                 n = a.shape[1]
                 x = torch.index_select(a, 0, idx, out=xbuf[: k * n_in * n].view(-1, n))
                 x = x.view(k, n_in, n)
                 hid = hbuf[: k * h_n * n].view(k, h_n, n)
-                torch.baddbmm(b_in[p0:p1, :, None], w_in[p0:p1], x, out=hid)
+                torch.bmm(w_in[p0:p1], x, out=hid)  # the biases come from the ones row
                 hid.sigmoid_()
                 y = ybuf[: k * n].view(k, 1, n)
                 torch.baddbmm(b_out[p0:p1, None, None], w_out[p0:p1, None, :], hid, out=y)
@@ -490,16 +558,17 @@ class PixelForwardModel(Estimator):
                 total += 0.5 * float(torch.dot(err.reshape(-1), err.reshape(-1)))
                 if not grad:
                     continue
-                g[3][p0:p1] += err.sum(dim=1)
+                g[2][p0:p1] += err.sum(dim=1)
                 # mul + sum: 5x faster than a bmm with one output column (a GEMV per pixel)
-                g[2][p0:p1] += (hid * err[:, None, :]).sum(dim=2)
-                # dz = β e h (1 − h)
+                g[1][p0:p1] += (hid * err[:, None, :]).sum(dim=2)
+                # dz = β e h (1 − h); zero for the padding unit (β = 0)
                 dz = dbuf[: k * h_n * n].view(k, h_n, n)
                 torch.mul(hid, hid, out=dz)
                 torch.sub(hid, dz, out=dz)
                 dz.mul_(err[:, None, :]).mul_(w_out[p0:p1, :, None])
-                g[1][p0:p1] += dz.sum(dim=2)
                 g[0][p0:p1].baddbmm_(dz, x.transpose(1, 2))
+        if grad:
+            g[1][:, self.n_hidden :] = 0.0  # the padding unit's β stays zero
         return total, g
 
     def fit(
@@ -560,12 +629,15 @@ class PixelForwardModel(Estimator):
             "delta_min": self.delta_min,
         }
 
+        packed = self._pack()
+
         def train_step() -> tuple[float, list[torch.Tensor]]:
-            loss, grads = self.loss_and_grad(tiles)
+            loss, grads = self._loss_and_packed_grad(tiles, packed)
             return 2.0 * loss / (n_train * N_PIXELS), grads
 
         def held_loss() -> float:
             # Over all 1 600 pixels: a pixel skipped on the training data may still err here.
+            self._unpack(packed)
             total = 0.0
             for s in range(0, held_idx.size, self.tile_patterns):
                 sel = held_idx[s : s + self.tile_patterns]
@@ -573,9 +645,13 @@ class PixelForwardModel(Estimator):
                 total += float(((pred - torch.from_numpy(frames[dst[sel]])) ** 2).sum())
             return total / (held_idx.size * N_PIXELS)
 
+        def on_epoch(epoch: int, history: TrainingHistory) -> None:
+            self._unpack(packed)  # the callback sees the model as it stands
+            callback(epoch, history)
+
         with torch.no_grad():
             self.history_ = train_full_batch(
-                self._params(),
+                packed,
                 train_step,
                 epochs=self.epochs,
                 rprop=rprop,
@@ -587,11 +663,13 @@ class PixelForwardModel(Estimator):
                 fingerprint={
                     "model": {k: v for k, v in self._hyper().items() if k != "progress"},
                     "data_hash": self.data_hash_,
+                    "layout": "packed (H+1) x 128",
                 },
-                callback=callback,
+                callback=None if callback is None else on_epoch,
                 progress=self.progress,
                 desc="forward model (RPROP)",
             )
+        self._unpack(packed)
         return self
 
     # ------------------------------------------------------------------ files
