@@ -286,14 +286,18 @@ def test_sector_nearest_and_p2_near_obstacle_rules():
     ahead[1] = 45.0  # front-right, -36 deg
     u, b = sector_nearest(ahead, bearings, 50.0, 48.5)
     assert u == pytest.approx(0.9) and b == pytest.approx(-36.0)
+    near, astern = p.near_px, p.near_astern_px
+    assert near < astern < 50.0  # P2's camera: the back keeps a greater distance (P2 §2.3)
+    ahead[1] = near - 1.0
     assert np.array_equal(p.allowed(ahead, bearings, v), movement_class(v) == -1)
     behind = free.copy()
-    behind[5] = 48.0  # straight back: the astern threshold 48.5 applies
+    behind[5] = astern - 0.5  # straight back: the astern threshold applies
+    assert near < behind[5]
     assert np.array_equal(p.allowed(behind, bearings, v), movement_class(v) == 1)
-    behind[5] = 49.0
+    behind[5] = astern + 0.5
     assert p.allowed(behind, bearings, v).all()
     side_back = free.copy()
-    side_back[3] = 45.0  # -108 deg: behind the robot's middle
+    side_back[3] = near - 1.0  # -108 deg: behind the robot's middle
     assert np.array_equal(p.allowed(side_back, bearings, v), movement_class(v) == 1)
 
 
@@ -415,7 +419,9 @@ def test_collect_writes_metadata(tmp_path):
     m = ds.metadata
     assert m["protocol"] == "p2-test" and m["seed"] == 0 and m["params"]["scale"] == "tiny"
     assert m["scenes"] == ["p2-circle"] and m["paper_section"] == "P2 §2.3"
-    assert m["camera"]["focal_px"] == 150.0 and "threshold" in m["sensor"]
+    # P2's camera (sensing.sectors.p2_camera), not P1's default
+    assert m["camera"]["focal_px"] == 210.0 and m["camera"]["height_m"] == 0.7
+    assert "threshold" in m["sensor"]
     assert set(PROTOCOLS) == {"p1", "p2-train", "p2-test"}
 
 

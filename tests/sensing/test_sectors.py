@@ -111,3 +111,87 @@ def test_a_user_camera_described_by_size_and_centre():
     assert np.argmin(out) == 2 and out[2] == pytest.approx(math.hypot(9, 25), abs=1.5)
     with pytest.raises(ConfigError, match="'visible' has bool"):
         SectorSensor(image_size=(100, 120), visible=np.ones((5, 5), bool))
+
+
+# ------------------------------------------------------------------ P2's camera
+def _clearance(polys: np.ndarray, x: float, y: float, h: float) -> float:
+    """Smallest distance (m) from the robot's footprint at (x, y, h) to the bricks."""
+    from anticipation.world.robot import PIONEER_LENGTH, PIONEER_WIDTH
+    from anticipation.world.scene import polygon_distance
+
+    hl, hw = PIONEER_LENGTH / 2, PIONEER_WIDTH / 2
+    body = np.array([[hl, hw], [-hl, hw], [-hl, -hw], [hl, -hw]])
+    c, s = math.cos(h), math.sin(h)
+    fp = body @ np.array([[c, s], [-s, c]]) + [x, y]
+    return float(polygon_distance(fp[None], polys).min())
+
+
+@pytest.fixture(scope="module")
+def p2_noiseless() -> SectorSensor:
+    from anticipation.sensing.sectors import P2_CAMERA_PARAMS
+
+    return SectorSensor(OmniCamera(noise_std=0.0, **P2_CAMERA_PARAMS))
+
+
+def test_p2_camera_is_the_default_camera_raised_and_the_default_is_unchanged():
+    from anticipation.sensing.sectors import P2_CAMERA_PARAMS, p2_camera, p2_sensor
+
+    cam, default = p2_camera(), OmniCamera()
+    assert default.height_m == 0.40 and default.focal_px == 150.0  # P1's camera untouched
+    diff = {k for k, v in cam.params().items() if default.params()[k] != v}
+    assert diff == set(P2_CAMERA_PARAMS) | {"gamma_px"}
+    assert cam.offset_m == 0.12  # P2 §2.1
+    assert p2_sensor().camera.params() == cam.params()
+
+
+def test_p2_every_sector_attains_the_goal_range_away_from_the_bricks(p2_noiseless):
+    """P2 §3.2: "it was physically possible for each sector to attain these values" [50, 65].
+
+    Random collision-free poses in the circle; admissible are those where no sector is below
+    the protocols' too-close thresholds (where the exploration goes and the planner's proximity
+    penalty is zero). In each sector the admissible values reach below 50 and above 65 px.
+    """
+    from anticipation.experiments._p2_pipeline import circle_scene, too_close_px
+    from anticipation.world.scene import brick_polygons
+
+    scene = circle_scene()
+    polys = brick_polygons(scene.bricks)
+    cam, thr = p2_noiseless.camera, too_close_px()
+    rng = np.random.default_rng(1)
+    vals = []
+    while len(vals) < 150:
+        r, a = 0.62 * math.sqrt(rng.uniform()), rng.uniform(0, 2 * math.pi)
+        x, y, h = r * math.cos(a), r * math.sin(a), rng.uniform(-math.pi, math.pi)
+        if _clearance(polys, x, y, h) <= 0.0:
+            continue
+        vals.append(p2_noiseless.process(cam.render(scene, Pose(x, y, h), None)))
+    vals = np.array(vals)
+    adm = vals[(vals >= thr).all(axis=1)]
+    assert len(adm) > 50
+    assert (adm.min(axis=0) < 50.0).all() and (adm.max(axis=0) > 66.0).all()
+
+
+@pytest.mark.parametrize("sector", [0, 2, 3, 7, 8])
+def test_p2_front_and_side_sectors_see_a_brick_down_to_contact(p2_noiseless, sector):
+    """The robot driven at a brick that lies in ``sector``: the value falls with the clearance.
+
+    With P1's default camera the body hid the bottom of bricks up to 0.3 m beside the robot and
+    the side sectors read 44.5 px anywhere from 0.1 to 0.3 m; a too-close rule was blind there.
+    """
+    from anticipation.experiments._p2_pipeline import circle_scene, too_close_px
+    from anticipation.world.scene import brick_polygons
+
+    scene = circle_scene()
+    polys = brick_polygons(scene.bricks[:1])  # the brick on +x
+    heading = math.radians(36.0 * sector)  # puts that brick at the sector's centre bearing
+    cam = p2_noiseless.camera
+    out = []
+    for d in (0.3, 0.2, 0.15, 0.1, 0.05):
+        lo, hi = 0.0, 0.9
+        for _ in range(40):  # the axis position on the x axis with clearance d
+            mid = (lo + hi) / 2
+            lo, hi = (mid, hi) if _clearance(polys, mid, 0.0, heading) > d else (lo, mid)
+        out.append(p2_noiseless.process(cam.render(scene, Pose(lo, 0.0, heading), None))[sector])
+    assert np.all(np.diff(out) < -1.0), out
+    # the protocols' too-close threshold (the planner's proximity penalty) is passed before contact
+    assert out[0] < 50.0 and out[-1] < too_close_px()[sector] - 5.0

@@ -44,14 +44,18 @@ def sector_model_dir(path: str | Path) -> Path:
 
 
 def observe_sectors(scene_path: str | Path, seed: int) -> tuple[Any, np.ndarray]:
-    """Load a scene and take one image at the robot's pose: ``(scene, sectors (10,) px)``."""
-    from anticipation.sensing.sectors import SectorSensor
+    """Load a scene and take one image at the robot's pose: ``(scene, sectors (10,) px)``.
+
+    The image is P2's camera's (:func:`~anticipation.sensing.sectors.p2_camera`), the camera
+    the sector models are trained with.
+    """
+    from anticipation.sensing.sectors import SectorSensor, p2_camera
     from anticipation.world.pioneer import PioneerWorld
     from anticipation.world.scene import load_scene
 
     scene = load_scene(scene_path)
-    world = PioneerWorld(scene, seed=seed)
-    sensor = SectorSensor(getattr(world, "camera", None))
+    world = PioneerWorld(scene, camera=p2_camera(), seed=seed)
+    sensor = SectorSensor(world.camera)
     return scene, np.asarray(sensor.process(world.observe()), dtype=np.float64)
 
 

@@ -65,7 +65,11 @@ def too_close_px() -> np.ndarray:
     The sector straight behind (centre bearing beyond ±162°) uses ``near_astern_px``, the others
     ``near_px`` (:func:`anticipation.explore.protocols.sector_nearest`); the planners'
     proximity penalty punishes predicted poses closer than these (P2 §2.6), so that plans stay
-    where the exploration itself was allowed to go.
+    where the exploration itself was allowed to go. With P2's camera (43 and 44 px) that is
+    about 0.2 m from a brick ahead, 0.25 m beside, 0.35 m straight behind, and every sector
+    value falls below its threshold before the robot touches a brick (with P1's default camera
+    the side sectors read 44.5 px anywhere from 0.1 to 0.3 m beside a brick, so the penalty
+    could not tell 0.3 m from contact); P2 §3.2's goals (50-65 px) all lie above them.
     """
     from anticipation.explore.protocols import P2TrainExploration
     from anticipation.sensing.sectors import SectorSensor
@@ -107,7 +111,22 @@ def dataset_path(ctx: RunContext, protocol: str) -> Path:
     def build(tmp: Path) -> None:
         collect(protocol, scale=ctx.scale, seed=ctx.seed, out_path=tmp / "data.h5", progress=False)
 
-    return ctx.artifact(f"{protocol}-data", {"protocol": protocol}, build) / "data.h5"
+    params = {"protocol": protocol, "camera": camera().params(), "v": 2}
+    return ctx.artifact(f"{protocol}-data", params, build) / "data.h5"
+
+
+def camera() -> Any:
+    """P2's camera (:func:`~anticipation.sensing.sectors.p2_camera`), as the protocols use it."""
+    from anticipation.sensing.sectors import p2_camera
+
+    return p2_camera()
+
+
+def world(scene: Any, seed: int) -> Any:
+    """A :class:`~anticipation.world.pioneer.PioneerWorld` of ``scene`` with P2's camera."""
+    from anticipation.world.pioneer import PioneerWorld
+
+    return PioneerWorld(scene, camera=camera(), seed=seed)
 
 
 def load(ctx: RunContext, protocol: str) -> Any:
@@ -118,17 +137,17 @@ def load(ctx: RunContext, protocol: str) -> Any:
 
 
 def blind_px() -> np.ndarray:
-    """Per-sector "no obstacle seen" values [10] px of the default :class:`SectorSensor`.
+    """Per-sector "no obstacle seen" values [10] px of P2's sector sensor.
 
-    A sector in which no pixel is red reports its farthest visible pixel (104-129 px with the
-    default camera, against 41-77 px for any brick of the circle). This happens only when the
+    A sector in which no pixel is red reports its farthest visible pixel (115-170 px with P2's
+    camera, against 25-85 px for any brick of the circle). This happens only when the
     robot stands pressed against a brick and a front sector looks out through the gap beside
     it; it is not a distance to the circle, and P2's data, collected "without getting into
     physical contact with any obstacle" (P2 §2.2), never contain it.
     """
-    from anticipation.sensing.sectors import SectorSensor
+    from anticipation.sensing.sectors import p2_sensor
 
-    sensor = SectorSensor()
+    sensor = p2_sensor()
     return np.asarray(
         sensor.process(np.zeros((*sensor.image_size, 3), dtype=np.uint8)), dtype=np.float64
     )

@@ -37,11 +37,10 @@ POSES_PER_JOB = 8
 def observe_poses(job: dict[str, Any]) -> np.ndarray:
     """Sector observations [P, 10] of the robot at ``job["poses"]`` (x, y, heading) in the scene."""
     from anticipation.sensing.sectors import SectorSensor
-    from anticipation.world.pioneer import PioneerWorld
     from anticipation.world.scene import Pose
 
-    world = PioneerWorld(job["scene"], seed=job["seed"])
-    sensor = SectorSensor(getattr(world, "camera", None))
+    world = P.world(job["scene"], seed=job["seed"])
+    sensor = SectorSensor(world.camera)
     out = []
     for x, y, h in job["poses"]:
         world.reset(Pose(float(x), float(y), float(h)))

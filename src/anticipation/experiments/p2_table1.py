@@ -5,10 +5,10 @@ robot in the middle of the circle, and the robot is not moved between runs. A ru
 image; draw a goal sector uniformly among the 10 and a goal value uniformly in [50, 65] px; plan
 with :func:`~anticipation.simulate.goal.plan_goal` (chain grown from one link until the predicted
 value is within 0.5 px, all speeds starting at zero); execute the planned commands in the
-simulated world (:class:`~anticipation.world.pioneer.PioneerWorld`, 2 s per link, with its speed
-noise); take the final image and compare its goal-sector value with the goal. The goals of
-sequence ``j`` are the same for every optimiser (the robot's path, and so its start images,
-differ).
+simulated world (:class:`~anticipation.world.pioneer.PioneerWorld` with P2's camera,
+:func:`~anticipation.sensing.sectors.p2_camera`; 2 s per link, with its speed noise); take the
+final image and compare its goal-sector value with the goal. The goals of sequence ``j`` are the
+same for every optimiser (the robot's path, and so its start images, differ).
 
 Rows (P2 gives no definitions; these are ours): *found solution* — the planner reached 0.5 px in
 prediction; *exact hit* — final value within 0.5 px of the goal (the resolution limit P2 uses);
@@ -103,7 +103,6 @@ def goal_sequence(job: dict[str, Any]) -> list[dict[str, Any]]:
     from anticipation.models.sector_mlp import SectorForwardModel
     from anticipation.sensing.sectors import SectorSensor
     from anticipation.simulate.goal import plan_goal
-    from anticipation.world.pioneer import PioneerWorld
     from anticipation.world.scene import Pose
 
     model = SectorForwardModel.load(job["model_dir"])
@@ -113,8 +112,8 @@ def goal_sequence(job: dict[str, Any]) -> list[dict[str, Any]]:
     )
     goals = np.random.default_rng([job["seed"], 7, job["sequence"]])
     planner_rng = np.random.default_rng([job["seed"], 8, job["sequence"], m_index])
-    world = PioneerWorld(job["scene"], seed=world_seed)
-    sensor = SectorSensor(getattr(world, "camera", None))
+    world = P.world(job["scene"], seed=world_seed)
+    sensor = SectorSensor(world.camera)
     world.reset(Pose(*job["start"]))
     optimizer = _optimizer(job["method"], job["anneal_max_iter"])
     records = []

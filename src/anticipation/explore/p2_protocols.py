@@ -20,6 +20,7 @@ from anticipation.explore._protocol_base import (
     _split,
 )
 from anticipation.explore.rules import movement_class, p2_velocity_set, sector_nearest
+from anticipation.sensing.sectors import p2_camera
 
 
 # ============================================================================ P2 training
@@ -45,15 +46,21 @@ class P2TrainExploration(_Protocol):
     recorded, and the bumper forbids moving toward it until a free move, as in
     :class:`P1Exploration`.
 
-    Thresholds, measured with the default camera and sensor: a brick ahead reads 43 px at
-    0-0.1 m from the bumper, 45 px at 0.15 m, 49 px at 0.2 m and 55 px at 0.3 m, a brick beside
-    the robot 44.5 px at 0.1-0.3 m (``near_px`` = 46); straight behind, the body hides bricks
-    closer than 0.3 m and the visible edge reads 47.8 px from 0.3 to 0.55 m and 48.9 px at 0.6 m
-    (``near_astern_px`` = 48.5). In the circle's centre the robot reads 49-68 px. With
-    ``near_px`` = 50 the robot counted as near in most of the circle, rotations were hardly
-    ever allowed and made up 8 % of the patterns (2 000 patterns, seed 0); with 46 and
-    ``balance_power`` 3 they make up 27 % (600 patterns; 18/48 = 37.5 % would be uniform) and
-    every cell of the 7 x 7 histogram holds 3-29 patterns.
+    The camera is P2's (:func:`~anticipation.sensing.sectors.p2_camera`) unless one is passed.
+    Thresholds, measured with it (noise off, the robot driven straight at one brick of the
+    circle): a brick ahead reads 50 px at 0.3 m from the bumper, 43 px at 0.2 m, 39 px at
+    0.15 m and 35 px at 0.1 m; beside the robot (sectors 2, 3) 44.5-46 px at 0.3 m, 38-40 px at
+    0.2 m, 35-36 px at 0.15 m; back right (sector 4) 45 px at 0.25 m, 43 px at 0.2 m
+    (``near_px`` = 43: the robot counts as too close about 0.2 m from a brick ahead, 0.25 m
+    beside or back right); straight behind, the body hides the bottom of bricks closer than
+    0.15 m (34 px there), 40 px at 0.25 m, 42 px at 0.3 m, 47 px at 0.4 m (``near_astern_px`` =
+    44: the back keeps about 0.35 m, P2 §2.3's "greater distance"). In the circle's centre the
+    robot reads 55-66 px. With 40 and 41 px (0.15-0.2 m, 0.27 m behind) the p2-test series spent
+    more time next to the bricks, where the model's one-step error is largest (2-4 px² per
+    sector with a sector below 44 px, 0.4 px² with all above 50 px), and its error after seven
+    links was 2.6 px² per sector (Fig. 10, paper scale, seed 0; P2: below 2.4).
+    (With P1's default camera the side sectors read 44.5 px anywhere from 0.1 to 0.3 m beside
+    a brick, so that thresholds of 46 px and 48.5 px were needed there.)
 
     Paper scale: 5 466 patterns (kept intervals).
 
@@ -66,8 +73,8 @@ class P2TrainExploration(_Protocol):
         max_deviation_mm_s: discard threshold (mm/s), default 10.
         balance: favour rarer velocity pairs, default True.
         balance_power: exponent of the balancing weight, default 3.
-        speed_noise_mm_s, keep_rgb, start_margin_m, scale, camera: as for
-            :class:`P1Exploration`.
+        speed_noise_mm_s, keep_rgb, start_margin_m, scale: as for :class:`P1Exploration`.
+        camera: default P2's (:func:`~anticipation.sensing.sectors.p2_camera`).
         chunk_patterns: patterns per checkpoint chunk.
         sensor: a :class:`~anticipation.sensing.sectors.SectorSensor`.
     """
@@ -86,8 +93,8 @@ class P2TrainExploration(_Protocol):
     patterns: int = 5466
     max_images: int = 6
     acceleration_s: float = 1.0
-    near_px: float = 46.0
-    near_astern_px: float = 48.5
+    near_px: float = 43.0
+    near_astern_px: float = 44.0
     max_deviation_mm_s: float = 10.0
     balance: bool = True
     balance_power: float = 3.0
@@ -112,6 +119,8 @@ class P2TrainExploration(_Protocol):
         _check(n, "start_margin_m", self.start_margin_m, 0.0, 1.0)
         _check(n, "chunk_patterns", self.chunk_patterns, 1, 10**7, int)
         self.scenes = tuple(self.scenes)
+        if self.camera is None:
+            self.camera = p2_camera()
 
     def allowed(self, sectors: np.ndarray, bearings: np.ndarray, vset: np.ndarray) -> np.ndarray:
         """Mask over ``vset``: what P2 §2.2 allows given the current sector image.
@@ -247,8 +256,8 @@ class P2TestExploration(_Protocol):
     n_intervals: int = 8
     max_change_mm_s: float = 80.0
     monitor_s: float = 0.7
-    near_px: float = 46.0
-    near_astern_px: float = 48.5
+    near_px: float = 43.0
+    near_astern_px: float = 44.0
     max_deviation_mm_s: float = 10.0
     speed_noise_mm_s: float = 6.0
     keep_rgb: bool = False
@@ -271,6 +280,8 @@ class P2TestExploration(_Protocol):
         _check(n, "start_margin_m", self.start_margin_m, 0.0, 1.0)
         _check(n, "chunk_series", self.chunk_series, 1, 10**6, int)
         self.scenes = tuple(self.scenes)
+        if self.camera is None:
+            self.camera = p2_camera()
 
     def reflex(self, sectors: np.ndarray, bearings: np.ndarray) -> str | None:
         """Where a too-close obstacle is: ``"front"``, ``"back"``, ``"left"``, ``"right"``, None."""
