@@ -11,6 +11,7 @@ from gymnasium.utils.env_checker import check_env
 import anticipation.world.envs  # noqa: F401  (registers the ids)
 from anticipation.errors import ConfigError, SceneError
 from anticipation.world.envs import OmniRobotEnv
+from anticipation.world.omnicam import OmniCamera
 from anticipation.world.robot import PIONEER_LENGTH
 from anticipation.world.scene import Brick, Pose, Scene
 
@@ -121,3 +122,10 @@ def test_scene_by_shipped_name_and_by_path(tmp_path):
         OmniRobotEnv(str(tmp_path / "missing.yaml"))
     with pytest.raises(ConfigError, match="option 'scene' = 3"):
         OmniRobotEnv(3)
+
+
+def test_sector_observations_use_p2s_camera_by_default():
+    from anticipation.sensing.sectors import p2_camera
+
+    assert OmniRobotEnv(observation="sectors").camera.params() == p2_camera().params()
+    assert OmniRobotEnv(observation="retina").camera.params() == OmniCamera().params()

@@ -28,3 +28,14 @@ def test_show_rejects_a_non_png_output(tmp_path, capsys):
 def test_show_reports_a_missing_scene(tmp_path, capsys):
     assert main(["show", str(tmp_path / "missing.yaml")]) == 2
     assert "cannot read the scene file" in capsys.readouterr().err
+
+
+def test_show_with_p2_camera_differs_from_the_default(tmp_path):
+    import imageio.v3 as iio
+
+    scene_path = save_scene(p2_circle_scene(), tmp_path / "circle.yaml")
+    a, b = tmp_path / "p1.png", tmp_path / "p2.png"
+    assert main(["show", str(scene_path), "--out", str(a)]) == 0
+    assert main(["show", str(scene_path), "--out", str(b), "--camera", "p2"]) == 0
+    ia, ib = iio.imread(a), iio.imread(b)
+    assert ia.shape == ib.shape and np.abs(ia.astype(int) - ib.astype(int)).mean() > 1

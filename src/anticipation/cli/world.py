@@ -158,7 +158,12 @@ def _show(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path(args.scene).with_suffix(".png").name
     if Path(out).suffix.lower() != ".png":
         raise ConfigError(f"show: --out {str(out)!r}; allowed: a path ending in .png")
-    path = show_figure(scene, out, seed=args.seed)
+    camera = None
+    if args.camera == "p2":
+        from anticipation.sensing.sectors import p2_camera
+
+        camera = p2_camera()
+    path = show_figure(scene, out, seed=args.seed, camera=camera)
     print(path)
     return 0
 
@@ -178,4 +183,11 @@ def register(
     show.add_argument("scene", help="scene YAML file (see DESIGN.md, 'Scene files')")
     show.add_argument("--out", help="output PNG (default: the scene's name with .png, here)")
     show.add_argument("--seed", type=int, default=0, help="seed of the camera noise (default 0)")
+    show.add_argument(
+        "--camera",
+        choices=("p1", "p2"),
+        default="p1",
+        help="p1: the default camera (P1, P3); p2: P2's camera (viewpoint 0.70 m, the one P2's "
+        "sector models are trained with); default p1",
+    )
     show.set_defaults(handler=_show)

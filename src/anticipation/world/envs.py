@@ -98,7 +98,9 @@ class OmniRobotEnv(gym.Env):
     ## Arguments
     ``scene`` (a :class:`Scene`, a path to a scene YAML file, a shipped scene's name such as
     ``"p1-train/train-1"``, or ``None`` for :func:`p2_circle_scene`), ``observation`` (default
-    ``"retina"``), ``camera`` (default ``OmniCamera()``), ``max_speed_mm_s`` (60),
+    ``"retina"``), ``camera`` (default ``OmniCamera()``; for ``"sectors"`` P2's camera,
+    :func:`~anticipation.sensing.sectors.p2_camera`, the one P2's models are trained with),
+    ``max_speed_mm_s`` (60),
     ``speed_noise_mm_s`` (6, P1 §5), ``dt`` (2 s, P1 §3.1), ``max_episode_steps`` (100),
     ``render_mode`` (``None`` or ``"rgb_array"``). Actions outside the bounds are clipped.
 
@@ -149,7 +151,12 @@ class OmniRobotEnv(gym.Env):
             )
         self.scene = _scene_arg(scene)
         self.observation = observation
-        self.camera = OmniCamera() if camera is None else camera
+        if camera is None:
+            # P2's robot (sectors) carries its own camera; see anticipation.sensing.sectors
+            from anticipation.sensing.sectors import p2_camera
+
+            camera = p2_camera() if observation == "sectors" else OmniCamera()
+        self.camera = camera
         self.max_speed_mm_s = float(max_speed_mm_s)
         self.speed_noise_mm_s = float(speed_noise_mm_s)
         self.dt = float(dt)
