@@ -373,7 +373,8 @@ def import_bag(
         out_path: dataset file to write (HDF5, atomically).
         kind: ``"retina"`` (P1 40x40 images via :class:`anticipation.sensing.retina.Retina`) or
             ``"sectors"`` (P2 10 sector distances via
-            :class:`anticipation.sensing.sectors.SectorSensor`).
+            :func:`anticipation.sensing.sectors.p2_sensor`, the simulated P2 camera's geometry:
+            pass ``sensor`` for a real camera).
         sensor: a callable ``rgb (H, W, 3) uint8 -> frame`` replacing the default sensing, e.g.
             a ``Retina`` configured for the user's camera (image centre, mirror radius).
         keep_rgb: store the raw camera frames too.
@@ -394,9 +395,9 @@ def import_bag(
 
             sensor = Retina().process
         else:
-            from anticipation.sensing.sectors import SectorSensor
+            from anticipation.sensing.sectors import p2_sensor
 
-            sensor = SectorSensor().process
+            sensor = p2_sensor().process  # the simulated P2 camera's geometry
     frames = np.stack(
         [
             np.asarray(sensor(im), dtype=np.float32)
