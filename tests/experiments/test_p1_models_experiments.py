@@ -58,6 +58,7 @@ def test_fig7_experiment(ctx):
     assert pix["raw"][0] == pytest.approx(0.0)
     assert len(res.targets) == 2
     assert 0.0 <= res.values["one_step_vanished_rate"] <= 1.0
+    assert "q=5" in res.values["vanished_by_blob_size"]
     for fig in res.figures:
         assert (ctx.out_dir / fig.path).is_file()
 
@@ -78,3 +79,17 @@ def test_blob_matching_on_hand_made_images():
     m = match_blobs(blobs(shifted), true)
     assert m["vanished"] == 0 and m["spurious"] == 0
     assert m["centroid_err_sum"] == pytest.approx(2.0)
+
+
+def test_vanished_by_size_on_hand_made_images():
+    from anticipation.experiments.p1_fig7 import vanished_by_size
+
+    truth = np.zeros((1, 2, 40, 40))
+    truth[0, 1, 5:7, 5:7] = 1.0  # a 4 px (far) blob
+    truth[0, 1, 20:25, 20:25] = 1.0  # a 25 px (near) blob
+    pred = truth.copy()
+    pred[0, 1, 5:7, 5:7] = 0.3  # the far one faded
+    out = vanished_by_size(pred, truth)
+    assert out["2-7 px"] == {"true_blobs": 1, "vanished_fraction": 1.0}
+    assert out[">= 16 px"] == {"true_blobs": 1, "vanished_fraction": 0.0}
+    assert out["8-15 px"]["true_blobs"] == 0

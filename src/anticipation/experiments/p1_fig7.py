@@ -84,6 +84,46 @@ def match_blobs(pred: np.ndarray, true: np.ndarray) -> dict[str, float]:
     return out
 
 
+SIZE_CLASSES = ((2, 8, "2-7 px"), (8, 16, "8-15 px"), (16, 10**6, ">= 16 px"))
+"""Blob-area classes (retina pixels) of the per-size vanish diagnostic."""
+
+
+def vanished_by_size(pred: np.ndarray, truth: np.ndarray) -> dict[str, dict[str, float]]:
+    """Share of true blobs left unmatched, per blob area class, over steps 1..T of all starts.
+
+    ``pred``, ``truth``: (S, T + 1, 40, 40). Same matching as :func:`match_blobs`; far bricks
+    are the small blobs, so this separates "far obstacles fade" from "near ones merge".
+    """
+    from scipy import ndimage
+    from scipy.optimize import linear_sum_assignment
+
+    counts = {name: [0, 0] for _, _, name in SIZE_CLASSES}
+    for s in range(pred.shape[0]):
+        for t in range(1, pred.shape[1]):
+            lab, n = ndimage.label(truth[s, t] >= THRESHOLD, structure=np.ones((3, 3)))
+            if n == 0:
+                continue
+            idx = np.arange(1, n + 1)
+            sizes = ndimage.sum(np.ones_like(lab), lab, idx)
+            cents = np.array(ndimage.center_of_mass(np.ones_like(lab), lab, idx)).reshape(-1, 2)
+            keep = sizes >= MIN_BLOB_PX
+            sizes, cents = sizes[keep], cents[keep]
+            found = np.zeros(len(cents), dtype=bool)
+            pb = blobs(pred[s, t])
+            if len(pb) and len(cents):
+                d = np.linalg.norm(cents[:, None] - pb[None], axis=2)
+                r, c = linear_sum_assignment(np.where(d <= GATE_PX, d, 1e6))
+                found[r[d[r, c] <= GATE_PX]] = True
+            for lo, hi, name in SIZE_CLASSES:
+                sel = (sizes >= lo) & (sizes < hi)
+                counts[name][0] += int(sel.sum())
+                counts[name][1] += int((sel & ~found).sum())
+    return {
+        name: {"true_blobs": n, "vanished_fraction": v / n if n else None}
+        for name, (n, v) in counts.items()
+    }
+
+
 def _start_poses(scene: Any, rng: np.random.Generator, n: int) -> list[Any]:
     from anticipation.world.robot import brick_clearance, overlap
     from anticipation.world.scene import Pose
@@ -191,6 +231,13 @@ def run(ctx: RunContext) -> ExperimentResult:
         truth,
     )
     one_step_vanished = one_step["vanished_total"] / max(one_step["true_total"], 1.0)
+    one_step_frames = np.concatenate(
+        [truth[:, :1], one.numpy().reshape(n_s, STEPS, *truth.shape[2:])], axis=1
+    )
+    by_size = {
+        "one step from the truth": vanished_by_size(one_step_frames, truth),
+        **{k: vanished_by_size(sims[k], truth) for k in ("raw", q5, "q=1")},
+    }
     # ---- figures: strip, GIF, curves
     rows = [("world (truth)", truth[0]), ("raw", sims["raw"][0]), ("denoised q=5", sims[q5][0])]
     cols = list(range(0, STEPS + 1, 2))
@@ -258,6 +305,7 @@ def run(ctx: RunContext) -> ExperimentResult:
             "obstacle": obstacle,
             "q5_vanished_rate": vanish_rate,
             "one_step_vanished_rate": one_step_vanished,
+            "vanished_by_blob_size": by_size,
         },
         targets=[
             Target(
@@ -292,7 +340,10 @@ def run(ctx: RunContext) -> ExperimentResult:
             f"{truth.shape[0]} start poses in the four training arenas; scale {ctx.scale}. "
             "Diagnostic: one forward step from each true image (no chaining, no denoiser) "
             f"already loses {one_step_vanished:.0%} of the obstacles per step, so the chained "
-            "rollouts' vanish rate is bounded by the forward model, not the denoiser."
+            "rollouts' vanish rate is bounded by the forward model, not the denoiser. "
+            "'vanished_by_blob_size' splits the vanish rates by the true blob's area: the "
+            "small blobs are far bricks, and bricks entering or leaving the image at its "
+            "border, which no forward model can predict from one image."
         ),
     )
 
