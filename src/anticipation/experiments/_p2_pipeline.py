@@ -28,7 +28,9 @@ SIZES: dict[str, dict[str, Any]] = {
         "fig11_deviations": 20,
     },
     "quick": {
-        "epochs": 1000,
+        # P2's 3 000 epochs cost 4 s here; with 1 000 the quick Fig. 10 error reached 2.74 px²
+        # at n = 7 (seed 0), with 3 000 it is 2.05 (P2: below 2.4)
+        "epochs": 3000,
         "goal_sequences": 2,
         "goal_runs": 6,
         "goal_max_links": 6,
@@ -97,10 +99,11 @@ def scale_note(ctx: RunContext) -> str:
         return (
             "Paper scale: the paper's sizes (3 000 RPROP epochs on about 5 466 patterns)." + blind
         )
+    epochs = "" if s["epochs"] == 3000 else f"{s['epochs']} RPROP epochs instead of 3 000, "
     return (
         f"Scale {ctx.scale!r}: smaller than the paper (the protocols' {ctx.scale} dataset sizes, "
-        f"{s['epochs']} RPROP epochs instead of 3 000, {s['goal_sequences']}×{s['goal_runs']} "
-        f"goal runs per method instead of 2×50); numbers are indicative only." + blind
+        f"{epochs}{s['goal_sequences']}×{s['goal_runs']} goal runs per method instead of "
+        "2×50); numbers are indicative only." + blind
     )
 
 
