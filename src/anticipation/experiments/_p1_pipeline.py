@@ -16,7 +16,10 @@ twice and the mixture three times, 2 × 3 = 6 at paper scale). Sizes per scale a
 :data:`FORWARD_SIZES` and :data:`DENOISER_SIZES`:
 
 * ``paper``: 9 443 patterns, 2 000 epochs of RPROP (rprop+, no early stopping), every frame
-  for the denoiser, Neural Gas t_max = 3 000·m — P1's and the thesis' recipe.
+  for the denoiser, Neural Gas t_max = 3 000·m — P1's and the thesis' recipe. Measured (seed
+  0, 1 thread, 2026-12-14): one forward-model run 96 min (8 498 training patterns), each
+  denoiser 1–4 min; one-step model/unchanged 0.199/0.218/0.136 (fwd/back/rotation), Fig. 7
+  q = 5 step-20 MSE 0.197 (unchanged 0.096), 47 % of blobs vanished/merged.
 * ``quick``: 4 000 patterns; 150 epochs with 10 % of the training sequences held out for early
   stopping (the best held-out epoch is kept; a feasibility study saw held-out error flatten after
   ~300 epochs on this amount of data, so this is a budget choice; at 150 epochs the held-out
