@@ -54,34 +54,48 @@ STARTS = {"tiny": 2, "quick": 8, "paper": 16}
 VANISH_TARGET = 0.1
 
 
-def blobs(image: np.ndarray) -> np.ndarray:
-    """Centroids (K, 2) (row, col) of the obstacle blobs of a retina image (module docstring)."""
+def blob_table(image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Centroids (K, 2) (row, col) and areas (K,) of the obstacle blobs (module docstring)."""
     from scipy import ndimage
 
     lab, n = ndimage.label(np.asarray(image) >= THRESHOLD, structure=np.ones((3, 3)))
     if n == 0:
-        return np.zeros((0, 2))
+        return np.zeros((0, 2)), np.zeros(0)
     idx = np.arange(1, n + 1)
     sizes = ndimage.sum(np.ones_like(lab), lab, idx)
     cents = np.array(ndimage.center_of_mass(np.ones_like(lab), lab, idx)).reshape(-1, 2)
-    return cents[sizes >= MIN_BLOB_PX]
+    keep = sizes >= MIN_BLOB_PX
+    return cents[keep], sizes[keep]
+
+
+def blobs(image: np.ndarray) -> np.ndarray:
+    """Centroids (K, 2) (row, col) of the obstacle blobs of a retina image (module docstring)."""
+    return blob_table(image)[0]
+
+
+def _gated_pairs(pred: np.ndarray, true: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One-to-one matches ``(true index, pred index, distance)`` within ``GATE_PX`` (Hungarian)."""
+    from scipy.optimize import linear_sum_assignment
+
+    if not (len(true) and len(pred)):
+        return np.zeros(0, int), np.zeros(0, int), np.zeros(0)
+    d = np.linalg.norm(true[:, None] - pred[None], axis=2)
+    r, c = linear_sum_assignment(np.where(d <= GATE_PX, d, 1e6))
+    ok = d[r, c] <= GATE_PX
+    return r[ok], c[ok], d[r, c][ok]
 
 
 def match_blobs(pred: np.ndarray, true: np.ndarray) -> dict[str, float]:
     """Match predicted and true blob centroids; count, vanished, spurious, centroid error."""
-    from scipy.optimize import linear_sum_assignment
-
-    out = {"true": len(true), "pred": len(pred), "vanished": len(true), "spurious": len(pred)}
-    out["centroid_err_sum"], out["matched"] = 0.0, 0
-    if len(true) and len(pred):
-        d = np.linalg.norm(true[:, None] - pred[None], axis=2)
-        r, c = linear_sum_assignment(np.where(d <= GATE_PX, d, 1e6))
-        ok = d[r, c] <= GATE_PX
-        out["matched"] = int(ok.sum())
-        out["vanished"] = len(true) - out["matched"]
-        out["spurious"] = len(pred) - out["matched"]
-        out["centroid_err_sum"] = float(d[r, c][ok].sum())
-    return out
+    _, _, dist = _gated_pairs(pred, true)
+    return {
+        "true": len(true),
+        "pred": len(pred),
+        "vanished": len(true) - len(dist),
+        "spurious": len(pred) - len(dist),
+        "centroid_err_sum": float(dist.sum()),
+        "matched": len(dist),
+    }
 
 
 SIZE_CLASSES = ((2, 8, "2-7 px"), (8, 16, "8-15 px"), (16, 10**6, ">= 16 px"))
@@ -94,26 +108,12 @@ def vanished_by_size(pred: np.ndarray, truth: np.ndarray) -> dict[str, dict[str,
     ``pred``, ``truth``: (S, T + 1, 40, 40). Same matching as :func:`match_blobs`; far bricks
     are the small blobs, so this separates "far obstacles fade" from "near ones merge".
     """
-    from scipy import ndimage
-    from scipy.optimize import linear_sum_assignment
-
     counts = {name: [0, 0] for _, _, name in SIZE_CLASSES}
     for s in range(pred.shape[0]):
         for t in range(1, pred.shape[1]):
-            lab, n = ndimage.label(truth[s, t] >= THRESHOLD, structure=np.ones((3, 3)))
-            if n == 0:
-                continue
-            idx = np.arange(1, n + 1)
-            sizes = ndimage.sum(np.ones_like(lab), lab, idx)
-            cents = np.array(ndimage.center_of_mass(np.ones_like(lab), lab, idx)).reshape(-1, 2)
-            keep = sizes >= MIN_BLOB_PX
-            sizes, cents = sizes[keep], cents[keep]
+            cents, sizes = blob_table(truth[s, t])
             found = np.zeros(len(cents), dtype=bool)
-            pb = blobs(pred[s, t])
-            if len(pb) and len(cents):
-                d = np.linalg.norm(cents[:, None] - pb[None], axis=2)
-                r, c = linear_sum_assignment(np.where(d <= GATE_PX, d, 1e6))
-                found[r[d[r, c] <= GATE_PX]] = True
+            found[_gated_pairs(blobs(pred[s, t]), cents)[0]] = True
             for lo, hi, name in SIZE_CLASSES:
                 sel = (sizes >= lo) & (sizes < hi)
                 counts[name][0] += int(sel.sum())

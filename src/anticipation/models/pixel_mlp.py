@@ -247,6 +247,7 @@ class PixelForwardModel(Estimator):
         self._pixels = torch.from_numpy(np.flatnonzero(self.active_.ravel()))
         idx = neighbourhood_index(self.radius)[self._pixels.numpy()]
         self._index = torch.from_numpy(np.ascontiguousarray(idx.ravel()))
+        self._packed_idx = None
 
     def _hyper(self) -> dict[str, Any]:
         params = self.get_params()
@@ -288,23 +289,22 @@ class PixelForwardModel(Estimator):
             out[p0:p1] = y[:, 0, :]
         return out
 
-    def _transposed_weights(self) -> torch.Tensor:
-        """φ as (P, 123, n_hidden), cached until the weights change (single-image path)."""
+    def _derived_weights(self, name: str, derive: Callable[[torch.Tensor], torch.Tensor]) -> Any:
+        """``derive(φ)`` cached under ``name`` until φ (``weights_in_``) changes."""
         w = self.weights_in_
         key = (w.data_ptr(), w._version)
-        if getattr(self, "_wt_key", None) != key:
-            self._wt = w.transpose(1, 2).contiguous()
-            self._wt_key = key
-        return self._wt
+        cache = self.__dict__.setdefault("_derived_cache", {})
+        if name not in cache or cache[name][0] != key:
+            cache[name] = (key, derive(w))
+        return cache[name][1]
+
+    def _transposed_weights(self) -> torch.Tensor:
+        """φ as (P, 123, n_hidden) (single-image path)."""
+        return self._derived_weights("transposed", lambda w: w.transpose(1, 2).contiguous())
 
     def _motor_weights(self) -> torch.Tensor:
-        """φ's two motor columns as a contiguous (P, H, 2), cached until the weights change."""
-        w = self.weights_in_
-        key = (w.data_ptr(), w._version)
-        if getattr(self, "_wm_key", None) != key:
-            self._wm = w[:, :, self.n_inputs - 2 :].contiguous()
-            self._wm_key = key
-        return self._wm
+        """φ's two motor columns as a contiguous (P, H, 2) (expansion path)."""
+        return self._derived_weights("motor", lambda w: w[:, :, self.n_inputs - 2 :].contiguous())
 
     def _forward_hidden_single(self, a: torch.Tensor) -> torch.Tensor:
         """Hidden pre-activations (P, H) of one image's input column ``a`` (1 603, 1)."""
@@ -483,7 +483,15 @@ class PixelForwardModel(Estimator):
         self.bias_out_ = alpha.clone()
 
     def _packed_index(self) -> torch.Tensor:
-        """Gather index of the packed layout: per pixel its 123 inputs, the ones row, zeros."""
+        """Gather index of the packed layout: per pixel its 123 inputs, the ones row, zeros.
+
+        Built once per structure (:meth:`_set_structure` resets it), not once per epoch.
+        """
+        if getattr(self, "_packed_idx", None) is None:
+            self._packed_idx = self._build_packed_index()
+        return self._packed_idx
+
+    def _build_packed_index(self) -> torch.Tensor:
         n_p, n_in = self._pixels.numel(), self.n_inputs
         kp = self._packed_shape()[1]
         idx = torch.full((n_p, kp), N_PIXELS, dtype=torch.int64)  # the zero row
