@@ -153,3 +153,31 @@ def test_table1_contact_episodes():
     records += [rec(0, True), rec(1, True)]
     rows = summarise(records)
     assert (rows["collisions"], rows["contact_episodes"]) == (5, 3)
+
+
+def test_table1_standard_errors():
+    from anticipation.experiments.p2_table1 import standard_errors, summarise
+
+    def rec(final, links, found=True):
+        return {
+            "run": 0,
+            "contact": False,
+            "target": 55.0,
+            "initial": 50.0,
+            "final": final,
+            "n_links": links,
+            "found": found,
+            "prediction_mse_per_sector": 0.0,
+        }
+
+    # 1 exact hit of 4 (|55.2 - 55| < 0.5); the others miss by 1.5, 3 and 6 px
+    records = [rec(55.2, 1), rec(56.5, 2), rec(58.0, 1), rec(61.0, 3, found=False)]
+    rows, se = summarise(records), standard_errors(records)
+    assert rows["exact"] == 25.0
+    assert se["exact"] == pytest.approx(100.0 * np.sqrt(0.25 * 0.75 / 4))
+    assert se["found"] == pytest.approx(100.0 * np.sqrt(0.75 * 0.25 / 4))
+    per_link = np.array([0.04, 2.25 / 2, 9.0, 36.0 / 3])
+    assert se["mse_per_link"] == pytest.approx(per_link.std(ddof=1) / 2.0)
+    assert se["mean_links"] == pytest.approx(np.std([1, 2, 1], ddof=1) / np.sqrt(3))
+    # a row every run agrees on has no spread
+    assert standard_errors([rec(55.0, 1)] * 3)["exact"] == 0.0

@@ -23,6 +23,7 @@ SIZES: dict[str, dict[str, Any]] = {
         "goal_runs": 1,
         "goal_max_links": 3,
         "anneal_max_iter": 40,
+        "comparison_seeds": 1,
         "rotation_positions": 4,
         "center_headings": 8,
         "fig11_deviations": 20,
@@ -35,6 +36,7 @@ SIZES: dict[str, dict[str, Any]] = {
         "goal_runs": 6,
         "goal_max_links": 6,
         "anneal_max_iter": 400,
+        "comparison_seeds": 1,
         "rotation_positions": 20,
         "center_headings": 8,
         "fig11_deviations": 100,
@@ -45,6 +47,9 @@ SIZES: dict[str, dict[str, Any]] = {
         "goal_runs": 50,
         "goal_max_links": 8,
         "anneal_max_iter": 400,
+        # the optimiser comparison (CEM vs SA and Powell) pools this many goal seeds of P2's
+        # 2 x 50 runs; 100 runs move a row by about +-5 points, 800 by about +-1.7
+        "comparison_seeds": 8,
         "rotation_positions": 20,
         "center_headings": 12,
         "fig11_deviations": 100,

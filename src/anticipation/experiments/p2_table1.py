@@ -19,6 +19,13 @@ averaged over runs; *mean number of links* — over runs with a solution; *colli
 which the robot touched a brick (reported besides: *contact episodes*, the colliding runs whose
 previous run did not collide, since a robot pinned against a brick collides again in the next
 runs).
+
+The optimiser comparison (CEM against the better of SA and Powell) is a comparison of three
+methods that all reach the goal in prediction, so what separates them in the world is model and
+execution error, and 100 runs move a row by about ±5 points. At paper scale it is therefore
+judged on the runs of ``comparison_seeds`` goal seeds pooled (the protocol above repeated with
+new goals, world noise and annealing draws; the first seed's runs are the table), and each pooled
+row is reported with its standard error (:func:`standard_errors`).
 """
 
 from __future__ import annotations
@@ -194,6 +201,25 @@ def summarise(records: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
+def standard_errors(records: list[dict[str, Any]]) -> dict[str, float]:
+    """Standard error of each row of :func:`summarise` (binomial for the percentages)."""
+    t = np.array([r["target"] for r in records])
+    f = np.array([r["final"] for r in records])
+    links = np.array([r["n_links"] for r in records], dtype=float)
+    found = np.array([r["found"] for r in records])
+    rows = summarise(records)
+    n = len(records)
+    out = {
+        key: 100.0 * float(np.sqrt(rows[key] / 100.0 * (1.0 - rows[key] / 100.0) / n))
+        for key in ("found", "exact", "within_one", "closer", "right_direction")
+    }
+    per_link = (f - t) ** 2 / links
+    out["mse_per_link"] = float(per_link.std(ddof=1) / np.sqrt(n)) if n > 1 else float("nan")
+    k = int(found.sum())
+    out["mean_links"] = float(links[found].std(ddof=1) / np.sqrt(k)) if k > 1 else float("nan")
+    return out
+
+
 def _at_least_as_good(measured: dict[str, float], reference: dict[str, float]) -> dict[str, bool]:
     out = {}
     for key, _, higher in ROWS:
@@ -208,12 +234,15 @@ def run(ctx: RunContext) -> ExperimentResult:
     model_dir = P.model_dir(ctx)
     scene = P.circle_scene()
     cx, cy = P.circle_center(scene)
+    n_seeds = int(size["comparison_seeds"])
+    goal_seeds = [ctx.seed] + [ctx.seed_for(ID, "comparison", r) for r in range(1, n_seeds)]
     jobs = [
         {
             "method": m,
             "sequence": s,
             "n_runs": size["goal_runs"],
-            "seed": ctx.seed,
+            "seed": goal_seed,
+            "replicate": r,
             "model_dir": str(model_dir),
             "scene": scene,
             "start": (cx, cy, scene.robot.heading),
@@ -221,14 +250,20 @@ def run(ctx: RunContext) -> ExperimentResult:
             "anneal_max_iter": size["anneal_max_iter"],
             "min_distance_px": P.too_close_px().tolist(),
         }
+        for r, goal_seed in enumerate(goal_seeds)
         for m in METHODS
         for s in range(size["goal_sequences"])
     ]
     outs = ctx.map(goal_sequence, jobs, desc=f"{ID} goal runs")
     by_method: dict[str, list[dict[str, Any]]] = {m: [] for m in METHODS}
+    pooled_runs: dict[str, list[dict[str, Any]]] = {m: [] for m in METHODS}
     for job, recs in zip(jobs, outs, strict=True):
-        by_method[job["method"]].extend(recs)
+        pooled_runs[job["method"]].extend(recs)
+        if job["replicate"] == 0:
+            by_method[job["method"]].extend(recs)
     rows = {m: summarise(by_method[m]) for m in METHODS}
+    pooled = {m: summarise(pooled_runs[m]) for m in METHODS}
+    pooled_se = {m: standard_errors(pooled_runs[m]) for m in METHODS}
     in_range = {}
     for m in METHODS:
         recs = [r for r in by_method[m] if r["in_training_range"]]
@@ -246,19 +281,22 @@ def run(ctx: RunContext) -> ExperimentResult:
             )
         )
     better = {
-        key: (max if higher else min)(rows["anneal"][key], rows["powell"][key])
+        key: (max if higher else min)(pooled["anneal"][key], pooled["powell"][key])
         for key, _, higher in ROWS
     }
-    ok_cem = _at_least_as_good(rows["cem"], better)
+    ok_cem = _at_least_as_good(pooled["cem"], better)
+    n_pooled = pooled["cem"]["n_runs"]
     targets.append(
         Target(
-            "Table 1, CEM: every row at least as good as the better of SA and Powell (this run)",
-            {k: rows["cem"][k] for k, _, _ in ROWS} | {"rows_met": ok_cem},
+            "Table 1, CEM: every row at least as good as the better of SA and Powell "
+            f"({n_pooled} runs per method, {n_seeds} goal seed{'s' if n_seeds > 1 else ''})",
+            {k: pooled["cem"][k] for k, _, _ in ROWS}
+            | {"better_of_sa_powell": better, "rows_met": ok_cem},
             all(ok_cem.values()),
             paper=None,
         )
     )
-    collisions = sum(rows[m]["collisions"] for m in METHODS)
+    collisions = sum(pooled[m]["collisions"] for m in METHODS)
     targets.append(Target("no collisions (all methods)", collisions, collisions == 0, paper=0))
 
     table = []
@@ -283,6 +321,14 @@ def run(ctx: RunContext) -> ExperimentResult:
             "CEM": rows["cem"]["collisions"],
         }
     )
+    pooled_table = [
+        {
+            "row": label,
+            **{LABELS[m]: f"{pooled[m][key]:.3g} ± {pooled_se[m][key]:.2g}" for m in METHODS},
+            "CEM − better": f"{pooled['cem'][key] - better[key]:+.3g}",
+        }
+        for key, label, _ in ROWS
+    ]
     figures = [_figure(ctx, scene, by_method, rows)]
     n = rows["anneal"]["n_runs"]
     from anticipation.explore.protocols import P2TrainExploration
@@ -297,11 +343,16 @@ def run(ctx: RunContext) -> ExperimentResult:
             "share_goals_in_training_range": float(
                 np.mean([r["in_training_range"] for r in by_method["anneal"]])
             ),
+            "pooled": {
+                "goal_seeds": n_seeds,
+                "rows": pooled,
+                "standard_errors": pooled_se,
+            },
         },
         paper=PAPER,
         targets=targets,
         figures=figures,
-        tables={"table1": table},
+        tables={"table1": table, "table1_pooled": pooled_table},
         notes=P.scale_note(ctx)
         + f" {n} runs per method ({size['goal_sequences']} sequences of {size['goal_runs']}); "
         f"chains up to {size['goal_max_links']} links; Carter's maxit "
@@ -309,7 +360,10 @@ def run(ctx: RunContext) -> ExperimentResult:
         "without a solution execute the lowest-cost sequence found. "
         "'goals_in_training_range' repeats the rows for the runs whose goal value lies inside "
         "the range the goal sector took in the training data (goals outside it cannot be "
-        "reached in prediction). Proximity penalty: predicted sector values below the "
+        f"reached in prediction). 'table1_pooled' gives the rows over {n_seeds} goal seed(s) "
+        f"({n_pooled} runs per method, mean ± standard error); the CEM target and the "
+        "collision count use these pooled runs. Proximity penalty: predicted sector values "
+        "below the "
         f"exploration's too-close thresholds ({near:g} px, {astern:g} px straight behind), "
         "weight 10.",
     )
