@@ -25,7 +25,12 @@ methods that all reach the goal in prediction, so what separates them in the wor
 execution error, and 100 runs move a row by about ±5 points. At paper scale it is therefore
 judged on the runs of ``comparison_seeds`` goal seeds pooled (the protocol above repeated with
 new goals, world noise and annealing draws; the first seed's runs are the table), and each pooled
-row is reported with its standard error (:func:`standard_errors`).
+row is reported with its standard error (:func:`standard_errors`). Two of the rows pull in
+opposite directions: a longer chain lowers *mean squared error/link* at the same final error, and
+raises *mean number of links*. Measured at paper scale (seed 0, 8 × 100 runs per method, pooled):
+SA had the lowest error per link (0.453 px²) with the most links (2.07), Powell the fewest links
+(1.93), while the final squared error itself (reported beside the rows, not a paper row) was
+0.81–0.89 px² for all three.
 """
 
 from __future__ import annotations
@@ -184,6 +189,9 @@ def summarise(records: list[dict[str, Any]]) -> dict[str, Any]:
         "closer": pct(err < np.abs(i - t)),
         "right_direction": pct(np.sign(f - i) == np.sign(t - i)),
         "mse_per_link": float(np.mean((f - t) ** 2 / links)),
+        # not a paper row: the final squared error itself, which dividing by the number of
+        # links hides (a longer chain lowers the per-link row at the same final error)
+        "mse": float(np.mean((f - t) ** 2)),
         "mean_links": float(links[found].mean()) if found.any() else float("nan"),
         "collisions": int(sum(r["contact"] for r in records)),
         # a robot left touching a brick often stays pinned there, so its next runs collide too;
@@ -215,6 +223,8 @@ def standard_errors(records: list[dict[str, Any]]) -> dict[str, float]:
     }
     per_link = (f - t) ** 2 / links
     out["mse_per_link"] = float(per_link.std(ddof=1) / np.sqrt(n)) if n > 1 else float("nan")
+    sq = (f - t) ** 2
+    out["mse"] = float(sq.std(ddof=1) / np.sqrt(n)) if n > 1 else float("nan")
     k = int(found.sum())
     out["mean_links"] = float(links[found].std(ddof=1) / np.sqrt(k)) if k > 1 else float("nan")
     return out
@@ -329,6 +339,14 @@ def run(ctx: RunContext) -> ExperimentResult:
         }
         for key, label, _ in ROWS
     ]
+    best_mse = min(pooled[m]["mse"] for m in ("anneal", "powell"))
+    pooled_table.append(
+        {
+            "row": "Mean squared error, not per link (px², not a paper row)",
+            **{LABELS[m]: f"{pooled[m]['mse']:.3g} ± {pooled_se[m]['mse']:.2g}" for m in METHODS},
+            "CEM − better": f"{pooled['cem']['mse'] - best_mse:+.3g}",
+        }
+    )
     figures = [_figure(ctx, scene, by_method, rows)]
     n = rows["anneal"]["n_runs"]
     from anticipation.explore.protocols import P2TrainExploration

@@ -159,17 +159,34 @@ class _Chunk:
 
 
 # ============================================================================ base protocol
+@dataclass
 class _Protocol:
     """Shared machinery: chunks, seeds, checkpoints, progress, metadata.
 
     Subclasses set :attr:`name`, :attr:`kind`, :attr:`unit` and implement ``_plan`` (the list
-    of chunks: ``(scene, amount)``) and ``_run_chunk``.
+    of chunks: ``(scene, amount)``) and ``_run_chunk``. The fields below are every protocol's
+    (the world's noise, what is recorded, the start poses, the camera and sensor); subclasses
+    add their own after them and call :meth:`_check_shared` from ``__post_init__``.
     """
 
     name: ClassVar[str]
     kind: ClassVar[str]
     unit: ClassVar[str]
     scale_sizes: ClassVar[dict[str, dict[str, Any]]]
+
+    speed_noise_mm_s: float = 6.0
+    keep_rgb: bool = False
+    start_margin_m: float = 0.15
+    scale: str = "paper"
+    camera: Any = None
+    sensor: Any = None
+
+    def _check_shared(self) -> None:
+        """Validate the shared fields (and make ``scenes`` a tuple)."""
+        n = type(self).__name__
+        _check(n, "speed_noise_mm_s", self.speed_noise_mm_s, 0.0, 100.0)
+        _check(n, "start_margin_m", self.start_margin_m, 0.0, 1.0)
+        self.scenes = tuple(self.scenes)  # type: ignore[attr-defined]
 
     @classmethod
     def for_scale(cls, scale: str, **overrides: Any) -> _Protocol:

@@ -103,13 +103,7 @@ class P1Exploration(_Protocol):
     turn_front_px: float = 5.5
     turn_side_px: float = 9.0
     max_zero_share: float | None = None
-    speed_noise_mm_s: float = 6.0
-    keep_rgb: bool = False
-    start_margin_m: float = 0.15
     chunk_patterns: int = 600
-    scale: str = "paper"
-    camera: Any = None
-    sensor: Any = None
 
     def __post_init__(self) -> None:
         n = type(self).__name__
@@ -119,10 +113,8 @@ class P1Exploration(_Protocol):
             _check(n, name, getattr(self, name), 0.0, 1e4)
         if self.max_zero_share is not None:
             _check(n, "max_zero_share", self.max_zero_share, 0.0, 0.999)
-        _check(n, "speed_noise_mm_s", self.speed_noise_mm_s, 0.0, 100.0)
-        _check(n, "start_margin_m", self.start_margin_m, 0.0, 1.0)
         _check(n, "chunk_patterns", self.chunk_patterns, 1, 10**7, int)
-        self.scenes = tuple(self.scenes)
+        self._check_shared()
 
     def blocked(self, clearance: Clearance, vset: np.ndarray) -> np.ndarray:
         """Mask over ``vset (K, 2)``: velocities the image forbids (class docstring)."""

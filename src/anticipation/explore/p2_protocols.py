@@ -23,9 +23,33 @@ from anticipation.explore.rules import movement_class, p2_velocity_set, sector_n
 from anticipation.sensing.sectors import p2_camera
 
 
+# ============================================================================ P2 shared
+@dataclass
+class _P2Protocol(_Protocol):
+    """What P2's two explorations share.
+
+    The too-close thresholds, the discard threshold and P2's camera
+    (:func:`~anticipation.sensing.sectors.p2_camera`) unless one is passed. The thresholds are
+    explained in :class:`P2TrainExploration`.
+    """
+
+    near_px: float = 43.0
+    near_astern_px: float = 44.0
+    max_deviation_mm_s: float = 10.0
+
+    def _check_shared(self) -> None:
+        n = type(self).__name__
+        _check(n, "near_px", self.near_px, 0.0, 1e4)
+        _check(n, "near_astern_px", self.near_astern_px, 0.0, 1e4)
+        _check(n, "max_deviation_mm_s", self.max_deviation_mm_s, 0.0, 1e3)
+        super()._check_shared()
+        if self.camera is None:
+            self.camera = p2_camera()
+
+
 # ============================================================================ P2 training
 @dataclass
-class P2TrainExploration(_Protocol):
+class P2TrainExploration(_P2Protocol):
     """P2 §2.2: constant-velocity series in the circle of 15 bricks, balanced velocities.
 
     Each series draws a velocity pair from :func:`p2_velocity_set`, grants the robot a
@@ -93,34 +117,18 @@ class P2TrainExploration(_Protocol):
     patterns: int = 5466
     max_images: int = 6
     acceleration_s: float = 1.0
-    near_px: float = 43.0
-    near_astern_px: float = 44.0
-    max_deviation_mm_s: float = 10.0
     balance: bool = True
     balance_power: float = 3.0
-    speed_noise_mm_s: float = 6.0
-    keep_rgb: bool = False
-    start_margin_m: float = 0.15
     chunk_patterns: int = 500
-    scale: str = "paper"
-    camera: Any = None
-    sensor: Any = None
 
     def __post_init__(self) -> None:
         n = type(self).__name__
         _check(n, "patterns", self.patterns, 1, 10**7, int)
         _check(n, "max_images", self.max_images, 2, 1000, int)
         _check(n, "acceleration_s", self.acceleration_s, 0.0, 60.0)
-        _check(n, "near_px", self.near_px, 0.0, 1e4)
-        _check(n, "near_astern_px", self.near_astern_px, 0.0, 1e4)
-        _check(n, "max_deviation_mm_s", self.max_deviation_mm_s, 0.0, 1e3)
         _check(n, "balance_power", self.balance_power, 0.0, 10.0)
-        _check(n, "speed_noise_mm_s", self.speed_noise_mm_s, 0.0, 100.0)
-        _check(n, "start_margin_m", self.start_margin_m, 0.0, 1.0)
         _check(n, "chunk_patterns", self.chunk_patterns, 1, 10**7, int)
-        self.scenes = tuple(self.scenes)
-        if self.camera is None:
-            self.camera = p2_camera()
+        self._check_shared()
 
     def allowed(self, sectors: np.ndarray, bearings: np.ndarray, vset: np.ndarray) -> np.ndarray:
         """Mask over ``vset``: what P2 §2.2 allows given the current sector image.
@@ -208,7 +216,7 @@ class P2TrainExploration(_Protocol):
 
 # ============================================================================ P2 test
 @dataclass
-class P2TestExploration(_Protocol):
+class P2TestExploration(_P2Protocol):
     """P2 §2.3: random-walk test series, a new command every interval.
 
     Each series starts from standstill and runs ``n_intervals`` (8) 2 s intervals; every
@@ -256,16 +264,7 @@ class P2TestExploration(_Protocol):
     n_intervals: int = 8
     max_change_mm_s: float = 80.0
     monitor_s: float = 0.7
-    near_px: float = 43.0
-    near_astern_px: float = 44.0
-    max_deviation_mm_s: float = 10.0
-    speed_noise_mm_s: float = 6.0
-    keep_rgb: bool = False
-    start_margin_m: float = 0.15
     chunk_series: int = 20
-    scale: str = "paper"
-    camera: Any = None
-    sensor: Any = None
 
     def __post_init__(self) -> None:
         n = type(self).__name__
@@ -273,15 +272,8 @@ class P2TestExploration(_Protocol):
         _check(n, "n_intervals", self.n_intervals, 2, 1000, int)
         _check(n, "max_change_mm_s", self.max_change_mm_s, 0.0, 1e3)
         _check(n, "monitor_s", self.monitor_s, 0.0, 2.0)
-        _check(n, "near_px", self.near_px, 0.0, 1e4)
-        _check(n, "near_astern_px", self.near_astern_px, 0.0, 1e4)
-        _check(n, "max_deviation_mm_s", self.max_deviation_mm_s, 0.0, 1e3)
-        _check(n, "speed_noise_mm_s", self.speed_noise_mm_s, 0.0, 100.0)
-        _check(n, "start_margin_m", self.start_margin_m, 0.0, 1.0)
         _check(n, "chunk_series", self.chunk_series, 1, 10**6, int)
-        self.scenes = tuple(self.scenes)
-        if self.camera is None:
-            self.camera = p2_camera()
+        self._check_shared()
 
     def reflex(self, sectors: np.ndarray, bearings: np.ndarray) -> str | None:
         """Where a too-close obstacle is: ``"front"``, ``"back"``, ``"left"``, ``"right"``, None."""
