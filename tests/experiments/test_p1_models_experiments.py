@@ -93,3 +93,21 @@ def test_vanished_by_size_on_hand_made_images():
     assert out["2-7 px"] == {"true_blobs": 1, "vanished_fraction": 1.0}
     assert out[">= 16 px"] == {"true_blobs": 1, "vanished_fraction": 0.0}
     assert out["8-15 px"]["true_blobs"] == 0
+
+
+def test_vanished_kinds_tells_fading_from_merging():
+    from anticipation.experiments.p1_fig7 import vanished_kinds
+
+    truth = np.zeros((1, 2, 40, 40))
+    truth[0, 1, 5:8, 5:8] = 1.0  # blob A
+    truth[0, 1, 5:8, 11:14] = 1.0  # blob B, 6 px to the right of A
+    truth[0, 1, 30:33, 30:33] = 1.0  # blob C
+    pred = truth.copy()
+    pred[0, 1, 5:8, 8:11] = 1.0  # a bridge: A and B become one blob centred between them
+    pred[0, 1, 30:33, 30:33] = 0.3  # C faded
+    out = vanished_kinds(pred, truth)
+    assert out["true_blobs"] == 3
+    # the merged blob's centroid (6, 9) is within the gate of one of A, B: the other is lost
+    assert out["merged_or_moved"] == pytest.approx(1 / 3)
+    assert out["faded"] == pytest.approx(1 / 3)
+    assert vanished_kinds(truth, truth) == {"true_blobs": 3, "faded": 0.0, "merged_or_moved": 0.0}

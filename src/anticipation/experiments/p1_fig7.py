@@ -124,6 +124,32 @@ def vanished_by_size(pred: np.ndarray, truth: np.ndarray) -> dict[str, dict[str,
     }
 
 
+def vanished_kinds(pred: np.ndarray, truth: np.ndarray) -> dict[str, float | int]:
+    """Why true blobs went unmatched, over steps 1..T of all starts: *faded* or *merged*.
+
+    ``pred``, ``truth``: (S, T + 1, 40, 40). A true blob left unmatched (as in
+    :func:`match_blobs`) has *faded* when the prediction stays below ``THRESHOLD`` within 2 px
+    of its centroid; otherwise the prediction is dark there but its blob did not match: it
+    merged with a neighbour (one predicted blob for two true ones, its centroid between them)
+    or moved more than ``GATE_PX``.
+    """
+    faded = merged = total = 0
+    for s in range(pred.shape[0]):
+        for t in range(1, pred.shape[1]):
+            cents = blobs(truth[s, t])
+            total += len(cents)
+            found = np.zeros(len(cents), dtype=bool)
+            found[_gated_pairs(blobs(pred[s, t]), cents)[0]] = True
+            for r, c in np.rint(cents[~found]).astype(int):
+                win = pred[s, t, max(r - 2, 0) : r + 3, max(c - 2, 0) : c + 3]
+                if win.max() < THRESHOLD:
+                    faded += 1
+                else:
+                    merged += 1
+    n = max(total, 1)
+    return {"true_blobs": total, "faded": faded / n, "merged_or_moved": merged / n}
+
+
 def _start_poses(scene: Any, rng: np.random.Generator, n: int) -> list[Any]:
     from anticipation.world.robot import brick_clearance, overlap
     from anticipation.world.scene import Pose
@@ -238,6 +264,10 @@ def run(ctx: RunContext) -> ExperimentResult:
         "one step from the truth": vanished_by_size(one_step_frames, truth),
         **{k: vanished_by_size(sims[k], truth) for k in ("raw", q5, "q=1")},
     }
+    kinds = {
+        "one step from the truth": vanished_kinds(one_step_frames, truth),
+        **{k: vanished_kinds(sims[k], truth) for k in ("raw", q5)},
+    }
     # ---- figures: strip, GIF, curves
     rows = [("world (truth)", truth[0]), ("raw", sims["raw"][0]), ("denoised q=5", sims[q5][0])]
     cols = list(range(0, STEPS + 1, 2))
@@ -306,6 +336,7 @@ def run(ctx: RunContext) -> ExperimentResult:
             "q5_vanished_rate": vanish_rate,
             "one_step_vanished_rate": one_step_vanished,
             "vanished_by_blob_size": by_size,
+            "vanished_kinds": kinds,
         },
         targets=[
             Target(
@@ -341,9 +372,15 @@ def run(ctx: RunContext) -> ExperimentResult:
             "Diagnostic: one forward step from each true image (no chaining, no denoiser) "
             f"already loses {one_step_vanished:.0%} of the obstacles per step, so the chained "
             "rollouts' vanish rate is bounded by the forward model, not the denoiser. "
-            "'vanished_by_blob_size' splits the vanish rates by the true blob's area: the "
+            "'vanished_kinds' says why: of the true obstacles after one step from the truth, "
+            f"{kinds['one step from the truth']['faded']:.1%} faded (prediction below "
+            f"{THRESHOLD} around the centroid) and "
+            f"{kinds['one step from the truth']['merged_or_moved']:.1%} were dark in the "
+            "prediction but merged with a neighbour or moved beyond the gate; for the q = 5 "
+            f"rollout {kinds[q5]['faded']:.1%} and {kinds[q5]['merged_or_moved']:.1%}. "
+            "'vanished_by_blob_size' splits the vanish rates by the true blob's area (the "
             "small blobs are far bricks, and bricks entering or leaving the image at its "
-            "border, which no forward model can predict from one image."
+            "border, which no forward model can predict from one image)."
         ),
     )
 
