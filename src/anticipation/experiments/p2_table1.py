@@ -28,9 +28,10 @@ new goals, world noise and annealing draws; the first seed's runs are the table)
 row is reported with its standard error (:func:`standard_errors`). Two of the rows pull in
 opposite directions: a longer chain lowers *mean squared error/link* at the same final error, and
 raises *mean number of links*. Measured at paper scale (seed 0, 8 × 100 runs per method, pooled):
-SA had the lowest error per link (0.453 px²) with the most links (2.07), Powell the fewest links
-(1.93), while the final squared error itself (reported beside the rows, not a paper row) was
-0.81–0.89 px² for all three.
+SA had the lowest error per link (0.453 ± 0.026 px²) with the most links (2.07), Powell the fewest
+links (1.93 ± 0.04), while the final squared error itself (reported beside the rows, not a paper
+row) was 0.87, 0.92 and 0.95 px² (± 0.06) for SA, Powell and CEM. CEM was within 1–1.75 points
+(about one standard error) of the better of the two on the percentage rows.
 """
 
 from __future__ import annotations
