@@ -109,6 +109,10 @@ def test_cli_train_plan_judge(ctx, tmp_path, capsys):
     assert main([*args, "--method", "cem", "--max-links", "2"]) == 0
     text = capsys.readouterr().out
     assert "goal sector 0" in text and "link" in text
+    assert main([*args, "--method", "cem", "--speed-noise", "2.6", "--max-links", "2"]) == 0
+    assert "goal sector 0" in capsys.readouterr().out
+    assert main([*args, "--method", "powell", "--speed-noise", "2.6"]) == 2
+    assert "--speed-noise applies to --method cem only" in capsys.readouterr().err
     assert main(["judge", "center", str(scene), "--models", str(out), "--json"]) == 0
     verdict = json.loads(capsys.readouterr().out)
     assert verdict["verdict"] in ("center", "not_center")

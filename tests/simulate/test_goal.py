@@ -101,6 +101,34 @@ def test_optimisers_minimise_a_quadratic(opt):
     assert res.n_evals > 0
 
 
+def test_noise_aware_cem_prefers_the_solution_noise_disturbs_least():
+    # every point of the hyperbola x1 x2 = 100 is an exact solution; speed errors disturb the
+    # outcome least where the gradient (x2, x1) is shortest, at x1 = x2 = ±10
+    def hyperbola(x):
+        x = x.reshape(x.shape[0], 2)
+        return (x[:, 0] * x[:, 1] / 10.0 - 10.0) ** 2
+
+    errors = np.random.default_rng(99).standard_normal((20_000, 2)) * 3.0
+
+    def expected(x):
+        return float(hyperbola(x.reshape(1, 2) + errors).mean())
+
+    best = expected(np.array([10.0, 10.0]))
+    cem = CrossEntropy(execution_noise_mm_s=3.0)
+    for seed in range(4):
+        res = cem.minimize(hyperbola, np.array([[5.0, 30.0]]), np.random.default_rng(seed))
+        assert expected(res.x) <= 1.1 * best
+        assert res.cost == pytest.approx(float(hyperbola(res.x[None])[0]))  # the nominal cost
+        assert res.cost <= cem.nominal_cap
+        # nominal + 16 perturbed per ranked point, and the nominal cost of the result
+        assert (res.n_evals - 1) % (1 + cem.noise_samples) == 0
+    again = cem.minimize(hyperbola, np.array([[5.0, 30.0]]), np.random.default_rng(3))
+    assert np.array_equal(res.x, again.x)
+    # the nominal method lands anywhere on the hyperbola (from this start, seed 1: x1/x2 = 0.3)
+    plain = CrossEntropy().minimize(hyperbola, np.array([[5.0, 30.0]]), np.random.default_rng(1))
+    assert plain.cost < 1e-3 and expected(plain.x) > 1.5 * best
+
+
 @pytest.mark.parametrize("method", ["anneal", "powell", "cem"])
 def test_link_growing_stops_at_first_sufficient_length(method):
     # one link changes a sector by at most 6 px (|v_L| <= 60): +15 px needs 3 links
@@ -168,6 +196,10 @@ def test_proximity_penalty_steers_the_plan():
         (lambda: make_optimizer("newton"), "unknown optimisation method 'newton'"),
         (lambda: FastAnnealing(learning_rate=-1.0), "'learning_rate' parameter of FastAnnealing"),
         (lambda: CrossEntropy(elite_fraction=0.0), "'elite_fraction' parameter of CrossEntropy"),
+        (
+            lambda: CrossEntropy(execution_noise_mm_s=-1.0),
+            "'execution_noise_mm_s' parameter of CrossEntropy",
+        ),
         (lambda: Powell(ftol=0.0), "'ftol' parameter of Powell"),
         (
             lambda: GoalObjective(Chain(Forward()), np.zeros(10), 10, 50.0),

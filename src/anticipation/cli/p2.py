@@ -3,7 +3,8 @@
 ```
 anticipation train sector --data DATASET --out MODEL_DIR [--epochs N] [--seed N]
 anticipation plan goal SCENE.yaml --sector K --target PX --models MODEL_DIR
-                       [--method anneal|powell|cem] [--max-links N] [--seed N] [--json]
+                       [--method anneal|powell|cem] [--speed-noise MM_S] [--max-links N]
+                       [--seed N] [--json]
 anticipation judge center SCENE.yaml --models MODEL_DIR [--seed N] [--json]
 ```
 
@@ -95,10 +96,17 @@ def _train(args: argparse.Namespace) -> int:
 
 def _plan(args: argparse.Namespace) -> int:
     from anticipation.models.sector_mlp import SectorForwardModel
-    from anticipation.simulate.goal import make_optimizer, plan_goal
+    from anticipation.simulate.goal import CrossEntropy, make_optimizer, plan_goal
 
     if not 0 <= args.sector <= 9:
         raise ConfigError(f"--sector must be an int in [0, 9]; got {args.sector}")
+    if args.speed_noise is not None and args.method != "cem":
+        raise ConfigError("--speed-noise applies to --method cem only")
+    optimizer = (
+        CrossEntropy(execution_noise_mm_s=args.speed_noise)
+        if args.speed_noise is not None
+        else make_optimizer(args.method)
+    )
     from anticipation.experiments._p2_pipeline import too_close_px
 
     model = SectorForwardModel.load(sector_model_dir(args.models))
@@ -108,7 +116,7 @@ def _plan(args: argparse.Namespace) -> int:
         start,
         args.sector,
         args.target,
-        make_optimizer(args.method),
+        optimizer,
         seed=args.seed,
         max_links=args.max_links,
         min_distance_px=too_close_px(),
@@ -206,6 +214,14 @@ def register(
     g.add_argument("--target", type=float, required=True, help="goal distance in px")
     g.add_argument("--models", type=Path, required=True, help="sector model directory")
     g.add_argument("--method", choices=("anneal", "powell", "cem"), default="anneal")
+    g.add_argument(
+        "--speed-noise",
+        type=float,
+        default=None,
+        metavar="MM_S",
+        help="cem only: plan against this wheel-speed error σ (mm/s; P2 Table 1 uses the one "
+        "measured in the exploration data, about 2.6); default: the nominal cost",
+    )
     g.add_argument("--max-links", type=int, default=8, help="longest chain tried (default 8)")
     g.add_argument("--seed", type=int, default=0, help="camera noise and optimiser seed")
     g.add_argument("--json", action="store_true", help="print one JSON object")

@@ -95,14 +95,24 @@ PAPER: dict[str, dict[str, float]] = {
 """P2 Table 1 (100 runs per method)."""
 
 
-def _optimizer(method: str, anneal_max_iter: int) -> Any:
+def _optimizer(method: str, anneal_max_iter: int, speed_noise_mm_s: float = 0.0) -> Any:
     from anticipation.simulate.goal import CrossEntropy, FastAnnealing, Powell
 
     if method == "anneal":
         return FastAnnealing(max_iter=anneal_max_iter)
     if method == "powell":
         return Powell()
-    return CrossEntropy()
+    return CrossEntropy(execution_noise_mm_s=speed_noise_mm_s)
+
+
+def measured_speed_noise(ds: Any) -> float:
+    """σ of the wheel-speed error (measured − commanded, both wheels) in an exploration dataset.
+
+    What the robot itself measured while exploring (its odometry against its commands): the
+    noise level CEM plans against (:class:`~anticipation.simulate.goal.CrossEntropy`).
+    """
+    err = np.asarray(ds.executed, dtype=np.float64) - np.asarray(ds.commands, dtype=np.float64)
+    return float(err.std()) if err.size else 0.0
 
 
 def goal_sequence(job: dict[str, Any]) -> list[dict[str, Any]]:
@@ -111,7 +121,8 @@ def goal_sequence(job: dict[str, Any]) -> list[dict[str, Any]]:
     Args:
         job: ``method``, ``sequence`` (index), ``n_runs``, ``seed``, ``model_dir``, ``scene``,
             ``start`` (x, y, heading of the sequence's first pose), ``max_links``,
-            ``anneal_max_iter``, ``min_distance_px`` (proximity thresholds, [10] px).
+            ``anneal_max_iter``, ``min_distance_px`` (proximity thresholds, [10] px),
+            ``speed_noise_mm_s`` (the noise CEM plans against, :func:`measured_speed_noise`).
     """
     from anticipation.models.sector_mlp import SectorForwardModel
     from anticipation.sensing.sectors import SectorSensor
@@ -128,7 +139,7 @@ def goal_sequence(job: dict[str, Any]) -> list[dict[str, Any]]:
     world = P.world(job["scene"], seed=world_seed)
     sensor = SectorSensor(world.camera)
     world.reset(Pose(*job["start"]))
-    optimizer = _optimizer(job["method"], job["anneal_max_iter"])
+    optimizer = _optimizer(job["method"], job["anneal_max_iter"], job["speed_noise_mm_s"])
     records = []
     for run_index in range(job["n_runs"]):
         sector = int(goals.integers(0, 10))
@@ -245,6 +256,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     model_dir = P.model_dir(ctx)
     scene = P.circle_scene()
     cx, cy = P.circle_center(scene)
+    speed_noise = measured_speed_noise(P.load(ctx, "p2-train"))
     n_seeds = int(size["comparison_seeds"])
     goal_seeds = [ctx.seed] + [ctx.seed_for(ID, "comparison", r) for r in range(1, n_seeds)]
     jobs = [
@@ -260,6 +272,7 @@ def run(ctx: RunContext) -> ExperimentResult:
             "max_links": size["goal_max_links"],
             "anneal_max_iter": size["anneal_max_iter"],
             "min_distance_px": P.too_close_px().tolist(),
+            "speed_noise_mm_s": speed_noise,
         }
         for r, goal_seed in enumerate(goal_seeds)
         for m in METHODS
@@ -362,6 +375,7 @@ def run(ctx: RunContext) -> ExperimentResult:
             "share_goals_in_training_range": float(
                 np.mean([r["in_training_range"] for r in by_method["anneal"]])
             ),
+            "cem_speed_noise_mm_s": speed_noise,
             "pooled": {
                 "goal_seeds": n_seeds,
                 "rows": pooled,
@@ -381,7 +395,9 @@ def run(ctx: RunContext) -> ExperimentResult:
         "the range the goal sector took in the training data (goals outside it cannot be "
         f"reached in prediction). 'table1_pooled' gives the rows over {n_seeds} goal seed(s) "
         f"({n_pooled} runs per method, mean ± standard error); the CEM target and the "
-        "collision count use these pooled runs. Proximity penalty: predicted sector values "
+        "collision count use these pooled runs. CEM plans against the wheel-speed noise the "
+        f"robot measured in the p2-train data (σ = {speed_noise:.2f} mm/s per wheel; SA and "
+        "Powell minimise the nominal cost, as in P2). Proximity penalty: predicted sector values "
         "below the "
         f"exploration's too-close thresholds ({near:g} px, {astern:g} px straight behind), "
         "weight 10.",
