@@ -27,11 +27,19 @@ judged on the runs of ``comparison_seeds`` goal seeds pooled (the protocol above
 new goals, world noise and annealing draws; the first seed's runs are the table), and each pooled
 row is reported with its standard error (:func:`standard_errors`). Two of the rows pull in
 opposite directions: a longer chain lowers *mean squared error/link* at the same final error, and
-raises *mean number of links*. Measured at paper scale (seed 0, 8 × 100 runs per method, pooled):
-SA had the lowest error per link (0.453 ± 0.026 px²) with the most links (2.07), Powell the fewest
-links (1.93 ± 0.04), while the final squared error itself (reported beside the rows, not a paper
-row) was 0.87, 0.92 and 0.95 px² (± 0.06) for SA, Powell and CEM. CEM was within 1–1.75 points
-(about one standard error) of the better of the two on the percentage rows.
+raises *mean number of links*; the final squared error itself is reported beside the rows (not
+a paper row). CEM plans against the wheel-speed noise the robot measured in its p2-train data
+(:func:`measured_speed_noise`; SA and Powell minimise the nominal cost, as in P2).
+
+Measured at paper scale (seed 0, 8 × 100 runs per method, pooled, ± one standard error): exact
+hits SA 45.8, Powell 48.1, CEM 50.9 % (± 1.8); within one pixel 75.5, 74.9, 78.5 % (± 1.5);
+closer 94.9, 93.1, 95.8 %; right direction 97.2, 95.5, 97.9 %; error per link 0.453, 0.541,
+0.445 px² (± 0.03); links 2.07, 1.93, 1.92 (± 0.04); final squared error 0.87, 0.92, 0.81 px²
+(± 0.06). CEM meets the comparison on every row, clearly on exact hits, within one pixel and the
+final error, by less than one standard error on error per link and links. Plain CEM (nominal
+cost) on the same runs: 47.1 %, 73.8 %, 94.4 %, 95.9 %, 0.576 px², 1.96 links, 0.95 px², i.e.
+level with SA and Powell within about one standard error (the three optimisers all reach the
+goal in prediction to 0.03 px; what separates them in the world is model and execution error).
 """
 
 from __future__ import annotations

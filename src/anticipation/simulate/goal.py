@@ -420,10 +420,10 @@ class CrossEntropy:
     among the sequences whose nominal cost is at most ``nominal_cap`` (a penalty of 100 × the
     excess): the goal is still reached in prediction, and of the ways to reach it the one the
     noise disturbs least is chosen. Only the objective is used, as for every optimiser here.
-    Measured (P2 Table 1 at paper scale, seed 0, 8 × 100 runs, σ = 2.6 mm/s, the speed error
+    Measured (P2 Table 1 at paper scale, seed 0, 8 × 100 runs, σ = 2.62 mm/s, the speed error
     measured in the p2-train data): the final squared goal error in the world fell from
-    0.95 ± 0.06 px² (σ = 0) to 0.63 ± 0.04 px², exact hits rose from 47 % to 52 %, with
-    1.89 links on average instead of 1.96.
+    0.95 ± 0.06 px² (σ = 0) to 0.81 ± 0.06 px², exact hits rose from 47.1 % to 50.9 % and
+    within one pixel from 73.8 % to 78.5 %, with 1.92 links on average instead of 1.96.
 
     Args:
         population: sequences per iteration (default 128).
