@@ -423,7 +423,8 @@ class CrossEntropy:
     Measured (P2 Table 1 at paper scale, seed 0, 8 × 100 runs, σ = 2.62 mm/s, the speed error
     measured in the p2-train data): the final squared goal error in the world fell from
     0.95 ± 0.06 px² (σ = 0) to 0.81 ± 0.06 px², exact hits rose from 47.1 % to 50.9 % and
-    within one pixel from 73.8 % to 78.5 %, with 1.92 links on average instead of 1.96.
+    within one pixel from 73.8 % to 78.5 %, with 1.92 links on average instead of 1.96 (each
+    change about 1.5–2 standard errors of the difference; the runs differ in goals and noise).
 
     Args:
         population: sequences per iteration (default 128).
