@@ -36,7 +36,9 @@ SIZES: dict[str, dict[str, Any]] = {
         "goal_runs": 6,
         "goal_max_links": 6,
         "anneal_max_iter": 400,
-        "comparison_seeds": 1,
+        # 4 x 12 runs per method for the optimiser comparison (about +15 s); one row of it
+        # still moves by about +-7 points here
+        "comparison_seeds": 4,
         "rotation_positions": 20,
         "center_headings": 8,
         "fig11_deviations": 100,
