@@ -37,7 +37,11 @@ closer 94.9, 93.1, 95.8 %; right direction 97.2, 95.5, 97.9 %; error per link 0.
 0.445 px² (± 0.03); links 2.07, 1.93, 1.92 (± 0.04); final squared error 0.87, 0.92, 0.81 px²
 (± 0.06). CEM meets the comparison on every row, but by margins of at most about 1.4 standard
 errors of the difference (within one pixel: +3.0 points; exact hits +2.8) and by much less on
-error per link (−0.008 px²) and links (−0.01): a tie there, measured in its favour. Plain CEM
+error per link (−0.008 px²) and links (−0.01): a tie there, measured in its favour. With seed 1
+(new data, model and goals) CEM was again ahead on exact hits (51.2 vs 48.5 %), within one pixel
+(78.2 vs 73.1 %), error per link (0.462 vs 0.578 px²) and final error (0.81 vs 0.99 px²), but
+behind on closer (92.6 vs 93.4 %) and right direction (94.9 vs 96.4 %) and level on links
+(1.86), so the comparison missed there: on those three rows the optimisers tie. Plain CEM
 (nominal cost) on the same protocol: 47.1 %, 73.8 %, 94.4 %, 95.9 %, 0.576 px², 1.96 links,
 0.95 px², i.e. level with SA and Powell within about one standard error (the three optimisers
 all reach the goal in prediction to 0.03 px; what separates them in the world is model and
