@@ -29,6 +29,7 @@ merges.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -102,6 +103,19 @@ SIZE_CLASSES = ((2, 8, "2-7 px"), (8, 16, "8-15 px"), (16, 10**6, ">= 16 px"))
 """Blob-area classes (retina pixels) of the per-size vanish diagnostic."""
 
 
+def _true_blobs_matched(pred: np.ndarray, truth: np.ndarray) -> Iterator[tuple[Any, ...]]:
+    """Per start s and step t = 1..T: ``(s, t, centroids, areas, found)`` of the true blobs.
+
+    ``found`` marks the true blobs matched by a predicted one (as in :func:`match_blobs`).
+    """
+    for s in range(pred.shape[0]):
+        for t in range(1, pred.shape[1]):
+            cents, sizes = blob_table(truth[s, t])
+            found = np.zeros(len(cents), dtype=bool)
+            found[_gated_pairs(blobs(pred[s, t]), cents)[0]] = True
+            yield s, t, cents, sizes, found
+
+
 def vanished_by_size(pred: np.ndarray, truth: np.ndarray) -> dict[str, dict[str, float]]:
     """Share of true blobs left unmatched, per blob area class, over steps 1..T of all starts.
 
@@ -109,15 +123,11 @@ def vanished_by_size(pred: np.ndarray, truth: np.ndarray) -> dict[str, dict[str,
     are the small blobs, so this separates "far obstacles fade" from "near ones merge".
     """
     counts = {name: [0, 0] for _, _, name in SIZE_CLASSES}
-    for s in range(pred.shape[0]):
-        for t in range(1, pred.shape[1]):
-            cents, sizes = blob_table(truth[s, t])
-            found = np.zeros(len(cents), dtype=bool)
-            found[_gated_pairs(blobs(pred[s, t]), cents)[0]] = True
-            for lo, hi, name in SIZE_CLASSES:
-                sel = (sizes >= lo) & (sizes < hi)
-                counts[name][0] += int(sel.sum())
-                counts[name][1] += int((sel & ~found).sum())
+    for _, _, _, sizes, found in _true_blobs_matched(pred, truth):
+        for lo, hi, name in SIZE_CLASSES:
+            sel = (sizes >= lo) & (sizes < hi)
+            counts[name][0] += int(sel.sum())
+            counts[name][1] += int((sel & ~found).sum())
     return {
         name: {"true_blobs": n, "vanished_fraction": v / n if n else None}
         for name, (n, v) in counts.items()
@@ -134,18 +144,14 @@ def vanished_kinds(pred: np.ndarray, truth: np.ndarray) -> dict[str, float | int
     or moved more than ``GATE_PX``.
     """
     faded = merged = total = 0
-    for s in range(pred.shape[0]):
-        for t in range(1, pred.shape[1]):
-            cents = blobs(truth[s, t])
-            total += len(cents)
-            found = np.zeros(len(cents), dtype=bool)
-            found[_gated_pairs(blobs(pred[s, t]), cents)[0]] = True
-            for r, c in np.rint(cents[~found]).astype(int):
-                win = pred[s, t, max(r - 2, 0) : r + 3, max(c - 2, 0) : c + 3]
-                if win.max() < THRESHOLD:
-                    faded += 1
-                else:
-                    merged += 1
+    for s, t, cents, _, found in _true_blobs_matched(pred, truth):
+        total += len(cents)
+        for r, c in np.rint(cents[~found]).astype(int):
+            win = pred[s, t, max(r - 2, 0) : r + 3, max(c - 2, 0) : c + 3]
+            if win.max() < THRESHOLD:
+                faded += 1
+            else:
+                merged += 1
     n = max(total, 1)
     return {"true_blobs": total, "faded": faded / n, "merged_or_moved": merged / n}
 
@@ -252,14 +258,11 @@ def run(ctx: RunContext) -> ExperimentResult:
     one = fwd.predict(
         truth[:, :-1].reshape(-1, *truth.shape[2:]), np.tile(cmds[:1], (n_s * STEPS, 1))
     )
-    one_step = _obstacle_curve(
-        np.concatenate([truth[:, :1], one.numpy().reshape(n_s, STEPS, *truth.shape[2:])], axis=1),
-        truth,
-    )
-    one_step_vanished = one_step["vanished_total"] / max(one_step["true_total"], 1.0)
     one_step_frames = np.concatenate(
         [truth[:, :1], one.numpy().reshape(n_s, STEPS, *truth.shape[2:])], axis=1
     )
+    one_step = _obstacle_curve(one_step_frames, truth)
+    one_step_vanished = one_step["vanished_total"] / max(one_step["true_total"], 1.0)
     by_size = {
         "one step from the truth": vanished_by_size(one_step_frames, truth),
         **{k: vanished_by_size(sims[k], truth) for k in ("raw", q5, "q=1")},

@@ -83,6 +83,8 @@ ROWS: tuple[tuple[str, str, bool], ...] = (
     ("mean_links", "Mean number of links", False),
 )
 """(key, label, higher is better)."""
+FINAL_ERROR_ROW = ("mse", "Mean squared error, not per link (px², not a paper row)", False)
+"""Reported beside :data:`ROWS` in the pooled comparison; not one of P2's rows."""
 
 PAPER: dict[str, dict[str, float]] = {
     "anneal": {
@@ -199,13 +201,20 @@ def goal_sequence(job: dict[str, Any]) -> list[dict[str, Any]]:
     return records
 
 
+def _run_arrays(records: list[dict[str, Any]]) -> tuple[np.ndarray, ...]:
+    """``(target, initial, final, links, found)`` of run records, one entry per run."""
+    return (
+        np.array([r["target"] for r in records]),
+        np.array([r["initial"] for r in records]),
+        np.array([r["final"] for r in records]),
+        np.array([r["n_links"] for r in records], dtype=float),
+        np.array([r["found"] for r in records]),
+    )
+
+
 def summarise(records: list[dict[str, Any]]) -> dict[str, Any]:
     """Table 1's rows (percentages, px², links) and the collision count from run records."""
-    t = np.array([r["target"] for r in records])
-    i = np.array([r["initial"] for r in records])
-    f = np.array([r["final"] for r in records])
-    links = np.array([r["n_links"] for r in records], dtype=float)
-    found = np.array([r["found"] for r in records])
+    t, i, f, links, found = _run_arrays(records)
     err = np.abs(f - t)
     pct = lambda mask: 100.0 * float(np.mean(mask))  # noqa: E731
     return {
@@ -237,10 +246,7 @@ def summarise(records: list[dict[str, Any]]) -> dict[str, Any]:
 
 def standard_errors(records: list[dict[str, Any]]) -> dict[str, float]:
     """Standard error of each row of :func:`summarise` (binomial for the percentages)."""
-    t = np.array([r["target"] for r in records])
-    f = np.array([r["final"] for r in records])
-    links = np.array([r["n_links"] for r in records], dtype=float)
-    found = np.array([r["found"] for r in records])
+    t, _, f, links, found = _run_arrays(records)
     rows = summarise(records)
     n = len(records)
     out = {
@@ -320,7 +326,7 @@ def run(ctx: RunContext) -> ExperimentResult:
         )
     better = {
         key: (max if higher else min)(pooled["anneal"][key], pooled["powell"][key])
-        for key, _, higher in ROWS
+        for key, _, higher in (*ROWS, FINAL_ERROR_ROW)
     }
     ok_cem = _at_least_as_good(pooled["cem"], better)
     n_pooled = pooled["cem"]["n_runs"]
@@ -329,7 +335,7 @@ def run(ctx: RunContext) -> ExperimentResult:
             "Table 1, CEM: every row at least as good as the better of SA and Powell "
             f"({n_pooled} runs per method, {n_seeds} goal seed{'s' if n_seeds > 1 else ''})",
             {k: pooled["cem"][k] for k, _, _ in ROWS}
-            | {"better_of_sa_powell": better, "rows_met": ok_cem},
+            | {"better_of_sa_powell": {k: better[k] for k, _, _ in ROWS}, "rows_met": ok_cem},
             all(ok_cem.values()),
             paper=None,
         )
@@ -365,16 +371,8 @@ def run(ctx: RunContext) -> ExperimentResult:
             **{LABELS[m]: f"{pooled[m][key]:.3g} ± {pooled_se[m][key]:.2g}" for m in METHODS},
             "CEM − better": f"{pooled['cem'][key] - better[key]:+.3g}",
         }
-        for key, label, _ in ROWS
+        for key, label, _ in (*ROWS, FINAL_ERROR_ROW)
     ]
-    best_mse = min(pooled[m]["mse"] for m in ("anneal", "powell"))
-    pooled_table.append(
-        {
-            "row": "Mean squared error, not per link (px², not a paper row)",
-            **{LABELS[m]: f"{pooled[m]['mse']:.3g} ± {pooled_se[m]['mse']:.2g}" for m in METHODS},
-            "CEM − better": f"{pooled['cem']['mse'] - best_mse:+.3g}",
-        }
-    )
     figures = [_figure(ctx, scene, by_method, rows)]
     n = rows["anneal"]["n_runs"]
     from anticipation.explore.protocols import P2TrainExploration
