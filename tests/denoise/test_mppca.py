@@ -77,6 +77,40 @@ def test_mahalanobis_and_likelihood_match_scipy(rng):
     np.testing.assert_allclose(mix.score_samples(x[:20]), np.log(dens), rtol=1e-8)
 
 
+@pytest.mark.parametrize("s2", [1e-3, 0.05])
+def test_mahalanobis_with_noise_is_the_likelihood_of_a_noisy_sample(rng, s2):
+    x, _, _ = _subspace_gaussians(rng, k=2, d=6)
+    mix = MixturePPCA(n_units=2, n_components=2, seed=0, t_max_per_unit=100).fit(x)
+    covs = mix.unit_covariances() + s2 * np.eye(6)[None]
+    p = mix.mahalanobis(x[:20], noise=s2)
+    for i in range(2):
+        logpdf = multivariate_normal(mix.means_[i], covs[i]).logpdf(x[:20])
+        np.testing.assert_allclose(-2 * logpdf - 6 * math.log(2 * math.pi), p[:, i], rtol=1e-8)
+    with pytest.raises(ConfigError, match="noise"):
+        mix.mahalanobis(x[:2], noise=-1.0)
+
+
+def test_noise_aware_choice_finds_the_generating_unit_more_often(rng):
+    """A tight unit observed through noise: line 6 as in P1 gives its samples to a broad unit.
+
+    Unit A lies on a line (residual variance 1e-4), unit B is broad (0.02 per dimension) and
+    overlaps it; noisy samples of A (s² = 0.01) are far outside A's residual variance.
+    """
+    d, n = 16, 4000
+    a_dir = np.eye(d)[0]
+    a = 0.01 * rng.standard_normal((n, d)) + rng.standard_normal((n, 1)) * 0.5 * a_dir
+    b = 0.15 * rng.standard_normal((n, d)) + 0.05
+    mix = MixturePPCA(n_units=2, n_components=1, seed=0, t_max_per_unit=100)
+    mix.fit(np.concatenate([a, b]), means_init=np.stack([a.mean(0), b.mean(0)]))
+    tight = int(np.argmin(mix.noise_variance_))
+    s2 = 0.01
+    clean = 0.5 * rng.standard_normal((500, 1)) * a_dir + mix.means_[tight]
+    noisy = clean + math.sqrt(s2) * rng.standard_normal(clean.shape)
+    literal = (mix.mahalanobis(noisy).argmin(axis=1) == tight).mean()
+    aware = (mix.mahalanobis(noisy, noise=s2).argmin(axis=1) == tight).mean()
+    assert literal < 0.5 < 0.9 < aware
+
+
 def test_log_domain_responsibilities_survive_far_points(rng):
     x, _, _ = _subspace_gaussians(rng, k=2, d=6)
     mix = MixturePPCA(n_units=2, n_components=1, seed=0, t_max_per_unit=100).fit(x)

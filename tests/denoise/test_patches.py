@@ -5,7 +5,13 @@ import pytest
 import torch
 
 from _p1_synthetic import make_dataset
-from anticipation.denoise.patches import CENTRE, PatchDenoiser, compose_tiles, extract_patches
+from anticipation.denoise.patches import (
+    CENTRE,
+    PatchDenoiser,
+    compose_tiles,
+    extract_patches,
+    patch_prediction_noise,
+)
 from anticipation.errors import ConfigError, ModelFileError
 
 
@@ -59,6 +65,38 @@ def test_batched_denoising_equals_algorithm_1_loop(images, small_fits, q):
     fast = den.transform(noisy.astype(np.float32))
     for b in range(3):
         torch.testing.assert_close(fast[b], den.transform_loop(noisy[b]), rtol=0, atol=1e-4)
+
+
+def test_prediction_noise_changes_the_choice_and_matches_the_loop(images, den5):
+    noisy = (images[:3] + 0.1 * np.random.default_rng(4).standard_normal((3, 40, 40))).astype(
+        np.float32
+    )
+    literal = den5.transform(noisy)
+    den5.prediction_noise = 0.02  # re-packed on the next transform
+    try:
+        aware = den5.transform(noisy)
+        for b in range(3):
+            torch.testing.assert_close(aware[b], den5.transform_loop(noisy[b]), rtol=0, atol=1e-4)
+    finally:
+        den5.prediction_noise = 0.0
+    assert float((aware - literal).abs().max()) > 0.05
+    torch.testing.assert_close(den5.transform(noisy), literal, rtol=0, atol=0)
+
+
+def test_patch_prediction_noise_measures_the_error_of_non_blank_patches(rng):
+    actual = np.zeros((50, 40, 40), dtype=np.float32)
+    actual[:, 10:20, 10:20] = 1.0  # one dark square: the only non-blank patches
+    predicted = actual.copy()
+    predicted[:, 8:22, 8:22] += 0.1 * rng.standard_normal((50, 14, 14)).astype(np.float32)
+    s2 = patch_prediction_noise(predicted, actual)
+    pp, ap = extract_patches(torch.from_numpy(predicted)), extract_patches(torch.from_numpy(actual))
+    live = pp.amax(dim=2) >= 0.2
+    assert s2 == pytest.approx(float(((pp - ap) ** 2).mean(dim=2)[live].mean()), rel=1e-6)
+    assert 0.1**2 * 0.3 < s2 < 0.1**2  # the noise covers part of each live patch
+    with pytest.raises(ConfigError, match="near-blank"):
+        patch_prediction_noise(np.zeros((2, 40, 40)), np.zeros((2, 40, 40)))
+    with pytest.raises(ConfigError, match="differ in number"):
+        patch_prediction_noise(predicted[:3], actual[:2])
 
 
 def test_q0_returns_unit_centres(images, small_fits):
@@ -121,6 +159,8 @@ def test_validation():
         r"be an int in \[0, 64\]",
     ):
         PatchDenoiser(n_components=65).fit(np.zeros((2, 40, 40)))
+    with pytest.raises(ConfigError, match=r"'prediction_noise' parameter"):
+        PatchDenoiser(prediction_noise=-0.1).fit(np.zeros((2, 40, 40)))
     with pytest.raises(ConfigError, match=r"images must have shape \[B, 40, 40\]"):
         PatchDenoiser().fit(np.zeros((2, 30, 30)))
     assert set(PatchDenoiser._param_names()) == set(PatchDenoiser._parameter_constraints)

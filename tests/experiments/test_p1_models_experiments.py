@@ -53,7 +53,8 @@ def test_fig7_experiment(ctx):
     res = registered()["p1.fig7"].run(ctx)
     json.dumps(res.to_json())
     pix = res.values["pixel_mse"]
-    assert set(pix) == {"raw", "q=0", "q=1", "q=5", "q=20", "unchanged"}
+    assert set(pix) == {"raw", "q=0", "q=1", "q=5", "q=20", fig7.P1_LITERAL, "unchanged"}
+    assert res.values["prediction_noise"] > 0  # measured on the held-out intervals
     assert all(len(v) == fig7.STEPS + 1 for v in pix.values())
     assert pix["raw"][0] == pytest.approx(0.0)
     assert len(res.targets) == 2

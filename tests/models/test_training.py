@@ -143,7 +143,22 @@ def test_cli_train_commands_are_wired(tmp_path, capsys):
     )
     assert (args.epochs, args.variant, args.held_out) == (7, "irprop-", 0.1)
     args = build_parser().parse_args(["train", "denoiser", "--data", "d.h5", "--out", "m"])
-    assert args.q == 5
+    assert (args.q, args.prediction_noise, args.noise_from) == (5, 0.0, None)
+    with pytest.raises(SystemExit):  # one source of s² at most
+        build_parser().parse_args(
+            [
+                "train",
+                "denoiser",
+                "--data",
+                "d",
+                "--out",
+                "m",
+                "--prediction-noise",
+                "0.01",
+                "--noise-from",
+                "f",
+            ]
+        )
     missing = str(tmp_path / "missing.h5")
     assert main(["train", "forward", "--data", missing, "--out", str(tmp_path / "m")]) == 2
     assert "missing.h5" in capsys.readouterr().err

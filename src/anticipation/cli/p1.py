@@ -4,12 +4,18 @@
 anticipation train forward  --data DATASET --out MODEL_DIR [--epochs N] [--variant rprop+|irprop-]
                             [--held-out F] [--patience N] [--checkpoint DIR] [--seed N]
 anticipation train denoiser --data DATASET --out MODEL_DIR [--q Q] [--max-images N] [--seed N]
+                            [--prediction-noise S2 | --noise-from FORWARD_DIR]
 ```
 
 ``DATASET`` is a P1 exploration dataset (``anticipation collect p1``); the forward model learns
 its patterns, the denoiser its frames. Both write a model directory (``weights.safetensors`` and
 ``manifest.json``) that ``anticipation judge`` reads. Progress bars go to stderr; an
 interrupted ``train forward --checkpoint DIR`` resumes from its last checkpoint.
+
+The denoiser's ``prediction_noise`` s² (0 by default: P1's Algorithm 1) is the variance of the
+error in the predictions it will denoise; ``--noise-from FORWARD_DIR`` measures it as that
+forward model's one-step error on ``DATASET``'s intervals (pass data the forward model was not
+trained on: its training error is about half its held-out error).
 """
 
 from __future__ import annotations
@@ -64,14 +70,26 @@ def _train_denoiser(args: argparse.Namespace) -> int:
     if args.max_images is not None and frames.shape[0] > args.max_images:
         rng = np.random.default_rng(args.seed)
         frames = frames[np.sort(rng.choice(frames.shape[0], args.max_images, replace=False))]
-    den = PatchDenoiser(n_components=args.q, seed=args.seed, progress=True)
+    s2 = args.prediction_noise
+    if args.noise_from is not None:
+        from anticipation.denoise.patches import patch_prediction_noise
+        from anticipation.models.pixel_mlp import PixelForwardModel
+
+        fwd = PixelForwardModel.load(args.noise_from)
+        every = np.asarray(data.frames, dtype=np.float32)
+        predicted = fwd.predict(every[data.src], np.asarray(data.commands, dtype=np.float32))
+        s2 = patch_prediction_noise(predicted, every[data.dst])
+    if not (np.isfinite(s2) and 0 <= s2 <= 1):
+        raise ConfigError(f"--prediction-noise must be in [0, 1]; got {s2}")
+    den = PatchDenoiser(n_components=args.q, prediction_noise=s2, seed=args.seed, progress=True)
     start = time.perf_counter()
     den.fit(frames)
     den.save(args.out)
     units = [mx.n_units for mx in den.mixtures_ if mx is not None]
     print(
         f"fitted {len(units)} tile mixtures (q = {args.q}, mean m = {np.mean(units):.1f}) on "
-        f"{frames.shape[0]} images in {time.perf_counter() - start:.0f} s; wrote {args.out}"
+        f"{frames.shape[0]} images in {time.perf_counter() - start:.0f} s; prediction noise "
+        f"s² = {s2:.4g}; wrote {args.out}"
     )
     return 0
 
@@ -98,4 +116,18 @@ def register(
     den.add_argument("--q", type=int, default=5, help="principal components per unit (P1: 5)")
     den.add_argument("--max-images", type=int, default=None, help="subsample the frames")
     den.add_argument("--seed", type=int, default=0)
+    noise = den.add_mutually_exclusive_group()
+    noise.add_argument(
+        "--prediction-noise",
+        type=float,
+        default=0.0,
+        metavar="S2",
+        help="variance per pixel of the prediction error to denoise (0: P1's Algorithm 1)",
+    )
+    noise.add_argument(
+        "--noise-from",
+        default=None,
+        metavar="FORWARD_DIR",
+        help="measure s2 as this forward model's one-step error on --data (use held-out data)",
+    )
     den.set_defaults(handler=_train_denoiser)

@@ -217,14 +217,18 @@ class MixturePPCA(BaseEM):
             eye - np.einsum("mdq,meq->mde", u, u)
         )
 
-    def mahalanobis(self, x: Any) -> np.ndarray:
+    def mahalanobis(self, x: Any, noise: float = 0.0) -> np.ndarray:
         """P1 Algorithm 1 line 6: p_i for every row of ``x`` and unit i -> (N, m).
 
         p_i = yᵀΛ⁻¹y + (ξᵀξ − yᵀy)/σ² + ln det Λ + (d − q) ln σ², ξ = x − c_i, y = U_iᵀξ.
+        With ``noise`` = s² > 0, Λ → Λ + s² and σ² → σ² + s²: −2 ln N(x; c_i, C_i + s² I) up to
+        d ln 2π, the score of a sample of unit i observed with white noise of variance s².
         """
         self._check_is_fitted()
+        if not (math.isfinite(noise) and noise >= 0):
+            raise ConfigError(f"MixturePPCA.mahalanobis: noise = {noise!r}; allowed: >= 0")
         t = _as_data(x, "MixturePPCA.mahalanobis")
-        return self._distances(t).numpy()
+        return self._distances(t, noise).numpy()
 
     # ------------------------------------------------------------------ EM hooks
     def _initialize(self, x: torch.Tensor, rng: np.random.Generator, init: Any) -> None:
@@ -258,12 +262,12 @@ class MixturePPCA(BaseEM):
         # Units that got no point keep their centre and a unit-scale isotropic covariance.
         self._to_numpy()
 
-    def _distances(self, x: torch.Tensor) -> torch.Tensor:
-        """Algorithm 1 line 6 for all units: (N, m), float64."""
+    def _distances(self, x: torch.Tensor, noise: float = 0.0) -> torch.Tensor:
+        """Algorithm 1 line 6 for all units (with white noise s² added, see mahalanobis)."""
         mu = torch.as_tensor(self.means_)
         u = torch.as_tensor(self.components_)
-        lam = torch.as_tensor(self.explained_variance_)
-        s2 = torch.as_tensor(self.noise_variance_)
+        lam = torch.as_tensor(self.explained_variance_) + noise
+        s2 = torch.as_tensor(self.noise_variance_) + noise
         d, q = x.shape[1], u.shape[2]
         xi2 = torch.cdist(x, mu) ** 2  # (N, m)
         y = torch.einsum("nd,mdq->nmq", x, u) - torch.einsum("md,mdq->mq", mu, u)[None]

@@ -12,6 +12,18 @@ p_i (line 6, with the log-determinant terms) is chosen and x is projected onto i
 x_D = U_j U_jᵀ (x − c_j) + c_j (line 9; for q = 0 the unit's centre); the tiles' centres are
 composed into the image.
 
+**Prediction noise** (``prediction_noise`` = s², default 0: Algorithm 1 exactly as in P1). Line 6
+is the negative log-likelihood of x under unit i's PPCA model of *clean* training patches,
+N(c_i, U_i Λ_i U_iᵀ + σ_i² I). The patches denoised in a mental simulation are not clean
+samples: they are forward-model predictions, clean patch plus prediction error. With that error
+taken as white of variance s² per pixel, the patch's distribution under unit i is
+N(c_i, U_i (Λ_i + s² I) U_iᵀ + (σ_i² + s²) I), so line 6 with λ → λ + s² and σ² → σ² + s² is
+the likelihood of the patch actually observed. Without it, a tight unit (small σ², which the
+log-determinant favours) wins even where the patch is far outside it, a blurred blob is read as
+a sharp elongated one, and in a turn bricks smear into an arc. The projection (line 9) is
+unchanged. :func:`patch_prediction_noise` measures s² from a forward model's one-step
+predictions on held-out exploration data (the robot's own images and commands).
+
 **Near-blank patches.** A patch whose pixels are all below ``blank_threshold`` is like the
 patches dropped from training, which the mixture never saw; its tile is set to the tile's
 *background*: the mean centre of the dropped training patches of that location (0, i.e. white,
@@ -77,6 +89,33 @@ def compose_tiles(centres: torch.Tensor) -> torch.Tensor:
     )
 
 
+def patch_prediction_noise(predicted: Any, actual: Any, blank_threshold: float = 0.2) -> float:
+    """s² for ``prediction_noise``: the error per pixel of the patches the denoiser would see.
+
+    Args:
+        predicted: a forward model's one-step predictions [N, 40, 40].
+        actual: the images that followed [N, 40, 40] (the robot's own, held out from training).
+        blank_threshold: patches of ``predicted`` whose pixels are all below this are left out
+            (the denoiser sets them to background instead of choosing a unit).
+
+    Returns:
+        The mean over the remaining patches of their mean squared error per pixel.
+    """
+    pp, ap = extract_patches(_images(predicted)), extract_patches(_images(actual))
+    if pp.shape != ap.shape:
+        raise ConfigError(
+            f"patch_prediction_noise: predicted {tuple(pp.shape[:1])} and actual "
+            f"{tuple(ap.shape[:1])} images differ in number"
+        )
+    live = pp.amax(dim=2) >= blank_threshold
+    if not bool(live.any()):
+        raise ConfigError(
+            "patch_prediction_noise: every predicted patch is near-blank (below "
+            f"{blank_threshold}); nothing to measure"
+        )
+    return float(((pp - ap) ** 2).mean(dim=2)[live].double().mean())
+
+
 def _images(x: Any) -> torch.Tensor:
     t = torch.as_tensor(x)
     if t.dtype != torch.float32:
@@ -100,6 +139,8 @@ class PatchDenoiser(Estimator):
         max_units: optional cap on m_k (``None``: no cap, P1).
         blank_threshold: patches whose pixels are all below this are dropped from training and
             set to the tile's background when denoised (P1: 0.2).
+        prediction_noise: s², the variance per pixel of the error in the patches to be denoised
+            (module docstring; 0: P1's Algorithm 1). Used only when denoising.
         n_iter: EM steps per mixture (P1: 30).
         split: remove-and-split of units with a prior below (q + 2)/N (P1).
         t_max_per_unit: Neural Gas steps per unit (thesis: 3 000).
@@ -119,6 +160,7 @@ class PatchDenoiser(Estimator):
         "units_per_patch": [Interval(int, 1, None)],
         "max_units": [Interval(int, 1, None), InstanceOf((type(None),), allow_none=True)],
         "blank_threshold": [Interval(float, 0, 1)],
+        "prediction_noise": [Interval(float, 0, 1)],
         "n_iter": [Interval(int, 0, None)],
         "split": [InstanceOf((bool,))],
         "t_max_per_unit": [Interval(float, 0, None, closed="neither")],
@@ -135,6 +177,7 @@ class PatchDenoiser(Estimator):
         units_per_patch: int = 100,
         max_units: int | None = None,
         blank_threshold: float = 0.2,
+        prediction_noise: float = 0.0,
         n_iter: int = 30,
         split: bool = True,
         t_max_per_unit: float = 3000.0,
@@ -147,6 +190,7 @@ class PatchDenoiser(Estimator):
         self.units_per_patch = units_per_patch
         self.max_units = max_units
         self.blank_threshold = blank_threshold
+        self.prediction_noise = prediction_noise
         self.n_iter = n_iter
         self.split = split
         self.t_max_per_unit = t_max_per_unit
@@ -254,7 +298,8 @@ class PatchDenoiser(Estimator):
     # ------------------------------------------------------------------ packing
     def _pack(self) -> None:
         """Precompute the padded per-tile matrices used by :meth:`transform` (float32)."""
-        q = self.n_components
+        q, noise = self.n_components, float(self.prediction_noise)
+        self._packed_noise = noise
         m_max = max([mx.n_units for mx in self.mixtures_ if mx is not None] or [1])
         self._m_max = m_max
         mats = torch.zeros(N_TILES, D, m_max * (q + 1))
@@ -271,8 +316,8 @@ class PatchDenoiser(Estimator):
             mk = mx.n_units
             c = torch.from_numpy(mx.means_)
             u = torch.from_numpy(mx.components_)
-            lam = torch.from_numpy(mx.explained_variance_)
-            s2 = torch.from_numpy(mx.noise_variance_)
+            lam = torch.from_numpy(mx.explained_variance_) + noise
+            s2 = torch.from_numpy(mx.noise_variance_) + noise
             full = q == D
             i_s2 = torch.zeros_like(s2) if full else 1.0 / s2
             wk = 1.0 / lam - i_s2[:, None]
@@ -326,6 +371,9 @@ class PatchDenoiser(Estimator):
     def transform(self, images: Any) -> torch.Tensor:
         """Denoise images [B, 40, 40] (torch or NumPy) -> float32 tensor [B, 40, 40]."""
         self._check_is_fitted()
+        if getattr(self, "_packed_noise", None) != float(self.prediction_noise):
+            self._validate_params()
+            self._pack()  # prediction_noise changed since the last packing
         x = _images(images)
         return (
             torch.cat(
@@ -353,12 +401,13 @@ class PatchDenoiser(Estimator):
                 out[k] = torch.from_numpy(self.background_[k]).double()
                 continue
             best, best_p = None, float("inf")
+            noise = float(self.prediction_noise)
             for i in range(mx.n_units):
                 xi = xk - torch.from_numpy(mx.means_[i])
                 u = torch.from_numpy(mx.components_[i])
                 y = u.T @ xi
-                lam = torch.from_numpy(mx.explained_variance_[i])
-                s2 = float(mx.noise_variance_[i])
+                lam = torch.from_numpy(mx.explained_variance_[i]) + noise
+                s2 = float(mx.noise_variance_[i]) + noise
                 pi = float((y * y / lam).sum()) + float(torch.log(lam).sum())
                 if q < D:
                     pi += float(xi @ xi - y @ y) / s2 + (D - q) * np.log(s2)

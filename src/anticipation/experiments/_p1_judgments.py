@@ -27,11 +27,16 @@ from anticipation.experiments.base import RunContext, stable_hash
 
 @dataclass(frozen=True)
 class TrainingRun:
-    """One training-run combination: a forward model and a denoiser (model directories)."""
+    """One training-run combination: a forward model and a denoiser (model directories).
+
+    ``prediction_noise`` is the forward model's measured s², given to the denoiser
+    (:func:`~anticipation.experiments._p1_pipeline.prediction_noise`).
+    """
 
     label: str
     forward: str
     denoiser: str | None
+    prediction_noise: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -124,9 +129,10 @@ def training_runs(
     runs = []
     for i in range(n_fwd):
         fwd = pipe.p1_forward(ctx, run=i)
+        s2 = pipe.prediction_noise(ctx, run=i)
         for j in range(n_den):
             den = pipe.p1_denoiser(ctx, run=j, q=q)
-            runs.append(TrainingRun(f"F{i + 1}D{j + 1}", str(fwd), str(den)))
+            runs.append(TrainingRun(f"F{i + 1}D{j + 1}", str(fwd), str(den), s2))
     return runs
 
 
@@ -138,6 +144,8 @@ def load_run(run: TrainingRun) -> Any:
 
     forward = PixelForwardModel.load(run.forward)
     denoiser = None if run.denoiser is None else PatchDenoiser.load(run.denoiser)
+    if denoiser is not None:
+        denoiser.prediction_noise = run.prediction_noise
     return Anticipator(forward, denoiser)
 
 

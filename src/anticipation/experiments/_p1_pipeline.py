@@ -165,6 +165,24 @@ def _neural_gas(ctx: RunContext, run: int) -> Path:
     return art / "centres.npz"
 
 
+def prediction_noise(ctx: RunContext, run: int = 0) -> float:
+    """s² of forward-model run ``run`` for the denoiser (``PatchDenoiser.prediction_noise``).
+
+    Its one-step prediction error per pixel in the non-blank patches of the held-out
+    exploration intervals (:func:`~anticipation.denoise.patches.patch_prediction_noise`): data
+    the robot recorded itself and no model was trained on. The same s² serves every q and
+    every denoiser run: it describes the forward model's output, not the mixture.
+    """
+    from anticipation.denoise.patches import patch_prediction_noise
+    from anticipation.models.pixel_mlp import PixelForwardModel
+
+    _, held = p1_split(ctx)
+    frames = np.asarray(held.frames, dtype=np.float32)
+    fwd = PixelForwardModel.load(p1_forward(ctx, run))
+    predicted = fwd.predict(frames[held.src], np.asarray(held.commands, dtype=np.float32))
+    return patch_prediction_noise(predicted, frames[held.dst])
+
+
 def p1_denoiser(ctx: RunContext, run: int = 0, q: int = 5) -> Path:
     """Model directory of denoiser training run ``run`` with q components (a ``PatchDenoiser``).
 

@@ -7,9 +7,16 @@ into passages; with large q denoising was too weak and new obstacles appeared, t
 into dead ends. For each q the denoiser is trained again (same data, same seeds per training
 run), and the 16 setups are judged as in Fig. 13; errors are counted separately for the 8 dead
 ends and the 8 passages (mean, min and max over the training runs).
+
+The denoisers choose their units with the forward model's measured prediction noise
+(``PatchDenoiser.prediction_noise``, the pipeline default); the same sweep with P1's unit
+choice taken literally (s² = 0) is reported beside it as ``p1_literal``, since the way large q
+turns passages into dead ends is the part of P1's figure that the noise term changes.
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 
@@ -44,24 +51,15 @@ def run(ctx: RunContext) -> ExperimentResult:
     plan = AvoidancePlan(max_steps=STEP_CAP[ctx.scale])
     cut = DENOISER_RUNS_PER_SCALE[ctx.scale]
     tasks = [(q, tr) for q in qs for tr in J.training_runs(ctx, q=q, denoiser_runs=cut)]
-    runs = [tr for _, tr in tasks]
-    n = len(runs)
+    n = len(tasks)
+    literal = [(q, dataclasses.replace(tr, prediction_noise=0.0)) for q, tr in tasks]
+    runs = [tr for _, tr in tasks + literal]
     outs = J.map_plan(ctx, plan, runs, scenes, keep=False, desc=f"{ID} q sweep")
-    err = {q: {"dead_end": [], "passage": [], "steps": []} for q in qs}
-    for (q, _), o in zip(tasks, outs, strict=True):
-        e = score(o["verdicts"], scenes.labels)
-        err[q]["dead_end"].append(len(e["dead_end"]))
-        err[q]["passage"].append(len(e["passage"]))
-        err[q]["steps"].append(int(np.sum(o["steps"])))
-    values = {"q": qs, "runs_per_q": n // len(qs)}
+    err = _errors(qs, tasks, outs[:n], scenes.labels)
+    values = {"q": qs, "runs_per_q": n // len(qs), **_summary(qs, err)}
+    values["p1_literal"] = _summary(qs, _errors(qs, literal, outs[n:], scenes.labels))
     table = []
-    for cls in ("dead_end", "passage"):
-        values[cls] = {k: [] for k in ("mean", "min", "max")}
-        for q in qs:
-            v = np.array(err[q][cls], dtype=np.float64)
-            values[cls]["mean"].append(float(v.mean()))
-            values[cls]["min"].append(float(v.min()))
-            values[cls]["max"].append(float(v.max()))
+    lit = values["p1_literal"]
     for i, q in enumerate(qs):
         table.append(
             {
@@ -73,6 +71,8 @@ def run(ctx: RunContext) -> ExperimentResult:
                 "passage errors (min-max)": f"{values['passage']['min'][i]:g}-"
                 f"{values['passage']['max'][i]:g}",
                 "steps, 16 setups (mean)": float(np.mean(err[q]["steps"])),
+                "s² = 0: dead-end / passage errors (mean)": f"{lit['dead_end']['mean'][i]:.2f} / "
+                f"{lit['passage']['mean'][i]:.2f}",
             }
         )
     good = [i for i, q in enumerate(qs) if GOOD_RANGE[0] <= q <= GOOD_RANGE[1]]
@@ -111,6 +111,30 @@ def run(ctx: RunContext) -> ExperimentResult:
     )
 
 
+def _errors(qs: list[int], tasks: list, outs: list, labels: list) -> dict:
+    """Per q: the dead-end and passage errors and the steps of each training run."""
+    err = {q: {"dead_end": [], "passage": [], "steps": []} for q in qs}
+    for (q, _), o in zip(tasks, outs, strict=True):
+        e = score(o["verdicts"], labels)
+        err[q]["dead_end"].append(len(e["dead_end"]))
+        err[q]["passage"].append(len(e["passage"]))
+        err[q]["steps"].append(int(np.sum(o["steps"])))
+    return err
+
+
+def _summary(qs: list[int], err: dict) -> dict:
+    """``{"dead_end"|"passage": {"mean"|"min"|"max": [per q]}}`` over the training runs."""
+    out = {}
+    for cls in ("dead_end", "passage"):
+        out[cls] = {k: [] for k in ("mean", "min", "max")}
+        for q in qs:
+            v = np.array(err[q][cls], dtype=np.float64)
+            out[cls]["mean"].append(float(v.mean()))
+            out[cls]["min"].append(float(v.min()))
+            out[cls]["max"].append(float(v.max()))
+    return out
+
+
 def _figure(ctx, qs, values) -> Figure:
     import matplotlib
 
@@ -129,17 +153,21 @@ def _figure(ctx, qs, values) -> Figure:
             fmt="o-",
             ms=3,
             capsize=2,
+            label="measured prediction noise s²",
         )
+        ax.plot(qs, values["p1_literal"][cls]["mean"], "s--", ms=3, label="s² = 0 (P1 literally)")
         ax.set_title(title)
         ax.set_xlabel("q (principal components)")
     axes[0].set_ylabel("classification errors (of 8)")
+    axes[1].legend(fontsize=7)
     fig.tight_layout()
     rel = ctx.save_figure(fig, "p1_fig15_errors_vs_q.png", dpi=110)
     return Figure(
         rel,
         "P1 Fig. 15: classification errors over the dead ends (left) and passages (right) versus "
-        "q; mean over training runs, bars min/max. P1: good for q = 1..5, dead ends lost at "
-        "q = 0, passages lost at large q.",
+        "q; mean over training runs, bars min/max; dashed: the same with P1's unit choice "
+        "taken literally (s² = 0). P1: good for q = 1..5, dead ends lost at q = 0, passages "
+        "lost at large q.",
     )
 
 

@@ -53,6 +53,8 @@ MIN_BLOB_PX = 2
 GATE_PX = 5.0
 STARTS = {"tiny": 2, "quick": 8, "paper": 16}
 VANISH_TARGET = 0.1
+P1_LITERAL = "q=5, s²=0"
+"""The q = 5 rollout with P1's unit choice taken literally (``prediction_noise`` = 0)."""
 
 
 def blob_table(image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -243,10 +245,15 @@ def run(ctx: RunContext) -> ExperimentResult:
     fwd = PixelForwardModel.load(pipe.p1_forward(ctx, run=0))
     cmds = np.tile(np.array(TURN, np.float32), (STEPS, 1))
     start = truth[:, 0]
+    s2 = pipe.prediction_noise(ctx, run=0)
     sims: dict[str, np.ndarray] = {"raw": Anticipator(fwd).rollout(start, cmds).numpy()}
     for q in QS:
         den = PatchDenoiser.load(pipe.p1_denoiser(ctx, run=0, q=q))
+        den.prediction_noise = s2
         sims[f"q={q}"] = Anticipator(fwd, den).rollout(start, cmds).numpy()
+        if q == 5:  # P1's Algorithm 1 literally: line 6 as if the prediction were clean
+            den.prediction_noise = 0.0
+            sims[P1_LITERAL] = Anticipator(fwd, den).rollout(start, cmds).numpy()
     sims["unchanged"] = np.repeat(start[:, None], STEPS + 1, axis=1)
     pixel = {k: ((v - truth) ** 2).mean(axis=(0, 2, 3)).tolist() for k, v in sims.items()}
     obstacle = {k: _obstacle_curve(v, truth) for k, v in sims.items()}
@@ -265,14 +272,19 @@ def run(ctx: RunContext) -> ExperimentResult:
     one_step_vanished = one_step["vanished_total"] / max(one_step["true_total"], 1.0)
     by_size = {
         "one step from the truth": vanished_by_size(one_step_frames, truth),
-        **{k: vanished_by_size(sims[k], truth) for k in ("raw", q5, "q=1")},
+        **{k: vanished_by_size(sims[k], truth) for k in ("raw", q5, P1_LITERAL, "q=1")},
     }
     kinds = {
         "one step from the truth": vanished_kinds(one_step_frames, truth),
-        **{k: vanished_kinds(sims[k], truth) for k in ("raw", q5)},
+        **{k: vanished_kinds(sims[k], truth) for k in ("raw", q5, P1_LITERAL)},
     }
     # ---- figures: strip, GIF, curves
-    rows = [("world (truth)", truth[0]), ("raw", sims["raw"][0]), ("denoised q=5", sims[q5][0])]
+    rows = [
+        ("world (truth)", truth[0]),
+        ("raw", sims["raw"][0]),
+        ("q=5, s²=0 (P1)", sims[P1_LITERAL][0]),
+        ("denoised q=5", sims[q5][0]),
+    ]
     cols = list(range(0, STEPS + 1, 2))
     fig, axes = plt.subplots(len(rows), len(cols), figsize=(1.1 * len(cols), 1.25 * len(rows)))
     for r, (name, seq) in enumerate(rows):
@@ -337,6 +349,7 @@ def run(ctx: RunContext) -> ExperimentResult:
             "pixel_mse": pixel,
             "obstacle": obstacle,
             "q5_vanished_rate": vanish_rate,
+            "prediction_noise": s2,
             "one_step_vanished_rate": one_step_vanished,
             "vanished_by_blob_size": by_size,
             "vanished_kinds": kinds,
@@ -344,7 +357,7 @@ def run(ctx: RunContext) -> ExperimentResult:
         targets=[
             Target(
                 "q = 5: pixel MSE at step 20 below the raw rollout's and below 'image unchanged'",
-                {k: pixel[k][STEPS] for k in ("q=5", "raw", "unchanged")},
+                {k: pixel[k][STEPS] for k in ("q=5", "raw", "unchanged", P1_LITERAL)},
                 closer,
             ),
             Target(
@@ -359,9 +372,11 @@ def run(ctx: RunContext) -> ExperimentResult:
                 strip_rel,
                 "P1 Fig. 7 showed raw predictions turning to noise within a few "
                 "steps and denoised ones staying clean. Here: the world's images (top), the raw "
-                "rollout and the q = 5 denoised rollout, every second step.",
+                "rollout, the q = 5 rollout with P1's unit choice as if predictions were clean "
+                "(s² = 0), and the q = 5 rollout with the measured prediction noise s², every "
+                "second step.",
             ),
-            Figure(gif_rel, "Animation of the same: truth | raw | denoised (q = 5)."),
+            Figure(gif_rel, "Animation of the same: truth | raw | s² = 0 | denoised (q = 5)."),
             Figure(
                 curve_rel,
                 "Errors to the truth per step, mean over start poses: pixel MSE, "
@@ -372,6 +387,9 @@ def run(ctx: RunContext) -> ExperimentResult:
         tables={"rollout errors": table},
         notes=(
             f"{truth.shape[0]} start poses in the four training arenas; scale {ctx.scale}. "
+            f"The denoisers choose units with the forward model's measured prediction noise "
+            f"s² = {s2:.4f} per pixel (held-out one-step error in non-blank patches); "
+            f"'{P1_LITERAL}' is q = 5 with P1's choice taken literally (s² = 0). "
             "Diagnostic: one forward step from each true image (no chaining, no denoiser) "
             f"already loses {one_step_vanished:.0%} of the obstacles per step, so the chained "
             "rollouts' vanish rate is bounded by the forward model, not the denoiser. "
