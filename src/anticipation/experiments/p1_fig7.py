@@ -18,8 +18,24 @@ Errors to the truth at each step:
   frames: median 0.04, 90 % of pixels below 0.24, obstacle pixels at 1.0), so the threshold
   hardly matters: blobs per frame were 6.20, 6.12, 6.05 and 5.97 at 0.3, 0.4, 0.5 and 0.6.
 
-Diagnostic: the same obstacle-level score for one forward step from every *true* image (no
-chaining, no denoiser), ``one_step_vanished_rate``: what the forward model alone loses per step.
+The denoisers choose their units with the forward model's prediction noise s² measured on the
+held-out exploration intervals (``PatchDenoiser.prediction_noise``); the q = 5 rollout with
+P1's choice taken literally (s² = 0) is shown beside it as ``q=5, s²=0``.
+
+Diagnostics: the same obstacle-level score for one forward step from every *true* image (no
+chaining, no denoiser), ``one_step_vanished_rate``: what the forward model alone loses per step;
+and ``rotation_deg``, how fast the world, one forward step and the rollouts turn
+(:mod:`~anticipation.experiments._ring_rotation`).
+
+Measured at paper scale (seed 0, forward run 0, denoiser run 0, 16 starts): s² = 0.0119; q = 5
+step-20 MSE 0.128 (s² = 0: 0.197; unchanged 0.096; raw 0.328); vanished or merged 38.8 % (s² = 0:
+47.0 %). With s² the bricks stay separate blobs for all 20 steps (s² = 0: they smear into a ring
+after about 10), but the world turns 10.06° per step and the rollout 11.01°, 19° ahead of it at
+step 20 (~5 px at the ring's radius, the matching gate), so from about step 13 on blobs count as
+vanished while still distinct. One forward step from a true image turns 10.56°; from the same
+images blurred by σ = 0.5, 0.7 and 1.0 px it turns 10.83°, 11.09° and 11.41° (scratch
+measurement, median over the 320 steps): the forward model turns blurred blobs faster, and the
+denoised predictions stay slightly blurred.
 
 Targets (issue 4): with q = 5 the denoised rollout is closer to the truth at step 20 than the raw
 one and than "image unchanged"; over 20 steps at most one true obstacle in ten vanishes or
@@ -158,6 +174,45 @@ def vanished_kinds(pred: np.ndarray, truth: np.ndarray) -> dict[str, float | int
     return {"true_blobs": total, "faded": faded / n, "merged_or_moved": merged / n}
 
 
+def _turn_rates(
+    truth: np.ndarray, one_step: np.ndarray, rollouts: dict[str, np.ndarray]
+) -> dict[str, Any]:
+    """How fast the world, one forward step and the chained rollouts turn (degrees).
+
+    ``per_step``: median over starts of the mean rotation per step
+    (:func:`~anticipation.experiments._ring_rotation.step_rotations`); ``lead_at_step``: how far
+    each rollout has turned beyond the world at steps 5, 10, 15 and 20 (median over starts). A
+    lead of about 20° at the ring's radius of ~15 px is ~5 px, the matching gate: from there
+    on, blobs that stay distinct still count as vanished.
+    """
+    from anticipation.experiments._ring_rotation import lead_deg, rotation_deg, step_rotations
+
+    def rate(frames: np.ndarray) -> float:
+        return float(np.median(step_rotations(frames).mean(axis=1)))
+
+    # one_step[:, t + 1] is predicted from truth[:, t]: measured against the image it came from
+    from_truth = np.array(
+        [
+            [rotation_deg(truth[i, t], one_step[i, t + 1]) for t in range(truth.shape[1] - 1)]
+            for i in range(truth.shape[0])
+        ]
+    )
+    checkpoints = [t for t in (5, 10, 15, 20) if t < truth.shape[1]]
+    return {
+        "per_step": {
+            "world": rate(truth),
+            "one forward step from the truth": float(np.median(from_truth.mean(axis=1))),
+            **{k: rate(v) for k, v in rollouts.items()},
+        },
+        "lead_at_step": {
+            k: dict(
+                zip(map(str, checkpoints), lead_deg(v, truth)[checkpoints].tolist(), strict=True)
+            )
+            for k, v in rollouts.items()
+        },
+    }
+
+
 def _start_poses(scene: Any, rng: np.random.Generator, n: int) -> list[Any]:
     from anticipation.world.robot import brick_clearance, overlap
     from anticipation.world.scene import Pose
@@ -274,6 +329,7 @@ def run(ctx: RunContext) -> ExperimentResult:
         "one step from the truth": vanished_by_size(one_step_frames, truth),
         **{k: vanished_by_size(sims[k], truth) for k in ("raw", q5, P1_LITERAL, "q=1")},
     }
+    turn = _turn_rates(truth, one_step_frames, {k: sims[k] for k in (q5, P1_LITERAL)})
     kinds = {
         "one step from the truth": vanished_kinds(one_step_frames, truth),
         **{k: vanished_kinds(sims[k], truth) for k in ("raw", q5, P1_LITERAL)},
@@ -353,6 +409,7 @@ def run(ctx: RunContext) -> ExperimentResult:
             "one_step_vanished_rate": one_step_vanished,
             "vanished_by_blob_size": by_size,
             "vanished_kinds": kinds,
+            "rotation_deg": turn,
         },
         targets=[
             Target(
@@ -401,7 +458,13 @@ def run(ctx: RunContext) -> ExperimentResult:
             f"rollout {kinds[q5]['faded']:.1%} and {kinds[q5]['merged_or_moved']:.1%}. "
             "'vanished_by_blob_size' splits the vanish rates by the true blob's area (the "
             "small blobs are far bricks, and bricks entering or leaving the image at its "
-            "border, which no forward model can predict from one image)."
+            "border, which no forward model can predict from one image). 'rotation_deg': the "
+            f"world turns {turn['per_step']['world']:.2f}° per step, one forward step from a "
+            f"true image {turn['per_step']['one forward step from the truth']:.2f}°, the q = 5 "
+            f"rollout {turn['per_step'][q5]:.2f}° (ahead of the world by "
+            f"{turn['lead_at_step'][q5].get(str(STEPS), float('nan')):.1f}° at step {STEPS}): "
+            "a mental turn that is too fast moves blobs past the matching gate although they "
+            "stay distinct."
         ),
     )
 
