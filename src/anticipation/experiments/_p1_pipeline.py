@@ -18,13 +18,16 @@ twice and the mixture three times, 2 × 3 = 6 at paper scale). Sizes per scale a
 * ``paper``: 9 443 patterns, 2 000 epochs of RPROP (rprop+, no early stopping), every frame
   for the denoiser, Neural Gas t_max = 3 000·m — P1's and the thesis' recipe. Measured (seed
   0, 1 thread, 2026-12-14): one forward-model run 96 min (8 498 training patterns), each
-  denoiser 1–4 min; one-step model/unchanged 0.199/0.218/0.136 (fwd/back/rotation), Fig. 7
-  q = 5 step-20 MSE 0.197 (unchanged 0.096), 47 % of blobs vanished/merged. Forward run 1:
-  1 h 40 min (1 thread, partly shared). The six combinations' judgments (seed 0): Fig. 10
-  slopes 10.05 / 10.18 steps/m, r = 0.994; Fig. 13 all setups right in 1 of 6 runs (errors
-  5, 1, 1, 3, 0, 2, all dead ends judged passages); Fig. 15 mean dead-end errors 3.7, 2.7, 1.0,
-  1.3, 2.0, 0, 0.2, 0 and passage errors 0.2, 0.2, 1.3, 0, 0, 4.5, 7.5, 8 for q = 0, 1, 2, 3, 5,
-  8, 12, 20; Fig. 16 best mean error 3.0 at depths 9-14 (1.0 at depth 4).
+  denoiser 1–4 min; one-step model/unchanged 0.199/0.218/0.136 (fwd/back/rotation). Forward
+  run 1: 1 h 40 min (1 thread, partly shared). The denoisers get each forward run's measured
+  prediction noise (:func:`prediction_noise`, 0.0119 for run 0). Judgments of the six
+  combinations (seed 0), with s² = 0 (P1's Algorithm 1 literally) in brackets: Fig. 7 q = 5
+  step-20 MSE 0.128 (0.197; unchanged 0.096), 38.8 % (47 %) of blobs vanished/merged; Fig. 10
+  slopes 11.00 / 10.99 (10.05 / 10.18) steps/m, r = 0.997; Fig. 13 all setups right in 0 (1) of
+  6 runs, errors 2, 1, 2, 2, 1, 2 (5, 1, 1, 3, 0, 2); Fig. 15 mean dead-end errors 4.2, 2.7,
+  1.2, 1.7, 1.5, 1.5, 1.2, 0.2 (3.7, 2.7, 1.0, 1.3, 2.0, 0, 0.2, 0) and passage errors 0, 0, 0,
+  0, 0.2, 0, 0, 1 (0.2, 0.2, 1.3, 0, 0, 4.5, 7.5, 8) for q = 0, 1, 2, 3, 5, 8, 12, 20; Fig. 16
+  best mean error 2.7 (3.0) at depths 9-12, 0.33 (1.0) at depth 4.
 * ``quick``: 4 000 patterns; 150 epochs with 10 % of the training sequences held out for early
   stopping (the best held-out epoch is kept; a feasibility study saw held-out error flatten after
   ~300 epochs on this amount of data, so this is a budget choice; at 150 epochs the held-out
