@@ -68,3 +68,19 @@ def test_second_run_reuses_every_result(tiny_run):
     assert status == 0
     results = json.loads((out / "results.json").read_text())
     assert all(e["cached"] for e in results["experiments"].values())
+
+
+def test_train_denoiser_measures_the_prediction_noise_of_a_forward_model(tiny_run, tmp_path):
+    """``train denoiser --noise-from FORWARD_DIR`` on the tiny run's P1 data and forward model."""
+    from anticipation.denoise.patches import PatchDenoiser
+
+    out, _, _ = tiny_run
+    data = sorted(out.glob("cache/p1-dataset-*/p1.h5"))
+    forward = sorted(out.glob("cache/p1-forward-*/model"))
+    if not (data and forward):
+        pytest.skip("the tiny run built no P1 dataset or forward model")
+    args = ["train", "denoiser", "--data", str(data[0]), "--max-images", "40", "--q", "2"]
+    assert main([*args, "--out", str(tmp_path / "den"), "--noise-from", str(forward[0])]) == 0
+    den = PatchDenoiser.load(tmp_path / "den")
+    assert 0.0 < den.prediction_noise < 1.0
+    assert main([*args, "--out", str(tmp_path / "bad"), "--prediction-noise", "2"]) == 2
