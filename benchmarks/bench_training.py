@@ -8,7 +8,10 @@ it, in the same run:
 * the epoch's floating-point work (forward 2·123·15 + 2·15, backward 2·123·15 + small terms per
   pixel and pattern) divided by the measured float32 GEMM rate: the compute bound;
 * autograd on ``unfold`` + batched matmul (the straightforward PyTorch formulation), timed on a
-  slice of the patterns and scaled to the epoch.
+  slice of the patterns and scaled to the epoch;
+* the rate the same GEMM library reaches on the epoch's own batched shapes (per pixel
+  [16 × 128] · [128 × n] forward and [16 × n] · [n × 128] backward, the packed layout), counted
+  in useful FLOP (15 × 123): how much of the gap to the square-GEMM bound is the shapes'.
 
 Target (issue 4): the epoch within 2 × of its compute bound.
 
@@ -55,6 +58,22 @@ def autograd_epoch_seconds(model: PixelForwardModel, data: _Data, n: int) -> flo
     return time.perf_counter() - t
 
 
+def shape_rate(model: PixelForwardModel, n: int, reps: int = 20) -> float:
+    """Useful FLOP/s of the epoch's batched GEMMs (one chunk of pixels, forward + backward)."""
+    k = model.chunk_pixels
+    h, kp = model._packed_shape()
+    w, x = torch.randn(k, h, kp), torch.randn(k, kp, n)
+    hid, g = torch.empty(k, h, n), torch.zeros(k, h, kp)
+    best = float("inf")
+    for _ in range(3):
+        t = time.perf_counter()
+        for _ in range(reps):
+            torch.bmm(w, x, out=hid)
+            g.baddbmm_(hid, x.transpose(1, 2))
+        best = min(best, (time.perf_counter() - t) / reps)
+    return 2 * 2 * k * n * model.n_hidden * model.n_inputs / best
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--threads", type=int, default=2)
@@ -71,20 +90,24 @@ def main() -> None:
     opt = Rprop(packed)
     a, b = torch.randn(1024, 1024), torch.randn(1024, 1024)
     a @ b
-    t = time.perf_counter()
-    for _ in range(5):
-        a @ b
-    rate = 5 * 2 * 1024**3 / (time.perf_counter() - t)
+    best = float("inf")
+    for _ in range(5):  # the machine's rate: the best of five trials (this machine is shared)
+        t = time.perf_counter()
+        for _ in range(5):
+            a @ b
+        best = min(best, (time.perf_counter() - t) / 5)
+    rate = 2 * 1024**3 / best
     flops = args.patterns * n_p * (2 * 123 * 15 + 2 * 15 + 2 * 123 * 15 + 8 * 15)
     model._loss_and_packed_grad(tiles[:1], packed)
     times = []
-    for _ in range(2):
+    for _ in range(3):
         t = time.perf_counter()
         _, grads = model._loss_and_packed_grad(tiles, packed)
         opt.step(grads)
         times.append(time.perf_counter() - t)
     epoch = min(times)
     bound = flops / rate
+    srate = shape_rate(model, min(model.tile_patterns, args.patterns))
     n_ag = min(args.autograd_patterns, args.patterns)
     ag = autograd_epoch_seconds(model, data, n_ag) * args.patterns / n_ag
     print(
@@ -95,6 +118,11 @@ def main() -> None:
     print(
         f"compute bound (FLOP / GEMM rate):                  {bound:8.2f} s   ratio "
         f"{epoch / bound:5.2f}x (target <= 2x)"
+    )
+    print(
+        f"GEMM on the epoch's shapes: {srate / 1e9:.1f} useful GFLOP/s "
+        f"({srate / rate:.2f} of the square rate); epoch / (FLOP / that rate): "
+        f"{epoch / (flops / srate):5.2f}x"
     )
     print(
         f"autograd unfold+bmm (scaled from {n_ag} patterns):  {ag:8.2f} s   "
