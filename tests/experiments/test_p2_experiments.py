@@ -185,3 +185,26 @@ def test_table1_standard_errors():
     assert se["mean_links"] == pytest.approx(np.std([1, 2, 1], ddof=1) / np.sqrt(3))
     # a row every run agrees on has no spread
     assert standard_errors([rec(55.0, 1)] * 3)["exact"] == 0.0
+
+
+def test_table1_near_goal_failures():
+    from anticipation.experiments.p2_table1 import near_goal_failures
+
+    def rec(initial, final):
+        return {"target": 55.0, "initial": initial, "final": final, "n_links": 1, "found": True}
+
+    records = [
+        rec(54.6, 54.5),  # started near, moved away: not closer, wrong direction
+        rec(55.3, 55.4),  # started near, moved away the other way
+        rec(55.8, 55.1),  # started near, closer, right direction
+        rec(50.0, 49.0),  # started far, moved away
+        rec(50.0, 54.0),  # started far, closer
+    ]
+    assert near_goal_failures(records) == {
+        "runs": 5,
+        "runs_starting_near_goal": 3,
+        "not_closer": 3,
+        "not_closer_starting_near_goal": 2,
+        "wrong_direction": 3,
+        "wrong_direction_starting_near_goal": 2,
+    }

@@ -262,6 +262,32 @@ def standard_errors(records: list[dict[str, Any]]) -> dict[str, float]:
     return out
 
 
+NEAR_GOAL_PX = 1.0
+"""A run *starts near the goal* when its initial value is within this of the goal value."""
+
+
+def near_goal_failures(records: list[dict[str, Any]]) -> dict[str, int]:
+    """How many of the "closer" and "right direction" failures started near the goal.
+
+    A run whose initial value is already within ``NEAR_GOAL_PX`` of the goal needs a change
+    smaller than the world's execution error, so whether it ends closer, or moves the value the
+    right way, is mostly chance. The number of such runs differs between optimisers, since the
+    robot is not moved back between runs and each optimiser's path sets the next start.
+    """
+    t, i, f, _, _ = _run_arrays(records)
+    near = np.abs(i - t) < NEAR_GOAL_PX
+    not_closer = np.abs(f - t) >= np.abs(i - t)
+    wrong = np.sign(f - i) != np.sign(t - i)
+    return {
+        "runs": len(records),
+        "runs_starting_near_goal": int(near.sum()),
+        "not_closer": int(not_closer.sum()),
+        "not_closer_starting_near_goal": int((not_closer & near).sum()),
+        "wrong_direction": int(wrong.sum()),
+        "wrong_direction_starting_near_goal": int((wrong & near).sum()),
+    }
+
+
 def _at_least_as_good(measured: dict[str, float], reference: dict[str, float]) -> dict[str, bool]:
     out = {}
     for key, _, higher in ROWS:
@@ -392,6 +418,7 @@ def run(ctx: RunContext) -> ExperimentResult:
                 "goal_seeds": n_seeds,
                 "rows": pooled,
                 "standard_errors": pooled_se,
+                "near_goal": {m: near_goal_failures(pooled_runs[m]) for m in METHODS},
             },
         },
         paper=PAPER,
@@ -409,7 +436,9 @@ def run(ctx: RunContext) -> ExperimentResult:
         f"({n_pooled} runs per method, mean ± standard error); the CEM target and the "
         "collision count use these pooled runs. CEM plans against the wheel-speed noise the "
         f"robot measured in the p2-train data (σ = {speed_noise:.2f} mm/s per wheel; SA and "
-        "Powell minimise the nominal cost, as in P2). Proximity penalty: predicted sector values "
+        "Powell minimise the nominal cost, as in P2). 'pooled.near_goal' counts how many of the "
+        "pooled runs that did not end closer, or moved the wrong way, had started within "
+        f"{NEAR_GOAL_PX:g} px of the goal (see near_goal_failures). Proximity penalty: predicted sector values "
         "below the "
         f"exploration's too-close thresholds ({near:g} px, {astern:g} px straight behind), "
         "weight 10.",
