@@ -438,8 +438,8 @@ def run(ctx: RunContext) -> ExperimentResult:
         f"robot measured in the p2-train data (σ = {speed_noise:.2f} mm/s per wheel; SA and "
         "Powell minimise the nominal cost, as in P2). 'pooled.near_goal' counts how many of the "
         "pooled runs that did not end closer, or moved the wrong way, had started within "
-        f"{NEAR_GOAL_PX:g} px of the goal (see near_goal_failures). Proximity penalty: predicted sector values "
-        "below the "
+        f"{NEAR_GOAL_PX:g} px of the goal (see near_goal_failures). Proximity penalty: "
+        "predicted sector values below the "
         f"exploration's too-close thresholds ({near:g} px, {astern:g} px straight behind), "
         "weight 10.",
     )
