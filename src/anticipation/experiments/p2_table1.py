@@ -45,7 +45,10 @@ behind on closer (92.6 vs 93.4 %) and right direction (94.9 vs 96.4 %) and level
 (nominal cost) on the same protocol: 47.1 %, 73.8 %, 94.4 %, 95.9 %, 0.576 px², 1.96 links,
 0.95 px², i.e. level with SA and Powell within about one standard error (the three optimisers
 all reach the goal in prediction to 0.03 px; what separates them in the world is model and
-execution error).
+execution error). The "closer" and "right direction" failures are nearly all runs that started
+within 1 px of the goal (:func:`near_goal_failures`): seed 0, not closer SA 38 of 41, Powell
+47 of 55, CEM 29 of 34; seed 1, SA 45 of 53, Powell 49 of 58, CEM 50 of 59; wrong direction
+seed 1 SA 22 of 29, CEM 33 of 41, with 104, 97 and 101 near-goal starts of 800.
 """
 
 from __future__ import annotations
