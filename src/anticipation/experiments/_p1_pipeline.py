@@ -179,11 +179,19 @@ def prediction_noise(ctx: RunContext, run: int = 0) -> float:
     from anticipation.denoise.patches import patch_prediction_noise
     from anticipation.models.pixel_mlp import PixelForwardModel
 
-    _, held = p1_split(ctx)
-    frames = np.asarray(held.frames, dtype=np.float32)
-    fwd = PixelForwardModel.load(p1_forward(ctx, run))
-    predicted = fwd.predict(frames[held.src], np.asarray(held.commands, dtype=np.float32))
-    return patch_prediction_noise(predicted, frames[held.dst])
+    model_dir = p1_forward(ctx, run)  # its cache key covers the data, the run and the sizes
+    key = (str(model_dir), ctx.seed_for("p1.split"))
+    if key not in _PREDICTION_NOISE:
+        _, held = p1_split(ctx)
+        frames = np.asarray(held.frames, dtype=np.float32)
+        fwd = PixelForwardModel.load(model_dir)
+        predicted = fwd.predict(frames[held.src], np.asarray(held.commands, dtype=np.float32))
+        _PREDICTION_NOISE[key] = patch_prediction_noise(predicted, frames[held.dst])
+    return _PREDICTION_NOISE[key]
+
+
+_PREDICTION_NOISE: dict[tuple[str, int], float] = {}
+"""Measured s² per (forward model directory, held-out split seed), within one process."""
 
 
 def p1_denoiser(ctx: RunContext, run: int = 0, q: int = 5) -> Path:
