@@ -52,7 +52,10 @@ def run(ctx: RunContext) -> ExperimentResult:
     cut = DENOISER_RUNS_PER_SCALE[ctx.scale]
     tasks = [(q, tr) for q in qs for tr in J.training_runs(ctx, q=q, denoiser_runs=cut)]
     n = len(tasks)
-    literal = [(q, dataclasses.replace(tr, prediction_noise=0.0)) for q, tr in tasks]
+    literal = [
+        (q, dataclasses.replace(tr, label=f"{tr.label} s²=0", prediction_noise=0.0))
+        for q, tr in tasks
+    ]
     runs = [tr for _, tr in tasks + literal]
     outs = J.map_plan(ctx, plan, runs, scenes, keep=False, desc=f"{ID} q sweep")
     err = _errors(qs, tasks, outs[:n], scenes.labels)
