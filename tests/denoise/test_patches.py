@@ -81,6 +81,12 @@ def test_prediction_noise_changes_the_choice_and_matches_the_loop(images, den5):
         den5.prediction_noise = 0.0
     assert float((aware - literal).abs().max()) > 0.05
     torch.testing.assert_close(den5.transform(noisy), literal, rtol=0, atol=0)
+    den5.prediction_noise = -0.01  # checked when it is next used
+    try:
+        with pytest.raises(ConfigError, match="'prediction_noise' parameter"):
+            den5.transform(noisy)
+    finally:
+        den5.prediction_noise = 0.0
 
 
 def test_patch_prediction_noise_measures_the_error_of_non_blank_patches(rng):
