@@ -72,15 +72,11 @@ def _train_denoiser(args: argparse.Namespace) -> int:
         frames = frames[np.sort(rng.choice(frames.shape[0], args.max_images, replace=False))]
     s2 = args.prediction_noise
     if args.noise_from is not None:
-        from anticipation.denoise.patches import patch_prediction_noise
+        from anticipation.denoise.patches import forward_prediction_noise
         from anticipation.models.pixel_mlp import PixelForwardModel
 
-        fwd = PixelForwardModel.load(args.noise_from)
-        every = np.asarray(data.frames, dtype=np.float32)
-        predicted = fwd.predict(every[data.src], np.asarray(data.commands, dtype=np.float32))
-        s2 = patch_prediction_noise(predicted, every[data.dst])
-    if not (np.isfinite(s2) and 0 <= s2 <= 1):
-        raise ConfigError(f"--prediction-noise must be in [0, 1]; got {s2}")
+        s2 = forward_prediction_noise(PixelForwardModel.load(args.noise_from), data)
+    # an s² outside [0, 1] is refused by PatchDenoiser's declared constraints (fit checks them)
     den = PatchDenoiser(n_components=args.q, prediction_noise=s2, seed=args.seed, progress=True)
     start = time.perf_counter()
     den.fit(frames)

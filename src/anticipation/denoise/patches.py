@@ -117,6 +117,21 @@ def patch_prediction_noise(predicted: Any, actual: Any, blank_threshold: float =
     return float(((pp - ap) ** 2).mean(dim=2)[live].double().mean())
 
 
+def forward_prediction_noise(forward: Any, dataset: Any, blank_threshold: float = 0.2) -> float:
+    """:func:`patch_prediction_noise` of ``forward``'s one-step predictions of ``dataset``.
+
+    Args:
+        forward: a forward model with ``predict(images, commands)`` (a ``PixelForwardModel``).
+        dataset: exploration data with ``frames``, ``src``, ``dst`` and ``commands``; use
+            intervals the forward model was not trained on.
+        blank_threshold: as in :func:`patch_prediction_noise`.
+    """
+    frames = np.asarray(dataset.frames, dtype=np.float32)
+    commands = np.asarray(dataset.commands, dtype=np.float32)
+    predicted = forward.predict(frames[dataset.src], commands)
+    return patch_prediction_noise(predicted, frames[dataset.dst], blank_threshold)
+
+
 def _images(x: Any) -> torch.Tensor:
     t = torch.as_tensor(x)
     if t.dtype != torch.float32:

@@ -172,21 +172,19 @@ def prediction_noise(ctx: RunContext, run: int = 0) -> float:
     """s² of forward-model run ``run`` for the denoiser (``PatchDenoiser.prediction_noise``).
 
     Its one-step prediction error per pixel in the non-blank patches of the held-out
-    exploration intervals (:func:`~anticipation.denoise.patches.patch_prediction_noise`): data
+    exploration intervals (:func:`~anticipation.denoise.patches.forward_prediction_noise`): data
     the robot recorded itself and no model was trained on. The same s² serves every q and
     every denoiser run: it describes the forward model's output, not the mixture.
     """
-    from anticipation.denoise.patches import patch_prediction_noise
+    from anticipation.denoise.patches import forward_prediction_noise
     from anticipation.models.pixel_mlp import PixelForwardModel
 
     model_dir = p1_forward(ctx, run)  # its cache key covers the data, the run and the sizes
     key = (str(model_dir), ctx.seed_for("p1.split"))
     if key not in _PREDICTION_NOISE:
         _, held = p1_split(ctx)
-        frames = np.asarray(held.frames, dtype=np.float32)
         fwd = PixelForwardModel.load(model_dir)
-        predicted = fwd.predict(frames[held.src], np.asarray(held.commands, dtype=np.float32))
-        _PREDICTION_NOISE[key] = patch_prediction_noise(predicted, frames[held.dst])
+        _PREDICTION_NOISE[key] = forward_prediction_noise(fwd, held)
     return _PREDICTION_NOISE[key]
 
 
