@@ -215,17 +215,23 @@ def _run_arrays(records: list[dict[str, Any]]) -> tuple[np.ndarray, ...]:
     )
 
 
+def _closer_and_right(t: np.ndarray, i: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Per run: ended closer to the goal than it started; moved the value toward the goal."""
+    return np.abs(f - t) < np.abs(i - t), np.sign(f - i) == np.sign(t - i)
+
+
 def summarise(records: list[dict[str, Any]]) -> dict[str, Any]:
     """Table 1's rows (percentages, px², links) and the collision count from run records."""
     t, i, f, links, found = _run_arrays(records)
     err = np.abs(f - t)
+    closer, right = _closer_and_right(t, i, f)
     pct = lambda mask: 100.0 * float(np.mean(mask))  # noqa: E731
     return {
         "found": pct(found),
         "exact": pct(err < EXACT_PX),
         "within_one": pct(err <= 1.0),
-        "closer": pct(err < np.abs(i - t)),
-        "right_direction": pct(np.sign(f - i) == np.sign(t - i)),
+        "closer": pct(closer),
+        "right_direction": pct(right),
         "mse_per_link": float(np.mean((f - t) ** 2 / links)),
         # not a paper row: the final squared error itself, which dividing by the number of
         # links hides (a longer chain lowers the per-link row at the same final error)
@@ -279,8 +285,8 @@ def near_goal_failures(records: list[dict[str, Any]]) -> dict[str, int]:
     """
     t, i, f, _, _ = _run_arrays(records)
     near = np.abs(i - t) < NEAR_GOAL_PX
-    not_closer = np.abs(f - t) >= np.abs(i - t)
-    wrong = np.sign(f - i) != np.sign(t - i)
+    closer, right = _closer_and_right(t, i, f)
+    not_closer, wrong = ~closer, ~right
     return {
         "runs": len(records),
         "runs_starting_near_goal": int(near.sum()),
