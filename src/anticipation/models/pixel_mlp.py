@@ -567,15 +567,16 @@ class PixelForwardModel(Estimator):
                 if not grad:
                     continue
                 g[2][p0:p1] += err.sum(dim=1)
-                # mul + sum: 5x faster than a bmm with one output column (a GEMV per pixel)
-                g[1][p0:p1] += (hid * err[:, None, :]).sum(dim=2)
-                # dz = β e h (1 − h); zero for the padding unit (β = 0)
-                dz = dbuf[: k * h_n * n].view(k, h_n, n)
-                torch.mul(hid, hid, out=dz)
-                torch.sub(hid, dz, out=dz)
-                dz.mul_(err[:, None, :]).mul_(w_out[p0:p1, :, None])
-                g[0][p0:p1].baddbmm_(dz, x.transpose(1, 2))
+                # u = e h: its sum over patterns is dL/dβ (5x faster than a GEMV per pixel)
+                u = dbuf[: k * h_n * n].view(k, h_n, n)
+                torch.mul(hid, err[:, None, :], out=u)
+                g[1][p0:p1] += u.sum(dim=2)
+                # u ← e h (1 − h) = dL/dz / β: β is constant within the epoch, so the
+                # weight gradient is scaled by it once, after the loop (two passes fewer)
+                u.addcmul_(hid, u, value=-1.0)
+                g[0][p0:p1].baddbmm_(u, x.transpose(1, 2))
         if grad:
+            g[0].mul_(w_out[:, :, None])  # dL/dW = β · Σ e h (1 − h) xᵀ; 0 for the padding unit
             g[1][:, self.n_hidden :] = 0.0  # the padding unit's β stays zero
         return total, g
 
