@@ -60,6 +60,9 @@ def test_fig7_experiment(ctx):
     assert len(res.targets) == 2
     assert 0.0 <= res.values["one_step_vanished_rate"] <= 1.0
     assert "q=5" in res.values["vanished_by_blob_size"]
+    where = res.values["q5_faded_where"]
+    faded = res.values["vanished_kinds"]["q=5"]["faded"]
+    assert where["faded_in_forward_step"] + where["erased_by_denoiser"] == pytest.approx(faded)
     for fig in res.figures:
         assert (ctx.out_dir / fig.path).is_file()
 
@@ -112,3 +115,23 @@ def test_vanished_kinds_tells_fading_from_merging():
     assert out["merged_or_moved"] == pytest.approx(1 / 3)
     assert out["faded"] == pytest.approx(1 / 3)
     assert vanished_kinds(truth, truth) == {"true_blobs": 3, "faded": 0.0, "merged_or_moved": 0.0}
+
+
+def test_faded_where_tells_the_forward_step_from_the_denoiser():
+    from anticipation.experiments.p1_fig7 import faded_where
+
+    truth = np.zeros((1, 2, 40, 40))
+    truth[0, 1, 5:8, 5:8] = 1.0  # A: the forward model already lost it
+    truth[0, 1, 20:23, 20:23] = 1.0  # B: predicted, then erased by the denoiser
+    truth[0, 1, 30:33, 5:8] = 1.0  # C: kept
+    pre = truth.copy()
+    pre[0, 1, 5:8, 5:8] = 0.3
+    post = pre.copy()
+    post[0, 1, 20:23, 20:23] = 0.0
+    out = faded_where(pre, post, truth)
+    assert out == {
+        "true_blobs": 3,
+        "faded_in_forward_step": pytest.approx(1 / 3),
+        "erased_by_denoiser": pytest.approx(1 / 3),
+    }
+    assert faded_where(truth, truth, truth)["erased_by_denoiser"] == 0.0

@@ -35,7 +35,10 @@ step 20 (~5 px at the ring's radius, the matching gate), so from about step 13 o
 vanished while still distinct. One forward step from a true image turns 10.56°; from the same
 images blurred by σ = 0.5, 0.7 and 1.0 px it turns 10.83°, 11.09° and 11.41° (scratch
 measurement, median over the 320 steps): the forward model turns blurred blobs faster, and the
-denoised predictions stay slightly blurred.
+denoised predictions stay slightly blurred. Where obstacles fade (``q5_faded_where``, quick scale,
+seed 0): 27.3 % of the true obstacles over the 20 steps were already below the threshold in the
+forward prediction from the chain's previous image, 0.7 % were erased by the denoiser; one
+forward step from the *true* images loses 14.9 % (42 % of the 2–7 px blobs).
 
 Targets (issue 4): with q = 5 the denoised rollout is closer to the truth at step 20 than the raw
 one and than "image unchanged"; over 20 steps at most one true obstacle in ten vanishes or
@@ -172,6 +175,31 @@ def vanished_kinds(pred: np.ndarray, truth: np.ndarray) -> dict[str, float | int
                 merged += 1
     n = max(total, 1)
     return {"true_blobs": total, "faded": faded / n, "merged_or_moved": merged / n}
+
+
+def faded_where(pre: np.ndarray, post: np.ndarray, truth: np.ndarray) -> dict[str, float | int]:
+    """In a denoised rollout, did a faded obstacle fade in the forward step or in the denoiser?
+
+    ``post``: the rollout (S, T + 1, 40, 40); ``pre``: the same steps before denoising (the
+    forward model's prediction from ``post[:, t − 1]``; ``pre[:, 0]`` unused); ``truth``: the
+    world's images. For every true blob at steps 1..T that :func:`vanished_kinds` counts as
+    *faded* (``post`` below ``THRESHOLD`` within 2 px of its centroid), it is *lost in the
+    forward step* when ``pre`` is below ``THRESHOLD`` there too, and *erased by the denoiser*
+    when ``pre`` was still dark there. Fractions of all true blobs.
+    """
+    fwd = den = total = 0
+    for s, t, cents, _, found in _true_blobs_matched(post, truth):
+        total += len(cents)
+        for r, c in np.rint(cents[~found]).astype(int):
+            win = (slice(max(r - 2, 0), r + 3), slice(max(c - 2, 0), c + 3))
+            if post[s, t][win].max() >= THRESHOLD:
+                continue  # dark in the rollout: merged or moved, not faded
+            if pre[s, t][win].max() < THRESHOLD:
+                fwd += 1
+            else:
+                den += 1
+    n = max(total, 1)
+    return {"true_blobs": total, "faded_in_forward_step": fwd / n, "erased_by_denoiser": den / n}
 
 
 def _turn_rates(
@@ -334,6 +362,11 @@ def run(ctx: RunContext) -> ExperimentResult:
         "one step from the truth": vanished_kinds(one_step_frames, truth),
         **{k: vanished_kinds(sims[k], truth) for k in ("raw", q5, P1_LITERAL)},
     }
+    # the q = 5 rollout's steps before denoising: the forward model applied to its own chain
+    chain = sims[q5][:, :-1].reshape(-1, *truth.shape[2:])
+    pre = fwd.predict(chain, np.tile(cmds[:1], (chain.shape[0], 1))).numpy()
+    pre = np.concatenate([truth[:, :1], pre.reshape(n_s, STEPS, *truth.shape[2:])], axis=1)
+    fade_where = faded_where(pre, sims[q5], truth)
     # ---- figures: strip, GIF, curves
     rows = [
         ("world (truth)", truth[0]),
@@ -409,6 +442,7 @@ def run(ctx: RunContext) -> ExperimentResult:
             "one_step_vanished_rate": one_step_vanished,
             "vanished_by_blob_size": by_size,
             "vanished_kinds": kinds,
+            "q5_faded_where": fade_where,
             "rotation_deg": turn,
         },
         targets=[
@@ -455,7 +489,11 @@ def run(ctx: RunContext) -> ExperimentResult:
             f"{THRESHOLD} around the centroid) and "
             f"{kinds['one step from the truth']['merged_or_moved']:.1%} were dark in the "
             "prediction but merged with a neighbour or moved beyond the gate; for the q = 5 "
-            f"rollout {kinds[q5]['faded']:.1%} and {kinds[q5]['merged_or_moved']:.1%}. "
+            f"rollout {kinds[q5]['faded']:.1%} and {kinds[q5]['merged_or_moved']:.1%}; of its "
+            f"faded ones, {fade_where['faded_in_forward_step']:.1%} of all true obstacles "
+            "were already below the threshold in the forward prediction and "
+            f"{fade_where['erased_by_denoiser']:.1%} were erased by the denoiser "
+            "('q5_faded_where'). "
             "'vanished_by_blob_size' splits the vanish rates by the true blob's area (the "
             "small blobs are far bricks, and bricks entering or leaving the image at its "
             "border, which no forward model can predict from one image). 'rotation_deg': the "
