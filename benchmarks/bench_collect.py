@@ -20,12 +20,15 @@ import torch
 
 from anticipation.explore.protocols import PioneerFactory, make_protocol
 from anticipation.sensing.retina import Retina
-from anticipation.sensing.sectors import SectorSensor
+from anticipation.sensing.sectors import SectorSensor, p2_camera
 from anticipation.world.omnicam import OmniCamera
 from anticipation.world.scene import load_shipped
 
 PAPER = {"p1": 9443, "p2-train": 5466, "p2-test": 966}
 SCENE = {"p1": "p1-train/train-2", "p2-train": "p2-circle/circle", "p2-test": "p2-circle/circle"}
+CAMERA = {"p1": OmniCamera, "p2-train": p2_camera, "p2-test": p2_camera}
+"""Each protocol's own camera (P2's robot carries its own, ``sensing/sectors.py``): with P1's
+camera P2's too-close thresholds block the robot in the circle."""
 
 
 def baseline(camera: OmniCamera, name: str, n: int = 40) -> float:
@@ -49,12 +52,12 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=1)
     args = parser.parse_args()
     torch.set_num_threads(1)
-    camera = OmniCamera()
     print(
         f"{'protocol':9s} {'patterns':>8s} {'s/pattern':>10s} {'baseline s/frame':>17s} "
         f"{'ratio':>6s} {'paper-scale projection':>23s}"
     )
     for name in ("p1", "p2-train", "p2-test"):
+        camera = CAMERA[name]()
         base = baseline(camera, name)
         amount = (
             {"series": max(1, args.patterns // 7)}

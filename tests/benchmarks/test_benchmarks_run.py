@@ -1,0 +1,47 @@
+"""The benchmark scripts still run against the library (at small sizes; nothing is timed here).
+
+A benchmark that no test runs goes stale silently: ``bench_collect.py`` once gave the P2
+protocols P1's camera after P2 got its own, and the robot could not move in the circle. These
+smoke tests run each script in a subprocess at a small size and check that it prints its report;
+the speed targets themselves are read off the benchmarks' output, never asserted in tests.
+"""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[2] / "benchmarks"
+
+
+def _run(script: str, *args: str) -> str:
+    res = subprocess.run(
+        [sys.executable, str(BENCH / script), *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert res.returncode == 0, res.stderr[-2000:]
+    return res.stdout
+
+
+def test_bench_collect_runs_every_protocol_with_its_camera():
+    out = _run("bench_collect.py", "--patterns", "70")
+    rows = {line.split()[0]: line for line in out.splitlines()[1:] if line.strip()}
+    assert set(rows) == {"p1", "p2-train", "p2-test"}, out
+    # P2's robot, with its own camera, stops before touching a brick (its too-close
+    # thresholds); given P1's camera it touched bricks 11 and 19 times at this size
+    for name in ("p2-train", "p2-test"):
+        assert rows[name].rstrip().endswith("contacts 0)"), rows[name]
+
+
+def test_bench_training_reports_the_ratio():
+    out = _run("bench_training.py", "--patterns", "64", "--autograd-patterns", "16")
+    assert "compute bound" in out and "ratio" in out, out
+
+
+@pytest.mark.parametrize("script", ["bench_render.py", "bench_anticipation.py"])
+def test_fixed_size_benchmarks_run(script):
+    args = ("--frames", "2") if script == "bench_render.py" else ("--threads", "1")
+    assert _run(script, *args).strip()
