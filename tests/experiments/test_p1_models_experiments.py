@@ -60,6 +60,9 @@ def test_fig7_experiment(ctx):
     assert len(res.targets) == 2
     assert 0.0 <= res.values["one_step_vanished_rate"] <= 1.0
     assert "q=5" in res.values["vanished_by_blob_size"]
+    floors = res.values["per_step_vanished_rate"]
+    assert floors["forward step from the truth"] == res.values["one_step_vanished_rate"]
+    assert len(floors) == 3 and all(0.0 <= v <= 1.0 for v in floors.values())
     where = res.values["q5_faded_where"]
     faded = res.values["vanished_kinds"]["q=5"]["faded"]
     assert where["faded_in_forward_step"] + where["erased_by_denoiser"] == pytest.approx(faded)

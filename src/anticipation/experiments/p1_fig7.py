@@ -38,7 +38,13 @@ measurement, median over the 320 steps): the forward model turns blurred blobs f
 denoised predictions stay slightly blurred. Where obstacles fade (``q5_faded_where``, quick scale,
 seed 0): 27.3 % of the true obstacles over the 20 steps were already below the threshold in the
 forward prediction from the chain's previous image, 0.7 % were erased by the denoiser; one
-forward step from the *true* images loses 14.9 % (42 % of the 2–7 px blobs).
+forward step from the *true* images loses 14.9 % (42 % of the 2–7 px blobs), 15.8 % with the q = 5
+denoiser after it, and the denoiser alone, on the true images, 4.9 % (``per_step_vanished_rate``):
+every step of the chain loses more than the 20-step target allows. The loss is the forward
+model's in turns: one step from the true images of other commands (same model, 8 starts, scratch
+measurement) loses 12.8 % at (20, −20), an exploration command, 15.9 % at (30, −30), 18.5 % at
+(40, −40), but 3.1 % driving straight at (40, 40) and 9.9 % on the curve (60, 20); at (40, −40)
+the model turns 12.0° per step against the world's 16.2° (at (20, −20) 8.7° against 8.1°).
 
 Targets (issue 4): with q = 5 the denoised rollout is closer to the truth at step 20 than the raw
 one and than "image unchanged"; over 20 steps at most one true obstacle in ten vanishes or
@@ -319,6 +325,7 @@ def run(ctx: RunContext) -> ExperimentResult:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import torch
 
     from anticipation.denoise.patches import PatchDenoiser
     from anticipation.models.pixel_mlp import PixelForwardModel
@@ -353,6 +360,23 @@ def run(ctx: RunContext) -> ExperimentResult:
     )
     one_step = _obstacle_curve(one_step_frames, truth)
     one_step_vanished = one_step["vanished_total"] / max(one_step["true_total"], 1.0)
+    # The same with the q = 5 denoiser after the step, and the denoiser alone on the true
+    # images: the per-step losses of the anticipation step and of the denoiser by itself.
+    den5 = PatchDenoiser.load(pipe.p1_denoiser(ctx, run=0, q=5))
+    den5.prediction_noise = s2
+
+    def vanish_rate_of(frames: torch.Tensor) -> float:
+        steps = frames.numpy().reshape(n_s, STEPS, *truth.shape[2:])
+        c = _obstacle_curve(np.concatenate([truth[:, :1], steps], axis=1), truth)
+        return c["vanished_total"] / max(c["true_total"], 1.0)
+
+    per_step_floor = {
+        "forward step from the truth": one_step_vanished,
+        "forward step + q=5 denoiser from the truth": vanish_rate_of(den5.transform(one)),
+        "q=5 denoiser on the true image": vanish_rate_of(
+            den5.transform(torch.from_numpy(truth[:, 1:].reshape(-1, *truth.shape[2:])))
+        ),
+    }
     by_size = {
         "one step from the truth": vanished_by_size(one_step_frames, truth),
         **{k: vanished_by_size(sims[k], truth) for k in ("raw", q5, P1_LITERAL, "q=1")},
@@ -440,6 +464,7 @@ def run(ctx: RunContext) -> ExperimentResult:
             "q5_vanished_rate": vanish_rate,
             "prediction_noise": s2,
             "one_step_vanished_rate": one_step_vanished,
+            "per_step_vanished_rate": per_step_floor,
             "vanished_by_blob_size": by_size,
             "vanished_kinds": kinds,
             "q5_faded_where": fade_where,
@@ -484,6 +509,10 @@ def run(ctx: RunContext) -> ExperimentResult:
             "Diagnostic: one forward step from each true image (no chaining, no denoiser) "
             f"already loses {one_step_vanished:.0%} of the obstacles per step, so the chained "
             "rollouts' vanish rate is bounded by the forward model, not the denoiser. "
+            "'per_step_vanished_rate' adds the q = 5 denoiser after that step "
+            f"({per_step_floor['forward step + q=5 denoiser from the truth']:.0%}) and the "
+            "denoiser alone on the true images "
+            f"({per_step_floor['q=5 denoiser on the true image']:.0%}). "
             "'vanished_kinds' says why: of the true obstacles after one step from the truth, "
             f"{kinds['one step from the truth']['faded']:.1%} faded (prediction below "
             f"{THRESHOLD} around the centroid) and "
