@@ -208,3 +208,29 @@ def test_table1_near_goal_failures():
         "wrong_direction": 3,
         "wrong_direction_starting_near_goal": 2,
     }
+
+
+def test_table1_closer_is_p2s_definition():
+    """P2 §3.2: "closer to the desired than to the initial value", not "closer than at first"."""
+    from anticipation.experiments.p2_table1 import summarise
+
+    def rec(initial, final):
+        return {
+            "target": 55.0,
+            "initial": initial,
+            "final": final,
+            "n_links": 1,
+            "found": True,
+            "contact": False,
+            "run": 0,
+            "prediction_mse_per_sector": 0.0,
+        }
+
+    # 50 -> 51: nearer the goal than at the start, but nearer the start than the goal
+    # 50 -> 62: past the goal by more than it started away, yet nearer the goal than the start
+    rows = summarise([rec(50.0, 51.0), rec(50.0, 62.0)])
+    assert rows["closer"] == 50.0 and rows["closer_than_start"] == 50.0
+    assert summarise([rec(50.0, 51.0)])["closer"] == 0.0
+    assert summarise([rec(50.0, 62.0)])["closer"] == 100.0
+    assert summarise([rec(50.0, 62.0)])["closer_than_start"] == 0.0
+    assert summarise([rec(50.0, 51.0)])["right_direction"] == 100.0

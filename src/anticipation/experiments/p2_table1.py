@@ -10,15 +10,18 @@ simulated world (:class:`~anticipation.world.pioneer.PioneerWorld` with P2's cam
 final image and compare its goal-sector value with the goal. The goals of sequence ``j`` are the
 same for every optimiser (the robot's path, and so its start images, differ).
 
-Rows (P2 gives no definitions; these are ours): *found solution* — the planner reached 0.5 px in
-prediction; *exact hit* — final value within 0.5 px of the goal (the resolution limit P2 uses);
-*within one pixel* — within 1 px; *closer to goal* — final value closer to the goal than the
-initial value; *right direction* — it changed in the direction of the goal; *mean squared
+Rows. Two are defined in P2's text (§3.2): *closer to goal* — "the final sector value was closer
+to the desired than to the initial value", |final − goal| < |final − initial| (it moved more than
+half-way to the goal, or past it); *right direction* — "the final sector value was changed in the
+right direction (increasing or decreasing)". The others are ours: *found solution* — the planner
+reached 0.5 px in prediction; *exact hit* — final value within 0.5 px of the goal (the
+resolution limit P2 uses); *within one pixel* — within 1 px; *mean squared
 error/link* — ``(final − goal)²`` in the goal sector divided by the run's number of links,
 averaged over runs; *mean number of links* — over runs with a solution; *collisions* — runs in
 which the robot touched a brick (reported besides: *contact episodes*, the colliding runs whose
 previous run did not collide, since a robot pinned against a brick collides again in the next
-runs).
+runs). Reported besides, not a row: *closer than at the start*, |final − goal| < |initial − goal|
+(the reading of the row's label that this module used until 2026-12-17).
 
 The optimiser comparison (CEM against the better of SA and Powell) is a comparison of three
 methods that all reach the goal in prediction, so what separates them in the world is model and
@@ -216,8 +219,9 @@ def _run_arrays(records: list[dict[str, Any]]) -> tuple[np.ndarray, ...]:
 
 
 def _closer_and_right(t: np.ndarray, i: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Per run: ended closer to the goal than it started; moved the value toward the goal."""
-    return np.abs(f - t) < np.abs(i - t), np.sign(f - i) == np.sign(t - i)
+    """Per run, P2 §3.2's two rows: the final value is closer to the goal than to the initial
+    value; the value changed in the direction of the goal."""
+    return np.abs(f - t) < np.abs(f - i), np.sign(f - i) == np.sign(t - i)
 
 
 def summarise(records: list[dict[str, Any]]) -> dict[str, Any]:
@@ -232,6 +236,8 @@ def summarise(records: list[dict[str, Any]]) -> dict[str, Any]:
         "within_one": pct(err <= 1.0),
         "closer": pct(closer),
         "right_direction": pct(right),
+        # not a paper row: ended closer to the goal than it started (module docstring)
+        "closer_than_start": pct(np.abs(f - t) < np.abs(i - t)),
         "mse_per_link": float(np.mean((f - t) ** 2 / links)),
         # not a paper row: the final squared error itself, which dividing by the number of
         # links hides (a longer chain lowers the per-link row at the same final error)
