@@ -221,7 +221,7 @@ def _run_arrays(records: list[dict[str, Any]]) -> tuple[np.ndarray, ...]:
 def _closer_and_right(t: np.ndarray, i: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, ...]:
     """Per run, P2 §3.2's rows *closer to goal* and *right direction*.
 
-    Closer: the final value is nearer the goal than the initial value is to the final one.
+    Closer: the final value is nearer the goal than it is to the initial value.
     Right direction: the value changed in the direction of the goal.
     """
     return np.abs(f - t) < np.abs(f - i), np.sign(f - i) == np.sign(t - i)
