@@ -34,24 +34,31 @@ raises *mean number of links*; the final squared error itself is reported beside
 a paper row). CEM plans against the wheel-speed noise the robot measured in its p2-train data
 (:func:`measured_speed_noise`; SA and Powell minimise the nominal cost, as in P2).
 
-Measured at paper scale (seed 0, 8 × 100 runs per method, pooled, ± one standard error): exact
-hits SA 45.8, Powell 48.1, CEM 50.9 % (± 1.8); within one pixel 75.5, 74.9, 78.5 % (± 1.5);
-closer 94.9, 93.1, 95.8 %; right direction 97.2, 95.5, 97.9 %; error per link 0.453, 0.541,
-0.445 px² (± 0.03); links 2.07, 1.93, 1.92 (± 0.04); final squared error 0.87, 0.92, 0.81 px²
-(± 0.06). CEM meets the comparison on every row, but by margins of at most about 1.4 standard
-errors of the difference (within one pixel: +3.0 points; exact hits +2.8) and by much less on
-error per link (−0.008 px²) and links (−0.01): a tie there, measured in its favour. With seed 1
-(new data, model and goals) CEM was again ahead on exact hits (51.2 vs 48.5 %), within one pixel
-(78.2 vs 73.1 %), error per link (0.462 vs 0.578 px²) and final error (0.81 vs 0.99 px²), but
-behind on closer (92.6 vs 93.4 %) and right direction (94.9 vs 96.4 %) and level on links
-(1.86), so the comparison missed there: on those three rows the optimisers tie. Plain CEM
-(nominal cost) on the same protocol: 47.1 %, 73.8 %, 94.4 %, 95.9 %, 0.576 px², 1.96 links,
-0.95 px², i.e. level with SA and Powell within about one standard error (the three optimisers
-all reach the goal in prediction to 0.03 px; what separates them in the world is model and
-execution error). The "closer" and "right direction" failures are nearly all runs that started
-within 1 px of the goal (:func:`near_goal_failures`): seed 0, not closer SA 38 of 41, Powell
-47 of 55, CEM 29 of 34; seed 1, SA 45 of 53, Powell 49 of 58, CEM 50 of 59; wrong direction
-seed 1 SA 22 of 29, CEM 33 of 41, with 104, 97 and 101 near-goal starts of 800.
+Measured at paper scale (2026-12-17, 8 × 100 runs per method, pooled, ± one standard error;
+*closer* as P2 defines it), SA / Powell / CEM:
+
+* seed 0: exact hits 45.9 / 48.1 / 50.9 % (± 1.8); within one pixel 76.1 / 74.9 / 78.5 % (± 1.5);
+  closer 94.3 / 92.6 / 94.5 % (± 0.9); right direction 97.3 / 95.5 / 97.9 % (± 0.6); error per
+  link 0.446 / 0.541 / 0.445 px² (± 0.03); links 2.06 / 1.93 / 1.92 (± 0.04); final squared
+  error 0.86 / 0.92 / 0.81 px² (± 0.06). Every target met; CEM by 0.25 points on closer and by
+  0.0001 px² on error per link, i.e. ties.
+* seed 1 (new data, model and goals): CEM ahead on exact hits (51.3 vs 48.5 %), within one pixel
+  (78.3 vs 74.5 %), error per link (0.462 vs 0.560 px²) and final error (0.81 vs 0.91 px²),
+  behind on closer (91.1 vs 92.1 %) and right direction (94.9 vs 96.1 %), level on links
+  (1.864 vs 1.861): the comparison misses.
+* seed 2: CEM ahead on exact hits, within one pixel, closer, error per link (0.408 vs 0.519) and
+  links (1.76 vs 1.79), behind on right direction (96.1 vs 96.5 %): the comparison misses; SA's
+  seed-2 table (its first 100 runs) has right direction 90 % against P2's 91 %.
+
+The comparison is against the *better* of two noisy estimates, so a method exactly as good as SA
+and Powell passes a row only about one time in three; over the three seeds CEM's pooled right
+direction averages 96.3 % (SA 96.3 %, Powell 95.7 %). Plain CEM (nominal cost, seed 0, session of
+2026-12-14): level with SA and Powell within about one standard error (the three optimisers all
+reach the goal in prediction to 0.03 px; what separates them in the world is model and
+execution error). The "closer" and "right direction" failures are mostly runs that started
+within 1 px of the goal (:func:`near_goal_failures`): of the wrong-direction runs SA / Powell /
+CEM, 21 of 22, 32 of 36, 15 of 17 (seed 0), 24 of 31, 34 of 39, 33 of 41 (seed 1), 32 of 35,
+26 of 28, 29 of 31 (seed 2), with 74–106 near-goal starts of 800.
 """
 
 from __future__ import annotations
