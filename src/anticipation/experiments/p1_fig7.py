@@ -35,16 +35,21 @@ step 20 (~5 px at the ring's radius, the matching gate), so from about step 13 o
 vanished while still distinct. One forward step from a true image turns 10.56°; from the same
 images blurred by σ = 0.5, 0.7 and 1.0 px it turns 10.83°, 11.09° and 11.41° (scratch
 measurement, median over the 320 steps): the forward model turns blurred blobs faster, and the
-denoised predictions stay slightly blurred. Where obstacles fade (``q5_faded_where``, quick scale,
-seed 0): 27.3 % of the true obstacles over the 20 steps were already below the threshold in the
-forward prediction from the chain's previous image, 0.7 % were erased by the denoiser; one
-forward step from the *true* images loses 14.9 % (42 % of the 2–7 px blobs), 15.8 % with the q = 5
-denoiser after it, and the denoiser alone, on the true images, 4.9 % (``per_step_vanished_rate``):
-every step of the chain loses more than the 20-step target allows. The loss is the forward
-model's in turns: one step from the true images of other commands (same model, 8 starts, scratch
-measurement) loses 12.8 % at (20, −20), an exploration command, 15.9 % at (30, −30), 18.5 % at
-(40, −40), but 3.1 % driving straight at (40, 40) and 9.9 % on the curve (60, 20); at (40, −40)
-the model turns 12.0° per step against the world's 16.2° (at (20, −20) 8.7° against 8.1°).
+denoised predictions stay slightly blurred. Run 0 retrained on 2026-12-17 (same seed; the fused
+backward pass of the training rounds differently): q = 5 step-20 MSE 0.131 (s² = 0: 0.210),
+vanished 40.5 %; one step from the true images loses 11.5 %, 11.4 % with the q = 5 denoiser after
+it, the denoiser alone on the true images 2.9 %; of the rollout's faded obstacles 15.3 % (of all
+true ones) were gone in the forward prediction, 1.8 % were erased by the denoiser. Quick scale
+(seed 0; ``q5_faded_where``, ``per_step_vanished_rate``): 27.3 % of the true obstacles over the 20
+steps were already below the threshold in the forward prediction from the chain's previous image,
+0.7 % were erased by the denoiser; one forward step from the *true* images loses 14.9 % (42 % of
+the 2–7 px blobs), 15.8 % with the q = 5 denoiser after it, and the denoiser alone, on the true
+images, 4.9 %: at both scales every step of the chain loses more than the 20-step target allows.
+The loss is the forward model's in turns: one step from the true images of other commands (same
+model, 8 starts, scratch measurement) loses 12.8 % at (20, −20), an exploration command, 15.9 % at
+(30, −30), 18.5 % at (40, −40), but 3.1 % driving straight at (40, 40) and 9.9 % on the curve (60,
+20); at (40, −40) the model turns 12.0° per step against the world's 16.2° (at (20, −20) 8.7°
+against 8.1°).
 
 Targets (issue 4): with q = 5 the denoised rollout is closer to the truth at step 20 than the raw
 one and than "image unchanged"; over 20 steps at most one true obstacle in ten vanishes or
