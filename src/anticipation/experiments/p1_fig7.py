@@ -166,6 +166,11 @@ def vanished_by_size(pred: np.ndarray, truth: np.ndarray) -> dict[str, dict[str,
     }
 
 
+def _faded_at(image: np.ndarray, r: int, c: int) -> bool:
+    """``image`` stays below ``THRESHOLD`` within 2 px of pixel (r, c): nothing dark is there."""
+    return bool(image[max(r - 2, 0) : r + 3, max(c - 2, 0) : c + 3].max() < THRESHOLD)
+
+
 def vanished_kinds(pred: np.ndarray, truth: np.ndarray) -> dict[str, float | int]:
     """Why true blobs went unmatched, over steps 1..T of all starts: *faded* or *merged*.
 
@@ -179,8 +184,7 @@ def vanished_kinds(pred: np.ndarray, truth: np.ndarray) -> dict[str, float | int
     for s, t, cents, _, found in _true_blobs_matched(pred, truth):
         total += len(cents)
         for r, c in np.rint(cents[~found]).astype(int):
-            win = pred[s, t, max(r - 2, 0) : r + 3, max(c - 2, 0) : c + 3]
-            if win.max() < THRESHOLD:
+            if _faded_at(pred[s, t], r, c):
                 faded += 1
             else:
                 merged += 1
@@ -202,10 +206,9 @@ def faded_where(pre: np.ndarray, post: np.ndarray, truth: np.ndarray) -> dict[st
     for s, t, cents, _, found in _true_blobs_matched(post, truth):
         total += len(cents)
         for r, c in np.rint(cents[~found]).astype(int):
-            win = (slice(max(r - 2, 0), r + 3), slice(max(c - 2, 0), c + 3))
-            if post[s, t][win].max() >= THRESHOLD:
+            if not _faded_at(post[s, t], r, c):
                 continue  # dark in the rollout: merged or moved, not faded
-            if pre[s, t][win].max() < THRESHOLD:
+            if _faded_at(pre[s, t], r, c):
                 fwd += 1
             else:
                 den += 1
@@ -349,6 +352,8 @@ def run(ctx: RunContext) -> ExperimentResult:
         if q == 5:  # P1's Algorithm 1 literally: line 6 as if the prediction were clean
             den.prediction_noise = 0.0
             sims[P1_LITERAL] = Anticipator(fwd, den).rollout(start, cmds).numpy()
+            den.prediction_noise = s2
+            den5 = den  # for the per-step diagnostics below
     sims["unchanged"] = np.repeat(start[:, None], STEPS + 1, axis=1)
     pixel = {k: ((v - truth) ** 2).mean(axis=(0, 2, 3)).tolist() for k, v in sims.items()}
     obstacle = {k: _obstacle_curve(v, truth) for k, v in sims.items()}
@@ -365,11 +370,9 @@ def run(ctx: RunContext) -> ExperimentResult:
     )
     one_step = _obstacle_curve(one_step_frames, truth)
     one_step_vanished = one_step["vanished_total"] / max(one_step["true_total"], 1.0)
+
     # The same with the q = 5 denoiser after the step, and the denoiser alone on the true
     # images: the per-step losses of the anticipation step and of the denoiser by itself.
-    den5 = PatchDenoiser.load(pipe.p1_denoiser(ctx, run=0, q=5))
-    den5.prediction_noise = s2
-
     def vanish_rate_of(frames: torch.Tensor) -> float:
         steps = frames.numpy().reshape(n_s, STEPS, *truth.shape[2:])
         c = _obstacle_curve(np.concatenate([truth[:, :1], steps], axis=1), truth)
