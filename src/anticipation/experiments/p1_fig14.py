@@ -1,0 +1,302 @@
+"""P1 Fig. 14: an obstacle emerging out of noise, counted per prediction step versus q (P1 §4.2).
+
+P1 §4.2: "Figure 14 shows an example from a failed classification trial; a new obstacle appeared
+out of noise, transforming a passage into a dead end", and, for Fig. 15, "if q was too large,
+denoising was insufficient: new obstacles appeared occasionally, turning passages into dead
+ends". This experiment counts such obstacles directly.
+
+Protocol. Start poses are drawn at random (this module's own seed) in the four *training arenas*
+(``p1-train``), never in the 16 Fig. 11 test set-ups: inside 80 % of the border's ellipse, clear
+of the bricks by 0.3-0.9 m so that the robot sees bricks and can turn on the spot. From each pose
+the world (no wheel-speed noise) renders the true images of ``STEPS`` intervals of the obstacle
+avoidance's left turn (v_L, v_R) = (−30, 30) mm/s (P1 §4.2); a sequence that touches a brick is
+replaced by the next pose. From the first true image only, the anticipator of each training run
+simulates the same turn with the denoiser of each q in :data:`Q_PER_SCALE` (denoisers choose
+their units with the forward model's measured prediction noise, the pipeline's default).
+
+Obstacles are the blobs of ``p1_fig7`` (:func:`~anticipation.experiments.p1_fig7.blob_table`:
+8-connected pixels ≥ 0.5, at least 2 px). At prediction step t ≥ 1 a predicted blob has
+*emerged out of noise* when no true blob lies within ``GATE_PX`` (5 px) of its centroid at step
+t and no predicted blob lay within ``GATE_PX`` of it at step t − 1: it is new in the mental
+image, and nothing in the world is there. Blobs that lag behind or run ahead of the world's
+rotation keep a predecessor and are not counted. Reported per q: emerged blobs per prediction
+step (mean over starts and steps, min/max over training runs), the same restricted to within
+``NEAR_PX`` (20 px, the avoidance's "passage" distance) of the robot's centre, and the
+*spurious* blobs per step of the one-to-one matching
+(:func:`~anticipation.experiments.p1_fig7.match_blobs`; these include blobs that moved past the
+gate).
+
+Target (P1 states only the pattern): the emerged-blob rate at the largest q measured is higher
+than at every q in 1..5 measured.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from anticipation.experiments import _p1_judgments as J
+from anticipation.experiments.base import (
+    Experiment,
+    ExperimentResult,
+    Figure,
+    RunContext,
+    Target,
+    register,
+)
+from anticipation.experiments.p1_fig7 import blob_table, match_blobs
+
+ID = "p1.fig14"
+TURN = (-30.0, 30.0)
+"""The avoidance's left turn (P1 §4.2), mm/s."""
+STEPS = {"tiny": 8, "quick": 30, "paper": 30}
+"""Prediction steps per rollout (30 steps of the turn are about one full revolution)."""
+STARTS = {"tiny": 2, "quick": 8, "paper": 16}
+Q_PER_SCALE = {"tiny": [1, 5, 20], "quick": [1, 5, 20, 40], "paper": [1, 2, 3, 5, 8, 12, 20, 40]}
+DENOISER_RUNS = {"tiny": 1, "quick": 1, "paper": None}
+"""Denoiser trainings per q (``None``: all of the scale's, P1's six combinations at paper)."""
+GATE_PX = 5.0
+NEAR_PX = 20.0
+GOOD_RANGE = (1, 5)
+
+
+def _start_poses(scene: Any, rng: np.random.Generator, n: int) -> list[Any]:
+    from anticipation.world.robot import brick_clearance, overlap
+    from anticipation.world.scene import Pose
+
+    a, b = (scene.border.a, scene.border.b) if scene.border is not None else (1.0, 1.0)
+    poses = []
+    for _ in range(20_000):
+        if len(poses) == n:
+            break
+        x, y = rng.uniform(-a, a), rng.uniform(-b, b)
+        if (x / a) ** 2 + (y / b) ** 2 > 0.8:
+            continue
+        pose = Pose(x, y, rng.uniform(-math.pi, math.pi))
+        if overlap(scene, pose) is None and 0.3 <= brick_clearance(scene, pose) <= 0.9:
+            poses.append(pose)
+    return poses
+
+
+def true_turns(ctx: RunContext) -> tuple[np.ndarray, tuple[float, float]]:
+    """The world's images (S, T + 1, 40, 40) of the turn, and the retina's robot centre."""
+    from anticipation.sensing.retina import Retina
+    from anticipation.world.pioneer import PioneerWorld
+    from anticipation.world.scene import load_scene, shipped_scene_paths
+
+    n, steps = STARTS[ctx.scale], STEPS[ctx.scale]
+
+    def build(tmp):
+        rng = np.random.default_rng(ctx.seed_for(ID, "starts"))
+        paths = shipped_scene_paths("p1-train")
+        seqs, centre = [], None
+        for i in range(n):
+            scene = load_scene(paths[i % len(paths)])
+            world = PioneerWorld(scene, seed=ctx.seed_for(ID, "world", i), speed_noise_mm_s=0.0)
+            retina = Retina(world.camera)
+            centre = retina.robot_center
+            for pose in _start_poses(scene, rng, 50):
+                world.reset(pose)
+                frames = [retina.process(world.observe())]
+                for _ in range(steps):
+                    if world.step(*TURN).contact:
+                        break
+                    frames.append(retina.process(world.observe()))
+                if len(frames) == steps + 1 and (np.asarray(frames[0]) >= 0.5).sum() > 4:
+                    seqs.append(np.stack(frames))
+                    break
+        np.savez(tmp / "truth.npz", truth=np.stack(seqs).astype(np.float32), centre=centre)
+
+    art = ctx.artifact(f"{ID}-truth", {"n": n, "turn": TURN, "steps": steps, "v": 1}, build)
+    data = np.load(art / "truth.npz")
+    return data["truth"], (float(data["centre"][0]), float(data["centre"][1]))
+
+
+def _near(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """For each centroid of ``a`` (K, 2): is a centroid of ``b`` within ``GATE_PX``?"""
+    if not (len(a) and len(b)):
+        return np.zeros(len(a), dtype=bool)
+    return np.linalg.norm(a[:, None] - b[None], axis=2).min(axis=1) <= GATE_PX
+
+
+def count_emerged(pred: np.ndarray, truth: np.ndarray, centre: tuple[float, float]) -> dict:
+    """Emerged and spurious blobs of rollouts ``pred`` against ``truth`` (both (S, T + 1, 40, 40)).
+
+    Returns:
+        ``emerged`` (S, T) counts at steps 1..T, ``emerged_near`` (S, T) those within
+        ``NEAR_PX`` of ``centre``, ``spurious`` (S, T) of the one-to-one matching, and
+        ``events``: ``(start, step, row, col)`` of every emerged blob.
+    """
+    s_n, t_n = pred.shape[0], pred.shape[1] - 1
+    out = {k: np.zeros((s_n, t_n)) for k in ("emerged", "emerged_near", "spurious")}
+    events = []
+    for s in range(s_n):
+        prev = blob_table(pred[s, 0])[0]
+        for t in range(1, t_n + 1):
+            cents = blob_table(pred[s, t])[0]
+            true = blob_table(truth[s, t])[0]
+            new = ~_near(cents, true) & ~_near(cents, prev)
+            dist = np.linalg.norm(cents - np.asarray(centre), axis=1).reshape(-1)
+            out["emerged"][s, t - 1] = new.sum()
+            out["emerged_near"][s, t - 1] = (new & (dist <= NEAR_PX)).sum()
+            out["spurious"][s, t - 1] = match_blobs(cents, true)["spurious"]
+            events += [(s, t, float(r), float(c)) for r, c in cents[new]]
+            prev = cents
+    out["events"] = events
+    return out
+
+
+def run(ctx: RunContext) -> ExperimentResult:
+    """Run the experiment (see the module docstring)."""
+    truth, centre = true_turns(ctx)
+    qs = Q_PER_SCALE[ctx.scale]
+    steps = truth.shape[1] - 1
+    cmds = np.tile(np.array(TURN, np.float32), (steps, 1))
+    per_q: dict[int, list[dict]] = {}
+    example = None
+    for q in qs:
+        per_q[q] = []
+        for tr in J.training_runs(ctx, q=q, denoiser_runs=DENOISER_RUNS[ctx.scale]):
+            pred = J.load_run(tr).rollout(truth[:, 0], cmds).numpy()
+            c = count_emerged(pred, truth, centre)
+            per_q[q].append(c)
+            if c["events"] and (example is None or q > example[0]):
+                example = (q, tr.label, pred, c["events"][0])
+    keys = ("emerged", "emerged_near", "spurious")
+    summary = {
+        k: J.min_mean_max([[float(c[k].mean()) for c in per_q[q]] for q in qs], 1) for k in keys
+    }
+    by_step = {
+        f"q={q}": np.mean([c["emerged"].mean(axis=0) for c in per_q[q]], axis=0).tolist()
+        for q in qs
+    }
+    rate = dict(zip(qs, summary["emerged"]["mean"], strict=True))
+    good = [q for q in qs if GOOD_RANGE[0] <= q <= GOOD_RANGE[1]]
+    top = max(qs)
+    meets = bool(good) and top not in good and all(rate[top] > rate[q] for q in good)
+    table = [
+        {
+            "q": q,
+            "emerged blobs per step (mean)": summary["emerged"]["mean"][i],
+            "emerged, min-max over runs": f"{summary['emerged']['min'][i]:.3g}-"
+            f"{summary['emerged']['max'][i]:.3g}",
+            f"emerged within {NEAR_PX:g} px per step": summary["emerged_near"]["mean"][i],
+            "spurious blobs per step (one-to-one)": summary["spurious"]["mean"][i],
+            "emerged blobs in total": int(sum(len(c["events"]) for c in per_q[q])),
+        }
+        for i, q in enumerate(qs)
+    ]
+    figures = [_curves(ctx, qs, summary, by_step), _sequence(ctx, example, truth, centre)]
+    return ExperimentResult(
+        id=ID,
+        title="P1 Fig. 14: obstacles emerging out of noise, per prediction step versus q",
+        values={
+            "q": qs,
+            "n_starts": int(truth.shape[0]),
+            "steps": steps,
+            "runs_per_q": len(per_q[qs[0]]),
+            "per_step": summary,
+            "emerged_by_step": by_step,
+        },
+        paper={"large_q": "new obstacles appear occasionally", "good_q": "1..5"},
+        targets=[
+            Target(
+                f"emerged blobs per step at the largest q measured (q = {top}) higher than at "
+                f"every q in {GOOD_RANGE[0]}..{GOOD_RANGE[1]} measured",
+                {f"q={q}": rate[q] for q in qs},
+                meets,
+                paper="large q: new obstacles appear (Fig. 14, Fig. 15 right)",
+            )
+        ],
+        figures=figures,
+        tables={"emerging obstacles per q": table},
+        notes=(
+            f"{truth.shape[0]} start poses in the training arenas (not the Fig. 11 set-ups), "
+            f"{steps} steps of the turn {TURN} mm/s each, {len(per_q[qs[0]])} training run(s) "
+            f"per q; scale {ctx.scale}. An emerged blob: no true blob and no predicted blob of "
+            f"the previous step within {GATE_PX:g} px (module docstring)."
+        ),
+    )
+
+
+def _curves(ctx: RunContext, qs: list[int], summary: dict, by_step: dict) -> Figure:
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(8, 3))
+    m = np.array(summary["emerged"]["mean"])
+    err = [m - np.array(summary["emerged"]["min"]), np.array(summary["emerged"]["max"]) - m]
+    axes[0].errorbar(qs, m, yerr=err, fmt="o-", ms=3, capsize=2, label="emerged")
+    axes[0].plot(
+        qs, summary["emerged_near"]["mean"], "s--", ms=3, label=f"emerged ≤ {NEAR_PX:g} px"
+    )
+    axes[0].plot(qs, summary["spurious"]["mean"], "^:", ms=3, label="spurious (one-to-one)")
+    axes[0].set_xlabel("q (principal components)")
+    axes[0].set_ylabel("blobs per prediction step")
+    axes[0].legend(fontsize=7)
+    for k, v in by_step.items():
+        axes[1].plot(np.arange(1, len(v) + 1), v, label=k)
+    axes[1].set_xlabel("prediction step")
+    axes[1].set_ylabel("emerged blobs (mean over starts)")
+    axes[1].legend(fontsize=7)
+    fig.tight_layout()
+    return Figure(
+        ctx.save_figure(fig, "p1_fig14_emerging_vs_q.png"),
+        "Obstacles emerging out of noise in rollouts of a turn from training-arena poses: "
+        "emerged blobs per step versus q (mean over runs, bars min/max), those near the robot, "
+        "and all spurious blobs (left); emerged blobs per step along the rollout (right). "
+        "P1: too large a q lets new obstacles appear.",
+    )
+
+
+def _sequence(ctx: RunContext, example: Any, truth: np.ndarray, centre: Any) -> Figure:
+    plt = _pyplot()
+    if example is None:
+        q, label, pred, (s, t, r, c) = None, "", truth, (0, 1, None, None)
+    else:
+        q, label, pred, (s, t, r, c) = example
+    cols = list(range(max(t - 3, 0), min(t + 3, truth.shape[1] - 1) + 1))
+    fig, axes = plt.subplots(2, len(cols), figsize=(1.2 * len(cols), 2.7), squeeze=False)
+    for j, k in enumerate(cols):
+        for i, (seq, name) in enumerate(((pred, f"q = {q}"), (truth, "world"))):
+            ax = axes[i, j]
+            ax.imshow(np.clip(seq[s, k], 0, 1), cmap="gray_r", vmin=0, vmax=1)
+            ax.plot(centre[1], centre[0], "o", ms=3, mfc="none", color="tab:green")
+            if i == 0 and k == t and r is not None:
+                ax.plot(c, r, "o", ms=14, mfc="none", color="red")
+            ax.set_xticks([])
+            ax.set_yticks([])
+            axes[i, 0].set_ylabel(name, fontsize=7)
+            axes[0, j].set_title(f"step {k}", fontsize=7)
+    title = (
+        "no emerging obstacle in these rollouts"
+        if example is None
+        else (f"an obstacle emerges at step {t} ({label}, q = {q}, start {s})")
+    )
+    fig.suptitle(title, fontsize=8)
+    fig.tight_layout()
+    return Figure(
+        ctx.save_figure(fig, "p1_fig14_sequence.png"),
+        "P1 Fig. 14 showed an obstacle emerging out of noise. Here: the mental images around the "
+        "first emerged blob (red circle) at the largest q where one occurred, with the world's "
+        "images below.",
+    )
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+EXPERIMENT = register(
+    Experiment(
+        id=ID,
+        paper="p1",
+        title="P1 Fig. 14: obstacles emerging out of noise versus q",
+        run=run,
+    )
+)
