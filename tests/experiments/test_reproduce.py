@@ -313,6 +313,8 @@ def test_failing_experiment_is_recorded_and_the_run_goes_on(tmp_path, toy):
         "targets": 2,
         "met": 1,
         "missed": 1,
+        "software_checks": 0,
+        "software_checks_met": 0,
     }
     report = (out / "report.html").read_text()
     assert "FAILED" in report and "the simulated robot fell off the table" in report
@@ -496,7 +498,52 @@ def test_results_json_matches_the_schema(tmp_path, toy):
     assert doc["scale"] == "tiny" and doc["seed"] == 0 and doc["version"]
     assert set(doc["seconds"]) == {"total", "discover", "stages", "experiments", "report"}
     target = doc["experiments"]["p3.toy"]["targets"][0]
-    assert target == {"target": "w > 0", "measured": 5.0, "paper": 1.0, "meets_target": True}
+    assert target == {
+        "target": "w > 0",
+        "measured": 5.0,
+        "paper": 1.0,
+        "meets_target": True,
+        "kind": "reproduction",
+    }
+
+
+def test_the_tally_counts_reproduction_targets_only(tmp_path, registry, capsys):
+    from anticipation.experiments.base import Target
+
+    def mixed(exp_id):
+        return lambda ctx: ExperimentResult(
+            exp_id,
+            "mixed",
+            targets=[
+                Target("a paper's result", 1, False),
+                Target("batched equals depth-first", True, True, kind="software"),
+                Target("another software check", False, False, kind="software"),
+            ],
+        )
+
+    register(Experiment("p1.mixed", "p1", "mixed", mixed("p1.mixed")))
+    register(Experiment("p2.extra.variant", "p2", "an unlisted id", mixed("p2.extra.variant")))
+    out = tmp_path / "run"
+    doc = json.loads(_run(out).results_path.read_text())
+    assert validate(doc, RESULTS_SCHEMA) == []
+    assert doc["summary"] == {
+        "experiments": 2,
+        "ok": 2,
+        "failed": 0,
+        "targets": 2,
+        "met": 0,
+        "missed": 2,
+        "software_checks": 4,
+        "software_checks_met": 2,
+    }
+    kinds = [t["kind"] for t in doc["experiments"]["p1.mixed"]["targets"]]
+    assert kinds == ["reproduction", "software", "software"]
+    md = (out / "report.md").read_text()
+    assert "0 of 2 met, 2 missed (software checks, not counted: 2 of 4 passed)" in md
+    assert "[software check] batched equals depth-first" in md
+    assert "| `p1.mixed` | mixed | 0/1 met; software checks 1/2 passed |" in md
+    # a stored target without ``kind`` (older results) reads back as a reproduction target
+    assert Target.from_json({"target": "x", "meets_target": True}).kind == "reproduction"
 
 
 @pytest.fixture(scope="module")

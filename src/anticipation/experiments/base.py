@@ -39,12 +39,15 @@ class Target:
         measured: the measured value (a number, or a short JSON-able structure).
         meets: whether the target is met at this run.
         paper: the paper's value where it gives one.
+        kind: ``"reproduction"`` (default: a paper's result, counted in the report's tally) or
+            ``"software"`` (a check of the code, reported apart and never counted).
     """
 
     description: str
     measured: Any
     meets: bool
     paper: Any = None
+    kind: str = "reproduction"
 
     def to_json(self) -> dict[str, Any]:
         """Return the JSON form used in ``results.json``."""
@@ -53,6 +56,7 @@ class Target:
             "measured": _clean(self.measured),
             "paper": _clean(self.paper),
             "meets_target": bool(self.meets),
+            "kind": self.kind,
         }
 
     @classmethod
@@ -63,6 +67,7 @@ class Target:
             measured=data.get("measured"),
             meets=bool(data["meets_target"]),
             paper=data.get("paper"),
+            kind=data.get("kind", "reproduction"),
         )
 
 

@@ -7,7 +7,8 @@ can be regenerated from a stored run with :func:`render_from_results`. Layout, f
 * its status: ``ok`` (computed or reused from the cache) or ``FAILED`` with the error and the
   traceback;
 * every target the issues state, written out, with the paper's value, the measured value and
-  a plain ``MET`` / ``MISSED``;
+  a plain ``MET`` / ``MISSED``; software checks (targets of kind ``"software"``) are marked as
+  such and never counted in the tally, which counts reproduction targets only;
 * every figure the experiment wrote (beside the report in ``figures/``; GIFs of mental
   simulations animate in any browser), captioned with what the paper showed and what this run
   shows, and labelled with the run's scale;
@@ -16,7 +17,10 @@ can be regenerated from a stored run with :func:`render_from_results`. Layout, f
   built or reused, with their times.
 
 The header gives the scale, seed, version, machine, executor, start time and timings, and a
-summary of all experiments. The HTML has no scripts and no external resources.
+summary of all experiments. Quantities that the papers derive from two experiments (P1 §5: the
+recursive search's prediction steps against the obstacle avoidance's) are computed here from
+both entries when both ran (:func:`derived_rows`). The HTML has no scripts and no external
+resources.
 """
 
 from __future__ import annotations
@@ -33,11 +37,14 @@ from anticipation._atomic import write_text_atomic
 
 __all__ = [
     "PAPER_TITLES",
+    "derived_rows",
     "format_value",
+    "is_reproduction",
     "render_html",
     "render_markdown",
     "render_from_results",
     "table_columns",
+    "targets_status",
     "write_report",
 ]
 
@@ -226,16 +233,85 @@ def _run_line(results: Mapping[str, Any]) -> list[tuple[str, str]]:
                 else ""
             ),
         ),
-        ("targets", f"{summary['met']} of {summary['targets']} met, {summary['missed']} missed"),
+        (
+            "reproduction targets",
+            f"{summary['met']} of {summary['targets']} met, {summary['missed']} missed"
+            + (
+                f" (software checks, not counted: {summary['software_checks_met']} of "
+                f"{summary['software_checks']} passed)"
+                if summary.get("software_checks")
+                else ""
+            ),
+        ),
     ]
+
+
+def is_reproduction(target: Mapping[str, Any]) -> bool:
+    """Whether a target (JSON form) is a reproduction target; a target without ``kind`` is one."""
+    return target.get("kind", "reproduction") == "reproduction"
+
+
+def targets_status(targets: Sequence[Mapping[str, Any]]) -> str:
+    """``"targets met 2/3"`` over the reproduction targets, software checks named apart.
+
+    Example:
+        >>> targets_status([{"meets_target": True}, {"meets_target": False, "kind": "software"}])
+        'targets met 1/1; software checks passed 0/1'
+    """
+    rep = [t for t in targets if is_reproduction(t)]
+    soft = [t for t in targets if not is_reproduction(t)]
+    text = f"targets met {sum(bool(t['meets_target']) for t in rep)}/{len(rep)}"
+    if soft:
+        text += f"; software checks passed {sum(bool(t['meets_target']) for t in soft)}/{len(soft)}"
+    return text
 
 
 def _targets_status(entry: Mapping[str, Any]) -> str:
     if entry["status"] == "failed":
         return "FAILED"
     targets = entry["targets"]
-    met = sum(t["meets_target"] for t in targets)
-    return f"{met}/{len(targets)} met" if targets else "no targets"
+    if not targets:
+        return "no targets"
+    rep = [t for t in targets if is_reproduction(t)]
+    soft = [t for t in targets if not is_reproduction(t)]
+    text = f"{sum(bool(t['meets_target']) for t in rep)}/{len(rep)} met"
+    if soft:
+        text += f"; software checks {sum(bool(t['meets_target']) for t in soft)}/{len(soft)} passed"
+    return text
+
+
+def _target_text(target: Mapping[str, Any]) -> str:
+    return target["target"] if is_reproduction(target) else f"[software check] {target['target']}"
+
+
+def derived_rows(results: Mapping[str, Any]) -> list[tuple[str, Any, Any]]:
+    """(quantity, paper, this run) for what P1 derives from two experiments, where both ran.
+
+    P1 §5: "the number of forward prediction steps [of the recursive search] was on average
+    about 30 times higher than for obstacle avoidance" (8001 at depth 10 against 265, both
+    totals over the 16 set-ups). Computed from ``p1.fig16``'s steps per training run at depth
+    10 and ``p1.fig13``'s per-run totals (the mean over the runs both searched); absent when
+    either did not run, failed, or lacks those values (e.g. depth 10 not swept at this scale).
+    """
+    exps = results.get("experiments") or {}
+    search, avoid = exps.get("p1.fig16"), exps.get("p1.fig13")
+    if not (search and avoid and search["status"] == avoid["status"] == "ok"):
+        return []
+    s_runs = (search.get("values") or {}).get("steps_total_depth10_per_run")
+    a_runs = ((avoid.get("values") or {}).get("steps_total") or {}).get("per_run")
+    if not (isinstance(s_runs, list) and isinstance(a_runs, list) and s_runs and a_runs):
+        return []
+    n = min(len(s_runs), len(a_runs))
+    s_mean, a_mean = sum(s_runs[:n]) / n, sum(a_runs[:n]) / n
+    ratio = s_mean / a_mean if a_mean > 0 else None
+    return [
+        (
+            "P1 §5: prediction steps of the recursive search (depth 10) / of the obstacle "
+            f"avoidance, 16 set-ups, mean over {n} training run(s)",
+            "about 30 (8001 / 265)",
+            ratio,
+        )
+    ]
 
 
 # ------------------------------------------------------------------------------------ HTML
@@ -302,7 +378,7 @@ def _html_entry(exp_id: str, entry: Mapping[str, Any], scale: str) -> str:
     if entry["targets"]:
         rows = [
             [
-                f"<td>{_esc(t['target'])}</td>",
+                f"<td>{_esc(_target_text(t))}</td>",
                 _cell(t["paper"]),
                 _cell(t["measured"]),
                 f"<td>{_badge(t['meets_target'])}</td>",
@@ -402,6 +478,14 @@ def render_html(results: Mapping[str, Any]) -> str:
                 )
         for exp_id, entry in _entries_of(results, paper):
             out.append(_html_entry(exp_id, entry, scale))
+        derived = derived_rows(results) if paper == "p1" else []
+        if derived:
+            rows = [[f"<td>{_esc(k)}</td>", _cell(p), _cell(v)] for k, p, v in derived]
+            out.append(
+                "<article><h3>Across experiments</h3>"
+                + _html_table(["quantity", "paper", "this run"], rows)
+                + "</article>"
+            )
         out.append("</section>")
     seconds = results["seconds"]
     rows = [["<td>discover experiments</td>", _cell(seconds["discover"])]]
@@ -456,7 +540,7 @@ def _md_entry(exp_id: str, entry: Mapping[str, Any], scale: str) -> str:
     if entry["targets"]:
         rows = [
             [
-                t["target"],
+                _target_text(t),
                 format_value(t["paper"]),
                 format_value(t["measured"]),
                 "**MET**" if t["meets_target"] else "**MISSED**",
@@ -514,6 +598,12 @@ def render_markdown(results: Mapping[str, Any]) -> str:
                 )
         for exp_id, entry in _entries_of(results, paper):
             out.append(_md_entry(exp_id, entry, scale))
+        derived = derived_rows(results) if paper == "p1" else []
+        if derived:
+            rows = [[k, format_value(p), format_value(v)] for k, p, v in derived]
+            out.append(
+                "### Across experiments\n\n" + _md_table(["quantity", "paper", "this run"], rows)
+            )
     seconds = results["seconds"]
     rows = [["discover experiments", format_value(seconds["discover"])]]
     rows += [[f"stage `{k}`", format_value(v)] for k, v in seconds["stages"].items()]

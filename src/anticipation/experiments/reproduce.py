@@ -64,6 +64,7 @@ from anticipation.experiments.base import (
     registered,
     stable_hash,
 )
+from anticipation.experiments.report import is_reproduction, targets_status
 from anticipation.experiments.schema import FORMAT_VERSION, check_results
 from anticipation.experiments.sweep import describe_executor, open_executor, usable_cpus
 
@@ -480,25 +481,33 @@ def _load_stored(path: Path, out_dir: Path) -> dict[str, Any] | None:
 
 
 def _summary(entries: Mapping[str, Mapping[str, Any]]) -> dict[str, int]:
+    """The run's counts; ``targets``, ``met`` and ``missed`` count reproduction targets only.
+
+    Software checks (targets of kind ``"software"``) are counted apart, in ``software_checks``
+    and ``software_checks_met``, and never enter the tally of reproduced results.
+    """
     targets = [t for e in entries.values() for t in e["targets"]]
-    met = sum(bool(t["meets_target"]) for t in targets)
+    reproduction = [t for t in targets if is_reproduction(t)]
+    software = [t for t in targets if not is_reproduction(t)]
+    met = sum(bool(t["meets_target"]) for t in reproduction)
     failed = sum(e["status"] == "failed" for e in entries.values())
     return {
         "experiments": len(entries),
         "ok": len(entries) - failed,
         "failed": failed,
-        "targets": len(targets),
+        "targets": len(reproduction),
         "met": met,
-        "missed": len(targets) - met,
+        "missed": len(reproduction) - met,
+        "software_checks": len(software),
+        "software_checks_met": sum(bool(t["meets_target"]) for t in software),
     }
 
 
 def _summary_line(exp_id: str, entry: Mapping[str, Any]) -> str:
     if entry["status"] == "failed":
         return f"{exp_id}: FAILED after {entry['seconds']:.1f} s: {entry['error']}"
-    met = sum(bool(t["meets_target"]) for t in entry["targets"])
     how = "cached" if entry["cached"] else f"{entry['seconds']:.1f} s"
-    return f"{exp_id}: ok ({how}), targets met {met}/{len(entry['targets'])}"
+    return f"{exp_id}: ok ({how}), {targets_status(entry['targets'])}"
 
 
 def _logger(progress: bool | None) -> Callable[[str], None]:

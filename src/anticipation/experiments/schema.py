@@ -86,7 +86,16 @@ RESULTS_SCHEMA: dict[str, Any] = {
             "additionalProperties": False,
             "properties": {
                 name: {"type": "integer", "minimum": 0}
-                for name in ("experiments", "ok", "failed", "targets", "met", "missed")
+                for name in (
+                    "experiments",
+                    "ok",
+                    "failed",
+                    "targets",
+                    "met",
+                    "missed",
+                    "software_checks",
+                    "software_checks_met",
+                )
             },
         },
         "import_errors": {
@@ -185,6 +194,7 @@ RESULTS_SCHEMA: dict[str, Any] = {
                 "measured": {},
                 "paper": {},
                 "meets_target": {"type": "boolean"},
+                "kind": {"enum": ["reproduction", "software"]},
             },
         },
     },
