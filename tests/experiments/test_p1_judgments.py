@@ -157,8 +157,38 @@ def test_fig10_slope_matches_the_ideal_world(tmp_path, flat_world, monkeypatch):
         assert v["slope_steps_per_m"] == pytest.approx(10.0, abs=0.8)
         assert v["steps_min"] == v["steps_max"]
     assert all(t.meets for t in res.targets)
+    assert [t.description for t in res.targets[:2]] == [
+        "setup 1: the least-squares line of mean steps over distance has R² >= 0.97",
+        "setup 1: its slope within ±15% of the expected 10 steps/m",
+    ]
+    # both setups see the same wall at the same distances: no extra step anywhere
+    extra = res.values["setup2_extra_steps"]
+    assert extra["far"] == 0.0 and extra["near"] == 0.0
     names = {f.path.split("/")[-1] for f in res.figures}
     assert {"p1_fig10_distance.png", "p1_fig9_approach.png", "p1_fig9_approach.gif"} <= names
+
+
+def test_fig10_r_squared_and_slope_targets_can_fail():
+    d = np.linspace(0.2, 0.85, 14)
+    assert p1_fig10.r_squared(d, 10 * d + 3) == pytest.approx(1.0)
+    wobbly = 10 * d + np.where(np.arange(14) % 2, 1.0, -1.0)  # ±1 step around the line
+    assert p1_fig10.r_squared(d, wobbly) < p1_fig10.MIN_R2
+    assert np.isnan(p1_fig10.r_squared(d[:2], d[:2]))
+    assert p1_fig10.SLOPE_TOLERANCE == 0.15 and p1_fig10.MIN_R2 == 0.97
+
+
+def test_fig10_extra_steps_of_setup2_at_far_distances():
+    d1 = np.arange(0.20, 0.851, 0.05)
+    d2 = np.arange(0.225, 0.826, 0.05)
+    m2 = 10 * d2 + (d2 >= p1_fig10.FAR_M)  # one more step from 60 cm on
+    out = p1_fig10.extra_steps(d1, 10 * d1, d2, m2)
+    assert out["far"] == pytest.approx(1.0) and out["near"] == pytest.approx(0.0)
+    assert len(out["per_distance"]) == len(d2)
+    # a setup-1 distance where every run was capped drops out of the interpolation
+    m1 = 10 * d1
+    m1[-1] = np.nan
+    out = p1_fig10.extra_steps(d1, m1, d2, m2)
+    assert max(d for d, _ in out["per_distance"]) < d1[-2] + 1e-9
 
 
 def test_fig15_sweeps_q_and_counts_errors_per_class(tmp_path, flat_world, monkeypatch):

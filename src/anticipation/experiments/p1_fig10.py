@@ -9,6 +9,17 @@ the real distance, with a slope close to the expected one (one step per 50 mm/s 
 i.e. 10 steps per metre), and min and max differ by at most one step at every distance but the
 farthest. Also written: the mental image strips of Fig. 9 (setup 1 at 60 cm, setup 2 at 57.5 cm)
 and a GIF of the first.
+
+Targets (issue 14), per setup: the least-squares line of the mean steps over distance has
+R² ≥ 0.97 ("proportional up to a constant offset"); its slope is within ±15 % of the expected
+10 steps/m ("close to the expected slope"); min and max over the training runs differ by at
+most one step at every distance but the farthest.
+
+Also measured (no target), P1 §5: "In setup 2, for larger distances, one more prediction step
+was required than expected", which P1 ascribes to the lying brick looking smaller. The two
+setups' distances interleave, so setup 1's mean steps are interpolated linearly at setup 2's
+distances; the difference of setup 2 from it is the extra steps, averaged over the far
+distances (≥ :data:`FAR_M`) and, for comparison, over the near ones.
 """
 
 from __future__ import annotations
@@ -30,15 +41,18 @@ from anticipation.simulate.plans import DistancePlan
 
 ID = "p1.fig10"
 FIG9_DISTANCES_M = {1: 0.60, 2: 0.575}
-SLOPE_TOLERANCE = 0.25
-"""Allowed relative deviation of the fitted slope from the expected one ("close", P1 §4.1)."""
+SLOPE_TOLERANCE = 0.15
+"""Allowed relative deviation of the fitted slope from the expected one (issue 14)."""
+MIN_R2 = 0.97
+"""Least coefficient of determination of the linear fit of mean steps on distance (issue 14)."""
+FAR_M = 0.60
+"""Distances (m) from which on P1 §5's "larger distances" are counted (the upper half of both
+setups' ranges, 20-85 cm and 22.5-82.5 cm)."""
 STEP_CAP = {"tiny": 15, "quick": 60, "paper": 60}
 """Step cap per simulation (``DistancePlan.max_steps``): 60 steps are 6 m at 10 cm a step, far
 beyond the farthest test distance; tiny scale bounds the smoke test's time."""
 STRIP_FRAMES = 12
 """Most frames per row of the Fig. 9 strip (longer simulations are shown subsampled)."""
-MIN_CORRELATION = 0.95
-"""Pearson correlation of mean steps with real distance required for "linear"."""
 
 
 def setup_of(name: str) -> int:
@@ -61,6 +75,60 @@ def column_stats(steps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return (np.where(none, np.nan, mean), np.where(none, np.nan, lo), np.where(none, np.nan, hi))
 
 
+def r_squared(x: np.ndarray, y: np.ndarray) -> float:
+    """R² of the least-squares line of ``y`` on ``x``.
+
+    ``nan`` for fewer than 3 points or a constant ``y`` (no line can be tested then).
+    """
+    if len(x) < 3 or np.std(y) == 0:
+        return float("nan")
+    slope, offset = np.polyfit(x, y, 1)
+    res = y - (offset + slope * x)
+    return float(1.0 - np.sum(res**2) / np.sum((y - y.mean()) ** 2))
+
+
+def extra_steps(
+    d1: np.ndarray, m1: np.ndarray, d2: np.ndarray, m2: np.ndarray, far_m: float = FAR_M
+) -> dict:
+    """Setup 2's mean steps minus setup 1's interpolated at setup 2's distances (P1 §5).
+
+    Args:
+        d1: setup 1's distances (m, increasing).
+        m1: setup 1's mean steps per distance (``nan``: every run capped).
+        d2: setup 2's distances (m).
+        m2: setup 2's mean steps per distance.
+        far_m: distances from which on "far" is counted.
+
+    Returns:
+        ``{"far": mean difference at d ≥ far_m, "near": at d < far_m, "per_distance":
+        [[d, difference], ...]}``; only setup-2 distances inside setup 1's range with finite
+        values on both sides count; a mean over nothing is ``nan``.
+
+    Example:
+        >>> d = np.array([0.2, 0.4, 0.6, 0.8])
+        >>> extra_steps(d, 10 * d, d[1:] - 0.1, 10 * (d[1:] - 0.1) + [0, 0, 1])["far"]
+        1.0
+    """
+    ok1 = np.isfinite(m1)
+    rows = []
+    if ok1.any():
+        lo, hi = d1[ok1].min(), d1[ok1].max()
+        rows = [
+            [float(d), float(m - np.interp(d, d1[ok1], m1[ok1]))]
+            for d, m in zip(d2, m2, strict=True)
+            if lo <= d <= hi and np.isfinite(m)
+        ]
+
+    def mean(sel: list) -> float:
+        return float(np.mean(sel)) if sel else float("nan")
+
+    return {
+        "far": mean([v for d, v in rows if d >= far_m]),
+        "near": mean([v for d, v in rows if d < far_m]),
+        "per_distance": rows,
+    }
+
+
 def run(ctx: RunContext) -> ExperimentResult:
     """Run the experiment (see the module docstring)."""
     scenes = J.observe_group(ctx, "p1-distance")
@@ -75,7 +143,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     setups = np.array([setup_of(nm) for nm in scenes.names])
     values: dict = {"runs": [tr.label for tr in runs], "expected_slope_steps_per_m": expected}
     targets, table = [], []
-    fit = {}
+    fit, curves = {}, {}
     for s in sorted(set(setups.tolist())):
         sel = np.flatnonzero(setups == s)
         order = sel[np.argsort(scenes.distances_m[sel])]
@@ -84,11 +152,12 @@ def run(ctx: RunContext) -> ExperimentResult:
         mean, lo, hi = column_stats(st)
         ok = np.isfinite(mean)
         slope, offset = np.polyfit(d[ok], mean[ok], 1) if ok.sum() >= 2 else (np.nan, np.nan)
-        r = np.corrcoef(d[ok], mean[ok])[0, 1] if ok.sum() >= 3 and np.std(mean[ok]) > 0 else 0.0
+        r2 = r_squared(d[ok], mean[ok])
         spread = hi - lo  # nan where every run hit the step cap: not within one step
         within_one = bool(np.all(spread[:-1] <= 1)) if len(spread) > 1 else True
         largest = float(np.max(spread[:-1])) if len(spread) > 1 else 0.0
         fit[s] = (slope, offset)
+        curves[s] = (d, mean)
         values[f"setup{s}"] = {
             "distance_m": d.tolist(),
             "steps_mean": mean.tolist(),
@@ -97,7 +166,7 @@ def run(ctx: RunContext) -> ExperimentResult:
             "undecided": int(undecided[:, order].sum()),
             "slope_steps_per_m": float(slope),
             "offset_steps": float(offset),
-            "correlation": float(r),
+            "r_squared": float(r2),
         }
         for k, i in enumerate(order):
             table.append(
@@ -114,11 +183,20 @@ def run(ctx: RunContext) -> ExperimentResult:
         rel = abs(slope / expected - 1) if np.isfinite(slope) else np.inf
         targets += [
             Target(
-                f"setup {s}: mean steps linear in distance (correlation >= {MIN_CORRELATION}) "
-                f"with a slope within ±{SLOPE_TOLERANCE:.0%} of the expected {expected:g} steps/m",
-                measured={"slope": round(float(slope), 3), "correlation": round(float(r), 4)},
-                meets=bool(r >= MIN_CORRELATION and rel <= SLOPE_TOLERANCE),
-                paper="linear, slope close to the expected",
+                f"setup {s}: the least-squares line of mean steps over distance has R² >= {MIN_R2}",
+                measured={"r_squared": round(float(r2), 4), "distances fitted": int(ok.sum())},
+                meets=bool(np.isfinite(r2) and r2 >= MIN_R2),
+                paper="proportional up to a constant offset",
+            ),
+            Target(
+                f"setup {s}: its slope within ±{SLOPE_TOLERANCE:.0%} of the expected "
+                f"{expected:g} steps/m",
+                measured={
+                    "slope steps/m": round(float(slope), 3),
+                    "deviation": round(float(rel), 4) if np.isfinite(rel) else None,
+                },
+                meets=bool(rel <= SLOPE_TOLERANCE),
+                paper="close to the expected slope",
             ),
             Target(
                 f"setup {s}: min and max steps over training runs within one step at every "
@@ -132,18 +210,26 @@ def run(ctx: RunContext) -> ExperimentResult:
                 paper="within one step",
             ),
         ]
+    if 1 in curves and 2 in curves:
+        values["setup2_extra_steps"] = extra_steps(*curves[1], *curves[2])
     figures = _figures(ctx, scenes, setups, steps, fit, expected, runs, outs)
     notes = (
         f"{n} training-run combination(s) at scale {ctx.scale} (P1: six); with a single run "
         "the min/max target cannot be tested and is reported as not met. "
         f"Stop: front sector <= {plan.stop_px:g} px; step cap {plan.max_steps} (a capped "
-        "simulation is left out of the mean and counted in 'undecided')."
+        "simulation is left out of the mean and counted in 'undecided'). "
+        f"setup2_extra_steps: setup 2's mean steps minus setup 1's interpolated at the same "
+        f"distance, averaged over distances >= {FAR_M:g} m ('far') and below ('near'); P1 §5: "
+        "one more step than expected at larger distances."
     )
     return ExperimentResult(
         id=ID,
         title="P1 Figs. 9-10: distance estimation by a simulated approach at 50 mm/s",
         values=values,
-        paper={"expected_slope_steps_per_m": expected},
+        paper={
+            "expected_slope_steps_per_m": expected,
+            "setup2_extra_steps": {"far": 1, "near": 0},
+        },
         targets=targets,
         figures=figures,
         tables={"prediction steps per distance": table},
