@@ -3,9 +3,9 @@
 P1 §4.2: "Figure 14 shows an example from a failed classification trial; a new obstacle appeared
 out of noise, transforming a passage into a dead end", and, for Fig. 15, "if q was too large,
 denoising was insufficient: new obstacles appeared occasionally, turning passages into dead
-ends". This experiment counts such obstacles directly.
+ends". This experiment counts such obstacles.
 
-Protocol. Start poses are drawn at random (this module's own seed) in the four *training arenas*
+Start poses are drawn at random (this module's own seed) in the four *training arenas*
 (``p1-train``), never in the 16 Fig. 11 test set-ups: inside 80 % of the border's ellipse, clear
 of the bricks by 0.3-0.9 m so that the robot sees bricks and can turn on the spot. From each pose
 the world (no wheel-speed noise) renders the true images of ``STEPS`` intervals of the obstacle
@@ -32,7 +32,6 @@ than at every q in 1..5 measured.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -74,7 +73,7 @@ def _start_poses(scene: Any, rng: np.random.Generator, n: int) -> list[Any]:
         x, y = rng.uniform(-a, a), rng.uniform(-b, b)
         if (x / a) ** 2 + (y / b) ** 2 > 0.8:
             continue
-        pose = Pose(x, y, rng.uniform(-math.pi, math.pi))
+        pose = Pose(x, y, rng.uniform(-np.pi, np.pi))
         if overlap(scene, pose) is None and 0.3 <= brick_clearance(scene, pose) <= 0.9:
             poses.append(pose)
     return poses
@@ -164,13 +163,9 @@ def run(ctx: RunContext) -> ExperimentResult:
             per_q[q].append(c)
             if c["events"] and (example is None or q > example[0]):
                 example = (q, tr.label, pred, c["events"][0])
-    keys = ("emerged", "emerged_near", "spurious")
     summary = {
-        k: J.min_mean_max([[float(c[k].mean()) for c in per_q[q]] for q in qs], 1) for k in keys
-    }
-    by_step = {
-        f"q={q}": np.mean([c["emerged"].mean(axis=0) for c in per_q[q]], axis=0).tolist()
-        for q in qs
+        k: J.min_mean_max([[float(c[k].mean()) for c in per_q[q]] for q in qs], 1)
+        for k in ("emerged", "emerged_near", "spurious")
     }
     rate = dict(zip(qs, summary["emerged"]["mean"], strict=True))
     good = [q for q in qs if GOOD_RANGE[0] <= q <= GOOD_RANGE[1]]
@@ -180,15 +175,13 @@ def run(ctx: RunContext) -> ExperimentResult:
         {
             "q": q,
             "emerged blobs per step (mean)": summary["emerged"]["mean"][i],
-            "emerged, min-max over runs": f"{summary['emerged']['min'][i]:.3g}-"
-            f"{summary['emerged']['max'][i]:.3g}",
             f"emerged within {NEAR_PX:g} px per step": summary["emerged_near"]["mean"][i],
             "spurious blobs per step (one-to-one)": summary["spurious"]["mean"][i],
             "emerged blobs in total": int(sum(len(c["events"]) for c in per_q[q])),
         }
         for i, q in enumerate(qs)
     ]
-    figures = [_curves(ctx, qs, summary, by_step), _sequence(ctx, example, truth, centre)]
+    figures = [_curves(ctx, qs, summary), _sequence(ctx, example, truth, centre)]
     return ExperimentResult(
         id=ID,
         title="P1 Fig. 14: obstacles emerging out of noise, per prediction step versus q",
@@ -198,7 +191,9 @@ def run(ctx: RunContext) -> ExperimentResult:
             "steps": steps,
             "runs_per_q": len(per_q[qs[0]]),
             "per_step": summary,
-            "emerged_by_step": by_step,
+            "emerged_by_step": {
+                f"q={q}": np.mean([c["emerged"].mean(axis=0) for c in per_q[q]], axis=0) for q in qs
+            },
         },
         paper={"large_q": "new obstacles appear occasionally", "good_q": "1..5"},
         targets=[
@@ -221,82 +216,51 @@ def run(ctx: RunContext) -> ExperimentResult:
     )
 
 
-def _curves(ctx: RunContext, qs: list[int], summary: dict, by_step: dict) -> Figure:
-    plt = _pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(8, 3))
-    m = np.array(summary["emerged"]["mean"])
-    err = [m - np.array(summary["emerged"]["min"]), np.array(summary["emerged"]["max"]) - m]
-    axes[0].errorbar(qs, m, yerr=err, fmt="o-", ms=3, capsize=2, label="emerged")
-    axes[0].plot(
-        qs, summary["emerged_near"]["mean"], "s--", ms=3, label=f"emerged ≤ {NEAR_PX:g} px"
-    )
-    axes[0].plot(qs, summary["spurious"]["mean"], "^:", ms=3, label="spurious (one-to-one)")
-    axes[0].set_xlabel("q (principal components)")
-    axes[0].set_ylabel("blobs per prediction step")
-    axes[0].legend(fontsize=7)
-    for k, v in by_step.items():
-        axes[1].plot(np.arange(1, len(v) + 1), v, label=k)
-    axes[1].set_xlabel("prediction step")
-    axes[1].set_ylabel("emerged blobs (mean over starts)")
-    axes[1].legend(fontsize=7)
-    fig.tight_layout()
-    return Figure(
-        ctx.save_figure(fig, "p1_fig14_emerging_vs_q.png"),
-        "Obstacles emerging out of noise in rollouts of a turn from training-arena poses: "
-        "emerged blobs per step versus q (mean over runs, bars min/max), those near the robot, "
-        "and all spurious blobs (left); emerged blobs per step along the rollout (right). "
-        "P1: too large a q lets new obstacles appear.",
-    )
-
-
-def _sequence(ctx: RunContext, example: Any, truth: np.ndarray, centre: Any) -> Figure:
-    plt = _pyplot()
-    if example is None:
-        q, label, pred, (s, t, r, c) = None, "", truth, (0, 1, None, None)
-    else:
-        q, label, pred, (s, t, r, c) = example
-    cols = list(range(max(t - 3, 0), min(t + 3, truth.shape[1] - 1) + 1))
-    fig, axes = plt.subplots(2, len(cols), figsize=(1.2 * len(cols), 2.7), squeeze=False)
-    for j, k in enumerate(cols):
-        for i, (seq, name) in enumerate(((pred, f"q = {q}"), (truth, "world"))):
-            ax = axes[i, j]
-            ax.imshow(np.clip(seq[s, k], 0, 1), cmap="gray_r", vmin=0, vmax=1)
-            ax.plot(centre[1], centre[0], "o", ms=3, mfc="none", color="tab:green")
-            if i == 0 and k == t and r is not None:
-                ax.plot(c, r, "o", ms=14, mfc="none", color="red")
-            ax.set_xticks([])
-            ax.set_yticks([])
-            axes[i, 0].set_ylabel(name, fontsize=7)
-            axes[0, j].set_title(f"step {k}", fontsize=7)
-    title = (
-        "no emerging obstacle in these rollouts"
-        if example is None
-        else (f"an obstacle emerges at step {t} ({label}, q = {q}, start {s})")
-    )
-    fig.suptitle(title, fontsize=8)
-    fig.tight_layout()
-    return Figure(
-        ctx.save_figure(fig, "p1_fig14_sequence.png"),
-        "P1 Fig. 14 showed an obstacle emerging out of noise. Here: the mental images around the "
-        "first emerged blob (red circle) at the largest q where one occurred, with the world's "
-        "images below.",
-    )
-
-
-def _pyplot() -> Any:
+def _curves(ctx: RunContext, qs: list[int], summary: dict) -> Figure:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    return plt
+    fig, ax = plt.subplots(figsize=(4.5, 3))
+    m = np.array(summary["emerged"]["mean"])
+    err = [m - np.array(summary["emerged"]["min"]), np.array(summary["emerged"]["max"]) - m]
+    ax.errorbar(qs, m, yerr=err, fmt="o-", ms=3, capsize=2, label="emerged")
+    ax.plot(qs, summary["emerged_near"]["mean"], "s--", ms=3, label=f"emerged ≤ {NEAR_PX:g} px")
+    ax.plot(qs, summary["spurious"]["mean"], "^:", ms=3, label="spurious (one-to-one)")
+    ax.set_xlabel("q (principal components)")
+    ax.set_ylabel("blobs per prediction step")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    return Figure(
+        ctx.save_figure(fig, "p1_fig14_emerging_vs_q.png"),
+        "Obstacles emerging out of noise in rollouts of a turn from training-arena poses: "
+        "emerged blobs per step versus q (mean over runs, bars min/max), those near the robot, "
+        "and all spurious blobs of the one-to-one matching. "
+        "P1: too large a q lets new obstacles appear.",
+    )
+
+
+def _sequence(ctx: RunContext, example: Any, truth: np.ndarray, centre: Any) -> Figure:
+    q, label, pred, (s, t, r, c) = example or (None, "", truth, (0, 1, None, None))
+    cols = list(range(max(t - 3, 0), min(t + 3, truth.shape[1] - 1) + 1))
+    rows = [[J.annotate(seq[s, k], centre) for k in cols] for seq in (pred, truth)]
+    if r is not None:  # a red ring around the emerged blob
+        a, rad = np.meshgrid(np.linspace(0, 2 * np.pi, 90), [2.8, 3.0, 3.2])
+        rr = np.clip(np.rint((r + 0.5 + rad * np.cos(a)) * 8).astype(int), 0, 319)
+        cc = np.clip(np.rint((c + 0.5 + rad * np.sin(a)) * 8).astype(int), 0, 319)
+        rows[0][cols.index(t)][rr, cc] = (220, 0, 0)
+    path, rel = ctx.figure_path("p1_fig14_sequence.png")
+    head = "no emerged blob" if example is None else f"{label} q = {q}"
+    J.save_strip(path, rows, [head, "world"], [[f"step {k}" for k in cols]] * 2)
+    return Figure(
+        rel,
+        "P1 Fig. 14 showed an obstacle emerging out of noise. Here: the mental images around the "
+        "first emerged blob (red ring) at the largest q where one occurred (top), the world's "
+        "images below.",
+    )
 
 
 EXPERIMENT = register(
-    Experiment(
-        id=ID,
-        paper="p1",
-        title="P1 Fig. 14: obstacles emerging out of noise versus q",
-        run=run,
-    )
+    Experiment(id=ID, paper="p1", title="P1 Fig. 14: obstacles emerging out of noise", run=run)
 )
