@@ -128,6 +128,28 @@ def test_fig13_scores_verdicts_and_writes_figures(tmp_path, flat_world, monkeypa
     json.dumps(res.to_json())
 
 
+def test_fig13_needs_all_16_right_in_5_of_6_runs_scaled(tmp_path, flat_world, monkeypatch):
+    class StandStill:  # never meets a stop condition: every verdict undecided, i.e. wrong
+        def step(self, images, commands):
+            return images.clone()
+
+    assert [p1_fig13.runs_needed(n) for n in (1, 2, 6)] == [1, 2, 5]
+    monkeypatch.setattr(J, "observe_group", lambda ctx, group: deadend_group(8))
+    ctx = RunContext(tmp_path, scale="quick", progress=False)
+    res = p1_fig13.run(ctx)
+    assert res.values["errors_per_run"] == [0, 0]
+    (target,) = res.targets
+    assert target.meets and target.measured == {"runs all correct": 2, "runs": 2, "setups": 16}
+    assert target.description.startswith("all 16 setups classified correctly in >= 2 of 2")
+    assert target.paper == "4 of 6 runs"
+    # one of the two runs wrong: 1 of 2 is below ceil(5 * 2 / 6) = 2
+    monkeypatch.setattr(
+        J, "load_run", lambda run: StandStill() if run.label == "F1D2" else MirroredFlatWorld()
+    )
+    res = p1_fig13.run(RunContext(tmp_path / "b", scale="quick", progress=False))
+    assert res.values["runs_all_correct"] == 1 and not res.targets[0].meets
+
+
 def test_fig13_counts_misclassifications_by_class(tmp_path, flat_world, monkeypatch):
     group = deadend_group()
     wrong = J.SceneImages(

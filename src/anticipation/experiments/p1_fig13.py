@@ -7,6 +7,10 @@ front (dead end) or free space (passage). Measured: the classification of every 
 run, the prediction steps for all 16 setups together (P1: 265 on average over six runs, min 228,
 max 293), the final mental images of one run (Fig. 13) and one simulation as an animation
 (Fig. 12, setup 16). The scenes' labels score the verdicts; the simulation never sees them.
+
+Target (issue 14): all 16 setups classified correctly in at least 5 of 6 training runs. A scale
+with n runs needs ``ceil(5 n / 6)`` of them (:func:`runs_needed`: 5 of 6 at paper scale, 2 of 2
+at quick scale, 1 of 1 at tiny scale). P1 reached 4 of 6, reported beside it.
 """
 
 from __future__ import annotations
@@ -28,9 +32,22 @@ from anticipation.simulate.plans import AvoidancePlan
 ID = "p1.fig13"
 PAPER_STEPS = {"mean": 265, "min": 228, "max": 293}
 ANIMATED_SETUP = 16
+RUNS_ALL_RIGHT = (5, 6)
+"""Issue 14: all 16 setups right in at least 5 of 6 training runs."""
 STEP_CAP = {"tiny": 30, "quick": 200, "paper": 200}
 """Step cap per simulation (``AvoidancePlan.max_steps``); P1 needed about 17 steps per setup.
 The tiny scale's untrained models rarely stop, so its cap only bounds the smoke test's time."""
+
+
+def runs_needed(n_runs: int) -> int:
+    """Runs of ``n_runs`` that must classify all 16 setups: 5 of 6 scaled, ``ceil(5 n / 6)``.
+
+    Example:
+        >>> [runs_needed(n) for n in (1, 2, 3, 6, 12)]
+        [1, 2, 3, 5, 10]
+    """
+    k, of = RUNS_ALL_RIGHT
+    return -(-k * n_runs // of)
 
 
 def score(verdicts: list[str | None], labels: list[str | None]) -> dict[str, list[int]]:
@@ -92,12 +109,14 @@ def run(ctx: RunContext) -> ExperimentResult:
         table.append(row)
 
     twins = indistinguishable_pairs(scenes.images, scenes.labels)
-    majority = 2 * all_right > n
+    need = runs_needed(n)
     targets = [
         Target(
-            "all 16 setups classified correctly in most training runs (P1: 4 of 6 runs)",
-            measured=f"{all_right} of {n} runs",
-            meets=majority and len(scenes.names) == 16,
+            f"all 16 setups classified correctly in >= {need} of {n} training runs (issue 14: "
+            f">= {RUNS_ALL_RIGHT[0]} of {RUNS_ALL_RIGHT[1]} runs, scaled to this scale's {n} "
+            f"as ceil({RUNS_ALL_RIGHT[0]} n / {RUNS_ALL_RIGHT[1]}))",
+            measured={"runs all correct": all_right, "runs": n, "setups": len(scenes.names)},
+            meets=all_right >= need and len(scenes.names) == 16,
             paper="4 of 6 runs",
         ),
     ]
