@@ -221,7 +221,36 @@ def test_fig15_sweeps_q_and_counts_errors_per_class(tmp_path, flat_world, monkey
     n_q = len(p1_fig15.Q_PER_SCALE["quick"])
     assert res.values["dead_end"]["mean"] == [0.0] * n_q
     assert res.values["passage"]["max"] == [0.0] * n_q
-    assert res.targets[0].meets
+    good, q0_pattern, big_q_pattern = res.targets
+    assert good.meets
+    # an ideal world makes no errors at any q: neither of P1's patterns shows
+    assert not q0_pattern.meets and not big_q_pattern.meets
+
+
+def _sweep(qs, dead, passage):
+    return {"dead_end": {"mean": dead}, "passage": {"mean": passage}}
+
+
+def test_fig15_targets_check_p1s_pattern_over_every_q_in_1_to_5():
+    qs = [0, 1, 2, 3, 4, 5, 20]
+    dead = [3.0, 1.0, 0.5, 0.0, 0.0, 0.5, 0.0]
+    passage = [0.0, 0.0, 0.0, 1.0, 0.0, 0.5, 4.0]
+    good, q0, big = p1_fig15._targets(qs, _sweep(qs, dead, passage))
+    assert good.meets and q0.meets and big.meets
+    assert q0.measured == {"q = 0": 3.0, "highest at q = 1..5": 1.0}
+    # one q in 1..5 as bad as q = 0 / q = 20: the patterns fail; errors above 1: the first
+    dead[2], passage[4] = 3.0, 4.0
+    good, q0, big = p1_fig15._targets(qs, _sweep(qs, dead, passage))
+    assert not good.meets and not q0.meets and not big.meets
+    # a grid without q = 4 cannot show "every q in 1..5"
+    qs4 = [0, 1, 2, 3, 5, 20]
+    sweep = _sweep(qs4, [3.0, 0, 0, 0, 0, 0], [0, 0, 0, 0, 0, 4.0])
+    targets = p1_fig15._targets(qs4, sweep)
+    assert not any(t.meets for t in targets)
+    assert targets[0].measured["q not measured"] == [4]
+    # the largest q must lie beyond 5
+    qs5 = [0, 1, 2, 3, 4, 5]
+    assert not p1_fig15._targets(qs5, _sweep(qs5, [3.0] + [0] * 5, [0] * 6))[2].meets
 
 
 def test_fig16_sweeps_depth_and_times_both_orders(tmp_path, flat_world, monkeypatch):

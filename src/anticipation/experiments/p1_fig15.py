@@ -12,6 +12,12 @@ The denoisers choose their units with the forward model's measured prediction no
 (``PatchDenoiser.prediction_noise``, the pipeline default); the same sweep with P1's unit
 choice taken literally (s² = 0) is reported beside it as ``p1_literal``, since the way large q
 turns passages into dead ends is the part of P1's figure that the noise term changes.
+
+Targets (issue 14), on the default sweep: (1) mean errors <= 1 among the dead ends and among
+the passages for every q in 1..5; (2) q = 0 turns dead ends into passages: the mean dead-end
+errors at q = 0 exceed those at every q in 1..5; (3) too large a q turns passages into dead
+ends: the mean passage errors at the largest q swept (> 5) exceed those at every q in 1..5.
+Each needs every q in 1..5 measured (so the grids of quick and paper scale contain them).
 """
 
 from __future__ import annotations
@@ -33,10 +39,14 @@ from anticipation.experiments.p1_fig13 import STEP_CAP, score
 from anticipation.simulate.plans import AvoidancePlan
 
 ID = "p1.fig15"
-Q_PER_SCALE = {"tiny": [0, 5], "quick": [0, 5, 20], "paper": [0, 1, 2, 3, 5, 8, 12, 20]}
+Q_PER_SCALE = {
+    "tiny": [0, 5],
+    "quick": [0, 1, 2, 3, 4, 5, 20],
+    "paper": [0, 1, 2, 3, 4, 5, 8, 12, 20],
+}
 """The q values swept per scale (P1 shows the range 0 ... beyond 5; the exact grid is not
-given). Every q trains its own mixtures (the Neural Gas start is shared), so quick scale keeps
-the two ends P1 describes and its default."""
+given). The targets need every q in 1..5 and both ends; every q trains its own mixtures (the
+Neural Gas start is shared), so quick scale adds only q = 20 beyond them."""
 DENOISER_RUNS_PER_SCALE = {"tiny": 1, "quick": 1, "paper": None}
 """Denoiser trainings per q (``None``: all of the scale's, i.e. P1's six combinations at paper
 scale); each q needs its own mixtures, so quick scale trains one per q."""
@@ -78,20 +88,7 @@ def run(ctx: RunContext) -> ExperimentResult:
                 f"{lit['passage']['mean'][i]:.2f}",
             }
         )
-    good = [i for i, q in enumerate(qs) if GOOD_RANGE[0] <= q <= GOOD_RANGE[1]]
-    worst = max(
-        (max(values["dead_end"]["mean"][i], values["passage"]["mean"][i]) for i in good),
-        default=np.inf,
-    )
-    targets = [
-        Target(
-            f"for every q in {GOOD_RANGE[0]}..{GOOD_RANGE[1]} measured, mean errors <= "
-            f"{MAX_MEAN_ERRORS:g} among the dead ends and among the passages",
-            measured={"worst mean errors": float(worst), "q measured": [qs[i] for i in good]},
-            meets=bool(good) and worst <= MAX_MEAN_ERRORS,
-            paper="good classification for q = 1..5",
-        )
-    ]
+    targets = _targets(qs, values)
     figures = [_figure(ctx, qs, values)]
     notes = (
         f"q values {qs} at scale {ctx.scale} with {n // len(qs)} training run(s) each (P1: six "
@@ -112,6 +109,46 @@ def run(ctx: RunContext) -> ExperimentResult:
         tables={"errors per q": table},
         notes=notes,
     )
+
+
+def _targets(qs: list[int], values: dict) -> list[Target]:
+    """The three targets of the module docstring from the per-q mean errors in ``values``."""
+    lo, hi = GOOD_RANGE
+    good = [i for i, q in enumerate(qs) if lo <= q <= hi]
+    complete = sorted(qs[i] for i in good) == list(range(lo, hi + 1))
+    missing = sorted(set(range(lo, hi + 1)) - set(qs))
+    dead, pas = values["dead_end"]["mean"], values["passage"]["mean"]
+    worst = max((max(dead[i], pas[i]) for i in good), default=float("nan"))
+    good_dead = max((dead[i] for i in good), default=float("nan"))
+    good_pas = max((pas[i] for i in good), default=float("nan"))
+    q0 = dead[qs.index(0)] if 0 in qs else float("nan")
+    k_big = int(np.argmax(qs))
+    big = pas[k_big] if qs[k_big] > hi else float("nan")
+    every = f"every q in {lo}..{hi}"
+    note = {"q not measured": missing} if missing else {}
+    return [
+        Target(
+            f"mean errors <= {MAX_MEAN_ERRORS:g} among the dead ends and among the passages "
+            f"for {every}",
+            measured={"worst mean errors": worst, **note},
+            meets=complete and worst <= MAX_MEAN_ERRORS,
+            paper="good classification for q = 1..5",
+        ),
+        Target(
+            f"q = 0 turns dead ends into passages: mean dead-end errors at q = 0 higher than "
+            f"at {every}",
+            measured={"q = 0": q0, f"highest at q = {lo}..{hi}": good_dead, **note},
+            meets=bool(complete and q0 > good_dead),
+            paper="q = 0: dead ends turned into passages",
+        ),
+        Target(
+            f"too large a q turns passages into dead ends: mean passage errors at the largest "
+            f"q swept (> {hi}) higher than at {every}",
+            measured={f"q = {qs[k_big]}": big, f"highest at q = {lo}..{hi}": good_pas, **note},
+            meets=bool(complete and big > good_pas),
+            paper="large q: passages turned into dead ends",
+        ),
+    ]
 
 
 def _errors(qs: list[int], tasks: list, outs: list, labels: list) -> dict:
