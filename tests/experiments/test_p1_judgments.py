@@ -263,10 +263,32 @@ def test_fig16_sweeps_depth_and_times_both_orders(tmp_path, flat_world, monkeypa
     assert cmp["steps_depth_first"] == cmp["steps_level"] <= cmp["computed_level"]
     # more depth never reduces the depth-first work on a dead end
     assert v["steps_total"]["mean"] == sorted(v["steps_total"]["mean"])
-    assert res.targets[1].meets
-    # tiny scale measures no depth in 9..12: the error target cannot be met
-    assert not res.targets[0].meets
+    shown = p1_fig16.DEPTHS_PER_SCALE["tiny"][-1]
+    assert v[f"steps_total_depth{shown}_per_run"] == [v[f"steps_total_depth{shown}"]["max"]]
+    # tiny scale measures no depth in 9..12: neither target can be met; the software check
+    # (batched == depth-first) is a value, not a target
+    assert len(res.targets) == 2 and not any(t.meets for t in res.targets)
+    assert res.targets[0].measured["depths not swept"] == [9, 10, 11, 12]
     assert any(f.path.endswith("p1_fig17_search.gif") for f in res.figures)
+
+
+def test_fig16_targets_need_every_depth_9_to_12_and_higher_errors_outside():
+    depths = [4, 8, 9, 10, 11, 12, 14]
+    errors = [3.0, 1.5, 0.5, 0.0, 0.3, 0.8, 2.0]
+    every, outside = p1_fig16.depth_targets(depths, errors)
+    assert every.meets and outside.meets
+    # one depth in 9..12 at 1.0: "< 1 at every depth" fails; the outside ones still exceed it
+    every, outside = p1_fig16.depth_targets(depths, [3.0, 1.5, 0.5, 1.0, 0.3, 0.8, 2.0])
+    assert not every.meets and outside.meets
+    # a depth outside as good as one inside: not "higher outside"
+    every, outside = p1_fig16.depth_targets(depths, [3.0, 0.5, 0.5, 0.0, 0.3, 0.8, 2.0])
+    assert every.meets and not outside.meets
+    # nothing swept above 12 (or a depth of 9..12 missing): not met
+    assert not p1_fig16.depth_targets(depths[:-1], errors[:-1])[1].meets
+    short = [4, 9, 10, 12, 14]
+    assert not any(t.meets for t in p1_fig16.depth_targets(short, [3, 0, 0, 0, 3]))
+    # "some depth" (the old check) would pass here; "every depth" does not
+    assert not p1_fig16.depth_targets(depths, [3.0, 1.5, 0.5, 1.2, 1.3, 1.4, 2.0])[0].meets
 
 
 # --- the command line ------------------------------------------------------------------------

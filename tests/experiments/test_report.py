@@ -25,6 +25,7 @@ from anticipation.experiments.base import (
     Target,
 )
 from anticipation.experiments.report import (
+    derived_rows,
     format_value,
     render_from_results,
     render_html,
@@ -205,6 +206,29 @@ def test_report_of_a_run_without_experiments_still_renders(results):
     empty = {**results, "experiments": {}, "import_errors": [], "only": ["p2"]}
     assert "<h2>Summary</h2>" not in render_html(empty)
     assert "## Timings" in render_markdown(empty)
+
+
+def test_p1_search_to_avoidance_step_ratio_is_derived_when_both_ran(results):
+    def entry(values, status="ok"):
+        return {**results["experiments"]["p1.fig7"], "status": status, "values": values}
+
+    search = entry({"steps_total_depth10_per_run": [8000, 6000]})
+    avoid = entry({"steps_total": {"per_run": [250, 250, 999]}})
+    doc = {**results, "experiments": {"p1.fig16": search, "p1.fig13": avoid}}
+    ((quantity, paper, ratio),) = derived_rows(doc)
+    assert ratio == pytest.approx(7000 / 250)  # the runs both have: the first two
+    assert "mean over 2 training run(s)" in quantity and paper == "about 30 (8001 / 265)"
+    md, page = render_markdown(doc), render_html(doc)
+    assert "### Across experiments" in md and "| 28 |" in md
+    assert "<h3>Across experiments</h3>" in page
+    # absent when either is missing, failed, or lacks depth 10 (other ids are ignored)
+    extra = {"p1.fig13.transport": avoid, "p1.fig16": search}
+    assert derived_rows({**results, "experiments": extra}) == []
+    failed = {"p1.fig16": search, "p1.fig13": entry({}, status="failed")}
+    assert derived_rows({**results, "experiments": failed}) == []
+    no_depth10 = {"p1.fig16": entry({"steps_total_depth9_per_run": [1]}), "p1.fig13": avoid}
+    assert derived_rows({**results, "experiments": no_depth10}) == []
+    assert "Across experiments" not in render_markdown(results)
 
 
 def test_table_columns_pairs_paper_columns_and_keeps_unpaired_ones():

@@ -6,8 +6,17 @@ direction alternating with depth, the stop conditions of §4.2). One exhaustive 
 largest depth gives the result of every smaller maximum depth exactly. Measured: classification
 errors over the 16 setups versus the maximum depth (P1: mean < 1.0 for depths 9-12, rising
 outside), the depth-first prediction steps for all 16 setups at depth 10 (P1: 8001 on average,
-min 6236, max 10446), the wall time of the batched level-order search against the literal
-depth-first one (same verdicts and counts), and the movement found for setup 16 (Fig. 17).
+min 6236, max 10446; per training run in ``steps_total_depth10_per_run``, from which the report
+computes P1 §5's "about 30 times" the obstacle avoidance's steps), the wall time of the batched
+level-order search against the literal depth-first one, and the movement found for setup 16
+(Fig. 17).
+
+Targets (issue 14): (1) the mean error over the 16 setups is < 1 at every maximum depth 9, 10,
+11 and 12; (2) outside that range it is higher: at every depth swept below 9 and above 12 (at
+least one of each) the mean error exceeds the highest one at depths 9-12. Both need depths 9-12
+swept, which only paper scale affords (the tree doubles with each depth). That the batched
+search equals the depth-first one is a property of the code, tested in
+``tests/simulate/test_search.py``; here it is only reported (``depth_first_vs_level``).
 """
 
 from __future__ import annotations
@@ -87,27 +96,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     err_stats = J.min_mean_max(errors)
     step_stats = J.min_mean_max(steps)
     k10 = depths.index(shown_depth)
-    good = [k for k, d in enumerate(depths) if GOOD_DEPTHS[0] <= d <= GOOD_DEPTHS[1]]
-    best_good = min((err_stats["mean"][k] for k in good), default=np.inf)
-    targets = [
-        Target(
-            f"mean classification error over the 16 setups < 1.0 for some maximum depth in "
-            f"{GOOD_DEPTHS[0]}-{GOOD_DEPTHS[1]}",
-            measured={
-                "best mean error": float(best_good),
-                "depths measured": [depths[k] for k in good],
-            },
-            meets=bool(good) and best_good < 1.0,
-            paper="< 1.0 for depths 9-12",
-        ),
-        Target(
-            "the batched level-order search gives the depth-first search's verdicts and "
-            f"prediction-step counts (depth {compare}, setups 1-{min(n_compare, len(scenes.names))}"
-            f", training run {runs[0].label})",
-            measured=bool(same),
-            meets=bool(same),
-        ),
-    ]
+    targets = depth_targets(depths, err_stats["mean"])
     values = {
         "runs": [tr.label for tr in runs],
         "depths": depths,
@@ -118,6 +107,7 @@ def run(ctx: RunContext) -> ExperimentResult:
             "min": int(steps[:, k10].min()),
             "max": int(steps[:, k10].max()),
         },
+        f"steps_total_depth{shown_depth}_per_run": steps[:, k10].tolist(),
         "computed_steps_sweep": computed.tolist(),
         "wall_s_sweep_per_run": [round(float(o["wall_s"]), 3) for o in outs],
         "depth_first_vs_level": {
@@ -160,6 +150,39 @@ def run(ctx: RunContext) -> ExperimentResult:
         },
         notes=notes,
     )
+
+
+def depth_targets(depths: list[int], mean_errors: list[float]) -> list[Target]:
+    """The two targets of the module docstring from the mean error at each swept depth."""
+    lo, hi = GOOD_DEPTHS
+    inside = {d: e for d, e in zip(depths, mean_errors, strict=True) if lo <= d <= hi}
+    below = {d: e for d, e in zip(depths, mean_errors, strict=True) if d < lo}
+    above = {d: e for d, e in zip(depths, mean_errors, strict=True) if d > hi}
+    complete = sorted(inside) == list(range(lo, hi + 1))
+    missing = sorted(set(range(lo, hi + 1)) - set(inside))
+    note = {"depths not swept": missing} if missing else {}
+    worst_in = max(inside.values(), default=float("nan"))
+    outside = {**below, **above}
+    higher = bool(below and above and all(e > worst_in for e in outside.values()))
+    return [
+        Target(
+            f"mean classification error over the 16 setups < 1.0 at every maximum depth {lo}-{hi}",
+            measured={"mean error per depth": inside, **note},
+            meets=complete and all(e < 1.0 for e in inside.values()),
+            paper="< 1.0 for depths 9-12",
+        ),
+        Target(
+            f"outside depths {lo}-{hi} the mean error is higher: at every depth swept below "
+            f"{lo} and above {hi} (at least one of each) it exceeds the highest at {lo}-{hi}",
+            measured={
+                f"highest at {lo}-{hi}": worst_in,
+                "mean error per depth outside": outside,
+                **note,
+            },
+            meets=complete and higher,
+            paper="the error increased outside 9-12",
+        ),
+    ]
 
 
 def _plot(ctx, depths, err_stats, step_stats) -> Figure:
