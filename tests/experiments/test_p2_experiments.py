@@ -8,6 +8,7 @@ import pytest
 
 from anticipation.cli import main
 from anticipation.experiments import _p2_pipeline as P
+from anticipation.experiments import p2_fig13
 from anticipation.experiments.base import RunContext, registered
 
 P2_IDS = ("p2.fig9", "p2.fig10", "p2.fig11", "p2.table1", "p2.fig13")
@@ -79,10 +80,36 @@ def test_table1_rows(results):
 
 
 def test_fig13_center_poses(results):
-    v = results["p2.fig13"].values
+    res = results["p2.fig13"]
+    v = res.values
     assert v["n_center_headings"] == 8
     assert len(v["variance_px2"]) == v["n_random_positions"] + 8
     assert all(d < 0.31 for d in v["distance_m"])
+    # the random poses' target is computed on the random poses only
+    n = v["n_random_positions"]
+    rd = np.array(v["distance_m"][:n])
+    rc = np.array(v["variance_px2"][:n]) < 1.0
+    assert res.targets[0].measured == p2_fig13.random_pose_target(rd, rc).measured
+    assert v["center_headings_classified_center"] == res.targets[1].measured["classified"]
+
+
+def test_fig13_random_pose_target_needs_positives_and_none_beyond_10cm():
+    dist = np.array([0.02, 0.08, 0.15, 0.25])
+    assert not p2_fig13.random_pose_target(dist, [False] * 4).meets  # nothing classified
+    t = p2_fig13.random_pose_target(dist, [True, True, False, False])
+    assert t.meets and t.measured["largest distance m"] == 0.08
+    t = p2_fig13.random_pose_target(dist, [True, False, True, False])
+    assert not t.meets and t.measured["of which beyond 10 cm"] == 1
+
+
+def test_fig13_reports_p2s_rotation_as_the_simulated_robot_turns_it(results):
+    from anticipation.world.robot import W_EFF
+
+    v = results["p2.fig13"].values
+    # five 2 s steps at 40 mm/s per wheel: 10 s x 0.08 m/s / W_EFF rad
+    expected = math.degrees(10 * 0.080 / W_EFF)
+    assert v["rotation_deg_five_steps_world"] == pytest.approx(expected)
+    assert results["p2.fig13"].paper["rotation_deg_five_steps_world"] == 72.0
 
 
 def test_artifacts_are_shared(ctx):

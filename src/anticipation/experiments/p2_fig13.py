@@ -5,8 +5,17 @@ U²``, uniform direction) with random headings, and additionally at the exact ce
 evenly spaced headings. From one image at each pose it imagines five turns left and five right
 (:func:`~anticipation.simulate.rotation.judge_center`); the variance of the 11 frontal values
 below 1 px² means "centre". P2: among positions classified as centre, the largest distance from
-the centre was 10 cm. Targets (issue 5): every position classified as centre within 10 cm of it;
-the exact centre classified as centre for every heading tried (at least 8).
+the centre was 10 cm.
+
+Targets (issues 5 and 14): some random poses are classified as centre (P2 reports positive
+classifications) and every random pose classified as centre lies within 10 cm of it; the exact
+centre classified as centre for every heading tried (at least 8). The exact-centre poses are
+kept out of the random poses' statistics and reported apart.
+
+Also reported: P2 §2.7's rotation as the simulated robot turns it. P2: "Five steps at this speed
+corresponded to a rotation of 72°" (five 2 s steps at ``v_L = -v_R = 40`` mm/s); the simulated
+Pioneer's kinematics (``world.robot.arc``, effective wheel separation ``W_EFF``) turn it by
+:func:`world_rotation_deg`.
 """
 
 from __future__ import annotations
@@ -32,6 +41,44 @@ RADIUS_M = 0.30
 PAPER_MAX_CENTER_DIST_M = 0.10
 POSES_PER_JOB = 8
 """Poses observed per :meth:`RunContext.map` task (each task builds one world and sensor)."""
+
+
+def world_rotation_deg() -> float:
+    """Degrees the simulated robot turns in P2 §2.7's five imagined steps (P2: 72°).
+
+    The commanded speeds of :func:`~anticipation.simulate.rotation.rotation_commands` (left
+    turn), executed noise-free by the world's kinematics, 2 s per step.
+    """
+    from anticipation.simulate.rotation import rotation_commands
+    from anticipation.world.robot import INTERVAL_S, arc
+    from anticipation.world.scene import Pose
+
+    pose = Pose(0.0, 0.0, 0.0)
+    for vl, vr in rotation_commands()[0]:
+        pose = arc(pose, float(vl), float(vr), INTERVAL_S)
+    return float(np.degrees(pose.heading))
+
+
+def random_pose_target(dist: np.ndarray, is_center: np.ndarray) -> Target:
+    """P2's result on the random poses: some classified centre, none of them beyond 10 cm.
+
+    Args:
+        dist: [R] distances (m) of the random poses from the centre.
+        is_center: [R] bool, the verdicts.
+    """
+    dist, is_center = np.asarray(dist, float), np.asarray(is_center, bool)
+    beyond = int(np.sum(is_center & (dist > PAPER_MAX_CENTER_DIST_M)))
+    return Target(
+        "random poses are classified as centre (at least one) and every random pose "
+        "classified as centre lies within 10 cm of the centre (none beyond)",
+        {
+            "classified centre": int(is_center.sum()),
+            "of which beyond 10 cm": beyond,
+            "largest distance m": float(dist[is_center].max()) if is_center.any() else None,
+        },
+        bool(is_center.any() and beyond == 0),
+        paper={"largest distance m": PAPER_MAX_CENTER_DIST_M},
+    )
 
 
 def observe_poses(job: dict[str, Any]) -> np.ndarray:
@@ -80,8 +127,10 @@ def run(ctx: RunContext) -> ExperimentResult:
     dist = np.hypot(all_poses[:, 0] - center[0], all_poses[:, 1] - center[1])
     is_c = np.asarray(j.is_center, bool)
     n_rand = len(rand)
-    max_in = float(dist[is_c].max()) if is_c.any() else None
-    min_out = float(dist[~is_c].min()) if (~is_c).any() else None
+    rc, rd = is_c[:n_rand], dist[:n_rand]  # the random poses only
+    max_in = float(rd[rc].max()) if rc.any() else None
+    min_out = float(rd[~rc].min()) if (~rc).any() else None
+    beyond = int(np.sum(rc & (rd > PAPER_MAX_CENTER_DIST_M)))
     centre_ok = is_c[n_rand:]
 
     plt = P.pyplot()
@@ -110,12 +159,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     rel = ctx.save_figure(fig, "p2_fig13.png", dpi=120)
 
     targets = [
-        Target(
-            "every position classified as centre lies within 10 cm of the centre",
-            max_in,
-            bool(max_in is None or max_in <= PAPER_MAX_CENTER_DIST_M),
-            paper=PAPER_MAX_CENTER_DIST_M,
-        ),
+        random_pose_target(rd, rc),
         Target(
             "the exact centre is classified as centre for every heading tried (at least 8)",
             {"classified": int(centre_ok.sum()), "headings": int(centre_ok.size)},
@@ -129,14 +173,21 @@ def run(ctx: RunContext) -> ExperimentResult:
         values={
             "n_random_positions": n_rand,
             "n_center_headings": int(centre_ok.size),
-            "classified_center_random": int(is_c[:n_rand].sum()),
+            "classified_center_random": int(rc.sum()),
+            "classified_center_random_beyond_10cm": beyond,
             "max_dist_classified_center_m": max_in,
             "min_dist_not_classified_m": min_out,
+            "center_headings_classified_center": int(centre_ok.sum()),
+            "rotation_deg_five_steps_world": world_rotation_deg(),
             "variance_px2": j.variance.tolist(),
             "distance_m": dist.tolist(),
             "center_heading_variance_px2": j.variance[n_rand:].tolist(),
         },
-        paper={"n_random_positions": 20, "max_dist_classified_center_m": 0.10},
+        paper={
+            "n_random_positions": 20,
+            "max_dist_classified_center_m": 0.10,
+            "rotation_deg_five_steps_world": 72.0,
+        },
         targets=targets,
         figures=[
             Figure(
@@ -148,7 +199,9 @@ def run(ctx: RunContext) -> ExperimentResult:
         ],
         notes=P.scale_note(ctx)
         + f" Random positions at radius {RADIUS_M} m × U² from the centre (mean of the brick "
-        "centres); the exact-centre poses are included in the distance statistics.",
+        "centres); the distance statistics are over the random poses only, the exact-centre "
+        "poses (distance 0) are counted apart. P2 §2.7's five imagined 2 s turns at 40 mm/s "
+        f"turn the simulated robot by {world_rotation_deg():.1f}° (P2: 72°).",
     )
 
 
