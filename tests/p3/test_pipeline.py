@@ -106,6 +106,25 @@ def test_tiny_scale_experiments_run_end_to_end(tmp_path):
             assert (tmp_path / f["path"]).is_file()
     assert results["p3.fig4"]["values"]["n_jumps"] == P.sizes("tiny")["jumps_per_trial"]
     assert results["p3.fig8"]["targets"][0]["measured"]["trials"] == 2
+    # issue 14: Fig. 8 targets the rise and the fall; Fig. 7 each baseline; Fig. 4 also the
+    # untaught jumps, whose residuals come from trials of their own
+    assert [t["target"].split(" (")[0] for t in results["p3.fig8"]["targets"]] == [
+        "evasion raises the visual error",
+        "tracking brings it down again",
+    ]
+    fig7 = results["p3.fig7"]
+    assert len(fig7["targets"]) == 3 and set(fig7["values"]["reappear_error"]) == {
+        "predict",
+        "literal",
+        "hold",
+        "velocity",
+        "stop",
+    }
+    fig4 = results["p3.fig4"]["values"]
+    assert len(results["p3.fig4"]["targets"]) == 2
+    assert len(fig4["residuals_untaught_jumps"]) == fig4["n_jumps"]
+    assert fig4["residuals_untaught_jumps"] != fig4["residuals"]
+    assert all(0.0 < b < 0.1 for b in fig4["residual_bound_by_step_size"])
     # the same seed gives the same numbers (cached stages are rebuilt in a fresh directory)
     again = registered()["p3.fig4"].run(RunContext(tmp_path / "again", scale="tiny", seed=0))
     assert again.values["residuals"] == results["p3.fig4"]["values"]["residuals"]

@@ -2,7 +2,12 @@ import numpy as np
 import pytest
 
 from anticipation.errors import ConfigError
-from anticipation.simulate.selector import FeatureSource, PredictiveActionSelector, pattern_selector
+from anticipation.simulate.selector import (
+    FeatureSource,
+    PredictiveActionSelector,
+    extrapolate,
+    pattern_selector,
+)
 
 REF = np.array([0.5, 0.5, 0.5, 0.56])
 # per-step change of (v_x, v_y, p_yaw, p_pitch) of idle, left, right, down, up
@@ -123,3 +128,40 @@ def test_feature_source_compensates_self_motion():
     literal.update(lost)
     literal.executed(np.zeros(2))
     np.testing.assert_allclose(literal.update(lost)[0], [0.48, 0.5])
+
+
+def test_rule_baselines_hold_or_extrapolate_the_rest_frame_window():
+    lost = np.array([-1.0, -1.0])
+    for mode, expected in (
+        ("hold", [[0.44, 0.5], [0.44, 0.5]]),
+        ("velocity", [[0.46, 0.5], [0.48, 0.5]]),
+    ):
+        src = FeatureSource(None, window=4, mode=mode)  # no learned predictor needed
+        for x in (0.40, 0.42, 0.44):
+            src.update(np.array([x, 0.5]))
+            src.executed(np.zeros(2))
+        got = [src.update(lost) for _ in range(2)]
+        assert all(pred for _, pred in got)
+        np.testing.assert_allclose([v for v, _ in got], expected)
+    # compensated like P3's prediction: the head turned (+0.02 per cycle in the image) while the
+    # cup stood still, so the held cup moves on in the image by what the head does while lost
+    src = FeatureSource(None, window=4, mode="velocity")
+    for x in (0.40, 0.42, 0.44):
+        src.update(np.array([x, 0.5]))
+        src.executed(np.array([0.02, 0.0]))
+    np.testing.assert_allclose(src.update(lost)[0], [0.46, 0.5])
+    src.executed(np.array([0.02, 0.0]))
+    np.testing.assert_allclose(src.update(lost)[0], [0.48, 0.5])
+
+
+def test_extrapolate_fits_a_line_and_stays_in_the_image():
+    window = np.array([[0.1, 0.9], [0.3, 0.9], [0.4, 0.95], [0.6, 1.0]])
+    out = extrapolate(window, 3, "velocity")
+    slope = np.polyfit(np.arange(4), window[:, 0], 1)[0]
+    np.testing.assert_allclose(out[:, 0], np.clip(0.6 + slope * np.arange(1, 4), 0, 1))
+    assert np.all(out[:, 1] == 1.0)  # clipped at the image border
+    np.testing.assert_array_equal(extrapolate(window, 2, "hold"), [[0.6, 1.0], [0.6, 1.0]])
+    with pytest.raises(ConfigError, match="'mode' is 'jump'"):
+        extrapolate(window, 2, "jump")
+    with pytest.raises(ConfigError, match="allowed 'predict', 'stop', 'hold', 'velocity'"):
+        FeatureSource(None, mode="search")

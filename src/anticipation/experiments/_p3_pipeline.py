@@ -163,8 +163,10 @@ def run_episode(
         n_steps: number of 7 Hz cycles.
         seed: seed of the world's noise.
         sheet: an occluding :class:`~anticipation.world.head.Sheet` or ``None``.
-        mode: ``"predict"`` (P3: the predicted feature while the cup is lost) or ``"stop"`` (the
-            baseline: the head stops while the cup is lost).
+        mode: ``"predict"`` (P3: the predicted feature while the cup is lost), or a baseline
+            (:class:`FeatureSource`): ``"stop"`` (the head stops while the cup is lost),
+            ``"hold"`` (the last observation held), ``"velocity"`` (constant-velocity
+            extrapolation).
         a_s_schedule: ``a_s`` per cycle (default -1 throughout: tracking).
         start_joints: normalised start joints (default home).
         compensate: self-motion compensation of the predicted feature (:class:`FeatureSource`).
@@ -220,15 +222,37 @@ def run_episode(
 
 
 # -- Fig. 4: jumps ------------------------------------------------------------------------------
-def jump_targets(rng: np.random.Generator, n: int) -> np.ndarray:
-    """``n + 1`` cup positions, successive ones 8–28° apart in azimuth or elevation."""
+JUMP_DEG = (8.0, 28.0)
+"""Jump sizes of the Fig. 4 protocol (degrees): at least 8° in azimuth or elevation, at most
+28° in azimuth (and 20° in elevation)."""
+UNTAUGHT_JUMP_DEG = (28.0, 30.0)
+"""Azimuth jumps never used by the protocol (nor taught: a basic sequence turns the head by
+8°): 28–30°, the largest that keep the cup inside the 60.9° wide field of view."""
+
+
+def jump_targets(
+    rng: np.random.Generator, n: int, azimuth_deg: tuple[float, float] | None = None
+) -> np.ndarray:
+    """``n + 1`` cup positions, successive ones a jump apart.
+
+    Args:
+        rng: the random generator.
+        n: number of jumps.
+        azimuth_deg: ``None`` (default): the protocol's jumps, 8–28° apart in azimuth or
+            elevation (:data:`JUMP_DEG`); ``(lo, hi)``: jumps of ``lo``–``hi`` degrees in
+            azimuth (at most 20° in elevation), e.g. :data:`UNTAUGHT_JUMP_DEG`.
+    """
     pts = [random_cup_position(rng, yaw_deg=20.0, pitch_deg=(-10.0, 15.0))]
     while len(pts) < n + 1:
         q = random_cup_position(rng, yaw_deg=20.0, pitch_deg=(-10.0, 15.0))
         a0 = _angles(pts[-1])
         a1 = _angles(q)
         d = np.abs(a1 - a0)
-        if d.max() >= 8.0 and d[0] <= 28.0 and d[1] <= 20.0:
+        if azimuth_deg is None:
+            ok = d.max() >= JUMP_DEG[0] and d[0] <= JUMP_DEG[1] and d[1] <= 20.0
+        else:
+            ok = azimuth_deg[0] <= d[0] <= azimuth_deg[1] and d[1] <= 20.0
+        if ok:
             pts.append(q)
     return np.array(pts)
 
@@ -238,20 +262,22 @@ def _angles(p: np.ndarray) -> np.ndarray:
     return np.degrees([math.atan2(p[1], p[0]), math.atan2(p[2], math.hypot(p[0], p[1]))])
 
 
-def jump_trial(args: tuple[Path, int, int, int, int]) -> dict[str, Any]:
+def jump_trial(args: tuple) -> dict[str, Any]:
     """One Fig. 4 trial (module-level so that ``ctx.map`` can send it to workers).
 
     Args:
-        args: ``(models_dir, seed, n_jumps, hold_steps, trial_index)``.
+        args: ``(models_dir, seed, n_jumps, hold_steps, trial_index)``, optionally followed by
+            the azimuth range of the jumps (see :func:`jump_targets`; default the protocol's).
 
     Returns:
         The episode log (lists) plus ``residuals``: the observed visual error at the last
         sample before each next jump (after the saccade), one per jump (NaN when not seen).
     """
-    mdir, seed, n_jumps, hold, _ = args
+    mdir, seed, n_jumps, hold, _ = args[:5]
+    azimuth = args[5] if len(args) > 5 else None
     m = P3Models(CTRNN.load(mdir / "self_motion"), CTRNN.load(mdir / "feature"), mdir)
     rng = resolve_rng(seed)
-    targets = jump_targets(rng, n_jumps)
+    targets = jump_targets(rng, n_jumps, azimuth)
     jump_s = 0.25
     motion = CupMotion.jumps(targets, hold_s=hold * DT_S, jump_s=jump_s)
     n_steps = int(math.floor(motion.duration / DT_S))
@@ -300,6 +326,39 @@ def tracking_runs(ctx: RunContext) -> list[dict[str, Any]]:
     return runs
 
 
+def untaught_jump_runs(ctx: RunContext) -> list[dict[str, Any]]:
+    """Fig. 4 trials with jumps of :data:`UNTAUGHT_JUMP_DEG` (cached stage ``p3-untaught``).
+
+    As many trials and jumps as :func:`tracking_runs`, with other seeds; only the residuals
+    and the jump steps are kept.
+    """
+    m = models(ctx)
+    sz = sizes(ctx.scale)
+    params = {
+        "models": m.directory.name,
+        "trials": sz["jump_trials"],
+        "jumps": sz["jumps_per_trial"],
+        "hold": sz["hold_steps"],
+        "azimuth_deg": UNTAUGHT_JUMP_DEG,
+    }
+
+    def build(tmp: Path) -> None:
+        rng = resolve_rng(ctx.seed + 40)
+        seeds = [int(s) for s in rng.integers(0, 2**31, size=sz["jump_trials"])]
+        args = [
+            (m.directory, s, sz["jumps_per_trial"], sz["hold_steps"], i, UNTAUGHT_JUMP_DEG)
+            for i, s in enumerate(seeds)
+        ]
+        runs = [
+            {"residuals": r["residuals"], "jump_steps": r["jump_steps"]}
+            for r in ctx.map(jump_trial, args)
+        ]
+        (tmp / "runs.json").write_text(json.dumps(runs), "utf-8")
+
+    path = ctx.artifact("p3-untaught", params, build)
+    return json.loads((path / "runs.json").read_text("utf-8"))
+
+
 def seen_mask(v_obs: np.ndarray) -> np.ndarray:
     """(T,) True where the blob was seen."""
     return np.array([is_seen(v) for v in v_obs])
@@ -336,15 +395,28 @@ def occlusion_setup(rng: np.random.Generator) -> tuple[CupMotion, Any, int]:
     return motion, sheet, n_steps
 
 
-def occlusion_trial(args: tuple[Path, int]) -> dict[str, Any]:
-    """One Fig. 7 trial: the same crossing with P3's predicted feature and with the baseline.
+OCCLUSION_MODES = {
+    "predict": ("predict", True),
+    "literal": ("predict", False),
+    "hold": ("hold", True),
+    "velocity": ("velocity", True),
+    "stop": ("stop", True),
+}
+"""Runs of each Fig. 7 crossing: name -> (:class:`FeatureSource` mode, self-motion
+compensation)."""
 
-    Three runs of the same crossing: ``predict`` (predicted feature with self-motion
-    compensation), ``literal`` (predicted feature without compensation) and ``stop`` (the head
-    stops while the cup is lost).
+
+def occlusion_trial(args: tuple[Path, int]) -> dict[str, Any]:
+    """One Fig. 7 trial: the same crossing with P3's predicted feature and with the baselines.
+
+    Five runs of the same crossing (:data:`OCCLUSION_MODES`): ``predict`` (predicted feature
+    with self-motion compensation), ``literal`` (predicted feature without compensation), the
+    rule baselines ``hold`` (last observation held) and ``velocity`` (constant-velocity
+    extrapolation), both compensated like ``predict``, and ``stop`` (the head stops while the
+    cup is lost).
 
     Returns:
-        The three logs and, for each, the observed visual error at the
+        The logs and, for each, the observed visual error at the
         first sample where the cup is seen again after the longest loss (``reappear_error``),
         the loss's first step and length.
     """
@@ -360,16 +432,16 @@ def occlusion_trial(args: tuple[Path, int]) -> dict[str, Any]:
 
     start = normalise_joints(np.array([yaw, 0.0]))
     out: dict[str, Any] = {}
-    for mode in ("predict", "literal", "stop"):
+    for mode, (source_mode, compensate) in OCCLUSION_MODES.items():
         log = run_episode(
             m,
             motion,
             n_steps,
             seed=world_seed,
             sheet=sheet,
-            mode="stop" if mode == "stop" else "predict",
+            mode=source_mode,
             start_joints=start,
-            compensate=mode == "predict",
+            compensate=compensate,
         )
         seen = np.all(log["v_obs"] >= 0, axis=1)
         first, length = _longest_loss(seen)

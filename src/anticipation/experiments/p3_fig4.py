@@ -8,6 +8,19 @@ moves within 0.25 s (2 samples at 7 Hz) to a new one 8–28° away, several time
 The residual error of a jump is the observed visual error ``e_v = ||v_g - v_f^(obs)||`` at the
 last sample before the next jump (or the end of the trial). Target (issue 6): median residual
 below 4 % of the image (0.04 in normalised units) over at least 20 jumps.
+
+What bounds the residual by construction: the step size. Once the head has caught up, the
+selector keeps moving only while some basic action lowers ``V``; with ``a_s = a_f = -1``, ``V``
+is the predicted error after the action's visual change over ``M1 = 4`` samples, so the head
+stops as soon as the error is at most about half of that change per axis
+(:func:`step_bound`, from the trained self-motion predictor). A residual below that bound says
+the loop converged, not that it is precise; a 4 % target below a bound of 0.03-0.035 per axis
+is met by any loop that settles. Target that can fail (issue 14): the same median residual
+< 0.04 after jumps of sizes never taught nor used by the protocol
+(``_p3_pipeline.UNTAUGHT_JUMP_DEG``: 28-30° in azimuth, the largest that keep the cup in view;
+a basic action turns the head by 8°), where the head must compose a long saccade and settle
+before the next jump; a cup lost or a head still moving counts against it (a residual where
+the cup is not seen counts as infinite).
 """
 
 from __future__ import annotations
@@ -29,13 +42,35 @@ TARGET = 0.04
 MIN_JUMPS = 20
 
 
+def step_bound(m: P.P3Models) -> list[float]:
+    """Half the largest visual change per axis of one basic action over ``M1`` samples.
+
+    The residual at which no basic action lowers ``V`` any more (see the module docstring).
+    """
+    from anticipation.simulate.selector import PredictiveActionSelector
+
+    sel = PredictiveActionSelector(m.self_motion)
+    dv = np.array([sel.visual_effect(c, sel.m1) for c in range(sel.n_contexts)])
+    return (np.abs(dv).max(axis=0) / 2).tolist()
+
+
+def _median(residuals: np.ndarray) -> float:
+    """Median residual, a residual where the cup was not seen counting as infinite."""
+    return float(np.median(np.where(np.isfinite(residuals), residuals, np.inf)))
+
+
 def run(ctx: RunContext) -> ExperimentResult:
     """Run the experiment (see the module docstring)."""
     m = P.models(ctx)
     runs = P.tracking_runs(ctx)
     residuals = np.concatenate([r["residuals"] for r in runs])
     finite = np.where(np.isfinite(residuals), residuals, np.inf)
-    median = float(np.median(finite))
+    median = _median(residuals)
+    untaught = np.concatenate(
+        [np.asarray(r["residuals"], dtype=float) for r in P.untaught_jump_runs(ctx)]
+    )
+    median_untaught = _median(untaught)
+    bound = step_bound(m)
     r0 = runs[0]
     t = np.arange(len(r0["e_obs"]))
     plt = P.pyplot()
@@ -64,12 +99,27 @@ def run(ctx: RunContext) -> ExperimentResult:
     ax.legend(fontsize=7)
     fig.tight_layout()
     rel = ctx.save_figure(fig, "p3_fig4.png", dpi=110)
-    target = Target(
-        f"median residual visual error after a saccade < {TARGET} over >= {MIN_JUMPS} jumps",
-        {"median": median, "n_jumps": int(residuals.size)},
-        bool(median < TARGET and residuals.size >= MIN_JUMPS),
-        paper="< 4-5 %",
-    )
+    lo, hi = P.UNTAUGHT_JUMP_DEG
+    targets = [
+        Target(
+            f"median residual visual error after a saccade < {TARGET} over >= {MIN_JUMPS} jumps",
+            {"median": median, "n_jumps": int(residuals.size)},
+            bool(median < TARGET and residuals.size >= MIN_JUMPS),
+            paper="< 4-5 %",
+        ),
+        Target(
+            f"median residual visual error < {TARGET} over >= {MIN_JUMPS} jumps of sizes never "
+            f"taught nor used above ({lo:g}-{hi:g}° in azimuth; a cup not seen counts as "
+            "infinite)",
+            {
+                "median": median_untaught,
+                "n_jumps": int(untaught.size),
+                "not seen": int(np.sum(~np.isfinite(untaught))),
+            },
+            bool(median_untaught < TARGET and untaught.size >= MIN_JUMPS),
+            paper="< 4-5 %",
+        ),
+    ]
     return ExperimentResult(
         id=ID,
         title="P3 Fig. 4: tracking a jumping cup",
@@ -79,11 +129,15 @@ def run(ctx: RunContext) -> ExperimentResult:
             "n_jumps": int(residuals.size),
             "n_trials": len(runs),
             "fraction_below_4pct": float(np.mean(finite < TARGET)),
+            "residual_bound_by_step_size": bound,
+            "fraction_within_step_bound": float(np.mean(finite <= float(np.hypot(*bound)) + 1e-12)),
+            "median_residual_untaught_jumps": median_untaught,
+            "residuals_untaught_jumps": untaught.tolist(),
             "peak_errors": [float(np.nanmax(r["e_obs"])) for r in runs],
             "training": P.training_summary(m),
         },
         paper={"residual_after_saccade": "< 4-5 %"},
-        targets=[target],
+        targets=targets,
         figures=[
             Figure(
                 rel,
@@ -94,9 +148,11 @@ def run(ctx: RunContext) -> ExperimentResult:
             )
         ],
         notes=P.scale_note(ctx)
-        + f" {len(runs)} trial(s) of {len(runs[0]['residuals'])} jumps each. The residual is "
-        "bounded by half the visual step of one basic action over M1 = 4 samples (the selector "
-        "prefers idle once no basic action reduces V), about 0.03 in x and 0.035 in y here.",
+        + f" {len(runs)} trial(s) of {len(runs[0]['residuals'])} jumps each. By construction "
+        "the residual is bounded by the step size: half the visual change of one basic action "
+        "over M1 = 4 samples (the selector prefers idle once no basic action reduces V), "
+        f"{bound[0]:.3f} in x and {bound[1]:.3f} in y here; the second target uses jumps of "
+        f"{lo:g}-{hi:g}° that neither the teaching nor the first target used.",
     )
 
 

@@ -5,11 +5,14 @@ Paper: "The object of interest (green cup) was moved behind another object (a pi
 ``v_f^(obs) = [-1 -1]``. In such situations, the system relies on the predicted feature
 ``v_f^(pred)`` [...] and generates the motor commands to follow it"; traditional systems "stop
 moving entirely". Here, per trial: the head tracks a cup that crosses sideways at constant
-speed behind a 12 cm wide sheet. Three runs of the same crossing (same noise): P3 with the
-predicted feature (self-motion compensated, :class:`FeatureSource`), the literal variant
-(window fed as observed) and the baseline that stops while the cup is lost. Target (issue 6):
-the observed visual error when the cup reappears is smaller with P3's prediction than with the
-stopping baseline in most trials.
+speed behind a 12 cm wide sheet. Five runs of the same crossing (same noise,
+``_p3_pipeline.OCCLUSION_MODES``): P3 with the predicted feature (self-motion compensated,
+:class:`~anticipation.simulate.selector.FeatureSource`), the literal variant (window fed as
+observed), and three baselines: the head stops while the cup is lost (P3's "traditional
+systems"), the last observation held, and constant-velocity extrapolation of the observed
+window (both compensated for self-motion like P3's prediction, so only the prediction differs).
+Targets (issues 6 and 14): the observed visual error when the cup reappears is smaller with
+P3's prediction than with each baseline in most trials (one target per baseline).
 """
 
 from __future__ import annotations
@@ -28,7 +31,25 @@ from anticipation.experiments.base import (
 )
 
 ID = "p3.fig7"
-MODES = ("predict", "literal", "stop")
+MODES = ("predict", "literal", "hold", "velocity", "stop")
+BASELINES = {
+    "stop": "a baseline that stops while the cup is lost",
+    "hold": "holding the last observation",
+    "velocity": "constant-velocity extrapolation of the observed window",
+}
+
+
+def beats(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Per trial, whether errors ``a`` beat ``b``: smaller, or ``b`` never saw the cup again.
+
+    A ``nan`` error means the cup was not seen again before the trial ended; it never wins.
+
+    Example:
+        >>> beats(np.array([0.1, 0.3, np.nan, 0.2]), np.array([0.2, 0.1, 0.1, np.nan])).tolist()
+        [True, False, False, True]
+    """
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return np.isfinite(a) & (~np.isfinite(b) | (a < b))
 
 
 def run(ctx: RunContext) -> ExperimentResult:
@@ -39,9 +60,9 @@ def run(ctx: RunContext) -> ExperimentResult:
     trials = ctx.map(P.occlusion_trial, [(m.directory, s) for s in seeds])
     err = {mode: np.array([tr[mode]["reappear_error"] for tr in trials]) for mode in MODES}
     valid = np.array([tr["stop"]["loss_length"] > 0 for tr in trials])
-    wins = int(np.sum((err["predict"] < err["stop"]) & valid))
-    wins_literal = int(np.sum((err["literal"] < err["stop"]) & valid))
     n_valid = int(valid.sum())
+    wins = {b: int(np.sum(beats(err["predict"], err[b]) & valid)) for b in BASELINES}
+    wins_literal = int(np.sum(beats(err["literal"], err["stop"]) & valid))
     tr = trials[0]
     plt = P.pyplot()
     fig, ax = plt.subplots(figsize=(7, 3.8))
@@ -67,25 +88,28 @@ def run(ctx: RunContext) -> ExperimentResult:
     ax.legend(fontsize=7)
     fig.tight_layout()
     rel = ctx.save_figure(fig, "p3_fig7.png", dpi=110)
-    target = Target(
-        "visual error at reappearance smaller with P3's predicted feature than with a stopping "
-        "baseline in most trials",
-        {"wins": wins, "trials": n_valid},
-        bool(n_valid > 0 and wins > n_valid / 2),
-        paper="qualitative (one example)",
-    )
+    targets = [
+        Target(
+            f"visual error at reappearance smaller with P3's predicted feature than with {what} "
+            "in most trials",
+            {"wins": wins[b], "trials": n_valid},
+            bool(n_valid > 0 and wins[b] > n_valid / 2),
+            paper="qualitative (one example)" if b == "stop" else None,
+        )
+        for b, what in BASELINES.items()
+    ]
     return ExperimentResult(
         id=ID,
         title="P3 Fig. 7: tracking through an occlusion",
         values={
-            "wins_vs_stop": f"{wins} of {n_valid}",
+            **{f"wins_vs_{b}": f"{wins[b]} of {n_valid}" for b in BASELINES},
             "wins_literal_vs_stop": f"{wins_literal} of {n_valid}",
             "median_reappear_error": {mode: float(np.nanmedian(err[mode])) for mode in MODES},
             "reappear_error": {mode: err[mode].tolist() for mode in MODES},
             "loss_length_steps": [tr["predict"]["loss_length"] for tr in trials],
         },
         paper={"behaviour": "the head keeps following the hidden cup"},
-        targets=[target],
+        targets=targets,
         figures=[
             Figure(
                 rel,
@@ -95,8 +119,9 @@ def run(ctx: RunContext) -> ExperimentResult:
             )
         ],
         notes=P.scale_note(ctx)
-        + f" Wins: P3 (self-motion compensated) {wins} of {n_valid}, literal variant "
-        f"{wins_literal} of {n_valid}, against stopping.",
+        + f" Wins of P3 (self-motion compensated) against stopping {wins['stop']}, holding "
+        f"the last observation {wins['hold']}, constant velocity {wins['velocity']}, of "
+        f"{n_valid}; the literal variant against stopping {wins_literal} of {n_valid}.",
     )
 
 

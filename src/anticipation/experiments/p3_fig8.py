@@ -6,9 +6,10 @@ parameter ``a_s = 1``, changing the robot's behaviour from tracking to evasive m
 is indicated by the increasing visual error. At timestep 47, parameter ``a_s = -1`` [...] the
 visual error decreases." Here: the same schedule, with a hand-held cup that starts off-centre
 and drifts slowly. The visual error is evaluated with the cup's true projection (ground truth,
-for evaluation), because under evasion the cup may leave the image. Target (issue 6): evasion
-raises the error in every trial, here: the largest error in steps 34–47 exceeds the error at
-step 34 by at least 0.05 (5 % of the image).
+for evaluation), because under evasion the cup may leave the image. Targets (issues 6 and 14),
+in every trial: evasion raises the error (the largest error in steps 34–47 exceeds the error at
+step 34 by at least 0.05, 5 % of the image), and tracking brings it down again (the error at the
+last step, 79, lies at least 0.05 below that largest error).
 """
 
 from __future__ import annotations
@@ -41,8 +42,8 @@ def run(ctx: RunContext) -> ExperimentResult:
     e_back = np.array([tr["e_back"] for tr in trials])
     e_end = np.array([tr["e_end"] for tr in trials])
     rises = e_peak >= e_switch + RISE
-    falls = e_end < e_peak
-    on, off, _ = P.SWITCH_STEPS
+    falls = e_end <= e_peak - RISE
+    on, off, n_steps = P.SWITCH_STEPS
     plt = P.pyplot()
     fig, ax = plt.subplots(figsize=(7, 3.6))
     for k, tr in enumerate(trials[:3]):
@@ -55,13 +56,23 @@ def run(ctx: RunContext) -> ExperimentResult:
     ax.legend(fontsize=7)
     fig.tight_layout()
     rel = ctx.save_figure(fig, "p3_fig8.png", dpi=110)
-    target = Target(
-        f"evasion raises the visual error (peak in steps {on}-{off} >= error at {on} + {RISE}) "
-        "in every trial",
-        {"rises": int(rises.sum()), "trials": len(trials)},
-        bool(rises.all()),
-        paper="error increases after step 34, decreases after step 47",
-    )
+    last = n_steps - 1
+    targets = [
+        Target(
+            f"evasion raises the visual error (peak in steps {on}-{off} >= error at {on} + "
+            f"{RISE}) in every trial",
+            {"rises": int(rises.sum()), "trials": len(trials)},
+            bool(rises.all()),
+            paper="error increases after step 34",
+        ),
+        Target(
+            f"tracking brings it down again (error at the last step, {last}, <= peak in steps "
+            f"{on}-{off} - {RISE}) in every trial",
+            {"falls": int(falls.sum()), "trials": len(trials)},
+            bool(falls.all()),
+            paper="error decreases after step 47",
+        ),
+    ]
     return ExperimentResult(
         id=ID,
         title="P3 Fig. 8: switching between tracking and evasion",
@@ -74,7 +85,7 @@ def run(ctx: RunContext) -> ExperimentResult:
             "falls_again": f"{int(falls.sum())} of {len(trials)}",
         },
         paper={"switch_steps": [on, off]},
-        targets=[target],
+        targets=targets,
         figures=[
             Figure(
                 rel,

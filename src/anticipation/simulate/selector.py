@@ -150,6 +150,34 @@ class FeaturePredictor(Protocol):
         """(B, K, 2) windows -> (B, n_ahead, 2) predictions."""
 
 
+MODES = ("predict", "stop", "hold", "velocity")
+"""The modes of :class:`FeatureSource`: P3's prediction and three baselines."""
+
+
+def extrapolate(window: np.ndarray, n_ahead: int, mode: str) -> np.ndarray:
+    """A fixed-rule prediction ``(n_ahead, 2)`` from observed samples ``window`` ``(K, 2)``.
+
+    ``"hold"``: the last sample repeated. ``"velocity"``: the last sample plus ``k`` times the
+    slope of the least-squares line through the window (per sample), clipped to ``[0, 1]``.
+
+    Example:
+        >>> extrapolate(np.array([[0.1, 0.5], [0.2, 0.5], [0.3, 0.5]]), 2, "velocity").round(3)
+        array([[0.4, 0.5],
+               [0.5, 0.5]])
+    """
+    window = np.asarray(window, dtype=float)
+    last = window[-1]
+    if mode == "hold":
+        return np.tile(last, (n_ahead, 1))
+    if mode != "velocity":
+        raise ConfigError(f"extrapolate: 'mode' is {mode!r}; allowed 'hold', 'velocity'")
+    t = np.arange(len(window), dtype=float)
+    t -= t.mean()
+    slope = (t[:, None] * (window - window.mean(axis=0))).sum(axis=0) / np.sum(t**2)
+    k = np.arange(1, n_ahead + 1, dtype=float)[:, None]
+    return np.clip(last + k * slope, 0.0, 1.0)
+
+
 @dataclass
 class FeatureSource:
     """``v_f`` for the selector: observed when seen, predicted when lost (P3 §II-B.2, Fig. 7).
@@ -171,13 +199,19 @@ class FeatureSource:
     observed (the literal reading of P3).
 
     With ``mode="stop"`` the caller gets ``None`` while the feature is lost and stops the
-    head: the "traditional" baseline of P3 §III-B.4.
+    head: the "traditional" baseline of P3 §III-B.4. Two more baselines replace the learned
+    predictor by a fixed rule on the same rest-frame window (and the same self-motion
+    compensation, so that only the prediction differs): ``mode="hold"`` keeps the last
+    observation (the cup stays where it was last seen) and ``mode="velocity"`` extrapolates it
+    at constant velocity, the slope of a least-squares line through the window, clipped to the
+    image ``[0, 1]``. Neither needs a predictor.
 
     Args:
-        predictor: the visual feature predictor, or ``None`` (then as ``mode="stop"``).
+        predictor: the visual feature predictor, or ``None`` (then as ``mode="stop"`` unless
+            the mode is ``"hold"`` or ``"velocity"``).
         window: number of last observed samples recognised, default 8.
         horizon: longest prediction (samples), default 30.
-        mode: ``"predict"`` (P3) or ``"stop"`` (baseline).
+        mode: ``"predict"`` (P3), or a baseline: ``"stop"``, ``"hold"``, ``"velocity"``.
         compensate: self-motion compensation of the window and the prediction, default True.
     """
 
@@ -188,9 +222,10 @@ class FeatureSource:
     compensate: bool = True
 
     def __post_init__(self) -> None:
-        if self.mode not in ("predict", "stop"):
+        if self.mode not in MODES:
             raise ConfigError(
-                f"FeatureSource: field 'mode' is {self.mode!r}; allowed 'predict', 'stop'"
+                f"FeatureSource: field 'mode' is {self.mode!r}; allowed "
+                + ", ".join(repr(m) for m in MODES)
             )
         if self.window < 2:
             raise ConfigError(f"FeatureSource: field 'window' is {self.window}; allowed >= 2")
@@ -229,13 +264,19 @@ class FeatureSource:
             self._lost_for = 0
             return v_obs, False
         self._lost_for += 1
-        if self.mode == "stop" or self.predictor is None or len(self._history) < 2:
+        rule = self.mode in ("hold", "velocity")
+        if self.mode == "stop" or (self.predictor is None and not rule):
+            return None, True
+        if len(self._history) < 2:
             return None, True
         if self._prediction is None:
             obs = np.array([h[0] for h in self._history])
             off = np.array([h[1] for h in self._history])
             self._ref = off[0]
             rest_frame = np.clip(obs - (off - self._ref), 0.0, 1.0)
-            self._prediction = self.predictor.predict_ahead(rest_frame[None], self.horizon)[0]
+            if rule:
+                self._prediction = extrapolate(rest_frame, self.horizon, self.mode)
+            else:
+                self._prediction = self.predictor.predict_ahead(rest_frame[None], self.horizon)[0]
         k = min(self._lost_for, self.horizon) - 1
         return self._prediction[k] + (self._offset - self._ref), True
