@@ -123,7 +123,7 @@ def _targets(qs: list[int], values: dict) -> list[Target]:
     good_pas = max((pas[i] for i in good), default=float("nan"))
     q0 = dead[qs.index(0)] if 0 in qs else float("nan")
     k_big = int(np.argmax(qs))
-    big = pas[k_big] if qs[k_big] > hi else float("nan")
+    big = pas[k_big]
     every = f"every q in {lo}..{hi}"
     note = {"q not measured": missing} if missing else {}
     return [
@@ -145,7 +145,7 @@ def _targets(qs: list[int], values: dict) -> list[Target]:
             f"too large a q turns passages into dead ends: mean passage errors at the largest "
             f"q swept (> {hi}) higher than at {every}",
             measured={f"q = {qs[k_big]}": big, f"highest at q = {lo}..{hi}": good_pas, **note},
-            meets=bool(complete and big > good_pas),
+            meets=bool(complete and qs[k_big] > hi and big > good_pas),
             paper="large q: passages turned into dead ends",
         ),
     ]
