@@ -227,7 +227,7 @@ JUMP_DEG = (8.0, 28.0)
 28° in azimuth (and 20° in elevation)."""
 UNTAUGHT_JUMP_DEG = (28.0, 30.0)
 """Azimuth jumps never used by the protocol (nor taught: a basic sequence turns the head by
-8°): 28–30°, the largest that keep the cup inside the 60.9° wide field of view."""
+8°): 28–30° seen from the neck, just inside half the 60.9° field of view (30.45°)."""
 
 
 def jump_targets(

@@ -14,13 +14,14 @@ selector keeps moving only while some basic action lowers ``V``; with ``a_s = a_
 is the predicted error after the action's visual change over ``M1 = 4`` samples, so the head
 stops as soon as the error is at most about half of that change per axis
 (:func:`step_bound`, from the trained self-motion predictor). A residual below that bound says
-the loop converged, not that it is precise; a 4 % target below a bound of 0.03-0.035 per axis
-is met by any loop that settles. Target that can fail (issue 14): the same median residual
-< 0.04 after jumps of sizes never taught nor used by the protocol
-(``_p3_pipeline.UNTAUGHT_JUMP_DEG``: 28-30° in azimuth, the largest that keep the cup in view;
-a basic action turns the head by 8°), where the head must compose a long saccade and settle
-before the next jump; a cup lost or a head still moving counts against it (a residual where
-the cup is not seen counts as infinite).
+the loop converged, not that it is precise: with about 0.03-0.035 per axis, the median of a
+loop that settles lies below 4 % almost by construction. Target that can fail (issue 14): the
+same median residual < 0.04 after jumps of sizes never taught nor used by the protocol
+(``_p3_pipeline.UNTAUGHT_JUMP_DEG``: 28-30° in azimuth, seen from the neck; half the 60.9°
+field of view is 30.45°, so the cup lands near the image's edge; a basic action turns the head
+by 8°), where the head must compose a long saccade and settle before the next jump; a cup lost
+or a head still moving counts against it (a residual where the cup is not seen counts as
+infinite).
 """
 
 from __future__ import annotations
