@@ -173,7 +173,8 @@ def depth_targets(depths: list[int], mean_errors: list[float]) -> list[Target]:
         ),
         Target(
             f"outside depths {lo}-{hi} the mean error is higher: at every depth swept below "
-            f"{lo} and above {hi} (at least one of each) it exceeds the highest at {lo}-{hi}",
+            f"{lo} and above {hi} (at least one of each) it exceeds the highest at every depth "
+            f"{lo}-{hi}",
             measured={
                 f"highest at {lo}-{hi}": worst_in,
                 "mean error per depth outside": outside,
