@@ -181,7 +181,7 @@ def test_fig10_slope_matches_the_ideal_world(tmp_path, flat_world, monkeypatch):
     assert all(t.meets for t in res.targets)
     assert [t.description for t in res.targets[:2]] == [
         "setup 1: the least-squares line of mean steps over distance has R² >= 0.97",
-        "setup 1: its slope within ±15% of the expected 10 steps/m",
+        "setup 1: that line's slope within ±15% of the expected 10 steps/m",
     ]
     # both setups see the same wall at the same distances: no extra step anywhere
     extra = res.values["setup2_extra_steps"]

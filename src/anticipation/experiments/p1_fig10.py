@@ -189,7 +189,7 @@ def run(ctx: RunContext) -> ExperimentResult:
                 paper="proportional up to a constant offset",
             ),
             Target(
-                f"setup {s}: its slope within ±{SLOPE_TOLERANCE:.0%} of the expected "
+                f"setup {s}: that line's slope within ±{SLOPE_TOLERANCE:.0%} of the expected "
                 f"{expected:g} steps/m",
                 measured={
                     "slope steps/m": round(float(slope), 3),
