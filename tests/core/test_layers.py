@@ -32,7 +32,11 @@ def test_the_layer_contracts_hold():
     res = _lint()
     assert res.returncode == 0, res.stdout + res.stderr
     assert "0 broken" in res.stdout
-    assert "2 kept" in res.stdout
+    for name in (
+        "sensing, models, denoise and simulate never import world, experiments or cli KEPT",
+        "lower layers never import higher ones KEPT",
+    ):
+        assert name in res.stdout
 
 
 def test_a_broken_contract_fails(tmp_path):
