@@ -136,3 +136,22 @@ def load_model_dir(
                 f"says {spec.get('shape')}"
             )
     return tensors, manifest
+
+
+def manifest_kind(path: str | os.PathLike) -> str:
+    """The ``kind`` field of a model directory's manifest (to pick the class that loads it).
+
+    Raises:
+        ModelFileError: no manifest, unreadable JSON, or no string ``kind`` field.
+    """
+    man_path = Path(path) / MANIFEST
+    if not man_path.is_file():
+        raise ModelFileError(f"{man_path}: no manifest; is {path} a model directory?")
+    try:
+        manifest = json.loads(man_path.read_text("utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ModelFileError(f"{man_path}: not valid JSON ({exc})") from exc
+    kind = manifest.get("kind") if isinstance(manifest, dict) else None
+    if not isinstance(kind, str):
+        raise ModelFileError(f"{man_path}: field 'kind' is missing or not a string")
+    return kind

@@ -1,0 +1,696 @@
+"""A transport forward model: the next image is the current one, moved (beyond P1's Eq. 1).
+
+P1's per-pixel MLP (Eq. 1) re-synthesises every pixel's value; an obstacle survives a step only
+if 1 600 regressions agree to rebuild it, and in turns they fade it a little every step. Here
+each pixel of the next image is instead a *motor-conditioned convex combination* of its input
+neighbourhood, as in action-conditioned video prediction (Finn, Goodfellow & Levine 2016, DNA)::
+
+    y_p = Σ_{o ∈ N(p)} w_{p,o}(v) · x_{p+o}  +  w_{p,∗}(v) · a_p
+    w_{p,·}(v) = softmax_o( Σ_f Θ_{p,o,f} φ_f(v) )
+
+over P1's 11 × 11 window N(p) (zeros outside the image, as for Eq. 1), plus one *appearance*
+source ∗ with a learned value a_p ∈ [0, 1] for what enters the view. The weights depend only on
+the pixel and the wheel speeds v = (v_L, v_R), through the quadratic features
+φ(v) = (1, u_L, u_R, u_L², u_L u_R, u_R²) of u = v / ``speed_scale``. Why these: a Gaussian
+kernel whose centre moves linearly with v has log-weights linear in v (the shift's square is
+the same for every source and cancels in the softmax), so the linear terms already say "the
+content at p came from p − J_p v"; the quadratic terms let the shift bend (turn rates are not
+linear in the wheel speeds at 2 s) and the kernel widen or narrow with speed.
+
+What follows from the form, and why it was chosen:
+
+* **Mass moves, it does not fade.** Outputs are convex combinations of inputs, so values stay in
+  [0, 1] and an obstacle's grey mass is carried to where the movement takes it; a sub-pixel
+  shift can blur it, which the patch denoiser undoes (P1 Fig. 2's chain is unchanged).
+* **Learned from exploration only.** Θ and a are fitted to the same (x_t, v, x_t+1) patterns
+  as Eq. 1; nothing about the camera, the ego-motion or the scene is built in (the flat-world
+  shift of ``p1.onestep`` stays a baseline, not a part of the model).
+* **Chains trained as chains.** Besides the one-step loss, the loss of *open-loop* rollouts
+  along each constant-command exploration sequence (the model fed its own predictions, up to
+  four steps) is minimised (Venkatraman, Hebert & Bagnell 2015, "data as demonstrator"), so
+  that the blur a step makes is paid for in the steps after it.
+* **Convex fitting problem per step.** For the one-step loss, each pixel is a multinomial
+  logistic regression in Θ; full-batch RPROP (P1's optimiser, with the checkpoints and resume of
+  :mod:`anticipation.models.training`) converges in a few hundred epochs.
+* **Cheap to run.** Weights depend on the command only, so a batch computes them once per
+  distinct command (a search level has two): a step costs ~1 600 × 122 multiply-adds per image.
+
+Pixels whose training target never varies beyond sensor noise (``skip_tol``) predict their
+training mean, as in :class:`~anticipation.models.pixel_mlp.PixelForwardModel`.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+import torch
+
+from anticipation._estimator import Estimator, InstanceOf, Interval, Options
+from anticipation._seeding import resolve_rng
+from anticipation.errors import ConfigError, DatasetError, ModelFileError
+from anticipation.models.io import load_model_dir, save_model_dir
+from anticipation.models.pixel_mlp import (
+    N_PIXELS,
+    SIZE,
+    _as_tensor,
+    _pattern_arrays,
+    dataset_hash,
+    neighbourhood_index,
+)
+from anticipation.models.training import RPROP_VARIANTS, TrainingHistory, train_full_batch
+
+KIND = "transport"
+N_FEATURES = 6
+"""Motor features φ(v) = (1, u_L, u_R, u_L², u_L·u_R, u_R²)."""
+
+
+def motor_features(commands: torch.Tensor, speed_scale: float) -> torch.Tensor:
+    """φ(v) of commands [B, 2] (mm/s) -> [B, 6] (module docstring)."""
+    u = commands / float(speed_scale)
+    ul, ur = u[:, 0], u[:, 1]
+    return torch.stack([torch.ones_like(ul), ul, ur, ul * ul, ul * ur, ur * ur], dim=1)
+
+
+def sequence_chains(
+    src: np.ndarray, dst: np.ndarray, cmd: np.ndarray, sequence: np.ndarray, step: np.ndarray
+) -> list[np.ndarray]:
+    """Chains of consecutive moving patterns with one command: the open-loop rollouts to train.
+
+    Within a sequence (sorted by ``step``), pattern k + 1 continues pattern k when its source
+    frame is k's target frame and its command is the same; zero-velocity patterns are left out.
+
+    Returns:
+        Pattern-index arrays of length ≥ 2, each a chain in order.
+    """
+    chains: list[np.ndarray] = []
+    moving = np.flatnonzero(np.abs(cmd).sum(axis=1) > 0)
+    order = moving[np.lexsort((step[moving], sequence[moving]))]
+    cur: list[int] = []
+    for i in order:
+        if cur and (
+            sequence[i] != sequence[cur[-1]]
+            or src[i] != dst[cur[-1]]
+            or not np.array_equal(cmd[i], cmd[cur[-1]])
+        ):
+            if len(cur) >= 2:
+                chains.append(np.array(cur))
+            cur = []
+        cur.append(int(i))
+    if len(cur) >= 2:
+        chains.append(np.array(cur))
+    return chains
+
+
+class _BandedRows(torch.autograd.Function):
+    """Output row i = (input rows i .. i + n − 1 of the row-padded image) @ band[i].
+
+    The input rows of one output row are a contiguous block of the padded image, so the
+    forward pass reads them in place (a strided view, no copy); the backward pass is written
+    out because autograd's generic strided-view backward is an order of magnitude slower.
+    """
+
+    @staticmethod
+    def forward(ctx: Any, padded: torch.Tensor, band: torch.Tensor, n: int) -> torch.Tensor:
+        """``padded`` [b, (40 + n − 1)·40], ``band`` (40, n·40, 40) -> (40, b, 40)."""
+        padded = padded.contiguous()
+        ctx.save_for_backward(padded, band)
+        ctx.n = n
+        return torch.bmm(_rows_view(padded, n), band)
+
+    @staticmethod
+    def backward(ctx: Any, grad: torch.Tensor) -> tuple[Any, ...]:
+        """Gradients for ``padded`` and ``band``."""
+        padded, band = ctx.saved_tensors
+        n = ctx.n
+        grad = grad.contiguous()
+        g_band = g_pad = None
+        if ctx.needs_input_grad[1]:
+            g_band = torch.bmm(_rows_view(padded, n).transpose(1, 2), grad)
+        if ctx.needs_input_grad[0]:
+            g_rows = torch.bmm(grad, band.transpose(1, 2))  # (40, b, n·40)
+            g_pad = torch.zeros_like(padded)
+            for i in range(SIZE):
+                g_pad[:, i * SIZE : (i + n) * SIZE] += g_rows[i]
+        return g_pad, g_band, None
+
+
+def _rows_view(padded: torch.Tensor, n: int) -> torch.Tensor:
+    """(40, b, n·40) view of a contiguous row-padded image batch [b, (40 + n − 1)·40]."""
+    return padded.as_strided((SIZE, padded.shape[0], n * SIZE), (SIZE, padded.shape[1], 1))
+
+
+class TransportForwardModel(Estimator):
+    """Per-pixel, motor-conditioned transport of the 40 × 40 retina image (module docstring).
+
+    Args:
+        radius: neighbourhood half-width (default 5: P1's 11 × 11 region).
+        speed_scale: wheel speeds (mm/s) are divided by this in φ(v) (60: P1's largest).
+        center_logit: initial logit of the pixel's own source (the model starts as "image
+            unchanged"; an uninformed pixel stays put instead of spreading).
+        appearance: include the appearance source ∗ (``False``: pure transport).
+        chain_weight: weight of the open-loop chain loss against the one-step loss (0: one
+            step only).
+        max_chain: longest open-loop chain trained (steps; exploration sequences have ≤ 4
+            moving intervals).
+        epochs: full-batch RPROP epochs.
+        variant, eta_plus, eta_minus, delta0, delta_max, delta_min: RPROP settings
+            (:mod:`anticipation.models.training`).
+        held_out: fraction of exploration sequences kept out to measure a held-out one-step
+            loss (0: train on everything).
+        patience: with ``held_out`` > 0, stop when the held-out loss has not improved for this
+            many epochs (``None``: run all epochs); the best held-out weights are kept.
+        eval_every: epochs between held-out evaluations.
+        skip_tol: pixels whose training target varies less than this predict their mean.
+        tile_patterns: patterns per autograd tile (memory only; results do not depend on it).
+        seed: int, NumPy generator or ``None``; drives the held-out split.
+        progress: show progress bars (``None``: only on a terminal).
+
+    Attributes:
+        active_: bool (40, 40), the pixels that are transported.
+        constant_: float32 (40, 40), the prediction of the other pixels.
+        logits_: float32 (P, S, 6), Θ: per active pixel, per source (the (2r + 1)² window in
+            row-major offset order, then ∗), the weights of φ(v).
+        appearance_: float32 (P,), a_p ∈ [0, 1].
+        history_: the :class:`~anticipation.models.training.TrainingHistory`.
+        data_hash_: content hash of the training patterns.
+    """
+
+    _parameter_constraints: ClassVar[dict[str, list]] = {
+        "radius": [Interval(int, 1, 19)],
+        "speed_scale": [Interval(float, 0, None, closed="neither")],
+        "center_logit": [Interval(float, 0, 20)],
+        "appearance": [InstanceOf((bool,))],
+        "chain_weight": [Interval(float, 0, None)],
+        "max_chain": [Interval(int, 1, 50)],
+        "epochs": [Interval(int, 0, None)],
+        "variant": [Options(RPROP_VARIANTS)],
+        "eta_plus": [Interval(float, 1, None, closed="neither")],
+        "eta_minus": [Interval(float, 0, 1, closed="neither")],
+        "delta0": [Interval(float, 0, None, closed="neither")],
+        "delta_max": [Interval(float, 0, None, closed="neither")],
+        "delta_min": [Interval(float, 0, None, closed="neither")],
+        "held_out": [Interval(float, 0, 1, closed="left")],
+        "patience": [Interval(int, 1, None), InstanceOf((type(None),), allow_none=True)],
+        "eval_every": [Interval(int, 1, None)],
+        "skip_tol": [Interval(float, 0, None)],
+        "tile_patterns": [Interval(int, 1, None)],
+        "seed": [Interval(int, 0, None), InstanceOf((np.random.Generator,), allow_none=True)],
+        "progress": [InstanceOf((bool,), allow_none=True)],
+    }
+
+    def __init__(
+        self,
+        *,
+        radius: int = 5,
+        speed_scale: float = 60.0,
+        center_logit: float = 4.0,
+        appearance: bool = True,
+        chain_weight: float = 1.0,
+        max_chain: int = 4,
+        epochs: int = 300,
+        variant: str = "rprop+",
+        eta_plus: float = 1.2,
+        eta_minus: float = 0.5,
+        delta0: float = 0.01,
+        delta_max: float = 1.0,
+        delta_min: float = 1e-6,
+        held_out: float = 0.0,
+        patience: int | None = None,
+        eval_every: int = 10,
+        skip_tol: float = 0.01,
+        tile_patterns: int = 256,
+        seed: int | np.random.Generator | None = 0,
+        progress: bool | None = None,
+    ) -> None:
+        self.radius = radius
+        self.speed_scale = speed_scale
+        self.center_logit = center_logit
+        self.appearance = appearance
+        self.chain_weight = chain_weight
+        self.max_chain = max_chain
+        self.epochs = epochs
+        self.variant = variant
+        self.eta_plus = eta_plus
+        self.eta_minus = eta_minus
+        self.delta0 = delta0
+        self.delta_max = delta_max
+        self.delta_min = delta_min
+        self.held_out = held_out
+        self.patience = patience
+        self.eval_every = eval_every
+        self.skip_tol = skip_tol
+        self.tile_patterns = tile_patterns
+        self.seed = seed
+        self.progress = progress
+
+    # ------------------------------------------------------------------ structure
+    @property
+    def n_window(self) -> int:
+        """Window sources per pixel: (2·radius + 1)² (P1's 121)."""
+        return (2 * self.radius + 1) ** 2
+
+    def _set_structure(self, active: np.ndarray) -> None:
+        self.active_ = np.asarray(active, dtype=bool).reshape(SIZE, SIZE)
+        pixels = np.flatnonzero(self.active_.ravel())
+        self._pixels = torch.from_numpy(pixels)
+        idx = neighbourhood_index(self.radius)[pixels, : self.n_window]
+        self._index = torch.from_numpy(np.ascontiguousarray(idx))  # (P, K), N_PIXELS = zero
+        # Banded layout: output row i reads the input rows i − r .. i + r (zero-padded), so
+        # the step is one (rows, b, (2r + 1)·40) x (rows, (2r + 1)·40, 40) batched GEMM. Each
+        # (pixel, window source) lands at one entry of that (rows, (2r + 1)·40, 40) matrix;
+        # sources left or right of the image have no entry (their input is zero).
+        r, n = self.radius, 2 * self.radius + 1
+        i, j = np.divmod(pixels, SIZE)
+        dy, dx = np.divmod(np.arange(n * n), n)
+        col = j[:, None] + dx[None, :] - r
+        inside = (col >= 0) & (col < SIZE)
+        pos = (i[:, None] * (n * SIZE) + dy[None, :] * SIZE + col) * SIZE + j[:, None]
+        self._band_src = torch.from_numpy(np.flatnonzero(inside.ravel()))
+        self._band_pos = torch.from_numpy(pos.ravel()[inside.ravel()])
+
+    def _hyper(self) -> dict[str, Any]:
+        params = self.get_params()
+        if isinstance(params["seed"], np.random.Generator):
+            params["seed"] = None
+        return params
+
+    # ------------------------------------------------------------------ the model
+    def _weights(self, commands: torch.Tensor, logits: torch.Tensor) -> torch.Tensor:
+        """Source weights [U, P, S] of U commands [U, 2] (softmax over the sources)."""
+        phi = motor_features(commands, self.speed_scale).to(logits.dtype)
+        z = torch.einsum("uf,psf->ups", phi, logits)
+        if not self.appearance:
+            z = z[:, :, : self.n_window]
+        return torch.softmax(z, dim=2)
+
+    def _step_active(
+        self,
+        flat: torch.Tensor,
+        commands: torch.Tensor,
+        logits: torch.Tensor,
+        appearance: torch.Tensor,
+    ) -> torch.Tensor:
+        """Active pixels' next values [B, P] of images ``flat`` [B, 1 600] (differentiable).
+
+        Weights are computed once per distinct command; each command's images then go through
+        the banded GEMM (:meth:`_set_structure`).
+        """
+        ucmd, inv = torch.unique(commands, dim=0, return_inverse=True)
+        w = self._weights(ucmd, logits)  # (U, P, S)
+        if ucmd.shape[0] == 1:
+            return self._banded(flat, w[0], appearance)
+        out = []
+        for u in range(ucmd.shape[0]):
+            sel = torch.nonzero(inv == u).squeeze(1)
+            out.append((sel, self._banded(flat[sel], w[u], appearance)))
+        res = flat.new_empty(flat.shape[0], self._pixels.numel())
+        order = torch.cat([s for s, _ in out])
+        return res.index_copy(0, order, torch.cat([y for _, y in out]))
+
+    def _banded(
+        self, flat: torch.Tensor, w: torch.Tensor, appearance: torch.Tensor
+    ) -> torch.Tensor:
+        """Active pixels' next values [b, P] of images [b, 1 600] under one command's weights."""
+        return self._apply_band(flat, self._band(w), w, appearance)
+
+    def _band(self, w: torch.Tensor) -> torch.Tensor:
+        """One command's window weights [P, S] as the banded matrix (40, (2r + 1)·40, 40)."""
+        n, k = 2 * self.radius + 1, self.n_window
+        band = w.new_zeros(SIZE * n * SIZE * SIZE)
+        band = band.index_put((self._band_pos,), w[:, :k].reshape(-1)[self._band_src])
+        return band.view(SIZE, n * SIZE, SIZE)
+
+    def _apply_band(
+        self, flat: torch.Tensor, band: torch.Tensor, w: torch.Tensor, appearance: torch.Tensor
+    ) -> torch.Tensor:
+        """The banded GEMM of :meth:`_banded`, with the band built already."""
+        b = flat.shape[0]
+        img = torch.nn.functional.pad(flat.view(b, SIZE, SIZE), (0, 0, self.radius, self.radius))
+        y = _BandedRows.apply(img.reshape(b, -1), band, 2 * self.radius + 1)
+        y = y.permute(1, 0, 2).reshape(b, N_PIXELS)[:, self._pixels]
+        if self.appearance:
+            y = y + w[:, self.n_window] * appearance
+        return y
+
+    def _gathered(
+        self, flat: torch.Tensor, w: torch.Tensor, appearance: torch.Tensor
+    ) -> torch.Tensor:
+        """:meth:`_banded` by gathering every pixel's window, with one weight set per image.
+
+        The reference implementation, and the fast path for one image under many commands
+        (:meth:`predict_expand`). ``w`` is [b, P, S].
+        """
+        k = self.n_window
+        padded = torch.cat([flat, flat.new_zeros(flat.shape[0], 1)], dim=1)
+        x = padded[:, self._index]  # (b, P, K)
+        y = (x * w[:, :, :k]).sum(2)
+        if self.appearance:
+            y = y + w[:, :, k] * appearance
+        return y
+
+    def _compose(self, flat_prev: torch.Tensor, active_out: torch.Tensor) -> torch.Tensor:
+        """Next flat images [B, 1 600]: the active outputs, the constants elsewhere."""
+        img = self._constant_flat.expand(active_out.shape[0], N_PIXELS)
+        return img.index_copy(1, self._pixels, active_out)
+
+    def _advance(self, flat: torch.Tensor, commands: torch.Tensor) -> torch.Tensor:
+        act = self._step_active(flat, commands, self.logits_, self.appearance_)
+        return self._compose(flat, act)
+
+    @torch.no_grad()
+    def predict(self, images: Any, commands: Any) -> torch.Tensor:
+        """Predict the next image of each (image, command) pair.
+
+        Args:
+            images: [B, 40, 40] (or [40, 40]) torch tensor or NumPy array, values in [0, 1].
+            commands: [B, 2] (or [2]) wheel speeds (v_L, v_R) in mm/s.
+
+        Returns:
+            float32 torch tensor [B, 40, 40].
+        """
+        self._check_is_fitted()
+        x = _as_tensor(images, "images", (SIZE, SIZE))
+        m = _as_tensor(commands, "commands", (2,))
+        if m.shape[0] != x.shape[0]:
+            raise ConfigError(
+                f"TransportForwardModel.predict: {x.shape[0]} images but {m.shape[0]} commands"
+            )
+        flat = x.reshape(x.shape[0], N_PIXELS)
+        out = torch.empty_like(flat)
+        # tiles keep the gathered windows (b × P × 121 floats) in a few MB
+        for s in range(0, flat.shape[0], 32):
+            out[s : s + 32] = self._advance(flat[s : s + 32], m[s : s + 32])
+        return out.view(-1, SIZE, SIZE)
+
+    @torch.no_grad()
+    def predict_expand(self, image: Any, commands: Any) -> torch.Tensor:
+        """Predict one image under K candidate commands (a level of a search tree).
+
+        The image's windows are gathered once and weighted by each candidate's own weights;
+        equals ``predict(image.expand(K, 40, 40), commands)`` up to rounding.
+
+        Args:
+            image: [40, 40] (or [1, 40, 40]).
+            commands: [K, 2] wheel speeds in mm/s.
+
+        Returns:
+            float32 tensor [K, 40, 40].
+        """
+        self._check_is_fitted()
+        x = _as_tensor(image, "image", (SIZE, SIZE))
+        if x.shape[0] != 1:
+            raise ConfigError(f"predict_expand takes one image; got {x.shape[0]}")
+        m = _as_tensor(commands, "commands", (2,))
+        flat = x.reshape(1, N_PIXELS)
+        windows = torch.cat([flat, flat.new_zeros(1, 1)], dim=1)[0, self._index]  # (P, K)
+        out = torch.empty(m.shape[0], N_PIXELS)
+        k = self.n_window
+        for s in range(0, m.shape[0], 64):  # 64 weight sets of P × S floats at a time
+            w = self._weights(m[s : s + 64], self.logits_)
+            y = torch.einsum("ups,ps->up", w[:, :, :k], windows)
+            if self.appearance:
+                y = y + w[:, :, k] * self.appearance_
+            out[s : s + 64] = self._constant_flat
+            out[s : s + 64, self._pixels] = y
+        return out.view(-1, SIZE, SIZE)
+
+    def source_weights(self, command: Any) -> np.ndarray:
+        """Per pixel, where its next value comes from under ``command`` (for figures).
+
+        Returns:
+            float32 (40, 40, (2r + 1)² + 1): the window weights in row-major offset order, then
+            the appearance weight; zeros for inactive pixels.
+        """
+        self._check_is_fitted()
+        c = _as_tensor(command, "command", (2,))
+        with torch.no_grad():
+            w = self._weights(c, self.logits_)[0]
+        full = np.zeros((N_PIXELS, self.n_window + 1), np.float32)
+        full[self._pixels.numpy(), : w.shape[1]] = w.numpy()
+        return full.reshape(SIZE, SIZE, -1)
+
+    def flow(self, command: Any) -> np.ndarray:
+        """Mean displacement (rows, cols) of each pixel's sources under ``command`` (px).
+
+        The learned motion field: the content at pixel p came from p + flow[p] (window sources
+        only, renormalised without the appearance weight).
+        """
+        w = self.source_weights(command)[..., : self.n_window]
+        r = self.radius
+        offs = np.arange(-r, r + 1)
+        dr = np.repeat(offs, 2 * r + 1).astype(np.float32)
+        dc = np.tile(offs, 2 * r + 1).astype(np.float32)
+        tot = np.maximum(w.sum(axis=2), 1e-12)
+        return np.stack([(w * dr).sum(2) / tot, (w * dc).sum(2) / tot], axis=2)
+
+    # ------------------------------------------------------------------ training
+    def _init_params(self) -> tuple[torch.Tensor, torch.Tensor]:
+        n_p, s = self._pixels.numel(), self.n_window + 1
+        logits = torch.zeros(n_p, s, N_FEATURES)
+        logits[:, self.n_window // 2, 0] = float(self.center_logit)
+        logits[:, self.n_window, 0] = -float(self.center_logit)  # appearance starts unused
+        # a_p starts at the pixel's mean target: what appears is what is usually there
+        app_logit = torch.logit(torch.from_numpy(self.constant_.ravel()).clamp(0.02, 0.98))
+        return logits, app_logit[self._pixels].clone()
+
+    def _loss_and_grad(
+        self,
+        params: list[torch.Tensor],
+        frames: torch.Tensor,
+        groups: list[tuple[np.ndarray, tuple[np.ndarray, np.ndarray], list[np.ndarray]]],
+        *,
+        grad: bool = True,
+    ) -> tuple[float, float, list[torch.Tensor]]:
+        """Sum of squared errors of the one-step pairs and of the open-loop chains.
+
+        Args:
+            params: [Θ, appearance logits] (leaf tensors).
+            frames: flat frames [F, 1 600].
+            groups: per distinct command ``(command (2,), (src, dst) of its one-step
+                patterns, its chains' frame indices f_0..f_n, longest first)``.
+            grad: also back-propagate (otherwise only the losses are computed).
+
+        Returns:
+            ``(one-step SSE, chain SSE, gradients of their weighted sum)``.
+        """
+        logits, app_logit = params
+        for p in params:
+            p.grad = None
+        pix, t = self._pixels, self.tile_patterns
+        one = chain = 0.0
+        with torch.enable_grad():
+            for command, (src, dst), group in groups:
+                # one command: its weights and band are built once and shared by its patterns
+                w = self._weights(torch.from_numpy(command[None]), logits)[0]
+                band, app = self._band(w), torch.sigmoid(app_logit)
+                loss_one = loss_chain = w.new_zeros(())
+                for s in range(0, src.size, t):
+                    y = self._apply_band(frames[src[s : s + t]], band, w, app)
+                    e = y - frames[dst[s : s + t]][:, pix]
+                    loss_one = loss_one + 0.5 * (e * e).sum()
+                per = max(1, t // self.max_chain)
+                for s in range(0, len(group) if self.chain_weight > 0 else 0, per):
+                    part = group[s : s + per]  # longest first
+                    lengths = np.array([len(f) - 1 for f in part])
+                    cur = frames[np.array([f[0] for f in part])]
+                    for k in range(1, int(lengths[0]) + 1):
+                        m = int((lengths >= k).sum())
+                        act = self._apply_band(cur[:m], band, w, app)
+                        if k >= 2:  # step 1 is one of the one-step patterns already
+                            e = act - frames[np.array([f[k] for f in part[:m]])][:, pix]
+                            loss_chain = loss_chain + 0.5 * (e * e).sum()
+                        cur = self._constant_flat.expand(m, N_PIXELS).index_copy(1, pix, act)
+                one += float(loss_one.detach())
+                chain += float(loss_chain.detach())
+                total = loss_one + self.chain_weight * loss_chain
+                if grad and total.requires_grad:
+                    total.backward()
+        grads = [p.grad if p.grad is not None else torch.zeros_like(p) for p in params]
+        return one, chain, grads
+
+    def fit(
+        self,
+        dataset: Any,
+        *,
+        checkpoint_dir: str | os.PathLike | None = None,
+        checkpoint_every: int = 25,
+        callback: Callable[[int, TrainingHistory], None] | None = None,
+    ) -> TransportForwardModel:
+        """Fit Θ and a on a P1 exploration dataset with full-batch RPROP.
+
+        Args:
+            dataset: a ``Dataset`` with ``frames`` (F, 40, 40), ``src``, ``dst`` (N,),
+                ``commands`` (N, 2) mm/s, ``sequence`` and ``step`` (N,) (docs/INTERFACES.md).
+            checkpoint_dir: checkpoints every ``checkpoint_every`` epochs; a matching one there
+                is resumed, bit-identical to an uninterrupted fit.
+            checkpoint_every: epochs between checkpoints.
+            callback: ``callback(epoch, history)`` after every epoch (may raise to stop).
+
+        Returns:
+            ``self``.
+        """
+        self._validate_params()
+        frames, src, dst, cmd = _pattern_arrays(dataset)
+        n = src.shape[0]
+        seq = np.asarray(getattr(dataset, "sequence", np.arange(n)), dtype=np.int64)
+        step = np.asarray(getattr(dataset, "step", np.zeros(n)), dtype=np.int64)
+        rng = resolve_rng(self.seed)
+        self.data_hash_ = dataset_hash(frames, src, dst, cmd)
+        train_idx, held_idx = np.arange(n), np.zeros(0, dtype=np.int64)
+        if self.held_out > 0:
+            uniq = np.unique(seq)
+            n_held = int(round(self.held_out * uniq.size))
+            if n_held < 1 or n_held >= uniq.size:
+                raise DatasetError(
+                    f"TransportForwardModel.fit: held_out={self.held_out} of {uniq.size} "
+                    "sequences leaves no training or no held-out sequence; change 'held_out'"
+                )
+            mask = np.isin(seq, rng.permutation(uniq)[:n_held])
+            train_idx, held_idx = np.flatnonzero(~mask), np.flatnonzero(mask)
+        targets = frames[dst[train_idx]].reshape(-1, N_PIXELS)
+        self._set_structure(targets.std(axis=0) > self.skip_tol)
+        self.constant_ = targets.mean(axis=0).reshape(SIZE, SIZE).astype(np.float32)
+        self._constant_flat = torch.from_numpy(self.constant_.ravel().copy())
+        flat = torch.from_numpy(np.ascontiguousarray(frames.reshape(-1, N_PIXELS)))
+        ts, td, tc = src[train_idx], dst[train_idx], np.ascontiguousarray(cmd[train_idx])
+        chains = [
+            (np.concatenate([[ts[c[0]]], td[c]])[: self.max_chain + 1], tc[c[0]])
+            for c in sequence_chains(ts, td, tc, seq[train_idx], step[train_idx])
+        ]
+        groups = []
+        for command in np.unique(tc, axis=0):
+            mine = np.flatnonzero((tc == command).all(axis=1))
+            frames_of = sorted(
+                (f for f, c in chains if np.array_equal(c, command)), key=lambda f: -len(f)
+            )  # stable: chains of equal length keep the dataset's order
+            groups.append((command.astype(np.float32), (ts[mine], td[mine]), frames_of))
+        n_chain_targets = sum(len(f) - 2 for f, _ in chains)
+        n_p = self._pixels.numel()
+        logits, app_logit = self._init_params()
+        params = [logits, app_logit]
+        for p in params:
+            p.requires_grad_(True)
+        norm = float(train_idx.size + self.chain_weight * n_chain_targets) * n_p
+
+        def train_step() -> tuple[float, list[torch.Tensor]]:
+            one, chain, grads = self._loss_and_grad(params, flat, groups)
+            return 2.0 * (one + self.chain_weight * chain) / norm, grads
+
+        def held_loss() -> float:
+            self._take(params)
+            pred = self.predict(frames[src[held_idx]], cmd[held_idx])
+            err = pred.numpy() - frames[dst[held_idx]]
+            return float((err**2).mean())
+
+        def on_epoch(epoch: int, history: TrainingHistory) -> None:
+            self._take(params)
+            callback(epoch, history)
+
+        rprop = {
+            "variant": self.variant,
+            "eta_plus": self.eta_plus,
+            "eta_minus": self.eta_minus,
+            "delta0": self.delta0,
+            "delta_max": self.delta_max,
+            "delta_min": self.delta_min,
+        }
+        with torch.no_grad():
+            self.history_ = train_full_batch(
+                params,
+                train_step,
+                epochs=self.epochs,
+                rprop=rprop,
+                held_out_loss=held_loss if held_idx.size else None,
+                eval_every=self.eval_every,
+                patience=self.patience,
+                checkpoint_dir=checkpoint_dir,
+                checkpoint_every=checkpoint_every,
+                fingerprint={
+                    "model": {k: v for k, v in self._hyper().items() if k != "progress"},
+                    "data_hash": self.data_hash_,
+                    "kind": KIND,
+                },
+                callback=None if callback is None else on_epoch,
+                progress=self.progress,
+                desc="transport model (RPROP)",
+            )
+        self._take(params)
+        return self
+
+    def _take(self, params: list[torch.Tensor]) -> None:
+        """Set the fitted state from the training parameters (detached copies)."""
+        self.logits_ = params[0].detach().clone()
+        self.appearance_ = torch.sigmoid(params[1].detach()).clone()
+
+    # ------------------------------------------------------------------ files
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the model directory (``weights.safetensors`` + ``manifest.json``)."""
+        self._check_is_fitted()
+        tensors = {
+            "active": torch.from_numpy(self.active_.astype(np.uint8)),
+            "constant": torch.from_numpy(self.constant_),
+            "logits": self.logits_,
+            "appearance": self.appearance_,
+        }
+        return save_model_dir(
+            path,
+            KIND,
+            tensors,
+            self._hyper(),
+            seed=self.seed if isinstance(self.seed, int) else None,
+            data_hash=getattr(self, "data_hash_", None),
+            extra={"history": self.history_.to_json() if hasattr(self, "history_") else None},
+        )
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> TransportForwardModel:
+        """Read a model directory written by :meth:`save`.
+
+        Raises:
+            ModelFileError: wrong kind, corrupted or mismatched files, non-finite weights, or
+                hyperparameters that do not fit the stored shapes.
+        """
+        tensors, manifest = load_model_dir(path, KIND)
+        try:
+            model = cls(**manifest.get("hyperparameters", {}))
+            model._validate_params()
+        except (TypeError, ConfigError) as exc:
+            raise ModelFileError(
+                f"{Path(path) / 'manifest.json'}: field 'hyperparameters' is invalid ({exc})"
+            ) from exc
+        for name in ("active", "constant", "logits", "appearance"):
+            if name not in tensors:
+                raise ModelFileError(f"{Path(path) / 'weights.safetensors'}: no tensor {name!r}")
+        active = tensors["active"].numpy().astype(bool)
+        n_p = int(active.sum())
+        expect = {
+            "active": (SIZE, SIZE),
+            "constant": (SIZE, SIZE),
+            "logits": (n_p, model.n_window + 1, N_FEATURES),
+            "appearance": (n_p,),
+        }
+        for name, shape in expect.items():
+            t = tensors[name]
+            if tuple(t.shape) != shape:
+                raise ModelFileError(
+                    f"{Path(path) / 'weights.safetensors'}: tensor {name!r} has shape "
+                    f"{tuple(t.shape)}; the hyperparameters and 'active' imply {shape}"
+                )
+            if t.is_floating_point() and not bool(torch.isfinite(t).all()):
+                raise ModelFileError(
+                    f"{Path(path) / 'weights.safetensors'}: tensor {name!r} holds NaN or Inf"
+                )
+        model._set_structure(active)
+        model.constant_ = tensors["constant"].numpy().astype(np.float32)
+        model._constant_flat = torch.from_numpy(model.constant_.ravel().copy())
+        model.logits_ = tensors["logits"].to(torch.float32).contiguous()
+        model.appearance_ = tensors["appearance"].to(torch.float32).contiguous()
+        model.data_hash_ = manifest.get("data_hash")
+        hist = manifest.get("extra", {}).get("history")
+        if hist:
+            model.history_ = TrainingHistory.from_json(hist)
+        return model

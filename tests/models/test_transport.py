@@ -1,0 +1,288 @@
+import json
+
+import numpy as np
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from _p1_synthetic import make_dataset
+from anticipation.errors import ConfigError, DatasetError, ModelFileError, NotFittedError
+from anticipation.models.registry import forward_model_class, load_forward_model
+from anticipation.models.transport import (
+    TransportForwardModel,
+    _BandedRows,
+    motor_features,
+    sequence_chains,
+)
+
+
+@pytest.fixture(scope="module")
+def data():
+    return make_dataset(np.random.default_rng(11), n_sequences=14, steps=4)
+
+
+@pytest.fixture(scope="module")
+def model(data):
+    return TransportForwardModel(epochs=4, progress=False, seed=3).fit(data)
+
+
+def _random_model(seed: int = 0, radius: int = 5) -> TransportForwardModel:
+    m = TransportForwardModel(radius=radius)
+    active = np.ones((40, 40), bool)
+    active[:2] = False
+    active[20, 7] = False
+    m._set_structure(active)
+    m.constant_ = np.full((40, 40), 0.25, np.float32)
+    m._constant_flat = torch.from_numpy(m.constant_.ravel().copy())
+    g = torch.Generator().manual_seed(seed)
+    p = m._pixels.numel()
+    m.logits_ = torch.randn(p, m.n_window + 1, 6, generator=g)
+    m.appearance_ = torch.rand(p, generator=g)
+    return m
+
+
+def _reference_step(m: TransportForwardModel, image: np.ndarray, command) -> np.ndarray:
+    """The module docstring's formula, one pixel at a time."""
+    r = m.radius
+    u = motor_features(torch.tensor([command], dtype=torch.float32), m.speed_scale)[0].numpy()
+    padded = np.pad(image, r)
+    out = m.constant_.copy()
+    logits = m.logits_.numpy()
+    for k, p in enumerate(m._pixels.tolist()):
+        i, j = divmod(p, 40)
+        z = logits[k] @ u
+        w = np.exp(z - z.max())
+        w /= w.sum()
+        window = padded[i : i + 2 * r + 1, j : j + 2 * r + 1].ravel()
+        out[i, j] = w[:-1] @ window + w[-1] * float(m.appearance_[k])
+    return out
+
+
+def test_prediction_is_the_formula_pixel_by_pixel():
+    m = _random_model(radius=2)
+    img = np.random.default_rng(0).random((40, 40)).astype(np.float32)
+    for cmd in ((20.0, -20.0), (0.0, 0.0), (-40.0, 60.0)):
+        got = m.predict(img, cmd).numpy()[0]
+        np.testing.assert_allclose(got, _reference_step(m, img, cmd), atol=2e-6)
+
+
+@settings(max_examples=15, deadline=None)
+@given(
+    b=st.integers(1, 7),
+    n_cmd=st.integers(1, 4),
+    seed=st.integers(0, 1000),
+)
+def test_banded_gemm_equals_gathered_windows(b, n_cmd, seed):
+    m = _random_model(seed)
+    rng = np.random.default_rng(seed)
+    x = torch.from_numpy(rng.random((b, 1600)).astype(np.float32))
+    pool = rng.integers(-3, 4, (n_cmd, 2)) * 20.0
+    c = torch.from_numpy(pool[rng.integers(n_cmd, size=b)].astype(np.float32))
+    fast = m._step_active(x, c, m.logits_, m.appearance_)
+    ref = m._gathered(x, m._weights(c, m.logits_), m.appearance_)
+    torch.testing.assert_close(fast, ref, rtol=0, atol=2e-6)
+
+
+def test_outputs_are_convex_combinations(model, data):
+    x = data.frames[data.src]
+    y = model.predict(x, data.commands).numpy()
+    assert y.min() >= -1e-6 and y.max() <= 1 + 1e-6
+    # an all-dark image stays all dark where the appearance source is unused and inside
+    ones = model.predict(np.ones((1, 40, 40)), (20.0, 20.0)).numpy()[0]
+    assert ones[model.active_].max() <= 1 + 1e-6
+
+
+def test_predict_expand_equals_batched_predict(model, data):
+    cmds = np.array([[20, 50], [50, 20], [-30, 30], [25, -25], [0, 0]], np.float32)
+    img = data.frames[3]
+    a = model.predict_expand(img, cmds)
+    b = model.predict(np.repeat(img[None], len(cmds), 0), cmds)
+    torch.testing.assert_close(a, b, rtol=0, atol=2e-6)
+
+
+def test_banded_rows_backward_matches_autograd_reference():
+    torch.manual_seed(0)
+    pad = torch.rand(3, 50 * 40, dtype=torch.float64, requires_grad=True)
+    band = torch.rand(40, 440, 40, dtype=torch.float64, requires_grad=True)
+    assert torch.autograd.gradcheck(
+        lambda p, b: _BandedRows.apply(p, b, 11), (pad, band), eps=1e-6, atol=1e-5, fast_mode=True
+    )
+
+
+def test_sequence_chains_follow_constant_commands():
+    src = np.array([0, 1, 2, 3, 5, 6, 7, 9])
+    dst = np.array([1, 2, 3, 4, 6, 7, 8, 9])
+    cmd = np.array([[20, 20]] * 3 + [[40, 0]] + [[20, 0]] * 3 + [[0, 0]], float)
+    seq = np.array([0, 0, 0, 0, 1, 1, 1, 2])
+    step = np.array([2, 3, 4, 5, 2, 3, 4, 0])
+    chains = sequence_chains(src, dst, cmd, seq, step)
+    assert [c.tolist() for c in chains] == [[0, 1, 2], [4, 5, 6]]
+
+
+def _total_loss(m: TransportForwardModel, params, data) -> tuple[float, list[torch.Tensor]]:
+    flat = torch.from_numpy(data.frames.reshape(-1, 1600))
+    src, dst, cmd = data.src, data.dst, data.commands
+    chains = sequence_chains(src, dst, cmd, data.sequence, np.zeros_like(src))
+    groups = []
+    for c in np.unique(cmd, axis=0):
+        mine = np.flatnonzero((cmd == c).all(axis=1))
+        frames = [
+            np.concatenate([[src[ch[0]]], dst[ch]])
+            for ch in chains
+            if np.array_equal(cmd[ch[0]], c)
+        ]
+        frames.sort(key=lambda f: -len(f))
+        groups.append((c.astype(np.float32), (src[mine], dst[mine]), frames))
+    one, chain, grads = m._loss_and_grad(params, flat, groups)
+    return one + m.chain_weight * chain, grads
+
+
+def test_chain_loss_gradient_matches_finite_differences(data):
+    m = TransportForwardModel(radius=1, chain_weight=0.7, max_chain=4, progress=False)
+    m._set_structure(np.ones((40, 40), bool))
+    m.constant_ = np.zeros((40, 40), np.float32)
+    m._constant_flat = torch.zeros(1600)
+    g = torch.Generator().manual_seed(1)
+    params = [
+        torch.randn(1600, m.n_window + 1, 6, generator=g, dtype=torch.float64),
+        torch.randn(1600, generator=g, dtype=torch.float64),
+    ]
+    for p in params:
+        p.requires_grad_(True)
+    small = data.__class__(
+        frames=data.frames.astype(np.float64),
+        src=data.src[:10],
+        dst=data.dst[:10],
+        commands=data.commands[:10],
+        sequence=data.sequence[:10],
+        obstacles=[],
+    )
+    m._constant_flat = m._constant_flat.double()
+    loss, grads = _total_loss(m, params, small)
+    grads = [gr.clone() for gr in grads]
+    rng = np.random.default_rng(0)
+    with torch.no_grad():
+        for param, grad in zip(params, grads, strict=True):
+            flat = param.view(-1)
+            for i in rng.choice(flat.numel(), 4, replace=False):
+                old = float(flat[i])
+                flat[i] = old + 1e-6
+                lp, _ = _total_loss(m, params, small)
+                flat[i] = old - 1e-6
+                lm, _ = _total_loss(m, params, small)
+                flat[i] = old
+                fd = (lp - lm) / 2e-6
+                assert fd == pytest.approx(float(grad.view(-1)[i]), rel=1e-4, abs=1e-7)
+
+
+def test_training_learns_the_motion(data):
+    m = TransportForwardModel(epochs=25, delta0=0.05, progress=False, seed=0).fit(data)
+    loss = m.history_.train_loss
+    assert loss[-1] < 0.6 * loss[0]
+    x, y, c = data.frames[data.src], data.frames[data.dst], data.commands
+    moving = np.abs(c).sum(1) > 0
+    err = ((m.predict(x[moving], c[moving]).numpy() - y[moving]) ** 2).mean()
+    assert err < 0.6 * ((x[moving] - y[moving]) ** 2).mean()  # better than "image unchanged"
+    # the learned flow of a left spin (v_R > v_L) rotates the image: mean displacement not 0
+    flow = m.flow((-40.0, 40.0))
+    assert np.abs(flow[m.active_]).mean() > 0.2
+
+
+def test_same_seed_same_model_and_resume_is_bit_identical(data, tmp_path):
+    kw = {"epochs": 6, "progress": False, "seed": 5, "held_out": 0.2, "eval_every": 2}
+    a = TransportForwardModel(**kw).fit(data)
+    b = TransportForwardModel(**kw).fit(data)
+    assert torch.equal(a.logits_, b.logits_)
+
+    class Stop(Exception):
+        pass
+
+    def stop_at_3(epoch, history):
+        if epoch == 3:
+            raise Stop
+
+    with pytest.raises(Stop):
+        TransportForwardModel(**kw).fit(
+            data, checkpoint_dir=tmp_path / "ck", checkpoint_every=1, callback=stop_at_3
+        )
+    c = TransportForwardModel(**kw).fit(data, checkpoint_dir=tmp_path / "ck")
+    assert torch.equal(a.logits_, c.logits_)
+    assert torch.equal(a.appearance_, c.appearance_)
+    assert a.history_.train_loss == c.history_.train_loss
+
+
+def test_save_load_round_trip_through_the_registry(model, data, tmp_path):
+    path = model.save(tmp_path / "fwd")
+    back = load_forward_model(path)
+    assert isinstance(back, TransportForwardModel)
+    x, c = data.frames[:4], data.commands[:4]
+    assert torch.equal(back.predict(x, c), model.predict(x, c))
+    assert back.get_params() == model.get_params()
+    assert forward_model_class("transport") is TransportForwardModel
+    assert forward_model_class("p1").__name__ == "PixelForwardModel"
+    with pytest.raises(ConfigError, match="unknown forward model 'mlp'; allowed: p1, transport"):
+        forward_model_class("mlp")
+
+
+def test_bad_model_directories_refused(model, tmp_path):
+    path = model.save(tmp_path / "fwd")
+    man = json.loads((path / "manifest.json").read_text())
+    man["kind"] = "patch_denoiser"
+    (path / "manifest.json").write_text(json.dumps(man))
+    with pytest.raises(ModelFileError, match="not a forward model"):
+        load_forward_model(path)
+    with pytest.raises(ModelFileError, match="'kind'"):
+        TransportForwardModel.load(path)
+    path = model.save(tmp_path / "fwd2")
+    man = json.loads((path / "manifest.json").read_text())
+    man["hyperparameters"]["radius"] = 3
+    (path / "manifest.json").write_text(json.dumps(man))
+    with pytest.raises(ModelFileError, match="'logits'"):
+        TransportForwardModel.load(path)
+    bad = _random_model()
+    bad.logits_[0, 0, 0] = float("nan")
+    path = bad.save(tmp_path / "nan")
+    with pytest.raises(ModelFileError, match="NaN or Inf"):
+        TransportForwardModel.load(path)
+    with pytest.raises(ModelFileError, match="no manifest"):
+        load_forward_model(tmp_path / "nowhere")
+
+
+def test_not_fitted_and_bad_inputs(model):
+    with pytest.raises(NotFittedError):
+        TransportForwardModel().predict(np.zeros((1, 40, 40)), np.zeros((1, 2)))
+    with pytest.raises(ConfigError, match=r"images must have shape \[B, 40, 40\]"):
+        model.predict(np.zeros((1, 30, 30)), np.zeros((1, 2)))
+    with pytest.raises(ConfigError, match="2 images but 1 commands"):
+        model.predict(np.zeros((2, 40, 40)), np.zeros((1, 2)))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"epochs": -1}, "The 'epochs' parameter of TransportForwardModel must be an int in"),
+        ({"chain_weight": -1.0}, "The 'chain_weight' parameter"),
+        ({"radius": 0}, "The 'radius' parameter"),
+        ({"held_out": 1.0}, "The 'held_out' parameter"),
+    ],
+)
+def test_parameter_validation(data, kwargs, message):
+    with pytest.raises(ConfigError, match=message):
+        TransportForwardModel(progress=False, **kwargs).fit(data)
+
+
+def test_every_parameter_has_a_constraint():
+    names = TransportForwardModel._param_names()
+    assert set(names) == set(TransportForwardModel._parameter_constraints)
+
+
+def test_bad_dataset_refused(data):
+    class Bad:
+        frames = data.frames
+        src = data.src
+        dst = data.dst + 10_000
+        commands = data.commands
+
+    with pytest.raises(DatasetError, match="field 'dst'"):
+        TransportForwardModel(epochs=0, progress=False).fit(Bad())
