@@ -73,9 +73,9 @@ def _train_denoiser(args: argparse.Namespace) -> int:
     s2 = args.prediction_noise
     if args.noise_from is not None:
         from anticipation.denoise.patches import forward_prediction_noise
-        from anticipation.models.pixel_mlp import PixelForwardModel
+        from anticipation.models.registry import load_forward_model
 
-        s2 = forward_prediction_noise(PixelForwardModel.load(args.noise_from), data)
+        s2 = forward_prediction_noise(load_forward_model(args.noise_from), data)
     # an s² outside [0, 1] is refused by PatchDenoiser's declared constraints (fit checks them)
     den = PatchDenoiser(n_components=args.q, prediction_noise=s2, seed=args.seed, progress=True)
     start = time.perf_counter()

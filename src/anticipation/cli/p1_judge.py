@@ -46,10 +46,10 @@ def load_anticipator(models: str | Path) -> Any:
             "(anticipation train denoiser)."
         )
     from anticipation.denoise.patches import PatchDenoiser
-    from anticipation.models.pixel_mlp import PixelForwardModel
+    from anticipation.models.registry import load_forward_model
     from anticipation.simulate.rollout import Anticipator
 
-    forward = PixelForwardModel.load(root / FORWARD_DIR)
+    forward = load_forward_model(root / FORWARD_DIR)
     denoiser = PatchDenoiser.load(root / DENOISER_DIR) if (root / DENOISER_DIR).is_dir() else None
     return Anticipator(forward, denoiser)
 

@@ -139,10 +139,10 @@ def training_runs(
 def load_run(run: TrainingRun) -> Any:
     """The anticipator (forward model then denoiser) of one training run."""
     from anticipation.denoise.patches import PatchDenoiser
-    from anticipation.models.pixel_mlp import PixelForwardModel
+    from anticipation.models.registry import load_forward_model
     from anticipation.simulate.rollout import Anticipator
 
-    forward = PixelForwardModel.load(run.forward)
+    forward = load_forward_model(run.forward)
     denoiser = None if run.denoiser is None else PatchDenoiser.load(run.denoiser)
     if denoiser is not None:
         denoiser.prediction_noise = run.prediction_noise

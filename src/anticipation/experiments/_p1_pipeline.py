@@ -68,6 +68,19 @@ FORWARD_SIZES: dict[str, dict[str, Any]] = {
 }
 """PixelForwardModel keyword arguments per scale (the rest are P1's defaults)."""
 
+TRANSPORT_SIZES: dict[str, dict[str, Any]] = {
+    "tiny": {"epochs": 5},
+    "quick": {"epochs": 100},
+    "paper": {"epochs": 200},
+}
+"""TransportForwardModel keyword arguments per scale (the rest are its defaults)."""
+
+FORWARD_RECIPES: dict[str, dict[str, dict[str, Any]]] = {
+    "p1": FORWARD_SIZES,
+    "transport": TRANSPORT_SIZES,
+}
+"""Forward model short name (``models.registry.FORWARD_MODEL_NAMES``) -> sizes per scale."""
+
 DENOISER_SIZES: dict[str, dict[str, Any]] = {
     "tiny": {"max_images": 200, "t_max_per_unit": 50.0, "n_iter": 10},
     "quick": {"max_images": 1500, "t_max_per_unit": 300.0, "n_iter": 30},
@@ -120,29 +133,49 @@ def denoiser_frames(ctx: RunContext, run: int) -> np.ndarray:
     return frames
 
 
-def p1_forward(ctx: RunContext, run: int = 0) -> Path:
-    """Model directory of forward-model training run ``run`` (a ``PixelForwardModel``)."""
-    sizes = FORWARD_SIZES[ctx.scale]
+def forward_name(ctx: RunContext) -> str:
+    """The forward model the run's P1 experiments use: ``ctx.forward_model`` (default ``p1``)."""
+    return getattr(ctx, "forward_model", None) or "p1"
+
+
+def p1_forward(ctx: RunContext, run: int = 0, model: str | None = None) -> Path:
+    """Model directory of forward-model training run ``run``.
+
+    Args:
+        ctx: the run context.
+        run: training-run index (its own seed).
+        model: ``"p1"`` (P1's Eq. 1, a ``PixelForwardModel``) or ``"transport"`` (a
+            ``TransportForwardModel``); ``None``: :func:`forward_name` of ``ctx``. Both learn
+            from the same dataset and training split.
+    """
+    name = model or forward_name(ctx)
+    if name not in FORWARD_RECIPES:
+        raise ValueError(f"unknown forward model {name!r}; allowed: {', '.join(FORWARD_RECIPES)}")
+    sizes = FORWARD_RECIPES[name][ctx.scale]
     data_path = p1_dataset(ctx)
 
     params = {"data": str(data_path), "run": run, "sizes": sizes, "v": STAGE_VERSION}
+    stage = "p1-forward" if name == "p1" else f"p1-forward-{name}"
+    if name != "p1":
+        params["model"] = name
     # Checkpoints live beside the cache under the stage's key: an interrupted training resumes.
-    ckpt = ctx.cache_dir / f".p1-forward-{ctx.artifact_key('p1-forward', params)}.checkpoint"
+    ckpt = ctx.cache_dir / f".{stage}-{ctx.artifact_key(stage, params)}.checkpoint"
 
     def build(tmp: Path) -> None:
         import shutil
 
-        from anticipation.models.pixel_mlp import PixelForwardModel
+        from anticipation.models.registry import forward_model_class
 
         train, _ = p1_split(ctx)
-        model = PixelForwardModel(
-            seed=ctx.seed_for("p1.forward", run), progress=getattr(ctx, "progress", None), **sizes
-        )
+        cls = forward_model_class(name)
+        # the Eq. 1 model keeps its historical seed key, so its cached runs stay valid
+        key = ("p1.forward", run) if name == "p1" else ("p1.forward", name, run)
+        model = cls(seed=ctx.seed_for(*key), progress=getattr(ctx, "progress", None), **sizes)
         model.fit(train, checkpoint_dir=ckpt, checkpoint_every=25)
         model.save(tmp / "model")
         shutil.rmtree(ckpt, ignore_errors=True)
 
-    return ctx.artifact("p1-forward", params, build) / "model"
+    return ctx.artifact(stage, params, build) / "model"
 
 
 def _neural_gas(ctx: RunContext, run: int) -> Path:
@@ -177,13 +210,13 @@ def prediction_noise(ctx: RunContext, run: int = 0) -> float:
     every denoiser run: it describes the forward model's output, not the mixture.
     """
     from anticipation.denoise.patches import forward_prediction_noise
-    from anticipation.models.pixel_mlp import PixelForwardModel
+    from anticipation.models.registry import load_forward_model
 
-    model_dir = p1_forward(ctx, run)  # its cache key covers the data, the run and the sizes
+    model_dir = p1_forward(ctx, run)  # its cache key covers the model, data, run and sizes
     key = (str(model_dir), ctx.seed_for("p1.split"))
     if key not in _PREDICTION_NOISE:
         _, held = p1_split(ctx)
-        fwd = PixelForwardModel.load(model_dir)
+        fwd = load_forward_model(model_dir)
         _PREDICTION_NOISE[key] = forward_prediction_noise(fwd, held)
     return _PREDICTION_NOISE[key]
 

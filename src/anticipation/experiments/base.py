@@ -198,6 +198,10 @@ class RunContext:
         progress: tqdm's ``disable`` logic for the experiment's own loops: ``None`` (default)
             shows bars only on a terminal, ``False`` hides them, ``True`` always shows them.
             Pass ``disable=ctx.tqdm_disable`` (or ``progress=ctx.progress``) to your loops.
+        forward_model: the forward model P1's experiments simulate with (a short name of
+            ``models.registry.FORWARD_MODEL_NAMES``: ``"p1"``, P1's Eq. 1, by default). A
+            variant of an experiment for another forward model runs with this set and writes
+            its figures with the name as a prefix (:meth:`figure_path`).
     """
 
     out_dir: Path
@@ -206,6 +210,7 @@ class RunContext:
     executor: Executor | None = None
     cache_dir: Path | None = None
     progress: bool | None = None
+    forward_model: str = "p1"
 
     def __post_init__(self) -> None:
         self.out_dir = Path(self.out_dir)
@@ -231,6 +236,8 @@ class RunContext:
 
     def figure_path(self, name: str) -> tuple[Path, str]:
         """Return ``(absolute path, path relative to out_dir)`` for a figure file ``name``."""
+        if self.forward_model != "p1":
+            name = f"{self.forward_model}-{name}"
         path = self.figures_dir / name
         return path, str(path.relative_to(self.out_dir))
 

@@ -73,62 +73,24 @@ from anticipation.experiments.base import (
     Target,
     register,
 )
+from anticipation.sensing.obstacles import (  # noqa: F401  (re-exported for older imports)
+    GATE_PX,
+    MIN_BLOB_PX,
+    THRESHOLD,
+    _gated_pairs,
+    blob_table,
+    blobs,
+    match_blobs,
+)
 
 ID = "p1.fig7"
 TURN = (25.0, -25.0)
 STEPS = 20
 QS = (0, 1, 5, 20)
-THRESHOLD = 0.5
-MIN_BLOB_PX = 2
-GATE_PX = 5.0
 STARTS = {"tiny": 2, "quick": 8, "paper": 16}
 VANISH_TARGET = 0.1
 P1_LITERAL = "q=5, s²=0"
 """The q = 5 rollout with P1's unit choice taken literally (``prediction_noise`` = 0)."""
-
-
-def blob_table(image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Centroids (K, 2) (row, col) and areas (K,) of the obstacle blobs (module docstring)."""
-    from scipy import ndimage
-
-    lab, n = ndimage.label(np.asarray(image) >= THRESHOLD, structure=np.ones((3, 3)))
-    if n == 0:
-        return np.zeros((0, 2)), np.zeros(0)
-    idx = np.arange(1, n + 1)
-    sizes = ndimage.sum(np.ones_like(lab), lab, idx)
-    cents = np.array(ndimage.center_of_mass(np.ones_like(lab), lab, idx)).reshape(-1, 2)
-    keep = sizes >= MIN_BLOB_PX
-    return cents[keep], sizes[keep]
-
-
-def blobs(image: np.ndarray) -> np.ndarray:
-    """Centroids (K, 2) (row, col) of the obstacle blobs of a retina image (module docstring)."""
-    return blob_table(image)[0]
-
-
-def _gated_pairs(pred: np.ndarray, true: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """One-to-one matches ``(true index, pred index, distance)`` within ``GATE_PX`` (Hungarian)."""
-    from scipy.optimize import linear_sum_assignment
-
-    if not (len(true) and len(pred)):
-        return np.zeros(0, int), np.zeros(0, int), np.zeros(0)
-    d = np.linalg.norm(true[:, None] - pred[None], axis=2)
-    r, c = linear_sum_assignment(np.where(d <= GATE_PX, d, 1e6))
-    ok = d[r, c] <= GATE_PX
-    return r[ok], c[ok], d[r, c][ok]
-
-
-def match_blobs(pred: np.ndarray, true: np.ndarray) -> dict[str, float]:
-    """Match predicted and true blob centroids; count, vanished, spurious, centroid error."""
-    _, _, dist = _gated_pairs(pred, true)
-    return {
-        "true": len(true),
-        "pred": len(pred),
-        "vanished": len(true) - len(dist),
-        "spurious": len(pred) - len(dist),
-        "centroid_err_sum": float(dist.sum()),
-        "matched": len(dist),
-    }
 
 
 SIZE_CLASSES = ((2, 8, "2-7 px"), (8, 16, "8-15 px"), (16, 10**6, ">= 16 px"))
@@ -336,11 +298,11 @@ def run(ctx: RunContext) -> ExperimentResult:
     import torch
 
     from anticipation.denoise.patches import PatchDenoiser
-    from anticipation.models.pixel_mlp import PixelForwardModel
+    from anticipation.models.registry import load_forward_model
     from anticipation.simulate.rollout import Anticipator
 
     truth = true_turns(ctx, STARTS[ctx.scale])
-    fwd = PixelForwardModel.load(pipe.p1_forward(ctx, run=0))
+    fwd = load_forward_model(pipe.p1_forward(ctx, run=0))
     cmds = np.tile(np.array(TURN, np.float32), (STEPS, 1))
     start = truth[:, 0]
     s2 = pipe.prediction_noise(ctx, run=0)

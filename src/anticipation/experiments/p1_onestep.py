@@ -120,10 +120,10 @@ def run(ctx: RunContext) -> ExperimentResult:
     import matplotlib.pyplot as plt
 
     from anticipation.explore.protocols import movement_class
-    from anticipation.models.pixel_mlp import PixelForwardModel
+    from anticipation.models.registry import load_forward_model
 
     _, held = pipe.p1_split(ctx)
-    model = PixelForwardModel.load(pipe.p1_forward(ctx, run=0))
+    model = load_forward_model(pipe.p1_forward(ctx, run=0))
     x = np.asarray(held.frames, np.float32)[held.src]
     y = np.asarray(held.frames, np.float32)[held.dst]
     cmd = np.asarray(held.commands, np.float32)

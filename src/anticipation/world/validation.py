@@ -1,0 +1,208 @@
+"""Validation scenes: set-ups of the papers' kinds with other layouts and seeds (for tuning).
+
+Hyperparameters, thresholds and sizes are chosen on these scenes, never on the shipped test
+set-ups (P1 Figs. 8 and 11). Each generator draws its layouts from a seeded generator, so a
+seed fixes the set; the default seeds differ from everything the shipped scenes were built
+with, and the families are the shipped ones' *kinds* with different parameters:
+
+* :func:`validation_arenas`: training-like ovals (P1 Fig. 3's 1.6 × 1.1 m border) with 8-12
+  bricks placed at random (random NF orientation and yaw), for chains of mental steps.
+* :func:`validation_deadends`: pockets, corridors, V's, funnels, sparse rows, horseshoes and
+  arcs, with random widths, depths, gaps, radii and robot headings; each set-up's label is
+  checked against P1 §4.2's avoidance rules run on the true geometry
+  (:func:`~anticipation.world.scenes._generate.avoidance_verdict`): a set-up whose ground-truth
+  run disagrees with its kind, or touches a brick, is drawn again.
+* :func:`validation_distances`: one obstacle ahead at P1 Fig. 8's distances, in random
+  orientations, with distractors placed at random outside the robot's corridor.
+
+Ground truth (``label``, ``distance_m``) is carried by the scenes for scoring only.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from anticipation.world.scene import NF_ORIENTATIONS, Border, Brick, Pose, Scene, validate_scene
+
+ARENA = Border(shape="oval", a=1.6, b=1.1)
+ORIENTATIONS = tuple(NF_ORIENTATIONS.values())
+DEADEND_KINDS = (
+    ("pocket", "dead_end"),
+    ("corridor", "passage"),
+    ("v", "dead_end"),
+    ("funnel", "passage"),
+    ("sparse", "dead_end"),
+    ("sparse-corridor", "passage"),
+    ("horseshoe", "dead_end"),
+    ("arc-exit", "passage"),
+)
+"""(kind, label) of the dead-end validation families (the kinds of P1 Fig. 11's set-ups)."""
+
+
+def _valid(scene: Scene) -> bool:
+    try:
+        validate_scene(scene)
+    except Exception:  # noqa: BLE001 - an invalid draw is simply drawn again
+        return False
+    return True
+
+
+def validation_arenas(seed: int = 7001, n: int = 4) -> list[Scene]:
+    """``n`` oval arenas with 8-12 randomly placed bricks each (label ``none``)."""
+    rng = np.random.default_rng(seed)
+    scenes: list[Scene] = []
+    while len(scenes) < n:
+        bricks: list[Brick] = []
+        for _ in range(int(rng.integers(8, 13))):
+            for _try in range(200):
+                t = rng.uniform(0, 2 * math.pi)
+                r = rng.uniform(0.35, 0.9)
+                x, y = r * ARENA.a * math.cos(t), r * ARENA.b * math.sin(t)
+                size = ORIENTATIONS[int(rng.integers(len(ORIENTATIONS)))]
+                cand = Brick(float(x), float(y), float(rng.uniform(0, math.pi)), tuple(size))
+                trial = Scene(
+                    name="tmp", robot=Pose(0.0, 0.0, 0.0), bricks=(*bricks, cand), border=ARENA
+                )
+                if _valid(trial):
+                    bricks.append(cand)
+                    break
+        scene = Scene(
+            name=f"validation-arena-{len(scenes) + 1}",
+            robot=Pose(0.0, 0.0, float(rng.uniform(-math.pi, math.pi))),
+            bricks=tuple(bricks),
+            border=ARENA,
+            label="none",
+            description=f"validation arena (seed {seed}): {len(bricks)} bricks at random",
+        )
+        if _valid(scene):
+            scenes.append(scene)
+    return scenes
+
+
+def _wall(p0, p1, n: int, size) -> list[Brick]:
+    """``n`` bricks with their long axis along ``p0 -> p1``, evenly spaced, outer ends at both."""
+    p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+    d = p1 - p0
+    span = float(np.hypot(*d))
+    u = d / span
+    yaw = math.atan2(u[1], u[0])
+    length = size[0]
+    gap = (span - n * length) / max(n - 1, 1)
+    out = []
+    for k in range(n):
+        c = p0 + u * (length / 2 + k * (length + gap))
+        out.append(Brick(float(c[0]), float(c[1]), yaw, tuple(size)))
+    return out
+
+
+def _mirror(bricks: list[Brick]) -> list[Brick]:
+    return [Brick(b.x, -b.y, -b.yaw, b.size) for b in reversed(bricks)]
+
+
+def _arrangement(kind: str, rng: np.random.Generator) -> list[Brick]:
+    """One random arrangement of ``kind`` (open towards −x, the robot's axis at the origin)."""
+    on_edge, on_end = NF_ORIENTATIONS["on_edge"], NF_ORIENTATIONS["on_end"]
+    reach = rng.uniform(0.95, 1.10)  # where the end wall or the exit begins (m ahead)
+    x0 = rng.uniform(0.30, 0.40)
+    if kind in ("pocket", "corridor"):
+        c = rng.uniform(0.40, 0.52) + on_edge[1] / 2
+        side = _wall((x0, c), (reach, c), 3, on_edge)
+        end = []
+        if kind == "pocket":
+            x_end = reach + on_edge[1] / 2
+            end = _wall((x_end, c - 0.05), (x_end, 0.05 - c), 3, on_edge)
+        return side + end + _mirror(side)
+    if kind in ("v", "funnel"):
+        mouth = rng.uniform(0.65, 0.85)
+        exit_half = rng.uniform(0.10, 0.16) if kind == "v" else rng.uniform(0.45, 0.55)
+        left = _wall((x0, mouth), (reach, exit_half), 3, on_edge)
+        return left + _mirror(left)
+    if kind in ("sparse", "sparse-corridor"):
+        c = rng.uniform(0.45, 0.55) + on_end[1] / 2
+        xs = np.linspace(x0 + 0.1, reach - 0.05, 3)
+        side = [Brick(float(x), float(c), 0.0, tuple(on_end)) for x in xs]
+        end = []
+        if kind == "sparse":
+            ys = np.linspace(c - 0.12, 0.12 - c, 4)
+            end = [Brick(float(reach + 0.05), float(y), math.pi / 2, tuple(on_end)) for y in ys]
+        return side + end + _mirror(side)
+    r = rng.uniform(0.50, 0.60)
+    cx = reach - r + on_end[1] / 2
+    angles = range(80, -81, -20) if kind == "horseshoe" else (80, 60, -60, -80)
+    return [
+        Brick(
+            float(cx + r * math.cos(math.radians(t))),
+            float(r * math.sin(math.radians(t))),
+            math.radians(t + 90.0),
+            tuple(on_end),
+        )
+        for t in angles
+    ]
+
+
+def validation_deadends(seed: int = 7101, per_kind: int = 2) -> list[Scene]:
+    """``per_kind`` set-ups of each of :data:`DEADEND_KINDS`, labels checked (module docstring)."""
+    from anticipation.world.scenes._generate import avoidance_verdict
+
+    rng = np.random.default_rng(seed)
+    scenes: list[Scene] = []
+    for kind, label in DEADEND_KINDS:
+        made = 0
+        while made < per_kind:
+            heading = float(rng.choice([-1, 1]) * rng.uniform(0.0, 25.0))
+            scene = Scene(
+                name=f"validation-deadend-{kind}-{made + 1}",
+                robot=Pose(0.0, 0.0, math.radians(heading)),
+                bricks=tuple(_arrangement(kind, rng)),
+                label=label,
+                description=f"validation {kind} (seed {seed}), heading {heading:.1f} deg",
+            )
+            if not _valid(scene):
+                continue
+            verdict, _, contact = avoidance_verdict(scene)
+            if verdict == label and not contact:
+                scenes.append(scene)
+                made += 1
+    return scenes
+
+
+def validation_distances(seed: int = 7201) -> list[Scene]:
+    """An obstacle ahead at 0.20-0.85 m (5 cm steps) with random orientation and distractors."""
+    from anticipation.world.robot import PIONEER_LENGTH
+
+    rng = np.random.default_rng(seed)
+    front = PIONEER_LENGTH / 2
+    scenes: list[Scene] = []
+    for k, d in enumerate(np.arange(0.20, 0.851, 0.05)):
+        while True:
+            size = ORIENTATIONS[int(rng.integers(len(ORIENTATIONS)))]
+            yaw = float(rng.uniform(0, math.pi))
+            # the brick's near face at distance d ahead of the front bumper (axis-aligned
+            # extent along x of the rotated footprint)
+            half_x = 0.5 * (abs(size[0] * math.cos(yaw)) + abs(size[1] * math.sin(yaw)))
+            target = Brick(float(front + d + half_x), 0.0, yaw, tuple(size))
+            extra = []
+            for _ in range(2):
+                side = rng.choice([-1, 1])
+                extra.append(
+                    Brick(
+                        float(rng.uniform(0.4, 1.0)),
+                        float(side * rng.uniform(0.45, 0.8)),
+                        float(rng.uniform(0, math.pi)),
+                        tuple(ORIENTATIONS[int(rng.integers(len(ORIENTATIONS)))]),
+                    )
+                )
+            scene = Scene(
+                name=f"validation-distance-{k + 1:02d}",
+                robot=Pose(0.0, 0.0, 0.0),
+                bricks=(target, *extra),
+                label="none",
+                distance_m=float(round(d, 4)),
+                description=f"validation distance set-up (seed {seed}): obstacle {d:.2f} m ahead",
+            )
+            if _valid(scene):
+                scenes.append(scene)
+                break
+    return scenes
