@@ -142,6 +142,11 @@ def test_cli_train_commands_are_wired(tmp_path, capsys):
         ]
     )
     assert (args.epochs, args.variant, args.held_out) == (7, "irprop-", 0.1)
+    assert args.model == "p1"
+    args = build_parser().parse_args(
+        ["train", "forward", "--data", "d", "--out", "m", "--model", "transport"]
+    )
+    assert (args.model, args.epochs, args.chain_weight) == ("transport", None, None)
     args = build_parser().parse_args(["train", "denoiser", "--data", "d.h5", "--out", "m"])
     assert (args.q, args.prediction_noise, args.noise_from) == (5, 0.0, None)
     with pytest.raises(SystemExit):  # one source of s² at most
@@ -163,3 +168,5 @@ def test_cli_train_commands_are_wired(tmp_path, capsys):
     assert main(["train", "forward", "--data", missing, "--out", str(tmp_path / "m")]) == 2
     assert "missing.h5" in capsys.readouterr().err
     assert main(["train", "forward", "--data", missing, "--out", "m", "--epochs", "0"]) == 2
+    assert main(["train", "forward", "--data", missing, "--out", "m", "--chain-weight", "0.5"]) == 2
+    assert "--chain-weight applies to --model transport only" in capsys.readouterr().err

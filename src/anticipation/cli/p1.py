@@ -1,16 +1,19 @@
 """Commands of the ``p1`` area: train P1's forward model and patch denoiser.
 
 ```
-anticipation train forward  --data DATASET --out MODEL_DIR [--epochs N] [--variant rprop+|irprop-]
-                            [--held-out F] [--patience N] [--checkpoint DIR] [--seed N]
+anticipation train forward  --data DATASET --out MODEL_DIR [--model p1|transport] [--epochs N]
+                            [--variant rprop+|irprop-] [--held-out F] [--patience N]
+                            [--checkpoint DIR] [--seed N] [--chain-weight W]
 anticipation train denoiser --data DATASET --out MODEL_DIR [--q Q] [--max-images N] [--seed N]
                             [--prediction-noise S2 | --noise-from FORWARD_DIR]
 ```
 
-``DATASET`` is a P1 exploration dataset (``anticipation collect p1``); the forward model learns
-its patterns, the denoiser its frames. Both write a model directory (``weights.safetensors`` and
-``manifest.json``) that ``anticipation judge`` reads. Progress bars go to stderr; an
-interrupted ``train forward --checkpoint DIR`` resumes from its last checkpoint.
+``DATASET`` is a P1 exploration dataset (``anticipation collect p1``); the forward model (P1's
+Eq. 1 per-pixel MLP, or with ``--model transport`` the transport model of
+``models/transport.py``) learns its patterns, the denoiser its frames. Both write a model
+directory (``weights.safetensors`` and ``manifest.json``) that ``anticipation judge`` reads.
+Progress bars go to stderr; an interrupted ``train forward --checkpoint DIR`` resumes from its
+last checkpoint.
 
 The denoiser's ``prediction_noise`` s² (0 by default: P1's Algorithm 1) is the variance of the
 error in the predictions it will denoise; ``--noise-from FORWARD_DIR`` measures it as that
@@ -30,19 +33,26 @@ from anticipation.errors import ConfigError
 
 def _train_forward(args: argparse.Namespace) -> int:
     from anticipation.explore.dataset import load_dataset
-    from anticipation.models.pixel_mlp import PixelForwardModel
+    from anticipation.models.registry import forward_model_class
 
-    if args.epochs < 1:
+    if args.epochs is not None and args.epochs < 1:
         raise ConfigError(f"--epochs must be an int >= 1; got {args.epochs}")
+    cls = forward_model_class(args.model)
+    kwargs = {
+        "variant": args.variant,
+        "held_out": args.held_out,
+        "patience": args.patience,
+        "seed": args.seed,
+        "progress": True,
+    }
+    if args.epochs is not None:
+        kwargs["epochs"] = args.epochs
+    if args.chain_weight is not None:
+        if args.model != "transport":
+            raise ConfigError("--chain-weight applies to --model transport only")
+        kwargs["chain_weight"] = args.chain_weight
     data = load_dataset(args.data, kind="retina")
-    model = PixelForwardModel(
-        epochs=args.epochs,
-        variant=args.variant,
-        held_out=args.held_out,
-        patience=args.patience,
-        seed=args.seed,
-        progress=True,
-    )
+    model = cls(**kwargs)
     start = time.perf_counter()
     model.fit(data, checkpoint_dir=args.checkpoint)
     model.save(args.out)
@@ -52,8 +62,9 @@ def _train_forward(args: argparse.Namespace) -> int:
         if (h.held_out_loss)
         else ""
     )
+    what = "per-pixel MLPs" if args.model == "p1" else "transported pixels"
     print(
-        f"trained {int(model.active_.sum())} per-pixel MLPs on {len(data.src)} patterns, "
+        f"trained {int(model.active_.sum())} {what} ({args.model}) on {len(data.src)} patterns, "
         f"{len(h.train_loss)} RPROP ({args.variant}) epochs in "
         f"{time.perf_counter() - start:.0f} s; "
         f"training MSE {h.train_loss[-1]:.4g}{held}; wrote {args.out}"
@@ -96,10 +107,29 @@ def register(
     judge: argparse._SubParsersAction,
 ) -> None:
     """Add ``train forward`` and ``train denoiser``."""
-    fwd = train.add_parser("forward", help="train P1's per-pixel MLP forward model (RPROP)")
+    fwd = train.add_parser(
+        "forward", help="train a forward model: P1's per-pixel MLP or the transport model"
+    )
     fwd.add_argument("--data", required=True, help="P1 exploration dataset (HDF5)")
     fwd.add_argument("--out", required=True, help="model directory to write")
-    fwd.add_argument("--epochs", type=int, default=2000, help="RPROP epochs (P1: 2000)")
+    fwd.add_argument(
+        "--model",
+        choices=("p1", "transport"),
+        default="p1",
+        help="p1: P1's Eq. 1 per-pixel MLP; transport: the motor-conditioned transport model",
+    )
+    fwd.add_argument(
+        "--epochs",
+        type=int,
+        default=None,
+        help="RPROP epochs (default: p1 2000 as in P1, transport 200)",
+    )
+    fwd.add_argument(
+        "--chain-weight",
+        type=float,
+        default=None,
+        help="transport only: weight of the open-loop chain loss (default 1; 0: one step)",
+    )
     fwd.add_argument("--variant", choices=("rprop+", "irprop-"), default="rprop+")
     fwd.add_argument("--held-out", type=float, default=0.0, help="fraction of sequences held out")
     fwd.add_argument("--patience", type=int, default=None, help="early-stopping patience (epochs)")

@@ -3,6 +3,7 @@
 Usage::
 
     anticipation reproduce [--scale tiny|quick|paper] [--only p1|p2|p3|EXPERIMENT_ID[,...]]
+                           [--forward p1,transport]
                            [--out DIR] [--seed N] [--workers N | --scheduler tcp://HOST:PORT]
                            [--rerun] [--quiet]
 
@@ -70,6 +71,13 @@ def register(
         "option or separate with commas",
     )
     parser.add_argument(
+        "--forward",
+        default="p1,transport",
+        metavar="MODELS",
+        help="forward models P1's experiments run with, comma-separated (default: "
+        "p1,transport; p1 is P1's Eq. 1, transport adds the <id>.transport twins)",
+    )
+    parser.add_argument(
         "--out",
         default="reproduction",
         metavar="DIR",
@@ -103,6 +111,30 @@ def register(
     parser.set_defaults(handler=run)
 
 
+def _only_for_forward_models(only: list[str] | None, forward: str) -> list[str] | None:
+    """``--only`` narrowed to the experiments of the ``--forward`` models (ids, or unchanged).
+
+    Raises:
+        ConfigError: an unknown forward model name.
+    """
+    from anticipation.errors import ConfigError
+    from anticipation.experiments.p1_variants import VARIANT_MODELS, forward_of
+
+    names = [n.strip() for n in forward.split(",") if n.strip()]
+    allowed = ("p1", *VARIANT_MODELS)
+    bad = [n for n in names if n not in allowed]
+    if bad or not names:
+        raise ConfigError(
+            f"--forward {forward!r}: allowed models are {', '.join(allowed)} (comma-separated)"
+        )
+    if set(allowed) <= set(names):
+        return only
+    from anticipation.experiments.reproduce import discover, select_experiments
+
+    experiments, _ = discover()
+    return [e.id for e in select_experiments(experiments, only) if forward_of(e.id) in names]
+
+
 def _terminated(signum: int, frame: object) -> None:
     raise KeyboardInterrupt(f"terminated by signal {signum}")
 
@@ -115,6 +147,7 @@ def run(args: argparse.Namespace) -> int:
     """
     from anticipation.experiments.reproduce import reproduce
 
+    only = _only_for_forward_models(args.only, args.forward)
     in_main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _terminated) if in_main_thread else None
     try:
@@ -122,7 +155,7 @@ def run(args: argparse.Namespace) -> int:
             args.out,
             scale=args.scale,
             seed=args.seed,
-            only=args.only,
+            only=only,
             workers=args.workers,
             scheduler=args.scheduler,
             rerun=args.rerun,

@@ -1,7 +1,7 @@
 """Every P1 experiment once more for each forward model beyond Eq. 1 (issue 15).
 
 P1's experiments (``p1.onestep``, ``p1.fig7``, ``p1.fig10``, ``p1.fig13``, ``p1.fig15``,
-``p1.fig16``, ``p1.chains``) get their forward model from the pipeline
+``p1.fig16``, ``p1.chains``, ``p1.validation``) get their forward model from the pipeline
 (:func:`~anticipation.experiments._p1_pipeline.p1_forward`), which reads the run context's
 ``forward_model``. For each further model of :data:`VARIANT_MODELS` this module registers a twin
 of each experiment, id ``<id>.<model>`` (``p1.fig13.transport``): the same protocol, scenes,
@@ -26,13 +26,23 @@ from anticipation.experiments import (
     p1_fig15,
     p1_fig16,
     p1_onestep,
+    p1_validation,
 )
 from anticipation.experiments.base import Experiment, ExperimentResult, RunContext, register
 
 VARIANT_MODELS = {"transport": "transport model"}
 """Forward model short name -> how the report names it (Eq. 1, ``p1``, is the original)."""
 
-WRAPPED = (p1_onestep, p1_fig7, p1_fig10, p1_fig13, p1_fig15, p1_fig16, p1_chains)
+WRAPPED = (
+    p1_onestep,
+    p1_fig7,
+    p1_fig10,
+    p1_fig13,
+    p1_fig15,
+    p1_fig16,
+    p1_chains,
+    p1_validation,
+)
 """The experiment modules that simulate with P1's forward model."""
 
 

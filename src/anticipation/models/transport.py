@@ -211,7 +211,7 @@ class TransportForwardModel(Estimator):
         appearance: bool = True,
         chain_weight: float = 1.0,
         max_chain: int = 4,
-        epochs: int = 300,
+        epochs: int = 200,
         variant: str = "rprop+",
         eta_plus: float = 1.2,
         eta_minus: float = 0.5,
