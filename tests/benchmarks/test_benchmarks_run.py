@@ -45,3 +45,8 @@ def test_bench_training_reports_the_ratio():
 def test_fixed_size_benchmarks_run(script):
     args = ("--frames", "2") if script == "bench_render.py" else ("--threads", "1")
     assert _run(script, *args).strip()
+
+
+def test_bench_transport_reports_every_ratio():
+    out = _run("bench_transport.py", "--threads", "1", "--patterns", "40")
+    assert out.count("ratio") == 4 and "implied training" in out, out

@@ -84,6 +84,23 @@ def test_banded_gemm_equals_gathered_windows(b, n_cmd, seed):
     torch.testing.assert_close(fast, ref, rtol=0, atol=2e-6)
 
 
+def test_every_inference_route_gives_the_same_images():
+    m = _random_model(3)
+    rng = np.random.default_rng(3)
+    x = rng.random((40, 40, 40)).astype(np.float32)
+    cmds = (rng.integers(-3, 4, (40, 2)) * 20.0).astype(np.float32)
+    many = m.predict(x, cmds)  # > B/8 distinct commands: gathered windows
+    one_by_one = torch.cat([m.predict(x[i], cmds[i]) for i in range(40)])  # cached bands
+    torch.testing.assert_close(many, one_by_one, rtol=0, atol=2e-6)
+    m.logits_ = m.logits_ * 0.5  # new weights: the cached bands must not be reused
+    torch.testing.assert_close(
+        m.predict(x[:1], cmds[0]),
+        torch.from_numpy(_reference_step(m, x[0], tuple(cmds[0])))[None],
+        rtol=0,
+        atol=2e-6,
+    )
+
+
 def test_outputs_are_convex_combinations(model, data):
     x = data.frames[data.src]
     y = model.predict(x, data.commands).numpy()

@@ -102,6 +102,7 @@ def avoidance_beside_world(ctx: RunContext, sim: Any, max_steps: int = 60) -> di
         )
         for t in range(n)
     ]
+    frames.append(frames[-1])  # the verdict's frame held once more (a GIF of >= 2 frames)
     path, rel = ctx.figure_path("p1_chains_avoidance_vs_world.gif")
     from anticipation._atomic import write_bytes_atomic
 

@@ -123,6 +123,8 @@ def lost_share(pred: np.ndarray, truth: np.ndarray) -> tuple[int, int]:
 
 def _one_step(ctx: RunContext, sims: dict[str, Any]) -> dict[str, Any]:
     cmds = exploration_commands()
+    if ctx.scale == "tiny":  # the smoke test's budget: every eighth command
+        cmds = cmds[::8]
     truth = true_rollouts(ctx, cmds, 1, "one-step")  # (S, C, 2, 40, 40)
     rows, worst = [], {k: 0.0 for k in sims}
     pooled = {k: [0, 0] for k in sims}

@@ -65,6 +65,9 @@ from anticipation.models.training import RPROP_VARIANTS, TrainingHistory, train_
 
 KIND = "transport"
 N_FEATURES = 6
+_BAND_CACHE = 16
+"""Commands whose weights and band :meth:`TransportForwardModel._cached_band` keeps (~3.6 MB
+each)."""
 """Motor features φ(v) = (1, u_L, u_R, u_L², u_L·u_R, u_R²)."""
 
 
@@ -358,8 +361,40 @@ class TransportForwardModel(Estimator):
         return img.index_copy(1, self._pixels, active_out)
 
     def _advance(self, flat: torch.Tensor, commands: torch.Tensor) -> torch.Tensor:
-        act = self._step_active(flat, commands, self.logits_, self.appearance_)
+        """Next flat images of the fitted model (inference; weights cached per command)."""
+        ucmd, inv = torch.unique(commands, dim=0, return_inverse=True)
+        n_u, b = ucmd.shape[0], flat.shape[0]
+        if n_u > max(4, b // 8):
+            # many distinct commands (a planner's candidates): per-image weights, gathered
+            # windows; a band per command would cost more than it saves
+            w = self._weights(ucmd, self.logits_)[inv]
+            return self._compose(flat, self._gathered(flat, w, self.appearance_))
+        act = flat.new_empty(b, self._pixels.numel())
+        for u in range(n_u):
+            w, band = self._cached_band(ucmd[u])
+            sel = torch.nonzero(inv == u).squeeze(1)
+            act[sel] = self._apply_band(flat[sel], band, w, self.appearance_)
         return self._compose(flat, act)
+
+    def _cached_band(self, command: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(weights [P, S], band) of one command, kept for the commands used most recently.
+
+        A rollout or a plan issues the same few commands at every step; their weights depend
+        on the command only, so they are computed once. The cache is dropped when the fitted
+        weights change.
+        """
+        stamp = (self.logits_.data_ptr(), self.logits_._version)
+        cache = self.__dict__.setdefault("_band_cache", {})
+        if cache.get("stamp") != stamp:
+            cache.clear()
+            cache["stamp"] = stamp
+        key = tuple(float(v) for v in command)
+        if key not in cache:
+            if len(cache) > _BAND_CACHE:
+                del cache[next(k for k in cache if k != "stamp")]
+            w = self._weights(command[None], self.logits_)[0]
+            cache[key] = (w, self._band(w))
+        return cache[key]
 
     @torch.no_grad()
     def predict(self, images: Any, commands: Any) -> torch.Tensor:
