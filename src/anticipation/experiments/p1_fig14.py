@@ -15,16 +15,16 @@ simulates the same turn with the denoiser of each q in :data:`Q_PER_SCALE` (deno
 their units with the forward model's measured prediction noise, the pipeline's default).
 
 Obstacles are the blobs of ``p1_fig7`` (:func:`~anticipation.experiments.p1_fig7.blob_table`:
-8-connected pixels ≥ 0.5, at least 2 px). At prediction step t ≥ 1 a predicted blob has
-*emerged out of noise* when no true blob lies within ``GATE_PX`` (5 px) of its centroid at step
-t and no predicted blob lay within ``GATE_PX`` of it at step t − 1: it is new in the mental
-image, and nothing in the world is there. Blobs that lag behind or run ahead of the world's
-rotation keep a predecessor and are not counted. Reported per q: emerged blobs per prediction
-step (mean over starts and steps, min/max over training runs), the same restricted to within
-``NEAR_PX`` (20 px, the avoidance's "passage" distance) of the robot's centre, and the
-*spurious* blobs per step of the one-to-one matching
-(:func:`~anticipation.experiments.p1_fig7.match_blobs`; these include blobs that moved past the
-gate).
+8-connected pixels ≥ 0.5, at least 2 px). A predicted blob at step t ≥ 1 has *emerged out of
+noise* when no obstacle pixel lies within ``GATE_PX`` (5 px) of its centroid, neither in the
+world's image at step t nor in the mental image at step t − 1: it is new, and nothing in the world
+is there. Blobs that lag behind or run ahead of the world's rotation keep a predecessor, a brick
+entering the view a few pixels off has true pixels nearby; neither counts (pixels, not centroids:
+a brick's centroid can lie over 5 px from its edge). Reported per q: emerged blobs per prediction
+step (mean over starts and steps, min/max over training runs), those within ``NEAR_PX`` (20 px,
+the avoidance's "passage" distance) of the robot's centre, and the *spurious* blobs per step of
+the one-to-one matching (:func:`~anticipation.experiments.p1_fig7.match_blobs`; these include
+blobs that moved past the gate).
 
 Target (P1 states only the pattern): the emerged-blob rate at the largest q measured is higher
 than at every q in 1..5 measured.
@@ -45,7 +45,7 @@ from anticipation.experiments.base import (
     Target,
     register,
 )
-from anticipation.experiments.p1_fig7 import blob_table, match_blobs
+from anticipation.experiments.p1_fig7 import THRESHOLD, blob_table, match_blobs
 
 ID = "p1.fig14"
 TURN = (-30.0, 30.0)
@@ -113,11 +113,16 @@ def true_turns(ctx: RunContext) -> tuple[np.ndarray, tuple[float, float]]:
     return data["truth"], (float(data["centre"][0]), float(data["centre"][1]))
 
 
-def _near(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """For each centroid of ``a`` (K, 2): is a centroid of ``b`` within ``GATE_PX``?"""
-    if not (len(a) and len(b)):
-        return np.zeros(len(a), dtype=bool)
-    return np.linalg.norm(a[:, None] - b[None], axis=2).min(axis=1) <= GATE_PX
+def _dark_near(image: np.ndarray, cents: np.ndarray) -> np.ndarray:
+    """For each centroid (K, 2): does ``image`` have an obstacle pixel within ``GATE_PX``?"""
+    from scipy import ndimage
+
+    dark = np.asarray(image) >= THRESHOLD
+    if not (len(cents) and dark.any()):
+        return np.zeros(len(cents), dtype=bool)
+    dist = ndimage.distance_transform_edt(~dark)  # to the nearest obstacle pixel
+    r, c = np.clip(np.rint(cents).astype(int), 0, np.array(dark.shape) - 1).T
+    return dist[r, c] <= GATE_PX
 
 
 def count_emerged(pred: np.ndarray, truth: np.ndarray, centre: tuple[float, float]) -> dict:
@@ -132,17 +137,15 @@ def count_emerged(pred: np.ndarray, truth: np.ndarray, centre: tuple[float, floa
     out = {k: np.zeros((s_n, t_n)) for k in ("emerged", "emerged_near", "spurious")}
     events = []
     for s in range(s_n):
-        prev = blob_table(pred[s, 0])[0]
         for t in range(1, t_n + 1):
             cents = blob_table(pred[s, t])[0]
             true = blob_table(truth[s, t])[0]
-            new = ~_near(cents, true) & ~_near(cents, prev)
+            new = ~_dark_near(truth[s, t], cents) & ~_dark_near(pred[s, t - 1], cents)
             dist = np.linalg.norm(cents - np.asarray(centre), axis=1).reshape(-1)
             out["emerged"][s, t - 1] = new.sum()
             out["emerged_near"][s, t - 1] = (new & (dist <= NEAR_PX)).sum()
             out["spurious"][s, t - 1] = match_blobs(cents, true)["spurious"]
             events += [(s, t, float(r), float(c)) for r, c in cents[new]]
-            prev = cents
     out["events"] = events
     return out
 
@@ -161,8 +164,10 @@ def run(ctx: RunContext) -> ExperimentResult:
             pred = J.load_run(tr).rollout(truth[:, 0], cmds).numpy()
             c = count_emerged(pred, truth, centre)
             per_q[q].append(c)
-            if c["events"] and (example is None or q > example[0]):
-                example = (q, tr.label, pred, c["events"][0])
+            near = [e for e in c["events"] if np.hypot(*np.subtract(e[2:], centre)) <= NEAR_PX]
+            key = (bool(near), q)  # prefer one near the robot, then the largest q
+            if c["events"] and (example is None or key > example[0]):
+                example = (key, tr.label, pred, (near or c["events"])[0])
     summary = {
         k: J.min_mean_max([[float(c[k].mean()) for c in per_q[q]] for q in qs], 1)
         for k in ("emerged", "emerged_near", "spurious")
@@ -210,8 +215,8 @@ def run(ctx: RunContext) -> ExperimentResult:
         notes=(
             f"{truth.shape[0]} start poses in the training arenas (not the Fig. 11 set-ups), "
             f"{steps} steps of the turn {TURN} mm/s each, {len(per_q[qs[0]])} training run(s) "
-            f"per q; scale {ctx.scale}. An emerged blob: no true blob and no predicted blob of "
-            f"the previous step within {GATE_PX:g} px (module docstring)."
+            f"per q; scale {ctx.scale}. An emerged blob: no obstacle pixel within {GATE_PX:g} px, "
+            "neither in the world's image nor in the previous mental image (module docstring)."
         ),
     )
 
@@ -242,7 +247,8 @@ def _curves(ctx: RunContext, qs: list[int], summary: dict) -> Figure:
 
 
 def _sequence(ctx: RunContext, example: Any, truth: np.ndarray, centre: Any) -> Figure:
-    q, label, pred, (s, t, r, c) = example or (None, "", truth, (0, 1, None, None))
+    key, label, pred, (s, t, r, c) = example or ((False, None), "", truth, (0, 1, None, None))
+    q = key[1]
     cols = list(range(max(t - 3, 0), min(t + 3, truth.shape[1] - 1) + 1))
     rows = [[J.annotate(seq[s, k], centre) for k in cols] for seq in (pred, truth)]
     if r is not None:  # a red ring around the emerged blob
@@ -256,8 +262,8 @@ def _sequence(ctx: RunContext, example: Any, truth: np.ndarray, centre: Any) -> 
     return Figure(
         rel,
         "P1 Fig. 14 showed an obstacle emerging out of noise. Here: the mental images around the "
-        "first emerged blob (red ring) at the largest q where one occurred (top), the world's "
-        "images below.",
+        "first emerged blob (red ring) at the largest q where one occurred, one within "
+        f"{NEAR_PX:g} px of the robot if any (top); the world's images below.",
     )
 
 
