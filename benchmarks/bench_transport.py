@@ -71,6 +71,7 @@ def random_transport(rng: np.random.Generator) -> TransportForwardModel:
     m._constant_flat = torch.zeros(1600)
     m.logits_ = torch.from_numpy(rng.standard_normal((1600, 122, 6)).astype(np.float32))
     m.appearance_ = torch.from_numpy(rng.random(1600).astype(np.float32))
+    m.reaction_ = torch.from_numpy(rng.random(1600).astype(np.float32))
     return m
 
 

@@ -39,6 +39,7 @@ def _random_model(seed: int = 0, radius: int = 5) -> TransportForwardModel:
     p = m._pixels.numel()
     m.logits_ = torch.randn(p, m.n_window + 1, 6, generator=g)
     m.appearance_ = torch.rand(p, generator=g)
+    m.reaction_ = torch.rand(p, generator=g)
     return m
 
 
@@ -55,7 +56,9 @@ def _reference_step(m: TransportForwardModel, image: np.ndarray, command) -> np.
         w = np.exp(z - z.max())
         w /= w.sum()
         window = padded[i : i + 2 * r + 1, j : j + 2 * r + 1].ravel()
-        out[i, j] = w[:-1] @ window + w[-1] * float(m.appearance_[k])
+        y = w[:-1] @ window + w[-1] * float(m.appearance_[k])
+        rho = float(m.reaction_[k])
+        out[i, j] = y + rho * y * (1 - y) * (2 * y - 1)
     return out
 
 
@@ -164,6 +167,7 @@ def test_chain_loss_gradient_matches_finite_differences(data):
     params = [
         torch.randn(1600, m.n_window + 1, 6, generator=g, dtype=torch.float64),
         torch.randn(1600, generator=g, dtype=torch.float64),
+        torch.randn(1600, generator=g, dtype=torch.float64),
     ]
     for p in params:
         p.requires_grad_(True)
@@ -194,7 +198,7 @@ def test_chain_loss_gradient_matches_finite_differences(data):
 
 
 def test_training_learns_the_motion(data):
-    m = TransportForwardModel(epochs=25, delta0=0.05, progress=False, seed=0).fit(data)
+    m = TransportForwardModel(epochs=15, progress=False, seed=0).fit(data)
     loss = m.history_.train_loss
     assert loss[-1] < 0.6 * loss[0]
     x, y, c = data.frames[data.src], data.frames[data.dst], data.commands
@@ -226,6 +230,7 @@ def test_same_seed_same_model_and_resume_is_bit_identical(data, tmp_path):
     c = TransportForwardModel(**kw).fit(data, checkpoint_dir=tmp_path / "ck")
     assert torch.equal(a.logits_, c.logits_)
     assert torch.equal(a.appearance_, c.appearance_)
+    assert torch.equal(a.reaction_, c.reaction_)
     assert a.history_.train_loss == c.history_.train_loss
 
 
@@ -233,8 +238,11 @@ def test_save_load_round_trip_through_the_registry(model, data, tmp_path):
     path = model.save(tmp_path / "fwd")
     back = load_forward_model(path)
     assert isinstance(back, TransportForwardModel)
+    for name in ("logits_", "appearance_", "reaction_"):
+        assert torch.equal(getattr(back, name), getattr(model, name))
     x, c = data.frames[:4], data.commands[:4]
-    assert torch.equal(back.predict(x, c), model.predict(x, c))
+    # the same weights; the GEMM kernel may round differently with the buffers' alignment
+    torch.testing.assert_close(back.predict(x, c), model.predict(x, c), rtol=0, atol=1e-6)
     assert back.get_params() == model.get_params()
     assert forward_model_class("transport") is TransportForwardModel
     assert forward_model_class("p1").__name__ == "PixelForwardModel"
@@ -256,6 +264,11 @@ def test_bad_model_directories_refused(model, tmp_path):
     man["hyperparameters"]["radius"] = 3
     (path / "manifest.json").write_text(json.dumps(man))
     with pytest.raises(ModelFileError, match="'logits'"):
+        TransportForwardModel.load(path)
+    bad = _random_model()
+    bad.reaction_[3] = 1.5
+    path = bad.save(tmp_path / "react")
+    with pytest.raises(ModelFileError, match="'reaction' holds values outside"):
         TransportForwardModel.load(path)
     bad = _random_model()
     bad.logits_[0, 0, 0] = float("nan")

@@ -75,6 +75,10 @@ TRANSPORT_SIZES: dict[str, dict[str, Any]] = {
 }
 """TransportForwardModel keyword arguments per scale (the rest are its defaults)."""
 
+MODEL_VERSIONS = {"transport": 2}
+"""Bumped when a forward model's algorithm changes, so that cached models are not reused
+(2: the per-pixel reaction)."""
+
 FORWARD_RECIPES: dict[str, dict[str, dict[str, Any]]] = {
     "p1": FORWARD_SIZES,
     "transport": TRANSPORT_SIZES,
@@ -158,6 +162,7 @@ def p1_forward(ctx: RunContext, run: int = 0, model: str | None = None) -> Path:
     stage = "p1-forward" if name == "p1" else f"p1-forward-{name}"
     if name != "p1":
         params["model"] = name
+        params["model_version"] = MODEL_VERSIONS[name]
     # Checkpoints live beside the cache under the stage's key: an interrupted training resumes.
     ckpt = ctx.cache_dir / f".{stage}-{ctx.artifact_key(stage, params)}.checkpoint"
 

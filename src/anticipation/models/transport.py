@@ -9,9 +9,18 @@ neighbourhood, as in action-conditioned video prediction (Finn, Goodfellow & Lev
     w_{p,·}(v) = softmax_o( Σ_f Θ_{p,o,f} φ_f(v) )
 
 over P1's 11 × 11 window N(p) (zeros outside the image, as for Eq. 1), plus one *appearance*
-source ∗ with a learned value a_p ∈ [0, 1] for what enters the view. The weights depend only on
-the pixel and the wheel speeds v = (v_L, v_R), through the quadratic features
-φ(v) = (1, u_L, u_R, u_L², u_L u_R, u_R²) of u = v / ``speed_scale``. Why these: a Gaussian
+source ∗ with a learned value a_p ∈ [0, 1] for what enters the view. A per-pixel *reaction*
+then pushes grey values away from 1/2, towards "free" or "obstacle"::
+
+    y'_p = y_p + ρ_p · y_p (1 − y_p) (2 y_p − 1),      ρ_p ∈ [0, 1]
+
+(monotone on [0, 1] for ρ ≤ 1, fixed points 0, 1/2 and 1): a sub-pixel shift spreads an
+obstacle's mass over more pixels than it covers, and without the reaction a chain of shifts is a
+diffusion that fades every obstacle below the obstacle threshold; transport plus reaction keeps a
+moving blob compact (a reaction-diffusion front). ρ is learned; ρ = 0 is pure transport.
+
+The weights depend only on the pixel and the wheel speeds v = (v_L, v_R), through the quadratic
+features φ(v) = (1, u_L, u_R, u_L², u_L u_R, u_R²) of u = v / ``speed_scale``. Why these: a Gaussian
 kernel whose centre moves linearly with v has log-weights linear in v (the shift's square is
 the same for every source and cancels in the softmax), so the linear terms already say "the
 content at p came from p − J_p v"; the quadratic terms let the shift bend (turn rates are not
@@ -19,9 +28,10 @@ linear in the wheel speeds at 2 s) and the kernel widen or narrow with speed.
 
 What follows from the form, and why it was chosen:
 
-* **Mass moves, it does not fade.** Outputs are convex combinations of inputs, so values stay in
-  [0, 1] and an obstacle's grey mass is carried to where the movement takes it; a sub-pixel
-  shift can blur it, which the patch denoiser undoes (P1 Fig. 2's chain is unchanged).
+* **Mass moves, it does not fade.** Before the reaction, outputs are convex combinations of
+  inputs, and the reaction maps [0, 1] onto itself, so values stay in [0, 1] and an obstacle's
+  grey mass is carried to where the movement takes it; what blur is left, the patch denoiser
+  undoes (P1 Fig. 2's chain is unchanged).
 * **Learned from exploration only.** Θ and a are fitted to the same (x_t, v, x_t+1) patterns
   as Eq. 1; nothing about the camera, the ego-motion or the scene is built in (the flat-world
   shift of ``p1.onestep`` stays a baseline, not a part of the model).
@@ -29,9 +39,9 @@ What follows from the form, and why it was chosen:
   along each constant-command exploration sequence (the model fed its own predictions, up to
   four steps) is minimised (Venkatraman, Hebert & Bagnell 2015, "data as demonstrator"), so
   that the blur a step makes is paid for in the steps after it.
-* **Convex fitting problem per step.** For the one-step loss, each pixel is a multinomial
-  logistic regression in Θ; full-batch RPROP (P1's optimiser, with the checkpoints and resume of
-  :mod:`anticipation.models.training`) converges in a few hundred epochs.
+* **A nearly convex fitting problem.** Without the reaction, the one-step loss of each pixel is
+  a multinomial logistic regression in Θ; full-batch RPROP (P1's optimiser, with the checkpoints
+  and resume of :mod:`anticipation.models.training`) converges in a few hundred epochs.
 * **Cheap to run.** Weights depend on the command only, so a batch computes them once per
   distinct command (a search level has two): a step costs ~1 600 × 122 multiply-adds per image.
 
@@ -155,6 +165,7 @@ class TransportForwardModel(Estimator):
         center_logit: initial logit of the pixel's own source (the model starts as "image
             unchanged"; an uninformed pixel stays put instead of spreading).
         appearance: include the appearance source ∗ (``False``: pure transport).
+        reaction: learn the per-pixel reaction ρ (``False``: ρ = 0).
         chain_weight: weight of the open-loop chain loss against the one-step loss (0: one
             step only).
         max_chain: longest open-loop chain trained (steps; exploration sequences have ≤ 4
@@ -178,6 +189,7 @@ class TransportForwardModel(Estimator):
         logits_: float32 (P, S, 6), Θ: per active pixel, per source (the (2r + 1)² window in
             row-major offset order, then ∗), the weights of φ(v).
         appearance_: float32 (P,), a_p ∈ [0, 1].
+        reaction_: float32 (P,), ρ_p ∈ [0, 1] (zeros without ``reaction``).
         history_: the :class:`~anticipation.models.training.TrainingHistory`.
         data_hash_: content hash of the training patterns.
     """
@@ -187,6 +199,7 @@ class TransportForwardModel(Estimator):
         "speed_scale": [Interval(float, 0, None, closed="neither")],
         "center_logit": [Interval(float, 0, 20)],
         "appearance": [InstanceOf((bool,))],
+        "reaction": [InstanceOf((bool,))],
         "chain_weight": [Interval(float, 0, None)],
         "max_chain": [Interval(int, 1, 50)],
         "epochs": [Interval(int, 0, None)],
@@ -212,6 +225,7 @@ class TransportForwardModel(Estimator):
         speed_scale: float = 60.0,
         center_logit: float = 6.0,
         appearance: bool = True,
+        reaction: bool = True,
         chain_weight: float = 1.0,
         max_chain: int = 4,
         epochs: int = 200,
@@ -233,6 +247,7 @@ class TransportForwardModel(Estimator):
         self.speed_scale = speed_scale
         self.center_logit = center_logit
         self.appearance = appearance
+        self.reaction = reaction
         self.chain_weight = chain_weight
         self.max_chain = max_chain
         self.epochs = epochs
@@ -355,6 +370,11 @@ class TransportForwardModel(Estimator):
             y = y + w[:, :, k] * appearance
         return y
 
+    @staticmethod
+    def _react(y: torch.Tensor, rho: torch.Tensor) -> torch.Tensor:
+        """The reaction y + ρ y (1 − y)(2y − 1) (module docstring), per active pixel."""
+        return y + rho * y * (1 - y) * (2 * y - 1)
+
     def _compose(self, flat_prev: torch.Tensor, active_out: torch.Tensor) -> torch.Tensor:
         """Next flat images [B, 1 600]: the active outputs, the constants elsewhere."""
         img = self._constant_flat.expand(active_out.shape[0], N_PIXELS)
@@ -368,13 +388,14 @@ class TransportForwardModel(Estimator):
             # many distinct commands (a planner's candidates): per-image weights, gathered
             # windows; a band per command would cost more than it saves
             w = self._weights(ucmd, self.logits_)[inv]
-            return self._compose(flat, self._gathered(flat, w, self.appearance_))
+            act = self._gathered(flat, w, self.appearance_)
+            return self._compose(flat, self._react(act, self.reaction_))
         act = flat.new_empty(b, self._pixels.numel())
         for u in range(n_u):
             w, band = self._cached_band(ucmd[u])
             sel = torch.nonzero(inv == u).squeeze(1)
             act[sel] = self._apply_band(flat[sel], band, w, self.appearance_)
-        return self._compose(flat, act)
+        return self._compose(flat, self._react(act, self.reaction_))
 
     def _cached_band(self, command: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(weights [P, S], band) of one command, kept for the commands used most recently.
@@ -450,7 +471,7 @@ class TransportForwardModel(Estimator):
             if self.appearance:
                 y = y + w[:, :, k] * self.appearance_
             out[s : s + 64] = self._constant_flat
-            out[s : s + 64, self._pixels] = y
+            out[s : s + 64, self._pixels] = self._react(y, self.reaction_)
         return out.view(-1, SIZE, SIZE)
 
     def source_weights(self, command: Any) -> np.ndarray:
@@ -483,14 +504,16 @@ class TransportForwardModel(Estimator):
         return np.stack([(w * dr).sum(2) / tot, (w * dc).sum(2) / tot], axis=2)
 
     # ------------------------------------------------------------------ training
-    def _init_params(self) -> tuple[torch.Tensor, torch.Tensor]:
+    def _init_params(self) -> list[torch.Tensor]:
         n_p, s = self._pixels.numel(), self.n_window + 1
         logits = torch.zeros(n_p, s, N_FEATURES)
         logits[:, self.n_window // 2, 0] = float(self.center_logit)
         logits[:, self.n_window, 0] = -float(self.center_logit)  # appearance starts unused
         # a_p starts at the pixel's mean target: what appears is what is usually there
         app_logit = torch.logit(torch.from_numpy(self.constant_.ravel()).clamp(0.02, 0.98))
-        return logits, app_logit[self._pixels].clone()
+        # ρ starts small (sigmoid(−4) ≈ 0.018): the fit decides how much reaction helps
+        react_logit = torch.full((n_p,), -4.0)
+        return [logits, app_logit[self._pixels].clone(), react_logit]
 
     def _loss_and_grad(
         self,
@@ -503,7 +526,7 @@ class TransportForwardModel(Estimator):
         """Sum of squared errors of the one-step pairs and of the open-loop chains.
 
         Args:
-            params: [Θ, appearance logits] (leaf tensors).
+            params: [Θ, appearance logits, reaction logits] (leaf tensors).
             frames: flat frames [F, 1 600].
             groups: per distinct command ``(command (2,), (src, dst) of its one-step
                 patterns, its chains' frame indices f_0..f_n, longest first)``.
@@ -512,7 +535,7 @@ class TransportForwardModel(Estimator):
         Returns:
             ``(one-step SSE, chain SSE, gradients of their weighted sum)``.
         """
-        logits, app_logit = params
+        logits, app_logit, react_logit = params
         for p in params:
             p.grad = None
         pix, t = self._pixels, self.tile_patterns
@@ -522,9 +545,10 @@ class TransportForwardModel(Estimator):
                 # one command: its weights and band are built once and shared by its patterns
                 w = self._weights(torch.from_numpy(command[None]), logits)[0]
                 band, app = self._band(w), torch.sigmoid(app_logit)
+                rho = self._rho(react_logit)
                 loss_one = loss_chain = w.new_zeros(())
                 for s in range(0, src.size, t):
-                    y = self._apply_band(frames[src[s : s + t]], band, w, app)
+                    y = self._react(self._apply_band(frames[src[s : s + t]], band, w, app), rho)
                     e = y - frames[dst[s : s + t]][:, pix]
                     loss_one = loss_one + 0.5 * (e * e).sum()
                 per = max(1, t // self.max_chain)
@@ -534,7 +558,7 @@ class TransportForwardModel(Estimator):
                     cur = frames[np.array([f[0] for f in part])]
                     for k in range(1, int(lengths[0]) + 1):
                         m = int((lengths >= k).sum())
-                        act = self._apply_band(cur[:m], band, w, app)
+                        act = self._react(self._apply_band(cur[:m], band, w, app), rho)
                         if k >= 2:  # step 1 is one of the one-step patterns already
                             e = act - frames[np.array([f[k] for f in part[:m]])][:, pix]
                             loss_chain = loss_chain + 0.5 * (e * e).sum()
@@ -605,8 +629,7 @@ class TransportForwardModel(Estimator):
             groups.append((command.astype(np.float32), (ts[mine], td[mine]), frames_of))
         n_chain_targets = sum(len(f) - 2 for f, _ in chains)
         n_p = self._pixels.numel()
-        logits, app_logit = self._init_params()
-        params = [logits, app_logit]
+        params = self._init_params()
         for p in params:
             p.requires_grad_(True)
         norm = float(train_idx.size + self.chain_weight * n_chain_targets) * n_p
@@ -656,10 +679,17 @@ class TransportForwardModel(Estimator):
         self._take(params)
         return self
 
+    def _rho(self, react_logit: torch.Tensor) -> torch.Tensor:
+        """ρ ∈ [0, 1] from its training parameter (zeros without ``reaction``)."""
+        if not self.reaction:
+            return react_logit.detach() * 0
+        return torch.sigmoid(react_logit)
+
     def _take(self, params: list[torch.Tensor]) -> None:
         """Set the fitted state from the training parameters (detached copies)."""
         self.logits_ = params[0].detach().clone()
         self.appearance_ = torch.sigmoid(params[1].detach()).clone()
+        self.reaction_ = self._rho(params[2].detach()).clone()
 
     # ------------------------------------------------------------------ files
     def save(self, path: str | os.PathLike) -> Path:
@@ -670,6 +700,7 @@ class TransportForwardModel(Estimator):
             "constant": torch.from_numpy(self.constant_),
             "logits": self.logits_,
             "appearance": self.appearance_,
+            "reaction": self.reaction_,
         }
         return save_model_dir(
             path,
@@ -697,7 +728,7 @@ class TransportForwardModel(Estimator):
             raise ModelFileError(
                 f"{Path(path) / 'manifest.json'}: field 'hyperparameters' is invalid ({exc})"
             ) from exc
-        for name in ("active", "constant", "logits", "appearance"):
+        for name in ("active", "constant", "logits", "appearance", "reaction"):
             if name not in tensors:
                 raise ModelFileError(f"{Path(path) / 'weights.safetensors'}: no tensor {name!r}")
         active = tensors["active"].numpy().astype(bool)
@@ -707,6 +738,7 @@ class TransportForwardModel(Estimator):
             "constant": (SIZE, SIZE),
             "logits": (n_p, model.n_window + 1, N_FEATURES),
             "appearance": (n_p,),
+            "reaction": (n_p,),
         }
         for name, shape in expect.items():
             t = tensors[name]
@@ -724,6 +756,12 @@ class TransportForwardModel(Estimator):
         model._constant_flat = torch.from_numpy(model.constant_.ravel().copy())
         model.logits_ = tensors["logits"].to(torch.float32).contiguous()
         model.appearance_ = tensors["appearance"].to(torch.float32).contiguous()
+        model.reaction_ = tensors["reaction"].to(torch.float32).contiguous()
+        if float(model.reaction_.min()) < 0 or float(model.reaction_.max()) > 1:
+            raise ModelFileError(
+                f"{Path(path) / 'weights.safetensors'}: tensor 'reaction' holds values outside "
+                "[0, 1]; allowed: [0, 1] (the reaction must keep outputs in [0, 1])"
+            )
         model.data_hash_ = manifest.get("data_hash")
         hist = manifest.get("extra", {}).get("history")
         if hist:
