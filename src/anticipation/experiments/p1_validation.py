@@ -85,13 +85,17 @@ def run(ctx: RunContext) -> ExperimentResult:
     douts = J.map_plan(ctx, DistancePlan(max_steps=60), runs, dist, False, f"{ID} approach")
     steps = np.array([o["steps"] for o in douts], dtype=np.float64)
     steps[np.array([[v is None for v in o["verdicts"]] for o in douts])] = np.nan
-    mean = np.nanmean(steps, axis=0) if np.isfinite(steps).any() else steps[0]
+    finite = np.isfinite(steps)
+    count = finite.sum(axis=0)
+    total = np.where(finite, steps, 0).sum(axis=0)
+    mean = np.where(count > 0, total / np.maximum(count, 1), np.nan)
     ok = np.isfinite(mean)
     d = dist.distances_m
-    slope, offset = np.polyfit(d[ok], mean[ok], 1) if ok.sum() >= 2 else (np.nan, np.nan)
-    r2 = 1 - np.sum((mean[ok] - (slope * d[ok] + offset)) ** 2) / max(
-        np.sum((mean[ok] - mean[ok].mean()) ** 2), 1e-12
-    )
+    slope = offset = r2 = float("nan")
+    if ok.sum() >= 2:
+        slope, offset = np.polyfit(d[ok], mean[ok], 1)
+        resid = np.sum((mean[ok] - (slope * d[ok] + offset)) ** 2)
+        r2 = 1 - resid / max(float(np.sum((mean[ok] - mean[ok].mean()) ** 2)), 1e-12)
     values = {
         "runs": [r.label for r in runs],
         "deadend_errors_per_run": [len(w) for w in wrong],
