@@ -84,7 +84,7 @@ def test_fig14_experiment(ctx, results):
     near, emerged = v["per_step"]["emerged_near"]["mean"], v["per_step"]["emerged"]["mean"]
     assert all(n <= e for n, e in zip(near, emerged, strict=True))
     assert len(res.figures) == 2
-    rates = res.targets[0].measured
+    rates = res.targets[0].measured["per step"]
     top = max(qs)
     expected = all(rates[f"q={top}"] > rates[f"q={q}"] for q in qs if 1 <= q <= 5)
     assert res.targets[0].meets == expected

@@ -1,30 +1,26 @@
 """P1 Fig. 14: an obstacle emerging out of noise, counted per prediction step versus q (P1 §4.2).
 
-P1 §4.2: "Figure 14 shows an example from a failed classification trial; a new obstacle appeared
-out of noise, transforming a passage into a dead end", and, for Fig. 15, "if q was too large,
-denoising was insufficient: new obstacles appeared occasionally, turning passages into dead
-ends". This experiment counts such obstacles.
+P1 §4.2: in a failed classification "a new obstacle appeared out of noise, transforming a passage
+into a dead end" (Fig. 14); "if q was too large, denoising was insufficient: new obstacles
+appeared occasionally" (Fig. 15).
 
-Start poses are drawn at random (this module's own seed) in the four *training arenas*
-(``p1-train``), never in the 16 Fig. 11 test set-ups: inside 80 % of the border's ellipse, clear
-of the bricks by 0.3-0.9 m so that the robot sees bricks and can turn on the spot. From each pose
-the world (no wheel-speed noise) renders the true images of ``STEPS`` intervals of the obstacle
-avoidance's left turn (v_L, v_R) = (−30, 30) mm/s (P1 §4.2); a sequence that touches a brick is
-replaced by the next pose. From the first true image only, the anticipator of each training run
-simulates the same turn with the denoiser of each q in :data:`Q_PER_SCALE` (denoisers choose
-their units with the forward model's measured prediction noise, the pipeline's default).
+Protocol. Random start poses (this module's seed) in the four *training arenas*, never the 16
+Fig. 11 set-ups: inside 80 % of the border's ellipse, 0.3-0.9 m clear of the bricks. From each,
+the world (no wheel-speed noise) renders ``STEPS`` intervals of the avoidance's left turn
+(−30, 30) mm/s (a sequence touching a brick is replaced by the next pose); from the first image
+only, each training run's anticipator simulates the same turn with the denoiser of each q in
+:data:`Q_PER_SCALE` (units chosen with the measured prediction noise, the pipeline's default).
 
-Obstacles are the blobs of ``p1_fig7`` (:func:`~anticipation.experiments.p1_fig7.blob_table`:
-8-connected pixels ≥ 0.5, at least 2 px). A predicted blob at step t ≥ 1 has *emerged out of
-noise* when no obstacle pixel lies within ``GATE_PX`` (5 px) of its centroid, neither in the
-world's image at step t nor in the mental image at step t − 1: it is new, and nothing in the world
-is there. Blobs that lag behind or run ahead of the world's rotation keep a predecessor, a brick
-entering the view a few pixels off has true pixels nearby; neither counts (pixels, not centroids:
-a brick's centroid can lie over 5 px from its edge). Reported per q: emerged blobs per prediction
-step (mean over starts and steps, min/max over training runs), those within ``NEAR_PX`` (20 px,
-the avoidance's "passage" distance) of the robot's centre, and the *spurious* blobs per step of
-the one-to-one matching (:func:`~anticipation.experiments.p1_fig7.match_blobs`; these include
-blobs that moved past the gate).
+Obstacles are ``p1_fig7``'s blobs (:func:`~anticipation.experiments.p1_fig7.blob_table`: pixels
+≥ 0.5, 8-connected, ≥ 2 px). A predicted blob at step t ≥ 1 has *emerged out of noise* when no
+obstacle pixel lies within ``GATE_PX`` (5 px) of its centroid, neither in the world's image at
+step t nor in the mental image at step t − 1. Blobs running ahead of the world's rotation keep a
+predecessor, a brick entering the view a few pixels off has true pixels nearby; neither counts
+(pixels, not centroids: a brick's centroid can lie over 5 px from its edge). Reported per q:
+emerged blobs per step (mean over starts and steps, min/max over training runs), those within
+``NEAR_PX`` (20 px, the avoidance's "passage" distance) of the robot's centre, the *spurious*
+blobs per step of the one-to-one matching (:func:`~anticipation.experiments.p1_fig7.match_blobs`,
+which also counts blobs moved past the gate), and predicted and true blobs per image.
 
 Target (P1 states only the pattern): the emerged-blob rate at the largest q measured is higher
 than at every q in 1..5 measured.
@@ -52,7 +48,8 @@ TURN = (-30.0, 30.0)
 """The avoidance's left turn (P1 §4.2), mm/s."""
 STEPS = {"tiny": 8, "quick": 30, "paper": 30}
 """Prediction steps per rollout (30 steps of the turn are about one full revolution)."""
-STARTS = {"tiny": 2, "quick": 8, "paper": 16}
+STARTS = {"tiny": 2, "quick": 16, "paper": 32}
+"""Start poses: emerging obstacles are rare ("occasionally", P1 §4.2), so twice p1.fig7's."""
 Q_PER_SCALE = {"tiny": [1, 5, 20], "quick": [1, 5, 20, 40], "paper": [1, 2, 3, 5, 8, 12, 20, 40]}
 DENOISER_RUNS = {"tiny": 1, "quick": 1, "paper": None}
 """Denoiser trainings per q (``None``: all of the scale's, P1's six combinations at paper)."""
@@ -130,11 +127,12 @@ def count_emerged(pred: np.ndarray, truth: np.ndarray, centre: tuple[float, floa
 
     Returns:
         ``emerged`` (S, T) counts at steps 1..T, ``emerged_near`` (S, T) those within
-        ``NEAR_PX`` of ``centre``, ``spurious`` (S, T) of the one-to-one matching, and
+        ``NEAR_PX`` of ``centre``, ``spurious`` (S, T) of the one-to-one matching, ``blobs``
+        (S, T) all predicted blobs, and
         ``events``: ``(start, step, row, col)`` of every emerged blob.
     """
     s_n, t_n = pred.shape[0], pred.shape[1] - 1
-    out = {k: np.zeros((s_n, t_n)) for k in ("emerged", "emerged_near", "spurious")}
+    out = {k: np.zeros((s_n, t_n)) for k in ("emerged", "emerged_near", "spurious", "blobs")}
     events = []
     for s in range(s_n):
         for t in range(1, t_n + 1):
@@ -145,6 +143,7 @@ def count_emerged(pred: np.ndarray, truth: np.ndarray, centre: tuple[float, floa
             out["emerged"][s, t - 1] = new.sum()
             out["emerged_near"][s, t - 1] = (new & (dist <= NEAR_PX)).sum()
             out["spurious"][s, t - 1] = match_blobs(cents, true)["spurious"]
+            out["blobs"][s, t - 1] = len(cents)
             events += [(s, t, float(r), float(c)) for r, c in cents[new]]
     out["events"] = events
     return out
@@ -170,9 +169,10 @@ def run(ctx: RunContext) -> ExperimentResult:
                 example = (key, tr.label, pred, (near or c["events"])[0])
     summary = {
         k: J.min_mean_max([[float(c[k].mean()) for c in per_q[q]] for q in qs], 1)
-        for k in ("emerged", "emerged_near", "spurious")
+        for k in ("emerged", "emerged_near", "spurious", "blobs")
     }
     rate = dict(zip(qs, summary["emerged"]["mean"], strict=True))
+    true_blobs = float(np.mean([len(blob_table(f)[0]) for f in truth[:, 1:].reshape(-1, 40, 40)]))
     good = [q for q in qs if GOOD_RANGE[0] <= q <= GOOD_RANGE[1]]
     top = max(qs)
     meets = bool(good) and top not in good and all(rate[top] > rate[q] for q in good)
@@ -183,6 +183,8 @@ def run(ctx: RunContext) -> ExperimentResult:
             f"emerged within {NEAR_PX:g} px per step": summary["emerged_near"]["mean"][i],
             "spurious blobs per step (one-to-one)": summary["spurious"]["mean"][i],
             "emerged blobs in total": int(sum(len(c["events"]) for c in per_q[q])),
+            "predicted / true blobs per image": f"{summary['blobs']['mean'][i]:.2f} / "
+            f"{true_blobs:.2f}",
         }
         for i, q in enumerate(qs)
     ]
@@ -196,28 +198,26 @@ def run(ctx: RunContext) -> ExperimentResult:
             "steps": steps,
             "runs_per_q": len(per_q[qs[0]]),
             "per_step": summary,
-            "emerged_by_step": {
-                f"q={q}": np.mean([c["emerged"].mean(axis=0) for c in per_q[q]], axis=0) for q in qs
-            },
+            "true_blobs_per_image": true_blobs,
         },
         paper={"large_q": "new obstacles appear occasionally", "good_q": "1..5"},
         targets=[
             Target(
                 f"emerged blobs per step at the largest q measured (q = {top}) higher than at "
                 f"every q in {GOOD_RANGE[0]}..{GOOD_RANGE[1]} measured",
-                {f"q={q}": rate[q] for q in qs},
+                {
+                    "per step": {f"q={q}": rate[q] for q in qs},
+                    "in total": {f"q={q}": sum(len(c["events"]) for c in per_q[q]) for q in qs},
+                },
                 meets,
                 paper="large q: new obstacles appear (Fig. 14, Fig. 15 right)",
             )
         ],
         figures=figures,
         tables={"emerging obstacles per q": table},
-        notes=(
-            f"{truth.shape[0]} start poses in the training arenas (not the Fig. 11 set-ups), "
-            f"{steps} steps of the turn {TURN} mm/s each, {len(per_q[qs[0]])} training run(s) "
-            f"per q; scale {ctx.scale}. An emerged blob: no obstacle pixel within {GATE_PX:g} px, "
-            "neither in the world's image nor in the previous mental image (module docstring)."
-        ),
+        notes=f"{truth.shape[0]} start poses in the training arenas (not the Fig. 11 set-ups), "
+        f"{steps} steps of the turn {TURN} mm/s each, {len(per_q[qs[0]])} training run(s) per q; "
+        f"scale {ctx.scale}. Definitions in the module docstring.",
     )
 
 
@@ -233,16 +233,15 @@ def _curves(ctx: RunContext, qs: list[int], summary: dict) -> Figure:
     ax.errorbar(qs, m, yerr=err, fmt="o-", ms=3, capsize=2, label="emerged")
     ax.plot(qs, summary["emerged_near"]["mean"], "s--", ms=3, label=f"emerged ≤ {NEAR_PX:g} px")
     ax.plot(qs, summary["spurious"]["mean"], "^:", ms=3, label="spurious (one-to-one)")
-    ax.set_xlabel("q (principal components)")
-    ax.set_ylabel("blobs per prediction step")
+    ax.set(xlabel="q (principal components)", ylabel="blobs per prediction step")
     ax.legend(fontsize=7)
     fig.tight_layout()
     return Figure(
         ctx.save_figure(fig, "p1_fig14_emerging_vs_q.png"),
         "Obstacles emerging out of noise in rollouts of a turn from training-arena poses: "
         "emerged blobs per step versus q (mean over runs, bars min/max), those near the robot, "
-        "and all spurious blobs of the one-to-one matching. "
-        "P1: too large a q lets new obstacles appear.",
+        "and all spurious blobs of the one-to-one matching. P1: too large a q lets new "
+        "obstacles appear.",
     )
 
 
