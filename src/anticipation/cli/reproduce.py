@@ -118,17 +118,18 @@ def _only_for_forward_models(only: list[str] | None, forward: str) -> list[str] 
         ConfigError: an unknown forward model name.
     """
     from anticipation.errors import ConfigError
-    from anticipation.experiments.p1_variants import VARIANT_MODELS, forward_of
+    from anticipation.models.registry import FORWARD_MODEL_NAMES
 
     names = [n.strip() for n in forward.split(",") if n.strip()]
-    allowed = ("p1", *VARIANT_MODELS)
+    allowed = tuple(FORWARD_MODEL_NAMES)
     bad = [n for n in names if n not in allowed]
     if bad or not names:
         raise ConfigError(
             f"--forward {forward!r}: allowed models are {', '.join(allowed)} (comma-separated)"
         )
     if set(allowed) <= set(names):
-        return only
+        return only  # every model: nothing to narrow (and no experiment module imported)
+    from anticipation.experiments.p1_variants import forward_of
     from anticipation.experiments.reproduce import discover, select_experiments
 
     experiments, _ = discover()
