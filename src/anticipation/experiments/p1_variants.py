@@ -1,8 +1,8 @@
 """Every P1 experiment once more for each forward model beyond Eq. 1 (issue 15).
 
-P1's experiments (``p1.onestep``, ``p1.fig7``, ``p1.fig10``, ``p1.fig13``, ``p1.fig15``,
-``p1.fig16``, ``p1.chains``, ``p1.validation``) get their forward model from the pipeline
-(:func:`~anticipation.experiments._p1_pipeline.p1_forward`), which reads the run context's
+P1's experiments (``p1.onestep``, ``p1.fig7``, ``p1.fig10``, ``p1.fig13``, ``p1.fig14``,
+``p1.fig15``, ``p1.fig16``, ``p1.chains``, ``p1.validation``) get their forward model from the
+pipeline (:func:`~anticipation.experiments._p1_pipeline.p1_forward`), which reads the run context's
 ``forward_model``. For each further model of :data:`VARIANT_MODELS` this module registers a twin
 of each experiment, id ``<id>.<model>`` (``p1.fig13.transport``): the same protocol, scenes,
 denoisers, targets and seeds, only the forward model differs, and its figures carry the model's
@@ -23,6 +23,7 @@ from anticipation.experiments import (
     p1_fig7,
     p1_fig10,
     p1_fig13,
+    p1_fig14,
     p1_fig15,
     p1_fig16,
     p1_onestep,
@@ -38,6 +39,7 @@ WRAPPED = (
     p1_fig7,
     p1_fig10,
     p1_fig13,
+    p1_fig14,
     p1_fig15,
     p1_fig16,
     p1_chains,
