@@ -187,11 +187,12 @@ def _full_turn(ctx: RunContext, sim: Any) -> dict[str, Any]:
 def run(ctx: RunContext) -> ExperimentResult:
     """Run the experiment (see the module docstring)."""
     from anticipation.experiments import _p1_chain_figures as figs
-    from anticipation.experiments._p1_judgments import load_run, training_runs
+    from anticipation.experiments._p1_judgments import TrainingRun, load_run
 
-    run0 = training_runs(ctx)[0]
-    chain = load_run(run0)  # forward model then the q = 5 denoiser of run 0
-    raw = load_run(type(run0)(run0.label, run0.forward, None))
+    # training run 0 only (forward model 0, q = 5 denoiser 0): nothing else is built
+    fwd, s2 = str(pipe.p1_forward(ctx, 0)), pipe.prediction_noise(ctx, 0)
+    chain = load_run(TrainingRun("F1D1", fwd, str(pipe.p1_denoiser(ctx, 0, q=5)), s2))
+    raw = load_run(TrainingRun("F1", fwd, None))
     one = _one_step(ctx, {"forward model": raw, "forward + q=5 denoiser": chain})
     rates = _turn_rates(ctx, chain)
     turn = _full_turn(ctx, chain)
