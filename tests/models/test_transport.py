@@ -82,8 +82,8 @@ def test_banded_gemm_equals_gathered_windows(b, n_cmd, seed):
     x = torch.from_numpy(rng.random((b, 1600)).astype(np.float32))
     pool = rng.integers(-3, 4, (n_cmd, 2)) * 20.0
     c = torch.from_numpy(pool[rng.integers(n_cmd, size=b)].astype(np.float32))
-    fast = m._step_active(x, c, m.logits_, m.appearance_)
-    ref = m._gathered(x, m._weights(c, m.logits_), m.appearance_)
+    fast = m._advance(x, c)[:, m._pixels]  # <= 4 distinct commands: the banded GEMM
+    ref = m._react(m._gathered(x, m._weights(c, m.logits_), m.appearance_), m.reaction_)
     torch.testing.assert_close(fast, ref, rtol=0, atol=2e-6)
 
 

@@ -305,36 +305,6 @@ class TransportForwardModel(Estimator):
             z = z[:, :, : self.n_window]
         return torch.softmax(z, dim=2)
 
-    def _step_active(
-        self,
-        flat: torch.Tensor,
-        commands: torch.Tensor,
-        logits: torch.Tensor,
-        appearance: torch.Tensor,
-    ) -> torch.Tensor:
-        """Active pixels' next values [B, P] of images ``flat`` [B, 1 600] (differentiable).
-
-        Weights are computed once per distinct command; each command's images then go through
-        the banded GEMM (:meth:`_set_structure`).
-        """
-        ucmd, inv = torch.unique(commands, dim=0, return_inverse=True)
-        w = self._weights(ucmd, logits)  # (U, P, S)
-        if ucmd.shape[0] == 1:
-            return self._banded(flat, w[0], appearance)
-        out = []
-        for u in range(ucmd.shape[0]):
-            sel = torch.nonzero(inv == u).squeeze(1)
-            out.append((sel, self._banded(flat[sel], w[u], appearance)))
-        res = flat.new_empty(flat.shape[0], self._pixels.numel())
-        order = torch.cat([s for s, _ in out])
-        return res.index_copy(0, order, torch.cat([y for _, y in out]))
-
-    def _banded(
-        self, flat: torch.Tensor, w: torch.Tensor, appearance: torch.Tensor
-    ) -> torch.Tensor:
-        """Active pixels' next values [b, P] of images [b, 1 600] under one command's weights."""
-        return self._apply_band(flat, self._band(w), w, appearance)
-
     def _band(self, w: torch.Tensor) -> torch.Tensor:
         """One command's window weights [P, S] as the banded matrix (40, (2r + 1)·40, 40)."""
         n, k = 2 * self.radius + 1, self.n_window
@@ -345,7 +315,11 @@ class TransportForwardModel(Estimator):
     def _apply_band(
         self, flat: torch.Tensor, band: torch.Tensor, w: torch.Tensor, appearance: torch.Tensor
     ) -> torch.Tensor:
-        """The banded GEMM of :meth:`_banded`, with the band built already."""
+        """Active pixels' next values [b, P] of images ``flat`` [b, 1 600] under one command.
+
+        ``band`` is the command's window weights as built by :meth:`_band`, ``w`` its weights
+        [P, S] (for the appearance source). Differentiable in every argument.
+        """
         b = flat.shape[0]
         img = torch.nn.functional.pad(flat.view(b, SIZE, SIZE), (0, 0, self.radius, self.radius))
         y = _BandedRows.apply(img.reshape(b, -1), band, 2 * self.radius + 1)
@@ -357,7 +331,7 @@ class TransportForwardModel(Estimator):
     def _gathered(
         self, flat: torch.Tensor, w: torch.Tensor, appearance: torch.Tensor
     ) -> torch.Tensor:
-        """:meth:`_banded` by gathering every pixel's window, with one weight set per image.
+        """:meth:`_apply_band` by gathering every pixel's window, with one weight set per image.
 
         The reference implementation, and the fast path for one image under many commands
         (:meth:`predict_expand`). ``w`` is [b, P, S].
@@ -375,7 +349,7 @@ class TransportForwardModel(Estimator):
         """The reaction y + ρ y (1 − y)(2y − 1) (module docstring), per active pixel."""
         return y + rho * y * (1 - y) * (2 * y - 1)
 
-    def _compose(self, flat_prev: torch.Tensor, active_out: torch.Tensor) -> torch.Tensor:
+    def _compose(self, active_out: torch.Tensor) -> torch.Tensor:
         """Next flat images [B, 1 600]: the active outputs, the constants elsewhere."""
         img = self._constant_flat.expand(active_out.shape[0], N_PIXELS)
         return img.index_copy(1, self._pixels, active_out)
@@ -389,13 +363,13 @@ class TransportForwardModel(Estimator):
             # windows; a band per command would cost more than it saves
             w = self._weights(ucmd, self.logits_)[inv]
             act = self._gathered(flat, w, self.appearance_)
-            return self._compose(flat, self._react(act, self.reaction_))
+            return self._compose(self._react(act, self.reaction_))
         act = flat.new_empty(b, self._pixels.numel())
         for u in range(n_u):
             w, band = self._cached_band(ucmd[u])
             sel = torch.nonzero(inv == u).squeeze(1)
             act[sel] = self._apply_band(flat[sel], band, w, self.appearance_)
-        return self._compose(flat, self._react(act, self.reaction_))
+        return self._compose(self._react(act, self.reaction_))
 
     def _cached_band(self, command: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(weights [P, S], band) of one command, kept for the commands used most recently.
