@@ -90,6 +90,28 @@ def dataset_hash(frames: np.ndarray, src: np.ndarray, dst: np.ndarray, cmd: np.n
     return h.hexdigest()
 
 
+def held_out_split(
+    sequence: np.ndarray, fraction: float, rng: np.random.Generator, owner: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """Pattern indices ``(train, held_out)``: ``fraction`` of the sequences drawn by ``rng``.
+
+    Whole sequences are held out (their patterns share frames). ``owner`` names the estimator
+    in the error.
+
+    Raises:
+        DatasetError: the fraction leaves no training or no held-out sequence.
+    """
+    uniq = np.unique(sequence)
+    n_held = int(round(fraction * uniq.size))
+    if n_held < 1 or n_held >= uniq.size:
+        raise DatasetError(
+            f"{owner}.fit: held_out={fraction} of {uniq.size} sequences leaves no training or "
+            "no held-out sequence; change 'held_out'"
+        )
+    mask = np.isin(sequence, rng.permutation(uniq)[:n_held])
+    return np.flatnonzero(~mask), np.flatnonzero(mask)
+
+
 def _as_tensor(x: Any, name: str, shape_tail: tuple[int, ...]) -> torch.Tensor:
     t = torch.as_tensor(x)
     if t.dtype != torch.float32:
@@ -611,16 +633,7 @@ class PixelForwardModel(Estimator):
         held_idx = np.zeros(0, dtype=np.int64)
         if self.held_out > 0:
             seq = np.asarray(getattr(dataset, "sequence", np.arange(src.shape[0])))
-            uniq = np.unique(seq)
-            n_held = int(round(self.held_out * uniq.size))
-            if n_held < 1 or n_held >= uniq.size:
-                raise DatasetError(
-                    f"PixelForwardModel.fit: held_out={self.held_out} of {uniq.size} sequences "
-                    "leaves no training or no held-out sequence; change 'held_out'"
-                )
-            held_seq = rng.permutation(uniq)[:n_held]
-            mask = np.isin(seq, held_seq)
-            train_idx, held_idx = np.flatnonzero(~mask), np.flatnonzero(mask)
+            train_idx, held_idx = held_out_split(seq, self.held_out, rng, "PixelForwardModel")
         targets = frames[dst[train_idx]].reshape(-1, N_PIXELS)
         std = targets.std(axis=0)
         self._set_structure(std > self.skip_tol)

@@ -61,7 +61,7 @@ import torch
 
 from anticipation._estimator import Estimator, InstanceOf, Interval, Options
 from anticipation._seeding import resolve_rng
-from anticipation.errors import ConfigError, DatasetError, ModelFileError
+from anticipation.errors import ConfigError, ModelFileError
 from anticipation.models.io import load_model_dir, save_model_dir
 from anticipation.models.pixel_mlp import (
     N_PIXELS,
@@ -69,6 +69,7 @@ from anticipation.models.pixel_mlp import (
     _as_tensor,
     _pattern_arrays,
     dataset_hash,
+    held_out_split,
     neighbourhood_index,
 )
 from anticipation.models.training import RPROP_VARIANTS, TrainingHistory, train_full_batch
@@ -575,15 +576,7 @@ class TransportForwardModel(Estimator):
         self.data_hash_ = dataset_hash(frames, src, dst, cmd)
         train_idx, held_idx = np.arange(n), np.zeros(0, dtype=np.int64)
         if self.held_out > 0:
-            uniq = np.unique(seq)
-            n_held = int(round(self.held_out * uniq.size))
-            if n_held < 1 or n_held >= uniq.size:
-                raise DatasetError(
-                    f"TransportForwardModel.fit: held_out={self.held_out} of {uniq.size} "
-                    "sequences leaves no training or no held-out sequence; change 'held_out'"
-                )
-            mask = np.isin(seq, rng.permutation(uniq)[:n_held])
-            train_idx, held_idx = np.flatnonzero(~mask), np.flatnonzero(mask)
+            train_idx, held_idx = held_out_split(seq, self.held_out, rng, "TransportForwardModel")
         targets = frames[dst[train_idx]].reshape(-1, N_PIXELS)
         self._set_structure(targets.std(axis=0) > self.skip_tol)
         self.constant_ = targets.mean(axis=0).reshape(SIZE, SIZE).astype(np.float32)
