@@ -23,6 +23,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import torch
+from bench_anticipation import make_forward  # the same random Eq. 1 model
 
 from anticipation.experiments._p1_pipeline import TRANSPORT_SIZES
 from anticipation.explore.rules import p1_velocity_set
@@ -75,15 +76,6 @@ def random_transport(rng: np.random.Generator) -> TransportForwardModel:
     return m
 
 
-def random_pixel_mlp(rng: np.random.Generator) -> PixelForwardModel:
-    m = PixelForwardModel(seed=0)
-    m._set_structure(np.ones((40, 40), dtype=bool))
-    m.constant_ = np.zeros((40, 40), np.float32)
-    m._constant_flat = torch.zeros(1600)
-    m._init_weights(1600, rng)
-    return m
-
-
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--threads", type=int, default=2)
@@ -91,7 +83,7 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     rng = np.random.default_rng(0)
-    eq1, tr = random_pixel_mlp(rng), random_transport(rng)
+    eq1, tr = make_forward(rng), random_transport(rng)
     img256 = torch.rand(256, 40, 40)
     one_cmd = torch.tensor([[25.0, -25.0]]).expand(256, 2).contiguous()
     cmd256 = torch.rand(256, 2) * 120 - 60

@@ -73,10 +73,10 @@ def true_rollouts(ctx: RunContext, commands: np.ndarray, steps: int, tag: str) -
     Start poses are drawn in the training arenas (seeded by ``tag``); a pose is used only if
     every command's run is contact-free and its first image shows an obstacle.
     """
-    from anticipation.experiments.p1_fig7 import _start_poses
     from anticipation.sensing.retina import Retina
     from anticipation.world.pioneer import PioneerWorld
     from anticipation.world.scene import load_scene, shipped_scene_paths
+    from anticipation.world.validation import spin_start_poses
 
     n_starts = STARTS[ctx.scale]
     cmds = np.asarray(commands, dtype=np.float32)
@@ -89,7 +89,7 @@ def true_rollouts(ctx: RunContext, commands: np.ndarray, steps: int, tag: str) -
             scene = load_scene(paths[i % len(paths)])
             world = PioneerWorld(scene, seed=ctx.seed_for(ID, tag, i), speed_noise_mm_s=0.0)
             retina = Retina(world.camera)
-            for pose in _start_poses(scene, rng, 50):
+            for pose in spin_start_poses(scene, rng, 50):
                 runs = []
                 for c in cmds:
                     world.reset(pose)

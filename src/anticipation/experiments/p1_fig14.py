@@ -41,7 +41,7 @@ from anticipation.experiments.base import (
     Target,
     register,
 )
-from anticipation.experiments.p1_fig7 import THRESHOLD, blob_table, match_blobs
+from anticipation.sensing.obstacles import THRESHOLD, blob_table, match_blobs
 
 ID = "p1.fig14"
 TURN = (-30.0, 30.0)
@@ -58,29 +58,12 @@ NEAR_PX = 20.0
 GOOD_RANGE = (1, 5)
 
 
-def _start_poses(scene: Any, rng: np.random.Generator, n: int) -> list[Any]:
-    from anticipation.world.robot import brick_clearance, overlap
-    from anticipation.world.scene import Pose
-
-    a, b = (scene.border.a, scene.border.b) if scene.border is not None else (1.0, 1.0)
-    poses = []
-    for _ in range(20_000):
-        if len(poses) == n:
-            break
-        x, y = rng.uniform(-a, a), rng.uniform(-b, b)
-        if (x / a) ** 2 + (y / b) ** 2 > 0.8:
-            continue
-        pose = Pose(x, y, rng.uniform(-np.pi, np.pi))
-        if overlap(scene, pose) is None and 0.3 <= brick_clearance(scene, pose) <= 0.9:
-            poses.append(pose)
-    return poses
-
-
 def true_turns(ctx: RunContext) -> tuple[np.ndarray, tuple[float, float]]:
     """The world's images (S, T + 1, 40, 40) of the turn, and the retina's robot centre."""
     from anticipation.sensing.retina import Retina
     from anticipation.world.pioneer import PioneerWorld
     from anticipation.world.scene import load_scene, shipped_scene_paths
+    from anticipation.world.validation import spin_start_poses
 
     n, steps = STARTS[ctx.scale], STEPS[ctx.scale]
 
@@ -93,7 +76,7 @@ def true_turns(ctx: RunContext) -> tuple[np.ndarray, tuple[float, float]]:
             world = PioneerWorld(scene, seed=ctx.seed_for(ID, "world", i), speed_noise_mm_s=0.0)
             retina = Retina(world.camera)
             centre = retina.robot_center
-            for pose in _start_poses(scene, rng, 50):
+            for pose in spin_start_poses(scene, rng, 50):
                 world.reset(pose)
                 frames = [retina.process(world.observe())]
                 for _ in range(steps):

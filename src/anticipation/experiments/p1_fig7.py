@@ -58,7 +58,6 @@ merges.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterator
 from typing import Any
 
@@ -217,30 +216,12 @@ def _turn_rates(
     }
 
 
-def _start_poses(scene: Any, rng: np.random.Generator, n: int) -> list[Any]:
-    from anticipation.world.robot import brick_clearance, overlap
-    from anticipation.world.scene import Pose
-
-    poses = []
-    a, b = (scene.border.a, scene.border.b) if scene.border is not None else (1.0, 1.0)
-    for _ in range(20_000):
-        if len(poses) == n:
-            break
-        x, y = rng.uniform(-a, a), rng.uniform(-b, b)
-        if (x / a) ** 2 + (y / b) ** 2 > 0.8:
-            continue
-        pose = Pose(x, y, rng.uniform(-math.pi, math.pi))
-        # close enough to bricks to see them, clear enough to spin on the spot
-        if overlap(scene, pose) is None and 0.3 <= brick_clearance(scene, pose) <= 0.9:
-            poses.append(pose)
-    return poses
-
-
 def true_turns(ctx: RunContext, n_starts: int) -> np.ndarray:
     """The world's images (S, STEPS + 1, 40, 40) of the turn from ``n_starts`` start poses."""
     from anticipation.sensing.retina import Retina
     from anticipation.world.pioneer import PioneerWorld
     from anticipation.world.scene import load_scene, shipped_scene_paths
+    from anticipation.world.validation import spin_start_poses
 
     def build(tmp):
         rng = np.random.default_rng(ctx.seed_for(ID, "starts"))
@@ -250,7 +231,7 @@ def true_turns(ctx: RunContext, n_starts: int) -> np.ndarray:
             scene = load_scene(paths[i % len(paths)])
             world = PioneerWorld(scene, seed=ctx.seed_for(ID, "world", i), speed_noise_mm_s=0.0)
             retina = Retina(world.camera)
-            for pose in _start_poses(scene, rng, 50):
+            for pose in spin_start_poses(scene, rng, 50):
                 world.reset(pose)
                 frames = [retina.process(world.observe())]
                 for _ in range(STEPS):

@@ -206,3 +206,27 @@ def validation_distances(seed: int = 7201) -> list[Scene]:
                 scenes.append(scene)
                 break
     return scenes
+
+
+def spin_start_poses(scene: Scene, rng: np.random.Generator, n: int) -> list[Pose]:
+    """Up to ``n`` random poses inside ``scene``'s arena from which the robot can turn on the spot.
+
+    Drawn uniformly in the inner 80 % of the oval (the unit square without a border), heading
+    uniform; a pose is kept when the robot touches no brick and its clearance to the nearest
+    brick is 0.3-0.9 m (close enough to see bricks, clear enough to spin). Used by the
+    experiments that score mental turns against the world's (P1 Figs. 7 and 14, ``p1.chains``).
+    """
+    from anticipation.world.robot import brick_clearance, overlap
+
+    poses: list[Pose] = []
+    a, b = (scene.border.a, scene.border.b) if scene.border is not None else (1.0, 1.0)
+    for _ in range(20_000):
+        if len(poses) == n:
+            break
+        x, y = rng.uniform(-a, a), rng.uniform(-b, b)
+        if (x / a) ** 2 + (y / b) ** 2 > 0.8:
+            continue
+        pose = Pose(x, y, rng.uniform(-math.pi, math.pi))
+        if overlap(scene, pose) is None and 0.3 <= brick_clearance(scene, pose) <= 0.9:
+            poses.append(pose)
+    return poses
