@@ -39,6 +39,10 @@ CHROMIUM = Path("/usr/bin/chromium")
 # ------------------------------------------------------------------ a run to report on
 
 
+LONG_CELL = "a table cell of more than 160 characters, " * 6
+"""Tables are never cut off with an ellipsis (issue 19: P2 Table 1's cells were)."""
+
+
 def fig7(ctx: RunContext) -> ExperimentResult:
     """A toy 'rollout' experiment with a still figure and an animated one."""
     rng = np.random.default_rng(ctx.seed_for("fig7"))
@@ -53,8 +57,14 @@ def fig7(ctx: RunContext) -> ExperimentResult:
         values={"error_step20": {"raw": 0.31, "denoised": 0.12}, "curve": list(range(20))},
         paper={"error_step20": {"raw": 0.3}, "steps": 20},
         targets=[
-            Target("denoised closer to the truth than raw at step 20", 0.12, True, paper=0.1),
-            Target("raw error < 0.05 at step 20", 0.31, False),
+            Target(
+                "denoised closer to the truth than raw at step 20",
+                0.12,
+                True,
+                paper=0.1,
+                basis="paper",
+            ),
+            Target("raw error < 0.05 at step 20", 0.31, False, caveat="rests on one run"),
         ],
         figures=[
             Figure(rel_png, "The paper showed errors growing; this run shows noise & more."),
@@ -65,7 +75,7 @@ def fig7(ctx: RunContext) -> ExperimentResult:
                 {"method": "SA", "found": 0.93, "found (paper)": 1.0, "cost": 2.5},
                 {"method": "Powell", "found": 0.81, "cost": 3.0},
             ],
-            "runs": [{"run": "a|b", "steps": 265}],
+            "runs": [{"run": "a|b", "steps": 265, "long": LONG_CELL}],
         },
         notes="Raw rollouts fade as in the paper.",
     )
@@ -160,7 +170,12 @@ def test_html_states_run_targets_figures_tables_and_failures(run_dir, results):
     # Targets, written out, with the measured value and a plain MET / MISSED.
     assert "denoised closer to the truth than raw at step 20" in page
     assert '<span class="met">MET</span>' in page and '<span class="missed">MISSED</span>' in page
-    assert page.count('class="met"') == 1 and page.count('class="missed"') == 1
+    # Each target twice: in the overview at the top and in its experiment.
+    assert page.count('class="met"') == 2 and page.count('class="missed"') == 2
+    assert page.count('<span class="caveat">rests on one run</span>') == 2
+    assert page.count("<td>paper&#x27;s number</td>") == 2
+    assert page.count("<td>project&#x27;s threshold</td>") == 2
+    assert LONG_CELL.strip() in page
     # Captions with the scale; text is escaped.
     assert 'this run shows noise &amp; more. <span class="scale">[tiny scale]</span>' in page
     assert "&lt;of a turn&gt;" in page and "<of a turn>" not in page
@@ -170,9 +185,31 @@ def test_html_states_run_targets_figures_tables_and_failures(run_dir, results):
     assert '<code>error_step20.raw</code></td><td class="num">0.3</td><td class="num">0.31' in page
     assert '<code>steps</code></td><td class="num">20</td><td>—</td>' in page
     assert "20 values, 0 … 19, mean 9.5" in page
+    # The raw value dump is collapsed, below the figures and tables.
+    dump = page.index("<details><summary>all measured values")
+    assert page.index("Table: runs") < dump < page.index("error_step20.raw")
     # The failure, plainly.
     assert "FAILED" in page and "RuntimeError: chain diverged at step 3" in page
     assert "Raw rollouts fade as in the paper." in page
+
+
+def test_report_leads_with_the_missed_targets_then_the_met(run_dir):
+    for name in ("report.html", "report.md"):
+        page = (run_dir / name).read_text()
+        top = page.index("Reproduction targets")
+        missed, met = page.index("Missed (1)"), page.index("Met (1)")
+        first_missed = page.index("raw error &lt;" if name.endswith("html") else "raw error <")
+        first_met = page.index("denoised closer to the truth")
+        assert top < missed < first_missed < met < first_met < page.index("P1 — H. Hoffmann")
+
+
+def test_targets_refuse_unknown_kinds_and_bases():
+    with pytest.raises(ValueError, match="basis"):
+        Target("x", 1, True, basis="issue")
+    with pytest.raises(ValueError, match="kind"):
+        Target("x", 1, True, kind="check")
+    t = Target("x", 1, True, basis="paper", caveat="c")
+    assert Target.from_json(t.to_json()) == t
 
 
 def test_paper_rows_given_apart_are_matched_by_row_label(run_dir):
@@ -187,8 +224,16 @@ def test_markdown_has_the_same_content(run_dir):
     md = (run_dir / "report.md").read_text()
     assert "## P1 — H. Hoffmann (2007)" in md and "## P2 — " in md and "## P3 — " in md
     assert "![p1.fig7, figure 2](figures/toy%20rollout.gif)" in md
-    assert "| denoised closer to the truth than raw at step 20 | 0.1 | 0.12 | **MET** |" in md
-    assert "| raw error < 0.05 at step 20 | — | 0.31 | **MISSED** |" in md
+    met = (
+        "denoised closer to the truth than raw at step 20 | paper's number | 0.1 | 0.12 | **MET** |"
+    )
+    missed = (
+        "raw error < 0.05 at step 20 | project's threshold | — | 0.31 | "
+        "**MISSED (rests on one run)** |"
+    )
+    assert f"| {met}" in md and f"| `p1.fig7` | {met}" in md
+    assert f"| {missed}" in md and f"| `p1.fig7` | {missed}" in md
+    assert "<details><summary>all measured values" in md and LONG_CELL.strip() in md
     assert "| method | found · paper | found · this run | cost |" in md
     assert "| a\\|b | 265 |" in md  # pipes inside cells are escaped
     assert "**FAILED** after" in md and "RuntimeError: chain diverged at step 3" in md
@@ -414,7 +459,7 @@ def load_in_browser(url: str) -> tuple[list[dict], list[str]]:
 
 needs_chromium = pytest.mark.skipif(
     not CHROMIUM.is_file(),
-    reason="/usr/bin/chromium is not installed (Debian: apt-get install chromium)",
+    reason="/usr/bin/chromium is not installed (Debian: apt-get install --no-install-recommends chromium)",
 )
 
 

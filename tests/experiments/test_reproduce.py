@@ -504,6 +504,8 @@ def test_results_json_matches_the_schema(tmp_path, toy):
         "paper": 1.0,
         "meets_target": True,
         "kind": "reproduction",
+        "basis": "project",
+        "caveat": "",
     }
 
 

@@ -136,6 +136,24 @@ def training_runs(
     return runs
 
 
+def runs_caveat(runs: list[TrainingRun]) -> str:
+    """The report's caveat for a judgment resting on fewer training runs than P1's 2 × 3.
+
+    Example:
+        >>> runs_caveat([TrainingRun("F1D1", "f", "d", 0.0)])
+        'rests on one training run (P1: 6 combinations of 2 forward and 3 denoiser runs)'
+    """
+    forward = {r.forward for r in runs}
+    p1 = "P1: 6 combinations of 2 forward and 3 denoiser runs"
+    if len(runs) == 1:
+        return f"rests on one training run ({p1})"
+    if len(forward) == 1:
+        return f"{len(runs)} runs sharing one forward-model training ({p1})"
+    if len(runs) < 6:
+        return f"rests on {len(runs)} training runs ({p1})"
+    return ""
+
+
 def load_run(run: TrainingRun) -> Any:
     """The anticipator (forward model then denoiser) of one training run."""
     from anticipation.denoise.patches import PatchDenoiser

@@ -29,6 +29,13 @@ SCALES = ("tiny", "quick", "paper")
 ``paper``: the papers' sizes."""
 
 
+TARGET_KINDS = ("reproduction", "software")
+"""Allowed :attr:`Target.kind` values."""
+
+TARGET_BASES = ("paper", "project")
+"""Allowed :attr:`Target.basis` values."""
+
+
 @dataclass
 class Target:
     """One target an issue states, with the measured value and whether it is met.
@@ -41,6 +48,11 @@ class Target:
         paper: the paper's value where it gives one.
         kind: ``"reproduction"`` (default: a paper's result, counted in the report's tally) or
             ``"software"`` (a check of the code, reported apart and never counted).
+        basis: where the threshold comes from: ``"paper"`` (the paper's own number or stated
+            pattern, e.g. P2's "< 2.4 px²") or ``"project"`` (default: a threshold this project or
+            one of its issues set, e.g. "R² ≥ 0.97" for a line the paper only shows).
+        caveat: what a reader must know beside the mark, e.g. that the target is met only by a
+            variant beyond the paper or rests on a single training run ("" when nothing).
     """
 
     description: str
@@ -48,6 +60,14 @@ class Target:
     meets: bool
     paper: Any = None
     kind: str = "reproduction"
+    basis: str = "project"
+    caveat: str = ""
+
+    def __post_init__(self) -> None:
+        if self.kind not in TARGET_KINDS:
+            raise ValueError(f"Target.kind {self.kind!r}; allowed: {TARGET_KINDS}")
+        if self.basis not in TARGET_BASES:
+            raise ValueError(f"Target.basis {self.basis!r}; allowed: {TARGET_BASES}")
 
     def to_json(self) -> dict[str, Any]:
         """Return the JSON form used in ``results.json``."""
@@ -57,6 +77,8 @@ class Target:
             "paper": _clean(self.paper),
             "meets_target": bool(self.meets),
             "kind": self.kind,
+            "basis": self.basis,
+            "caveat": self.caveat,
         }
 
     @classmethod
@@ -68,6 +90,8 @@ class Target:
             meets=bool(data["meets_target"]),
             paper=data.get("paper"),
             kind=data.get("kind", "reproduction"),
+            basis=data.get("basis", "project"),
+            caveat=data.get("caveat", ""),
         )
 
 

@@ -223,18 +223,21 @@ def run(ctx: RunContext) -> ExperimentResult:
             "for every exploration command (worst command)",
             one["worst"]["forward model"],
             one["worst"]["forward model"] <= LOST_TARGET,
+            caveat="training run 0 only (one forward model, one denoiser)",
         ),
         Target(
             f"mental turn rate (forward + q=5 denoiser, {SPIN_STEPS} steps) within "
             f"{RATE_TARGET:.0%} of the world's for every spin command (worst relative error)",
             rates["worst"],
             rates["worst"] <= RATE_TARGET,
+            caveat="training run 0 only (one forward model, one denoiser)",
         ),
         Target(
             f"after a full mental turn ({FULL_TURN_STEPS} steps of (25, -25)) ≥ "
             f"{BACK_TARGET:.0%} of the start image's obstacles are back where they started",
             turn["back_share"],
             turn["back_share"] >= BACK_TARGET,
+            caveat="training run 0 only (one forward model, one denoiser)",
         ),
     ]
     return ExperimentResult(

@@ -133,6 +133,7 @@ def run(ctx: RunContext) -> ExperimentResult:
     """Run the experiment (see the module docstring)."""
     scenes = J.observe_group(ctx, "p1-distance")
     runs = J.training_runs(ctx)
+    caveat = J.runs_caveat(runs)
     plan = DistancePlan(max_steps=STEP_CAP[ctx.scale])
     n = len(runs)
     outs = J.map_plan(ctx, plan, runs, scenes, keep=True, desc=f"{ID} approach")
@@ -187,6 +188,7 @@ def run(ctx: RunContext) -> ExperimentResult:
                 measured={"r_squared": round(float(r2), 4), "distances fitted": int(ok.sum())},
                 meets=bool(np.isfinite(r2) and r2 >= MIN_R2),
                 paper="proportional up to a constant offset",
+                caveat=caveat,
             ),
             Target(
                 f"setup {s}: that line's slope within ±{SLOPE_TOLERANCE:.0%} of the expected "
@@ -197,6 +199,7 @@ def run(ctx: RunContext) -> ExperimentResult:
                 },
                 meets=bool(rel <= SLOPE_TOLERANCE),
                 paper="close to the expected slope",
+                caveat=caveat,
             ),
             Target(
                 f"setup {s}: min and max steps over training runs within one step at every "
@@ -208,6 +211,8 @@ def run(ctx: RunContext) -> ExperimentResult:
                 ),
                 meets=within_one and n > 1,
                 paper="within one step",
+                basis="paper",
+                caveat=caveat,
             ),
         ]
     if 1 in curves and 2 in curves:

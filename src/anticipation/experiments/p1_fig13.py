@@ -118,6 +118,7 @@ def run(ctx: RunContext) -> ExperimentResult:
             measured={"runs all correct": all_right, "runs": n, "setups": len(scenes.names)},
             meets=all_right >= need and len(scenes.names) == 16,
             paper="4 of 6 runs",
+            caveat=J.runs_caveat(runs),
         ),
     ]
     values = {

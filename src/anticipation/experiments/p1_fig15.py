@@ -89,6 +89,8 @@ def run(ctx: RunContext) -> ExperimentResult:
             }
         )
     targets = _targets(qs, values)
+    for target in targets:  # the runs of one q: what every q's errors rest on
+        target.caveat = J.runs_caveat([tr for q, tr in tasks if q == qs[0]])
     figures = [_figure(ctx, qs, values)]
     notes = (
         f"q values {qs} at scale {ctx.scale} with {n // len(qs)} training run(s) each (P1: six "
@@ -140,6 +142,7 @@ def _targets(qs: list[int], values: dict) -> list[Target]:
             measured={"q = 0": q0, f"highest at q = {lo}..{hi}": good_dead, **note},
             meets=bool(complete and q0 > good_dead),
             paper="q = 0: dead ends turned into passages",
+            basis="paper",
         ),
         Target(
             f"too large a q turns passages into dead ends: mean passage errors at the largest "
@@ -147,6 +150,7 @@ def _targets(qs: list[int], values: dict) -> list[Target]:
             measured={f"q = {qs[k_big]}": big, f"highest at q = {lo}..{hi}": good_pas, **note},
             meets=bool(complete and qs[k_big] > hi and big > good_pas),
             paper="large q: passages turned into dead ends",
+            basis="paper",
         ),
     ]
 

@@ -97,6 +97,8 @@ def run(ctx: RunContext) -> ExperimentResult:
     step_stats = J.min_mean_max(steps)
     k10 = depths.index(shown_depth)
     targets = depth_targets(depths, err_stats["mean"])
+    for target in targets:
+        target.caveat = J.runs_caveat(runs)
     values = {
         "runs": [tr.label for tr in runs],
         "depths": depths,
@@ -170,6 +172,7 @@ def depth_targets(depths: list[int], mean_errors: list[float]) -> list[Target]:
             measured={"mean error per depth": inside, **note},
             meets=complete and all(e < 1.0 for e in inside.values()),
             paper="< 1.0 for depths 9-12",
+            basis="paper",
         ),
         Target(
             f"outside depths {lo}-{hi} the mean error is higher: at every depth swept below "

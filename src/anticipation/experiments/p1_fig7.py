@@ -426,12 +426,14 @@ def run(ctx: RunContext) -> ExperimentResult:
                 "q = 5: pixel MSE at step 20 below the raw rollout's and below 'image unchanged'",
                 {k: pixel[k][STEPS] for k in ("q=5", "raw", "unchanged", P1_LITERAL)},
                 closer,
+                caveat="training run 0 only (one forward model, one denoiser)",
             ),
             Target(
                 f"q = 5: at most {VANISH_TARGET:.0%} of true obstacles vanish or merge over 20 "
                 "steps of the (25, −25) turn",
                 vanish_rate,
                 vanish_rate <= VANISH_TARGET,
+                caveat="training run 0 only (one forward model, one denoiser)",
             ),
         ],
         figures=[

@@ -204,6 +204,7 @@ def run(ctx: RunContext) -> ExperimentResult:
                 f"model MSE < {RATIO_TARGET} x 'image unchanged' MSE for every moving class",
                 {k: round(v, 3) for k, v in ratios.items()},
                 meets,
+                caveat="forward-model training run 0 only",
             )
         ],
         figures=[

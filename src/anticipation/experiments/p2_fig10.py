@@ -85,6 +85,7 @@ def run(ctx: RunContext) -> ExperimentResult:
             float(upto7.max()),
             bool(upto7.max() < PAPER_BOUND_PX2),
             paper="< 2.4",
+            basis="paper",
         ),
         Target(
             f"error grows roughly linearly over n = 2…6 (slope > 0 and R² ≥ {MIN_R2})",

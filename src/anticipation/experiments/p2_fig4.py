@@ -127,6 +127,7 @@ def run(ctx: RunContext) -> ExperimentResult:
                 {"pairs_present": shape["pairs_present"], "zero_pair": shape["zero_pair_count"]},
                 shape["pairs_present"] == 48 and shape["zero_pair_count"] == 0,
                 paper="48 pairs, (0, 0) discarded",
+                basis="paper",
             ),
             Target(
                 f"roughly evenly distributed: every pair's count within a factor of "

@@ -373,6 +373,7 @@ def run(ctx: RunContext) -> ExperimentResult:
                 {k: rows[m][k] for k, _, _ in ROWS} | {"rows_met": ok},
                 all(ok.values()),
                 paper={k: PAPER[m][k] for k, _, _ in ROWS},
+                basis="paper",
             )
         )
     better = {
@@ -392,7 +393,9 @@ def run(ctx: RunContext) -> ExperimentResult:
         )
     )
     collisions = sum(pooled[m]["collisions"] for m in METHODS)
-    targets.append(Target("no collisions (all methods)", collisions, collisions == 0, paper=0))
+    targets.append(
+        Target("no collisions (all methods)", collisions, collisions == 0, paper=0, basis="paper")
+    )
 
     table = []
     for key, label, _ in ROWS:

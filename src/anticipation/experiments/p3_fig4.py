@@ -107,6 +107,7 @@ def run(ctx: RunContext) -> ExperimentResult:
             {"median": median, "n_jumps": int(residuals.size)},
             bool(median < TARGET and residuals.size >= MIN_JUMPS),
             paper="< 4-5 %",
+            basis="paper",
         ),
         Target(
             f"median residual visual error < {TARGET} over >= {MIN_JUMPS} jumps of sizes never "

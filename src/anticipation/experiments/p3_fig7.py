@@ -95,6 +95,10 @@ def run(ctx: RunContext) -> ExperimentResult:
             {"wins": wins[b], "trials": n_valid},
             bool(n_valid > 0 and wins[b] > n_valid / 2),
             paper="qualitative (one example)" if b == "stop" else None,
+            caveat=(
+                "P3's feature here is self-motion compensated, a variant beyond P3; the literal "
+                f"variant beats stopping in {wins_literal} of {n_valid}"
+            ),
         )
         for b, what in BASELINES.items()
     ]

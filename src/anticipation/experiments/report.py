@@ -34,6 +34,7 @@ from typing import Any
 from urllib.parse import quote
 
 from anticipation._atomic import write_text_atomic
+from anticipation.experiments.report_targets import TargetRow, basis_label, mark_text, overview
 
 __all__ = [
     "PAPER_TITLES",
@@ -62,6 +63,8 @@ PAPER_SUFFIX = " (paper)"
 """A table column named ``"X (paper)"`` holds the paper's value of column ``"X"``."""
 
 _MAX_CELL = 160
+_UNCLIPPED = 1_000_000
+"""Targets and tables are never cut; only the collapsed raw value dumps are (at ``_MAX_CELL``)."""
 
 
 # ------------------------------------------------------------------------------ formatting
@@ -328,7 +331,7 @@ th { background: #f2f2f2; } td.num { text-align: right; font-variant-numeric: ta
 .missed { color: #fff; background: #c62828; padding: 0 0.4em; border-radius: 3px;
           font-weight: 600; }
 .failed { border: 2px solid #c62828; background: #fdecea; padding: 0.6em 1em; }
-.cached { color: #555; }
+.cached { color: #555; } .caveat { color: #6d4c00; font-size: 0.9em; }
 figure { margin: 1em 0; } figure img { max-width: 100%; border: 1px solid #ddd; }
 figcaption { color: #333; max-width: 900px; } .scale { color: #666; font-size: 0.9em; }
 section.paper { break-before: page; }
@@ -340,9 +343,9 @@ def _esc(text: Any) -> str:
     return html.escape(str(text), quote=True)
 
 
-def _cell(value: Any) -> str:
+def _cell(value: Any, max_len: int = _UNCLIPPED) -> str:
     cls = ' class="num"' if _is_number(value) else ""
-    return f"<td{cls}>{_esc(format_value(value))}</td>"
+    return f"<td{cls}>{_esc(format_value(value, max_len))}</td>"
 
 
 def _html_table(header: Sequence[str] | None, rows: Sequence[Sequence[str]]) -> str:
@@ -353,8 +356,41 @@ def _html_table(header: Sequence[str] | None, rows: Sequence[Sequence[str]]) -> 
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
-def _badge(met: bool) -> str:
-    return '<span class="met">MET</span>' if met else '<span class="missed">MISSED</span>'
+def _badge(target: Mapping[str, Any]) -> str:
+    badge = (
+        '<span class="met">MET</span>'
+        if target["meets_target"]
+        else '<span class="missed">MISSED</span>'
+    )
+    caveat = target.get("caveat") or ""
+    return badge + (f' <span class="caveat">{_esc(caveat)}</span>' if caveat else "")
+
+
+def _html_overview(results: Mapping[str, Any]) -> str:
+    """The targets at a glance: missed (with their values), then met, each qualified."""
+    missed, met = overview(results)
+
+    def rows(items: list[TargetRow]) -> list[list[str]]:
+        return [
+            [
+                f'<td><a href="#{_esc(r.experiment)}"><code>{_esc(r.experiment)}</code></a></td>',
+                f"<td>{_esc(r.target['target'])}</td>",
+                f"<td>{_esc(basis_label(r.target))}</td>",
+                _cell(r.target["paper"]),
+                _cell(r.target["measured"]),
+                f"<td>{_badge(r.target)}</td>",
+            ]
+            for r in items
+        ]
+
+    header = ["experiment", "target", "threshold", "paper", "measured", ""]
+    out = ['<section id="targets"><h2>Reproduction targets</h2>']
+    out.append(f"<h3>Missed ({len(missed)})</h3>")
+    out.append(_html_table(header, rows(missed)) if missed else "<p>None.</p>")
+    out.append(f"<h3>Met ({len(met)})</h3>")
+    out.append(_html_table(header, rows(met)) if met else "<p>None.</p>")
+    out.append("</section>")
+    return "\n".join(out)
 
 
 def _html_entry(exp_id: str, entry: Mapping[str, Any], scale: str) -> str:
@@ -379,13 +415,16 @@ def _html_entry(exp_id: str, entry: Mapping[str, Any], scale: str) -> str:
         rows = [
             [
                 f"<td>{_esc(_target_text(t))}</td>",
+                f"<td>{_esc(basis_label(t))}</td>",
                 _cell(t["paper"]),
                 _cell(t["measured"]),
-                f"<td>{_badge(t['meets_target'])}</td>",
+                f"<td>{_badge(t)}</td>",
             ]
             for t in entry["targets"]
         ]
-        parts.append("<h4>Targets</h4>" + _html_table(["target", "paper", "measured", ""], rows))
+        parts.append(
+            "<h4>Targets</h4>" + _html_table(["target", "threshold", "paper", "measured", ""], rows)
+        )
     for number, figure in enumerate(entry["figures"], 1):
         src = quote(Path(figure["path"]).as_posix())
         parts.append(
@@ -403,8 +442,15 @@ def _html_entry(exp_id: str, entry: Mapping[str, Any], scale: str) -> str:
         parts.append(f"<h4>Table: {_esc(name)}</h4>" + _html_table(header, body))
     values = _values_rows(entry)
     if values:
-        rows = [[f"<td><code>{_esc(k)}</code></td>", _cell(p), _cell(v)] for k, p, v in values]
-        parts.append("<h4>Values</h4>" + _html_table(["quantity", "paper", "this run"], rows))
+        rows = [
+            [f"<td><code>{_esc(k)}</code></td>", _cell(p, _MAX_CELL), _cell(v, _MAX_CELL)]
+            for k, p, v in values
+        ]
+        parts.append(
+            f"<details><summary>all measured values ({len(rows)})</summary>"
+            + _html_table(["quantity", "paper", "this run"], rows)
+            + "</details>"
+        )
     if entry.get("notes"):
         parts.append(f"<h4>Notes</h4><p>{_esc(entry['notes'])}</p>")
     if entry["stages"]:
@@ -453,6 +499,7 @@ def render_html(results: Mapping[str, Any]) -> str:
             + "".join(f'<a href="#{p}">{_esc(PAPER_TITLES[p].split(" — ")[0])}</a>' for p in papers)
             + '<a href="#timings">timings</a></nav>'
         )
+    out.append(_html_overview(results))
     rows = [
         [
             f'<td><a href="#{_esc(i)}"><code>{_esc(i)}</code></a></td>',
@@ -523,6 +570,32 @@ def _md_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
     return "\n".join(lines)
 
 
+def _md_overview(results: Mapping[str, Any]) -> str:
+    """The targets at a glance in Markdown: missed (with their values), then met."""
+    missed, met = overview(results)
+
+    def table(items: list[TargetRow]) -> str:
+        if not items:
+            return "None."
+        rows = [
+            [
+                f"`{r.experiment}`",
+                r.target["target"],
+                basis_label(r.target),
+                format_value(r.target["paper"], _UNCLIPPED),
+                format_value(r.target["measured"], _UNCLIPPED),
+                f"**{mark_text(r.target)}**",
+            ]
+            for r in items
+        ]
+        return _md_table(["experiment", "target", "threshold", "paper", "measured", ""], rows)
+
+    return (
+        f"## Reproduction targets\n\n### Missed ({len(missed)})\n\n{table(missed)}\n\n"
+        f"### Met ({len(met)})\n\n{table(met)}"
+    )
+
+
 def _md_entry(exp_id: str, entry: Mapping[str, Any], scale: str) -> str:
     parts = [f"### {entry['title']} (`{exp_id}`)"]
     if entry["status"] == "failed":
@@ -541,13 +614,16 @@ def _md_entry(exp_id: str, entry: Mapping[str, Any], scale: str) -> str:
         rows = [
             [
                 _target_text(t),
-                format_value(t["paper"]),
-                format_value(t["measured"]),
-                "**MET**" if t["meets_target"] else "**MISSED**",
+                basis_label(t),
+                format_value(t["paper"], _UNCLIPPED),
+                format_value(t["measured"], _UNCLIPPED),
+                f"**{mark_text(t)}**",
             ]
             for t in entry["targets"]
         ]
-        parts.append("**Targets**\n\n" + _md_table(["target", "paper", "measured", ""], rows))
+        parts.append(
+            "**Targets**\n\n" + _md_table(["target", "threshold", "paper", "measured", ""], rows)
+        )
     for number, figure in enumerate(entry["figures"], 1):
         src = quote(Path(figure["path"]).as_posix())
         parts.append(
@@ -558,14 +634,18 @@ def _md_entry(exp_id: str, entry: Mapping[str, Any], scale: str) -> str:
     for name, rows in (entry.get("tables") or {}).items():
         paper_rows = paper.get(name) if isinstance(paper.get(name), list) else None
         columns, merged = table_columns(rows, paper_rows)
-        body = [[format_value(row.get(c)) for c in columns] for row in merged]
+        body = [[format_value(row.get(c), _UNCLIPPED) for c in columns] for row in merged]
         parts.append(
             f"**Table: {name}**\n\n" + _md_table([_header(c, columns) for c in columns], body)
         )
     values = _values_rows(entry)
     if values:
         rows = [[f"`{k}`", format_value(p), format_value(v)] for k, p, v in values]
-        parts.append("**Values**\n\n" + _md_table(["quantity", "paper", "this run"], rows))
+        parts.append(
+            f"<details><summary>all measured values ({len(rows)})</summary>\n\n"
+            + _md_table(["quantity", "paper", "this run"], rows)
+            + "\n\n</details>"
+        )
     if entry.get("notes"):
         parts.append(f"**Notes.** {entry['notes']}")
     return "\n\n".join(parts)
@@ -580,6 +660,7 @@ def render_markdown(results: Mapping[str, Any]) -> str:
         "judgment; each measured number stands beside the paper's. Machine-readable: "
         "[results.json](results.json).",
         _md_table(["", ""], [[k, v] for k, v in _run_line(results)]),
+        _md_overview(results),
     ]
     if results["experiments"]:
         rows = [

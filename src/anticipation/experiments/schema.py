@@ -195,6 +195,8 @@ RESULTS_SCHEMA: dict[str, Any] = {
                 "paper": {},
                 "meets_target": {"type": "boolean"},
                 "kind": {"enum": ["reproduction", "software"]},
+                "basis": {"enum": ["paper", "project"]},
+                "caveat": {"type": "string"},
             },
         },
     },

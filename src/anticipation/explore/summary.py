@@ -40,6 +40,34 @@ def sequence_lengths(ds: Dataset) -> np.ndarray:
     return np.bincount(inverse, weights=moving, minlength=seqs.size).astype(np.int64)
 
 
+def figure_title(metadata: dict) -> str:
+    """What the dataset is, for the summary figure's title.
+
+    The protocol, scale and seed of a collected dataset, or the recording's file name and image
+    topic of an imported one (which has neither scale nor seed).
+
+    Example:
+        >>> figure_title({"protocol": "p1", "seed": 0, "params": {"scale": "quick"}})
+        'p1 (quick scale, seed 0)'
+        >>> figure_title({"protocol": "import-bag", "seed": None,
+        ...               "source": {"bag": "/data/run 3.bag", "image_topic": "/omni"}})
+        'imported from run 3.bag (image topic /omni)'
+    """
+    protocol = metadata.get("protocol")
+    source = metadata.get("source") or {}
+    if protocol == "import-bag" or "bag" in source:
+        name = Path(str(source.get("bag", "?"))).name
+        topic = source.get("image_topic")
+        return f"imported from {name}" + (f" (image topic {topic})" if topic else "")
+    parts = []
+    scale = (metadata.get("params") or {}).get("scale")
+    if scale:
+        parts.append(f"{scale} scale")
+    if metadata.get("seed") is not None:
+        parts.append(f"seed {metadata['seed']}")
+    return f"{protocol}" + (f" ({', '.join(parts)})" if parts else "")
+
+
 def summary_figure(ds: Dataset, out_path: str | os.PathLike, *, n_samples: int = 6) -> Path:
     """Write the summary figure (PNG, atomically) and return its path.
 
@@ -53,6 +81,18 @@ def summary_figure(ds: Dataset, out_path: str | os.PathLike, *, n_samples: int =
         out_path: the PNG file.
         n_samples: how many sample frames to show, evenly spaced through the run.
     """
+    import matplotlib.pyplot as plt
+
+    fig = build_summary_figure(ds, n_samples=n_samples)
+    out_path = Path(out_path)
+    with atomic_path(out_path, suffix=".png") as tmp:
+        fig.savefig(tmp, format="png", dpi=110)
+    plt.close(fig)
+    return out_path
+
+
+def build_summary_figure(ds: Dataset, *, n_samples: int = 6):
+    """The summary figure of :func:`summary_figure` as a matplotlib figure (not yet saved)."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -76,15 +116,20 @@ def summary_figure(ds: Dataset, out_path: str | os.PathLike, *, n_samples: int =
     fig.colorbar(im, ax=ax, label="patterns")
     moving = counts[counts > 0]
     spread = f"min {moving.min()}, max {moving.max()}" if moving.size else "none"
-    ax.set_title(f"velocity distribution (cf. P2 Fig. 4); nonzero cells: {spread}")
+    ax.set_title(
+        f"velocity distribution of the moving patterns (cf. P2 Fig. 4)\nnonzero cells: "
+        f"{spread}; zero-velocity patterns (left out): {zero_share:.1%}",
+        fontsize=10,
+    )
     ax = fig.add_subplot(grid[0, n_samples // 2 :])
     bins = np.arange(lengths.max() + 2) - 0.5 if lengths.size else 1
     ax.hist(lengths, bins=bins, color="0.3", rwidth=0.8)
     ax.set_xlabel("moving patterns per sequence")
     ax.set_ylabel("sequences")
     ax.set_title(
-        f"{ds.n_patterns} patterns in {np.unique(ds.sequence).size} sequences with patterns, "
-        f"zero-velocity share {zero_share:.1%}"
+        f"{ds.n_patterns} patterns in {np.unique(ds.sequence).size} sequences with patterns\n"
+        f"zero-velocity share {zero_share:.1%}",
+        fontsize=10,
     )
     picks = np.linspace(0, ds.n_frames - 1, n_samples).round().astype(int) if ds.n_frames else []
     for j, f in enumerate(picks):
@@ -99,12 +144,5 @@ def summary_figure(ds: Dataset, out_path: str | os.PathLike, *, n_samples: int =
             ax.plot(theta, np.append(ds.frames[f], ds.frames[f][0]), "k.-")
             ax.set_xticks([])
         ax.set_title(f"frame {f}", fontsize=8)
-    fig.suptitle(
-        f"{ds.metadata.get('protocol')} ({ds.metadata.get('params', {}).get('scale', '?')} "
-        f"scale, seed {ds.metadata.get('seed')})"
-    )
-    out_path = Path(out_path)
-    with atomic_path(out_path, suffix=".png") as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
-    return out_path
+    fig.suptitle(figure_title(ds.metadata))
+    return fig
