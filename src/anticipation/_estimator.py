@@ -4,6 +4,12 @@
 * Each class declares ``_parameter_constraints``: one table mapping every constructor argument
   to its allowed values; ``fit`` calls :meth:`Estimator._validate_params` first.
 * Learned state ends in ``_``; methods that need it call :meth:`Estimator._check_is_fitted`.
+* scikit-learn's protocol: :meth:`~Estimator.get_params` (``deep=True``),
+  :meth:`~Estimator.set_params` (``name__sub`` for nested estimators) and
+  ``__sklearn_tags__``, so ``sklearn.base.clone``, ``GridSearchCV`` and the other
+  model-selection tools take these estimators as they are (scikit-learn itself stays optional:
+  it is imported only when it asks for the tags). Estimators with a meaningful goodness of fit
+  also define ``score(x, y=None)`` (higher is better), e.g. the mixture's mean log-likelihood.
 
 Constraints are small objects with ``__contains__`` and a readable ``__str__`` so that the one
 message format reads: "The 'tol' parameter of X must be a float in [0, inf). Got -1 instead."
@@ -15,7 +21,7 @@ import inspect
 import math
 from dataclasses import dataclass
 from numbers import Integral, Real
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar
 
 from anticipation.errors import ConfigError, NotFittedError
 
@@ -86,8 +92,18 @@ class InstanceOf:
         return f"an instance of {names}" + (" or None" if self.allow_none else "")
 
 
+_E = TypeVar("_E", bound="Estimator")
+
+
 class Estimator:
-    """Base class of fitted objects: parameter validation, fitted check, ``get_params``."""
+    """Base class of fitted objects: parameter validation, fitted check, scikit-learn's protocol.
+
+    Example:
+        >>> from anticipation.denoise.neural_gas import NeuralGas
+        >>> ng = NeuralGas(n_units=3).set_params(n_units=4, seed=1)
+        >>> ng.get_params()["n_units"], ng.get_params()["seed"]
+        (4, 1)
+    """
 
     _parameter_constraints: ClassVar[dict[str, list]] = {}
 
@@ -96,9 +112,57 @@ class Estimator:
         sig = inspect.signature(cls.__init__)
         return [p for p in sig.parameters if p != "self"]
 
-    def get_params(self) -> dict[str, Any]:
-        """Return the constructor arguments as stored by ``__init__``."""
-        return {name: getattr(self, name) for name in self._param_names()}
+    def get_params(self, deep: bool = True) -> dict[str, Any]:
+        """Return the constructor arguments as stored by ``__init__`` (scikit-learn's contract).
+
+        Args:
+            deep: also return the parameters of arguments that are estimators themselves, as
+                ``"name__parameter"``.
+        """
+        out: dict[str, Any] = {}
+        for name in self._param_names():
+            value = getattr(self, name)
+            if deep and hasattr(value, "get_params") and not isinstance(value, type):
+                out.update((f"{name}__{k}", v) for k, v in value.get_params().items())
+            out[name] = value
+        return out
+
+    def set_params(self: _E, **params: Any) -> _E:
+        """Set constructor arguments (``name__parameter`` for nested estimators); return ``self``.
+
+        Values are checked by the next :meth:`fit`, as scikit-learn does.
+
+        Raises:
+            ConfigError: a name that is not a constructor argument (a ``ValueError``, as in
+                scikit-learn).
+        """
+        if not params:
+            return self
+        valid = self._param_names()
+        nested: dict[str, dict[str, Any]] = {}
+        for key, value in params.items():
+            name, delim, sub = key.partition("__")
+            if name not in valid:
+                raise ConfigError(
+                    f"Invalid parameter {name!r} for estimator {type(self).__name__}. Valid "
+                    f"parameters are: {sorted(valid)!r}."
+                )
+            if delim:
+                nested.setdefault(name, {})[sub] = value
+            else:
+                setattr(self, name, value)
+        for name, sub_params in nested.items():
+            getattr(self, name).set_params(**sub_params)
+        return self
+
+    def __sklearn_tags__(self) -> Any:
+        """scikit-learn's estimator tags: an unsupervised estimator of 2-D arrays.
+
+        Called by scikit-learn (>= 1.6) only, so the import never makes it a dependency.
+        """
+        from sklearn.utils import Tags, TargetTags
+
+        return Tags(estimator_type=None, target_tags=TargetTags(required=False))
 
     def _validate_params(self) -> None:
         """Check every constructor argument against its declared constraint.
@@ -130,5 +194,5 @@ class Estimator:
             )
 
     def __repr__(self) -> str:
-        args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
+        args = ", ".join(f"{k}={v!r}" for k, v in self.get_params(deep=False).items())
         return f"{type(self).__name__}({args})"

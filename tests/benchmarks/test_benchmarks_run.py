@@ -41,7 +41,7 @@ def test_bench_training_reports_the_ratio():
     assert "compute bound" in out and "ratio" in out, out
 
 
-@pytest.mark.parametrize("script", ["bench_render.py", "bench_anticipation.py"])
+@pytest.mark.parametrize("script", ["bench_render.py", "bench_anticipation.py", "bench_drive.py"])
 def test_fixed_size_benchmarks_run(script):
     args = ("--frames", "2") if script == "bench_render.py" else ("--threads", "1")
     assert _run(script, *args).strip()

@@ -346,7 +346,7 @@ def test_ctrl_c_in_the_cli_exits_130_and_writes_nothing(tmp_path, registry, caps
     register(Experiment("p1.ctrlc", "p1", "Ctrl-C", interrupted))
     out = tmp_path / "run"
     assert main(["reproduce", "--scale", "tiny", "--out", str(out), "--workers", "1"]) == 130
-    assert "interrupted; no partial files were left behind" in capsys.readouterr().err
+    assert "interrupted; the temporary files" in capsys.readouterr().err
     assert not (out / "results.json").exists() and not (out / "report.html").exists()
 
 
@@ -396,7 +396,7 @@ def test_sigterm_is_handled_like_ctrl_c(tmp_path):
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 130, err
-    assert "interrupted; no partial files were left behind" in err
+    assert "interrupted; the temporary files" in err
     assert sorted(p.name for p in out.rglob("*")) == ["cache"]
 
 

@@ -160,7 +160,8 @@ def test_context_map_uses_the_context_executor(tmp_path, reference):
         ({"workers": -1}, "--workers must be an integer >= 0; got -1"),
         ({"workers": 1.5}, "--workers must be an integer >= 0; got 1.5"),
         ({"workers": 4, "scheduler": "tcp://127.0.0.1:8786"}, "exclude each other"),
-        ({"scheduler": "127.0.0.1:8786"}, "--scheduler must be an address like tcp://HOST:PORT"),
+        ({"scheduler": "127.0.0.1"}, "--scheduler must be a Dask scheduler address HOST:PORT"),
+        ({"scheduler": "host:70000"}, "port 1-65535"),
     ],
 )
 def test_open_executor_rejects_bad_options(kwargs, message):

@@ -87,9 +87,10 @@ def test_import_bag_command(tmp_path, capsys):
             "--quiet",
         ]
     )
-    # the synthetic 8x6 frames do not match the default camera: a clear error, exit 2
+    # the synthetic 8x6 frames are not the simulated camera's and no geometry is given: a clear
+    # error at the first image, exit 2
     assert rc == 2
-    assert "image shape (6, 8, 3)" in capsys.readouterr().err
+    assert "first image is 6 x 8" in capsys.readouterr().err
     assert not out.exists()
     rc = main(
         ["import-bag", str(bag), "--image-topic", "/nope", "--cmd-topic", "/cmd", "--out", str(out)]

@@ -210,8 +210,15 @@ def test_bag_of_rendered_frames_goes_through_the_same_retina(tmp_path):
             msg = T["sensor_msgs/msg/CompressedImage"](header=header, format="png", data=data)
             w.write(ci, ns, ts.serialize_cdr(msg, "sensor_msgs/msg/CompressedImage"))
             world.step(vl, vr, 1.0)
+    # commands are sent once per sequence here: hold them (no watchdog timeout)
     out = import_bag(
-        bag, "/omni/compressed", "/cmd_vel", tmp_path / "d.h5", progress=False, keep_rgb=True
+        bag,
+        "/omni/compressed",
+        "/cmd_vel",
+        tmp_path / "d.h5",
+        progress=False,
+        keep_rgb=True,
+        cmd_timeout_s=0,
     )
     ds = load_dataset(out, kind="retina")
     # sequences start at 0 s and 6 s; frames every 2 s after a 2 s settle: 2-4-6, 8-10-12

@@ -113,7 +113,7 @@ ERRORS = [
     (
         _set(["label"], "maybe"),
         "a.yaml: field 'label' = 'maybe' is not a known label; allowed: dead_end, passage, "
-        "center, none",
+        "center, not_center, none",
     ),
     (
         _set(["distance_m"], -0.1),

@@ -1,10 +1,12 @@
 """Commands of the ``p1`` area: train P1's forward model and patch denoiser.
 
 ```
-anticipation train forward  --data DATASET --out MODEL_DIR [--model p1|transport] [--epochs N]
-                            [--variant rprop+|irprop-] [--held-out F] [--patience N]
-                            [--checkpoint DIR] [--seed N] [--chain-weight W]
-anticipation train denoiser --data DATASET --out MODEL_DIR [--q Q] [--max-images N] [--seed N]
+anticipation train forward  --data DATASET --out MODEL_DIR [--scale tiny|quick|paper]
+                            [--model p1|transport] [--epochs N] [--variant rprop+|irprop-]
+                            [--held-out F] [--patience N] [--checkpoint DIR] [--seed N]
+                            [--chain-weight W] [--force]
+anticipation train denoiser --data DATASET --out MODEL_DIR [--scale tiny|quick|paper] [--q Q]
+                            [--max-images N] [--seed N] [--force]
                             [--prediction-noise S2 | --noise-from FORWARD_DIR]
 ```
 
@@ -12,8 +14,10 @@ anticipation train denoiser --data DATASET --out MODEL_DIR [--q Q] [--max-images
 Eq. 1 per-pixel MLP, or with ``--model transport`` the transport model of
 ``models/transport.py``) learns its patterns, the denoiser its frames. Both write a model
 directory (``weights.safetensors`` and ``manifest.json``) that ``anticipation judge`` reads.
-Progress bars go to stderr; an interrupted ``train forward --checkpoint DIR`` resumes from its
-last checkpoint.
+``--scale`` (default ``quick``) takes the sizes of the reproduction's recipe (``_recipes.py``;
+``paper`` is P1's 2 000 epochs, hours); the expected time is printed first, then progress bars, to
+stderr. An existing ``--out`` is replaced only with ``--force``; an interrupted ``train forward
+--checkpoint DIR`` resumes from its last checkpoint.
 
 The denoiser's ``prediction_noise`` s² (0 by default: P1's Algorithm 1) is the variance of the
 error in the predictions it will denoise; ``--noise-from FORWARD_DIR`` measures it as that
@@ -28,34 +32,42 @@ import time
 
 import numpy as np
 
+from anticipation.cli import _checks as C
+from anticipation.cli import _recipes as R
 from anticipation.errors import ConfigError
 
 
 def _train_forward(args: argparse.Namespace) -> int:
-    from anticipation.explore.dataset import load_dataset
+    C.check_epochs(args.epochs)
+    if args.chain_weight is not None and args.model != "transport":
+        raise ConfigError("--chain-weight applies to --model transport only")
+    out = C.check_out(args.out, "dir", args.force)
+    from anticipation.explore.dataset import load_training_dataset
+    from anticipation.models.io import record_training_data, training_data
     from anticipation.models.registry import forward_model_class
 
-    if args.epochs is not None and args.epochs < 1:
-        raise ConfigError(f"--epochs must be an int >= 1; got {args.epochs}")
+    kwargs = R.forward_recipe(args.model, args.scale)
+    for name in ("epochs", "held_out", "patience", "chain_weight"):
+        if getattr(args, name) is not None:
+            kwargs[name] = getattr(args, name)
+    kwargs.update(variant=args.variant, seed=args.seed, progress=True)
     cls = forward_model_class(args.model)
-    kwargs = {
-        "variant": args.variant,
-        "held_out": args.held_out,
-        "patience": args.patience,
-        "seed": args.seed,
-        "progress": True,
-    }
-    if args.epochs is not None:
-        kwargs["epochs"] = args.epochs
-    if args.chain_weight is not None:
-        if args.model != "transport":
-            raise ConfigError("--chain-weight applies to --model transport only")
-        kwargs["chain_weight"] = args.chain_weight
-    data = load_dataset(args.data, kind="retina")
+    data = load_training_dataset(args.data, kind="retina")
     model = cls(**kwargs)
+    epochs = kwargs.get("epochs", model.epochs)
+    n_train = len(data.src) * (1.0 - kwargs.get("held_out", 0.0))
+    seconds, reference = R.epoch_estimate(args.model, epochs, n_train)
+    R.say_estimate(
+        f"train forward --model {args.model} --scale {args.scale}: {epochs} epochs on "
+        f"{n_train:.0f} patterns",
+        seconds,
+        reference,
+        "early stopping may end it sooner" if kwargs.get("patience") else "",
+    )
     start = time.perf_counter()
     model.fit(data, checkpoint_dir=args.checkpoint)
-    model.save(args.out)
+    model.save(out)
+    record_training_data(out, training_data(args.data, content_hash=data.content_hash))
     h = model.history_
     held = (
         f", held-out MSE {min(h.held_out_loss):.4g} at epoch {h.best_epoch}"
@@ -67,38 +79,63 @@ def _train_forward(args: argparse.Namespace) -> int:
         f"trained {int(model.active_.sum())} {what} ({args.model}) on {len(data.src)} patterns, "
         f"{len(h.train_loss)} RPROP ({args.variant}) epochs in "
         f"{time.perf_counter() - start:.0f} s; "
-        f"training MSE {h.train_loss[-1]:.4g}{held}; wrote {args.out}"
+        f"training MSE {h.train_loss[-1]:.4g}{held}; wrote {out}"
     )
     return 0
 
 
 def _train_denoiser(args: argparse.Namespace) -> int:
+    out = C.check_out(args.out, "dir", args.force)
     from anticipation.denoise.patches import PatchDenoiser
-    from anticipation.explore.dataset import load_dataset
+    from anticipation.explore.dataset import load_training_dataset
+    from anticipation.models.io import record_training_data, training_data
 
-    data = load_dataset(args.data, kind="retina")
+    recipe = R.denoiser_recipe(args.scale)
+    cap = args.max_images if args.max_images is not None else recipe["max_images"]
+    data = load_training_dataset(args.data, kind="retina")
     frames = np.asarray(data.frames, dtype=np.float32)
-    if args.max_images is not None and frames.shape[0] > args.max_images:
+    if cap is not None and frames.shape[0] > cap:
         rng = np.random.default_rng(args.seed)
-        frames = frames[np.sort(rng.choice(frames.shape[0], args.max_images, replace=False))]
+        frames = frames[np.sort(rng.choice(frames.shape[0], cap, replace=False))]
     s2 = args.prediction_noise
     if args.noise_from is not None:
         from anticipation.denoise.patches import forward_prediction_noise
         from anticipation.models.registry import load_forward_model
 
         s2 = forward_prediction_noise(load_forward_model(args.noise_from), data)
+    per_image, reference = R.DENOISER_COSTS[args.scale]
+    R.say_estimate(
+        f"train denoiser --scale {args.scale}: {frames.shape[0]} images",
+        per_image * frames.shape[0],
+        reference,
+    )
     # an s² outside [0, 1] is refused by PatchDenoiser's declared constraints (fit checks them)
-    den = PatchDenoiser(n_components=args.q, prediction_noise=s2, seed=args.seed, progress=True)
+    den = PatchDenoiser(
+        n_components=args.q,
+        prediction_noise=s2,
+        t_max_per_unit=recipe["t_max_per_unit"],
+        n_iter=recipe["n_iter"],
+        seed=args.seed,
+        progress=True,
+    )
     start = time.perf_counter()
     den.fit(frames)
-    den.save(args.out)
+    den.save(out)
+    record_training_data(out, training_data(args.data, content_hash=data.content_hash))
     units = [mx.n_units for mx in den.mixtures_ if mx is not None]
     print(
         f"fitted {len(units)} tile mixtures (q = {args.q}, mean m = {np.mean(units):.1f}) on "
         f"{frames.shape[0]} images in {time.perf_counter() - start:.0f} s; prediction noise "
-        f"s² = {s2:.4g}; wrote {args.out}"
+        f"s² = {s2:.4g}; wrote {out}"
     )
     return 0
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--data", required=True, help="P1 exploration dataset (HDF5, collect p1)")
+    p.add_argument("--out", required=True, help="model directory to write")
+    p.add_argument("--scale", choices=R.TRAIN_SCALES, default="quick", help=R.SCALE_HELP)
+    C.add_force(p)
 
 
 def register(
@@ -108,10 +145,13 @@ def register(
 ) -> None:
     """Add ``train forward`` and ``train denoiser``."""
     fwd = train.add_parser(
-        "forward", help="train a forward model: P1's per-pixel MLP or the transport model"
+        "forward",
+        help="train a forward model: P1's per-pixel MLP or the transport model",
+        description="Train a forward model on a P1 exploration dataset. The default --scale "
+        "quick takes minutes; --scale paper is P1's 2 000 RPROP epochs (hours). The expected "
+        "time is printed before training starts.",
     )
-    fwd.add_argument("--data", required=True, help="P1 exploration dataset (HDF5)")
-    fwd.add_argument("--out", required=True, help="model directory to write")
+    _common(fwd)
     fwd.add_argument(
         "--model",
         choices=("p1", "transport"),
@@ -122,33 +162,62 @@ def register(
         "--epochs",
         type=int,
         default=None,
-        help="RPROP epochs (default: p1 2000 as in P1, transport 200)",
+        help=f"RPROP epochs, 1..{C.MAX_EPOCHS} (default: the --scale recipe's; p1 quick 150, "
+        "paper 2000 as in P1; transport quick 100, paper 200)",
     )
     fwd.add_argument(
         "--chain-weight",
-        type=float,
+        type=C.float_in(0.0),
         default=None,
         help="transport only: weight of the open-loop chain loss (default 1; 0: one step)",
     )
-    fwd.add_argument("--variant", choices=("rprop+", "irprop-"), default="rprop+")
-    fwd.add_argument("--held-out", type=float, default=0.0, help="fraction of sequences held out")
-    fwd.add_argument("--patience", type=int, default=None, help="early-stopping patience (epochs)")
+    fwd.add_argument(
+        "--variant",
+        choices=("rprop+", "irprop-"),
+        default="rprop+",
+        help="RPROP variant (default rprop+ with weight backtracking, Riedmiller & Braun 1993)",
+    )
+    fwd.add_argument(
+        "--held-out",
+        type=C.float_in(0.0, 1.0, open_high=True),
+        default=None,
+        help="fraction of sequences held out for early stopping, in [0, 1) (default: the "
+        "recipe's; quick 0.1, paper 0)",
+    )
+    fwd.add_argument(
+        "--patience",
+        type=C.int_in(1, C.MAX_EPOCHS),
+        default=None,
+        help="early-stopping patience in epochs (default: the recipe's; quick 60, paper none)",
+    )
     fwd.add_argument("--checkpoint", default=None, help="checkpoint directory (resumable)")
-    fwd.add_argument("--seed", type=int, default=0)
+    C.add_seed(fwd, "seed of the weight initialisation and the held-out split")
     fwd.set_defaults(handler=_train_forward)
-    den = train.add_parser("denoiser", help="train P1's mixture-of-PPCA patch denoiser")
-    den.add_argument("--data", required=True, help="P1 exploration dataset (HDF5)")
-    den.add_argument("--out", required=True, help="model directory to write")
-    den.add_argument("--q", type=int, default=5, help="principal components per unit (P1: 5)")
-    den.add_argument("--max-images", type=int, default=None, help="subsample the frames")
-    den.add_argument("--seed", type=int, default=0)
+    den = train.add_parser(
+        "denoiser",
+        help="train P1's mixture-of-PPCA patch denoiser",
+        description="Fit P1's patch denoiser (Neural Gas, then EM per tile) on a P1 dataset's "
+        "frames; the expected time is printed first.",
+    )
+    _common(den)
+    den.add_argument(
+        "--q", type=C.int_in(0, 64), default=5, help="principal components per unit, 0..64 (P1: 5)"
+    )
+    den.add_argument(
+        "--max-images",
+        type=C.int_in(1, 10_000_000),
+        default=None,
+        help="subsample the frames to this many (default: the recipe's; quick 1500, paper all)",
+    )
+    C.add_seed(den, "seed of the subsample and the fit")
     noise = den.add_mutually_exclusive_group()
     noise.add_argument(
         "--prediction-noise",
-        type=float,
+        type=C.float_in(0.0, 1.0),
         default=0.0,
         metavar="S2",
-        help="variance per pixel of the prediction error to denoise (0: P1's Algorithm 1)",
+        help="variance per pixel of the prediction error to denoise, in [0, 1] (0: P1's "
+        "Algorithm 1)",
     )
     noise.add_argument(
         "--noise-from",

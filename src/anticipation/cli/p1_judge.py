@@ -13,23 +13,33 @@ judgment and is printed beside it only for comparison::
 shows why that fails after a few steps). ``--save-sequence FILE`` writes the mental image
 sequence: ``.gif`` an animation, anything else ``.npz`` with ``images`` (T+1, 40, 40), ``sectors``
 (T+1, 3) px and ``commands`` (T, 2) mm/s.
+
+A simulation that meets no stop condition within ``--max-steps`` is *undecided*: the text says
+"undecided: no stop condition within N steps", the JSON has ``"verdict": null``, ``"decided":
+false`` and that sentence in ``"reason"``. A forward model no better than "image unchanged" in
+the judged scene (``_model_check.py``) gives a warning on stderr and in ``"warnings"``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from anticipation._atomic import atomic_path, write_bytes_atomic
+from anticipation.cli import _checks as C
 from anticipation.errors import ModelFileError
 
 FORWARD_DIR = "forward"
 DENOISER_DIR = "denoiser"
+MAX_STEPS = 10_000
+"""The largest ``--max-steps`` (P1 needed 265 steps for all 16 dead-end set-ups together)."""
+MAX_DEPTH = 16
+"""The largest ``--max-depth`` (P1 Fig. 16 sweeps to 12, the paper-scale reproduction to 14)."""
 
 
 def load_anticipator(models: str | Path) -> Any:
@@ -46,11 +56,13 @@ def load_anticipator(models: str | Path) -> Any:
             "(anticipation train denoiser)."
         )
     from anticipation.denoise.patches import PatchDenoiser
+    from anticipation.models.io import optional_model_dir
     from anticipation.models.registry import load_forward_model
     from anticipation.simulate.rollout import Anticipator
 
     forward = load_forward_model(root / FORWARD_DIR)
-    denoiser = PatchDenoiser.load(root / DENOISER_DIR) if (root / DENOISER_DIR).is_dir() else None
+    sub = optional_model_dir(root, DENOISER_DIR)  # a file named denoiser is refused
+    denoiser = PatchDenoiser.load(sub) if sub is not None else None
     return Anticipator(forward, denoiser)
 
 
@@ -86,6 +98,8 @@ def save_sequence(
         commands: ``(T, 2)`` mm/s.
         center: the robot centre (drawn in the GIF with the sector distances, as P1 Fig. 12).
     """
+    from anticipation._atomic import atomic_path, write_bytes_atomic
+
     path = Path(path)
     images = np.asarray(images, dtype=np.float32)
     if path.suffix.lower() == ".gif":
@@ -110,27 +124,39 @@ def judge(args: argparse.Namespace) -> int:
     from anticipation.simulate.plans import AvoidancePlan, DistancePlan, retina_sectors
     from anticipation.simulate.search import RecursiveSearch
 
+    if args.save_sequence is not None:
+        C.check_out(args.save_sequence, "file", force=True, option="--save-sequence")
     scene, retina, image = observe_retina(args.scene, args.seed)
     anticipator = load_anticipator(args.models)
+    from anticipation.cli._model_check import under_training_warning
+
+    forward = getattr(anticipator, "forward", None)
+    where = str(Path(args.models) / FORWARD_DIR)
+    warning = under_training_warning(scene, retina, forward, args.seed, where)
+    if warning:
+        print(f"anticipation: warning: {warning}", file=sys.stderr)
     sectors = retina_sectors(retina)
     start = time.perf_counter()
     out: dict[str, Any] = {"task": args.task, "scene": str(args.scene)}
-    seq = None
+    seq = cap = None
     if args.task == "distance":
         plan = DistancePlan(max_steps=args.max_steps or DistancePlan().max_steps)
+        cap = plan.max_steps
         res = plan.run(anticipator, image[None], sectors, keep=bool(args.save_sequence))
         steps = int(res.steps[0])
+        reached = res.verdicts[0] is not None
         out.update(
             plan="distance",
             verdict=res.verdicts[0],
             steps=steps,
-            time_to_contact_s=2.0 * steps,
-            travel_m=steps * plan.speed_mm_s * 2.0 / 1000.0,
+            time_to_contact_s=2.0 * steps if reached else None,
+            travel_m=steps * plan.speed_mm_s * 2.0 / 1000.0 if reached else None,
         )
         if args.save_sequence:
             seq = (res.images[0], res.sectors[0], res.commands[0])
     elif args.plan == "avoid":
         plan = AvoidancePlan(max_steps=args.max_steps or AvoidancePlan().max_steps)
+        cap = plan.max_steps
         res = plan.run(anticipator, image[None], sectors, keep=bool(args.save_sequence))
         out.update(plan="avoid", verdict=res.verdicts[0], steps=int(res.steps[0]))
         if args.save_sequence:
@@ -161,27 +187,28 @@ def judge(args: argparse.Namespace) -> int:
     else:
         out["sequence"] = None
     out["ground_truth"] = {"label": scene.label, "distance_m": scene.distance_m}
+    out["decided"] = out["verdict"] is not None
+    out["reason"] = None if out["decided"] else f"undecided: no stop condition within {cap} steps"
+    out["warnings"] = [warning] if warning else []
     if args.json:
         print(json.dumps(out))
     else:
-        verdict = out["verdict"] if args.task != "distance" else f"{out['steps']} steps"
-        print(f"{args.scene}: {verdict} ({out['steps']} prediction steps, {out['wall_s']} s)")
+        took = f"{out['steps']} prediction steps, {out['wall_s']} s"
+        print(f"{args.scene}: {_verdict_text(out)} ({took})")
         if seq is not None:
             print(f"mental image sequence: {out['sequence']}")
     return 0
 
 
-def _int_at_least(low: int):
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            value = low - 1
-        if value < low:
-            raise argparse.ArgumentTypeError(f"must be an integer >= {low}; got {text!r}")
-        return value
-
-    return parse
+def _verdict_text(out: dict[str, Any]) -> str:
+    """The verdict for a reader: undecided, the distance in steps, or the judgment."""
+    if not out["decided"]:
+        return out["reason"]
+    if out["task"] == "distance":
+        return (
+            f"obstacle reached after {out['steps']} steps of 10 cm (about {out['travel_m']:.1f} m)"
+        )
+    return out["verdict"].replace("_", " ")
 
 
 def register(
@@ -211,12 +238,12 @@ def register(
             metavar="FILE",
             help="write the mental image sequence (.gif animation, otherwise .npz arrays)",
         )
-        p.add_argument("--seed", type=int, default=0, help="camera noise seed (default 0)")
+        C.add_seed(p, "camera noise seed")
         p.add_argument(
             "--max-steps",
-            type=_int_at_least(1),
+            type=C.int_in(1, MAX_STEPS),
             default=None,
-            help="step cap of the plan (default: the plan's)",
+            help=f"step cap of the plan, 1..{MAX_STEPS} (default: distance 60, avoid 200)",
         )
         if task == "dead-end":
             p.add_argument(
@@ -227,8 +254,9 @@ def register(
             )
             p.add_argument(
                 "--max-depth",
-                type=_int_at_least(0),
+                type=C.int_in(0, MAX_DEPTH),
                 default=10,
-                help="maximum depth of the recursive search (default 10, P1 Fig. 17)",
+                help=f"maximum depth of the recursive search, 0..{MAX_DEPTH} (default 10, P1 "
+                "Fig. 17; its cost grows exponentially)",
             )
         p.set_defaults(handler=judge, task=task)

@@ -1,17 +1,19 @@
 """Commands of the ``p2`` area: train the sector model, plan a goal, judge the centre (P2).
 
 ```
-anticipation train sector --data DATASET --out MODEL_DIR [--epochs N] [--seed N]
+anticipation train sector --data DATASET --out MODEL_DIR [--scale tiny|quick|paper] [--epochs N]
+                          [--seed N] [--force]
 anticipation plan goal SCENE.yaml --sector K --target PX --models MODEL_DIR
                        [--method anneal|powell|cem] [--speed-noise MM_S] [--max-links N]
                        [--seed N] [--json]
 anticipation judge center SCENE.yaml --models MODEL_DIR [--seed N] [--json]
 ```
 
-``plan goal`` and ``judge center`` take one observation of the scene (the robot at the scene's
-pose, the simulated omnidirectional camera, P2's 10-sector sensing) and then only simulate
-mentally: the planned commands are printed, not executed. ``MODEL_DIR`` is a sector model
-directory written by ``train sector``, or a directory holding one in ``sector/``.
+``plan goal`` (its parser and handler in ``p2_plan.py``) and ``judge center`` take one
+observation of the scene (the robot at the scene's pose, the simulated omnidirectional camera,
+P2's 10-sector sensing) and then only simulate mentally: the planned commands are printed, not
+executed. ``MODEL_DIR`` is a sector model directory written by ``train sector``, or a directory
+holding one in ``sector/``.
 """
 
 from __future__ import annotations
@@ -23,7 +25,9 @@ from typing import Any
 
 import numpy as np
 
-from anticipation.errors import ConfigError, DatasetError, ModelFileError
+from anticipation.cli import _checks as C
+from anticipation.cli import _recipes as R
+from anticipation.errors import DatasetError, ModelFileError
 
 FRONT_SECTOR = 0
 """Index of the frontal sector in the SectorSensor's numbering."""
@@ -65,14 +69,18 @@ def _fmt(values: Any) -> str:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from anticipation.explore.dataset import load_dataset
+    from anticipation.explore.dataset import load_training_dataset
+    from anticipation.models.io import record_training_data, training_data
     from anticipation.models.sector_mlp import SectorForwardModel
 
-    if args.epochs < 1:
-        raise ConfigError(f"--epochs must be an int >= 1; got {args.epochs}")
+    C.check_epochs(args.epochs)
+    out = C.check_out(args.out, "dir", args.force)
     from anticipation.experiments._p2_pipeline import seen_patterns
 
-    data = load_dataset(args.data, kind="sectors")
+    epochs = args.epochs if args.epochs is not None else R.sector_epochs(args.scale)
+
+    data = load_training_dataset(args.data, kind="sectors")
+    source = training_data(args.data, content_hash=data.content_hash)
     seen = seen_patterns(data)
     if not seen.any():
         raise DatasetError(
@@ -82,75 +90,22 @@ def _train(args: argparse.Namespace) -> int:
     if not seen.all():
         print(f"left out {int((~seen).sum())} patterns with a blind sector (no obstacle seen)")
         data = data.subset(seen)
+    seconds, reference = R.epoch_estimate("sector", epochs, int(seen.sum()))
+    R.say_estimate(
+        f"train sector --scale {args.scale}: {epochs} epochs on {int(seen.sum())} patterns",
+        seconds,
+        reference,
+    )
     model = SectorForwardModel(
-        epochs=args.epochs, seed=args.seed, rprop_variant=args.rprop, progress=None
+        epochs=epochs, seed=args.seed, rprop_variant=args.rprop, progress=None
     )
     model.fit(data)
-    model.save(args.out)
+    model.save(out)
+    record_training_data(out, source)
     print(
-        f"trained sector model on {model.n_patterns_} patterns, {args.epochs} epochs; final "
-        f"loss {model.loss_curve_[-1]:.4g} (normalised units); wrote {args.out}"
+        f"trained sector model on {model.n_patterns_} patterns, {epochs} epochs; final "
+        f"loss {model.loss_curve_[-1]:.4g} (normalised units); wrote {out}"
     )
-    return 0
-
-
-def _plan(args: argparse.Namespace) -> int:
-    from anticipation.models.sector_mlp import SectorForwardModel
-    from anticipation.simulate.goal import CrossEntropy, make_optimizer, plan_goal
-
-    if not 0 <= args.sector <= 9:
-        raise ConfigError(f"--sector must be an int in [0, 9]; got {args.sector}")
-    if args.speed_noise is not None and args.method != "cem":
-        raise ConfigError("--speed-noise applies to --method cem only")
-    optimizer = (
-        CrossEntropy(execution_noise_mm_s=args.speed_noise)
-        if args.speed_noise is not None
-        else make_optimizer(args.method)
-    )
-    from anticipation.experiments._p2_pipeline import too_close_px
-
-    model = SectorForwardModel.load(sector_model_dir(args.models))
-    scene, start = observe_sectors(args.scene, args.seed)
-    plan = plan_goal(
-        model,
-        start,
-        args.sector,
-        args.target,
-        optimizer,
-        seed=args.seed,
-        max_links=args.max_links,
-        min_distance_px=too_close_px(),
-    )
-    if args.json:
-        print(
-            json.dumps(
-                {
-                    "task": "plan-goal",
-                    "scene": str(args.scene),
-                    "method": args.method,
-                    "sector": args.sector,
-                    "target_px": args.target,
-                    "found": plan.found,
-                    "n_links": plan.n_links,
-                    "commands_mm_s": plan.commands.tolist(),
-                    "predicted_px": plan.predicted.tolist(),
-                    "predicted_value_px": float(plan.predicted[-1, args.sector]),
-                    "observed_value_px": float(start[args.sector]),
-                    "n_evaluations": plan.n_evals,
-                }
-            )
-        )
-        return 0
-    verdict = "found" if plan.found else "no sequence within 0.5 px found; best"
-    print(
-        f"{scene.name}: goal sector {args.sector} -> {args.target:g} px (now "
-        f"{start[args.sector]:.1f} px), method {args.method}: {verdict} with {plan.n_links} "
-        f"link(s), predicted {plan.predicted[-1, args.sector]:.2f} px"
-    )
-    print("link    v_L    v_R | predicted sectors 0..9 (px)")
-    print(f"   0      -      - | {_fmt(plan.predicted[0])}")
-    for t, (vl, vr) in enumerate(plan.commands, start=1):
-        print(f"{t:4d} {vl:6.1f} {vr:6.1f} | {_fmt(plan.predicted[t])}")
     return 0
 
 
@@ -194,8 +149,16 @@ def register(
     p = train.add_parser("sector", help="train P2's 12-15-10 sector forward model (RPROP)")
     p.add_argument("--data", required=True, type=Path, help="a p2-train sector dataset (HDF5)")
     p.add_argument("--out", required=True, type=Path, help="model directory to write")
-    p.add_argument("--epochs", type=int, default=3000, help="RPROP epochs (P2: 3000)")
-    p.add_argument("--seed", type=int, default=0, help="weight initialisation seed")
+    p.add_argument("--scale", choices=R.TRAIN_SCALES, default="quick", help=R.SCALE_HELP)
+    p.add_argument(
+        "--epochs",
+        type=int,
+        default=None,
+        help=f"RPROP epochs, 1..{C.MAX_EPOCHS} (default: the recipe's; quick and paper 3000 "
+        "as in P2, tiny 100)",
+    )
+    C.add_seed(p, "weight initialisation seed")
+    C.add_force(p)
     p.add_argument(
         "--rprop",
         choices=("rprop+", "irprop-"),
@@ -204,32 +167,9 @@ def register(
     )
     p.set_defaults(handler=_train)
 
-    plan = commands.add_parser("plan", help="plan actions by mental simulation")
-    plan_kinds = plan.add_subparsers(dest="task", metavar="TASK", required=True)
-    g = plan_kinds.add_parser(
-        "goal", help="find wheel speeds that bring one sector to a value (P2 §2.6)"
-    )
-    g.add_argument("scene", type=Path, help="scene YAML (the robot's pose is the start)")
-    g.add_argument("--sector", type=int, required=True, help="goal sector 0..9 (0 = front)")
-    g.add_argument("--target", type=float, required=True, help="goal distance in px")
-    g.add_argument("--models", type=Path, required=True, help="sector model directory")
-    g.add_argument("--method", choices=("anneal", "powell", "cem"), default="anneal")
-    g.add_argument(
-        "--speed-noise",
-        type=float,
-        default=None,
-        metavar="MM_S",
-        help="cem only: plan against this wheel-speed error σ (mm/s; P2 Table 1 uses the one "
-        "measured in the exploration data, about 2.6); default: the nominal cost",
-    )
-    g.add_argument("--max-links", type=int, default=8, help="longest chain tried (default 8)")
-    g.add_argument("--seed", type=int, default=0, help="camera noise and optimiser seed")
-    g.add_argument("--json", action="store_true", help="print one JSON object")
-    g.set_defaults(handler=_plan)
-
     c = judge.add_parser("center", help="is the robot in the circle's centre? (P2 §2.7)")
     c.add_argument("scene", type=Path, help="scene YAML")
     c.add_argument("--models", type=Path, required=True, help="sector model directory")
-    c.add_argument("--seed", type=int, default=0, help="camera noise seed")
+    C.add_seed(c, "camera noise seed")
     c.add_argument("--json", action="store_true", help="print one JSON object")
     c.set_defaults(handler=_center)

@@ -4,7 +4,7 @@ Usage::
 
     anticipation reproduce [--scale tiny|quick|paper] [--only p1|p2|p3|EXPERIMENT_ID[,...]]
                            [--forward p1,transport]
-                           [--out DIR] [--seed N] [--workers N | --scheduler tcp://HOST:PORT]
+                           [--out DIR] [--seed N] [--workers N | --scheduler [tcp://]HOST:PORT]
                            [--rerun] [--quiet]
 
 Writes ``DIR/report.html``, ``DIR/report.md``, ``DIR/figures/`` and ``DIR/results.json``
@@ -21,24 +21,27 @@ import signal
 import sys
 import threading
 
-from anticipation.experiments.base import SCALES
+from anticipation.cli import _checks as C
 
+SCALES = ("tiny", "quick", "paper")
+"""``experiments.base.SCALES`` (a test keeps them equal; no import to build --help)."""
 SCALE_HELP = {
     "tiny": "seconds per paper; only for the end-to-end test, the numbers mean nothing",
     "quick": "the default: every experiment with smaller data, fewer epochs and fewer runs "
-    "(within 15 minutes on 2 cores)",
+    "(tens of minutes on 2 cores; the README lists measured times)",
     "paper": "the papers' sizes (hours)",
 }
 
 
-def _non_negative_int(text: str) -> int:
+def _scheduler(text: str) -> str:
+    """``--scheduler``: a Dask address; ``HOST:PORT`` becomes ``tcp://HOST:PORT``."""
+    from anticipation.errors import ConfigError
+    from anticipation.experiments.reproduce import scheduler_address
+
     try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
-    return value
+        return scheduler_address(text)
+    except ConfigError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("--scheduler must be ")) from None
 
 
 def register(
@@ -83,13 +86,11 @@ def register(
         metavar="DIR",
         help="output directory (default: ./reproduction)",
     )
-    parser.add_argument(
-        "--seed", type=_non_negative_int, default=0, help="seed of the whole run (default: 0)"
-    )
+    C.add_seed(parser, "seed of the whole run")
     where = parser.add_mutually_exclusive_group()
     where.add_argument(
         "--workers",
-        type=_non_negative_int,
+        type=C.int_in(0, 1024),
         default=None,
         metavar="N",
         help="local processes for independent runs (default: one per core; 0 or 1: in this "
@@ -97,8 +98,11 @@ def register(
     )
     where.add_argument(
         "--scheduler",
+        type=_scheduler,
         metavar="ADDR",
-        help="run independent runs on a Dask cluster, e.g. tcp://10.0.0.5:8786",
+        help="run independent runs on a Dask cluster, e.g. 10.0.0.5:8786 or tcp://10.0.0.5:8786 "
+        "(HOST:PORT means tcp, as in Dask); Dask exchanges pickles, so use only a cluster you "
+        "trust",
     )
     parser.add_argument(
         "--rerun",

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from anticipation._atomic import atomic_path
+from anticipation.cli import _checks as C
 from anticipation.errors import ConfigError
 
 
@@ -38,6 +38,8 @@ def show_figure(scene, out: str | Path, seed: int = 0, camera=None) -> Path:
         camera: the camera, default ``OmniCamera()``.
     """
     import matplotlib
+
+    from anticipation._atomic import atomic_path
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -158,6 +160,7 @@ def _show(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path(args.scene).with_suffix(".png").name
     if Path(out).suffix.lower() != ".png":
         raise ConfigError(f"show: --out {str(out)!r}; allowed: a path ending in .png")
+    C.check_out(out, "file", force=True)
     camera = None
     if args.camera == "p2":
         from anticipation.sensing.sectors import p2_camera
@@ -180,9 +183,12 @@ def register(
         description="Render SCENE.yaml as the robot sees it (omnidirectional image with P2's "
         "10 sector distances, P1's 40 x 40 retina with the frontal sectors) beside a top view.",
     )
-    show.add_argument("scene", help="scene YAML file (see DESIGN.md, 'Scene files')")
-    show.add_argument("--out", help="output PNG (default: the scene's name with .png, here)")
-    show.add_argument("--seed", type=int, default=0, help="seed of the camera noise (default 0)")
+    show.add_argument("scene", help="scene YAML file (format: docs/scenes.md in the repository)")
+    show.add_argument(
+        "--out",
+        help="output PNG, replaced if it exists (default: the scene's name with .png, here)",
+    )
+    C.add_seed(show, "seed of the camera noise")
     show.add_argument(
         "--camera",
         choices=("p1", "p2"),

@@ -201,6 +201,18 @@ class MixturePPCA(BaseEM):
         ll, _ = self._e_step(_as_data(x, "MixturePPCA.score_samples"))
         return ll.numpy()
 
+    def score(self, x: Any, y: Any = None) -> float:
+        """Mean log-likelihood of the rows of ``x`` (N, d) under the mixture (higher is better).
+
+        scikit-learn's ``score`` of a density model (as ``GaussianMixture.score``), so
+        model-selection tools (``GridSearchCV``) compare mixtures by held-out likelihood.
+
+        Args:
+            x: data (N, d).
+            y: ignored (scikit-learn's signature).
+        """
+        return float(np.mean(self.score_samples(x)))
+
     def predict_proba(self, x: Any) -> np.ndarray:
         """Responsibilities p(i | x) -> (N, m)."""
         self._check_is_fitted()

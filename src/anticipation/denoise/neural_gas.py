@@ -19,7 +19,7 @@ denoiser: 100 problems with their own data, m, schedule and t_max), vectorised o
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 from tqdm.auto import tqdm
@@ -187,3 +187,18 @@ class NeuralGas(Estimator):
         x = np.asarray(x, dtype=np.float64)
         d2 = ((x[:, None, :] - self.cluster_centers_[None]) ** 2).sum(-1)
         return np.argmin(d2, axis=1)
+
+    def score(self, x: np.ndarray, y: Any = None) -> float:
+        """Minus the mean squared distance of the rows of ``x`` (N, d) to their nearest centre.
+
+        The quantisation error with scikit-learn's sign (higher is better; ``KMeans.score`` is
+        the same sum, here divided by N so folds of different size compare).
+
+        Args:
+            x: data (N, d).
+            y: ignored (scikit-learn's signature).
+        """
+        self._check_is_fitted()
+        x = np.asarray(x, dtype=np.float64)
+        d2 = ((x[:, None, :] - self.cluster_centers_[None]) ** 2).sum(-1)
+        return -float(d2.min(axis=1).mean())

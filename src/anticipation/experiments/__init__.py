@@ -13,7 +13,9 @@ import pkgutil
 
 from anticipation.experiments.base import Experiment, registered
 
-PAPER_PREFIXES = ("p1_", "p2_", "p3_")
+PAPER_PREFIXES = ("p1_", "p2_", "p3_", "act_")
+"""Module prefixes of experiment modules: one per paper, and ``act_`` for acting on the
+papers' judgments in a closed loop (issue 16; reported in the section of the paper it builds on)."""
 
 
 def experiment_modules() -> list[str]:

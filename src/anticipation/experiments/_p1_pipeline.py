@@ -137,6 +137,15 @@ def denoiser_frames(ctx: RunContext, run: int) -> np.ndarray:
     return frames
 
 
+def _record_source(model_dir: Path, data_path: Path) -> None:
+    """Name the dataset file a model was trained from in its manifest (field ``data``)."""
+    from anticipation.explore.dataset import stored_content_hash
+    from anticipation.models.io import record_training_data, training_data
+
+    digest = stored_content_hash(data_path)
+    record_training_data(model_dir, training_data(data_path, content_hash=digest))
+
+
 def forward_name(ctx: RunContext) -> str:
     """The forward model the run's P1 experiments use: ``ctx.forward_model`` (default ``p1``)."""
     return getattr(ctx, "forward_model", None) or "p1"
@@ -158,7 +167,9 @@ def p1_forward(ctx: RunContext, run: int = 0, model: str | None = None) -> Path:
     sizes = FORWARD_RECIPES[name][ctx.scale]
     data_path = p1_dataset(ctx)
 
-    params = {"data": str(data_path), "run": run, "sizes": sizes, "v": STAGE_VERSION}
+    # Paths enter keys relative to the cache (RunContext.artifact_key): the same keys whether
+    # --out was given relative, absolute or through a symbolic link.
+    params = {"data": data_path, "run": run, "sizes": sizes, "v": STAGE_VERSION}
     stage = "p1-forward" if name == "p1" else f"p1-forward-{name}"
     if name != "p1":
         params["model"] = name
@@ -178,6 +189,7 @@ def p1_forward(ctx: RunContext, run: int = 0, model: str | None = None) -> Path:
         model = cls(seed=ctx.seed_for(*key), progress=getattr(ctx, "progress", None), **sizes)
         model.fit(train, checkpoint_dir=ckpt, checkpoint_every=25)
         model.save(tmp / "model")
+        _record_source(tmp / "model", data_path)
         shutil.rmtree(ckpt, ignore_errors=True)
 
     return ctx.artifact(stage, params, build) / "model"
@@ -200,7 +212,7 @@ def _neural_gas(ctx: RunContext, run: int) -> Path:
 
     art = ctx.artifact(
         "p1-neural-gas",
-        {"data": str(data_path), "run": run, "sizes": sizes, "v": STAGE_VERSION},
+        {"data": data_path, "run": run, "sizes": sizes, "v": STAGE_VERSION},
         build,
     )
     return art / "centres.npz"
@@ -218,7 +230,7 @@ def prediction_noise(ctx: RunContext, run: int = 0) -> float:
     from anticipation.models.registry import load_forward_model
 
     model_dir = p1_forward(ctx, run)  # its cache key covers the model, data, run and sizes
-    key = (str(model_dir), ctx.seed_for("p1.split"))
+    key = (str(model_dir.resolve()), ctx.seed_for("p1.split"))
     if key not in _PREDICTION_NOISE:
         _, held = p1_split(ctx)
         fwd = load_forward_model(model_dir)
@@ -256,10 +268,11 @@ def p1_denoiser(ctx: RunContext, run: int = 0, q: int = 5) -> Path:
         # the EM's own stream: the Neural Gas above consumed the run's seed already
         den.fit(denoiser_frames(ctx, run), means_init=centres)
         den.save(tmp / "model")
+        _record_source(tmp / "model", p1_dataset(ctx))
 
     art = ctx.artifact(
         "p1-denoiser",
-        {"ng": str(ng_path), "run": run, "q": int(q), "sizes": sizes, "v": STAGE_VERSION},
+        {"ng": ng_path, "run": run, "q": int(q), "sizes": sizes, "v": STAGE_VERSION},
         build,
     )
     return art / "model"

@@ -188,6 +188,7 @@ def model_dir(ctx: RunContext) -> Path:
     The patterns with a blind sector (:func:`seen_patterns`) are left out of the training set.
     """
     from anticipation.explore.dataset import load_dataset
+    from anticipation.models.io import record_training_data, training_data
     from anticipation.models.sector_mlp import SectorForwardModel
 
     data_path = dataset_path(ctx, "p2-train")
@@ -195,8 +196,10 @@ def model_dir(ctx: RunContext) -> Path:
 
     def build(tmp: Path) -> None:
         data = load_dataset(data_path, kind="sectors")
+        source = training_data(data_path, content_hash=data.content_hash)
         data = data.subset(seen_patterns(data))
         SectorForwardModel(epochs=epochs, seed=ctx.seed).fit(data).save(tmp / "model")
+        record_training_data(tmp / "model", source)
 
     params = {"data": str(data_path.parent.name), "epochs": epochs, "drop_blind": True}
     return ctx.artifact("p2-sector-model", params, build) / "model"

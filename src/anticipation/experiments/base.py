@@ -15,6 +15,9 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
+import shutil
+import warnings
 from collections.abc import Callable
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
@@ -22,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from anticipation import __version__
-from anticipation._atomic import atomic_dir, atomic_path
+from anticipation._atomic import atomic_dir, atomic_path, file_lock
 
 SCALES = ("tiny", "quick", "paper")
 """``tiny``: the end-to-end test (seconds); ``quick``: the default (minutes on 2 cores);
@@ -290,25 +293,49 @@ class RunContext:
         does not see code: when a stage's algorithm changes, change a parameter (e.g. a
         ``"v": 2`` entry) so that old artifacts are not reused.
 
+        The ``.complete`` marker records the size and SHA-256 of every file. An artifact whose
+        files no longer match (a flipped bit, a truncated or deleted file, an unreadable marker)
+        is reported with a :class:`CacheWarning`, removed and built again, so a damaged cache
+        heals itself instead of failing every run. Several processes asking for the same
+        artifact take turns (a lock beside it): one builds, the others reuse its result.
+
         Returns:
             The artifact directory ``cache_dir / f"{stage}-{key}"``.
         """
         key = self.artifact_key(stage, params)
         final = self.cache_dir / f"{stage}-{key}"
-        if (final / ".complete").is_file():
+        if artifact_problem(final) is None:
             return final
-        with atomic_dir(final) as tmp:
-            build(tmp)
-            (tmp / ".complete").write_text(
-                json.dumps({"stage": stage, "params": _clean(params)}, default=str), "utf-8"
-            )
+        with file_lock(final):  # one builder at a time; the others find it complete
+            problem = artifact_problem(final)
+            if problem is None:
+                return final
+            if os.path.lexists(final):
+                warnings.warn(
+                    f"cached artifact {final}: {problem}; removing it and building it again",
+                    CacheWarning,
+                    stacklevel=2,
+                )
+                _remove_tree(final)
+            with atomic_dir(final, exist_ok_if_complete=True) as tmp:
+                build(tmp)
+                record = {"stage": stage, "params": _clean(params), "files": _file_digests(tmp)}
+                (tmp / COMPLETE).write_text(json.dumps(record, default=str), "utf-8")
         return final
+
+    def is_cached(self, stage: str, params: dict[str, Any]) -> bool:
+        """Whether :meth:`artifact` would reuse a valid cached directory (nothing is built)."""
+        return (
+            artifact_problem(self.cache_dir / f"{stage}-{self.artifact_key(stage, params)}") is None
+        )
 
     def artifact_key(self, stage: str, params: dict[str, Any]) -> str:
         """The cache key of ``stage`` for ``params`` (see :meth:`artifact`).
 
         Paths inside :attr:`cache_dir` (upstream artifacts) enter the key by their name
-        relative to the cache, so a cache keeps its keys when the output directory moves.
+        relative to the cache, so a cache keeps its keys when the output directory moves and
+        however ``--out`` was spelled (relative or absolute, ``./x`` or ``x``, through a
+        symbolic link).
         """
         return stable_hash(
             {
@@ -334,17 +361,116 @@ class RunContext:
 
 
 def _relative_paths(value: Any, root: Path) -> Any:
-    """Replace paths (``Path`` or ``str``) inside ``root`` by ``"cache:<relative path>"``."""
+    """Replace paths inside ``root`` by ``"cache:<relative path>"`` (for location-free keys).
+
+    Both sides are resolved (``Path.resolve``: absolute, symbolic links followed) before they
+    are compared. Candidates are ``Path`` objects, absolute path strings, and relative strings
+    that name an existing file or directory inside ``root`` (relative strings that name nothing
+    there, such as ``"p1"``, stay as they are).
+    """
     if isinstance(value, dict):
         return {k: _relative_paths(v, root) for k, v in value.items()}
     if isinstance(value, list | tuple):
         return [_relative_paths(v, root) for v in value]
-    if isinstance(value, Path | str) and (isinstance(value, Path) or value.startswith("/")):
+    if isinstance(value, Path) or (isinstance(value, str) and value):
+        path = Path(value)
         try:
-            return "cache:" + Path(value).resolve().relative_to(root.resolve()).as_posix()
-        except (ValueError, OSError):
+            if isinstance(value, str) and not path.is_absolute() and not path.exists():
+                return value
+        except (OSError, ValueError):
+            return value
+        try:
+            return "cache:" + path.resolve().relative_to(root.resolve()).as_posix()
+        except (ValueError, OSError, RuntimeError):
             return str(value) if isinstance(value, Path) else value
     return value
+
+
+COMPLETE = ".complete"
+"""The marker file of a finished artifact: stage, params and every file's size and SHA-256."""
+
+
+class CacheWarning(UserWarning):
+    """A cached artifact failed its check and is being rebuilt (the run goes on)."""
+
+
+_VERIFIED: dict[str, tuple] = {}
+"""Artifact directory -> stat signature of its files when their digests were last checked in
+this process (a file whose size, mtime and inode are unchanged is not hashed again)."""
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _file_digests(root: Path) -> dict[str, dict[str, Any]]:
+    """``{relative path: {"size", "sha256"}}`` of every regular file under ``root``."""
+    out: dict[str, dict[str, Any]] = {}
+    for path in sorted(p for p in root.rglob("*") if p.is_file() and not p.is_symlink()):
+        rel = path.relative_to(root).as_posix()
+        if rel != COMPLETE:
+            out[rel] = {"size": path.stat().st_size, "sha256": _sha256(path)}
+    return out
+
+
+def artifact_problem(final: Path) -> str | None:
+    """What is wrong with the cached artifact ``final``, or ``None`` when it can be reused.
+
+    ``"missing"`` when it was never built; otherwise a description for the warning (no marker,
+    an unreadable marker, a missing, resized or changed file). Markers written before digests
+    were recorded (no ``"files"`` field) are trusted as they are.
+    """
+    marker = final / COMPLETE
+    if not os.path.lexists(final):
+        return "missing"
+    if not marker.is_file():
+        return f"no {COMPLETE} marker (an unfinished or foreign directory)"
+    try:
+        record = json.loads(marker.read_text("utf-8"))
+    except (OSError, ValueError) as exc:
+        return f"{COMPLETE} is unreadable ({type(exc).__name__})"
+    files = record.get("files") if isinstance(record, dict) else None
+    if files is None:
+        return None if isinstance(record, dict) else f"{COMPLETE} is not a JSON object"
+    if not isinstance(files, dict):
+        return f"{COMPLETE}: field 'files' is not an object"
+    try:
+        signature = tuple(
+            (rel, st.st_size, st.st_mtime_ns, st.st_ino)
+            for rel in sorted(files)
+            for st in [(final / rel).stat()]
+        )
+    except OSError:
+        missing = [rel for rel in sorted(files) if not (final / rel).is_file()]
+        return f"file {missing[0] if missing else '?'} is missing or unreadable"
+    key = str(final.resolve())
+    if _VERIFIED.get(key) == signature:
+        return None
+    for rel, size, _, _ in signature:
+        entry = files[rel] if isinstance(files[rel], dict) else {}
+        if size != entry.get("size"):
+            return f"file {rel} has {size} bytes, {entry.get('size')} were recorded"
+        try:
+            digest = _sha256(final / rel)
+        except OSError as exc:
+            return f"file {rel} is unreadable ({exc.strerror or exc})"
+        if digest != entry.get("sha256"):
+            return f"file {rel} fails its checksum (its content changed since it was built)"
+    _VERIFIED[key] = signature
+    return None
+
+
+def _remove_tree(path: Path) -> None:
+    """Remove a damaged artifact (a directory, or whatever stands under its name)."""
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path)
+    else:
+        path.unlink()
+    _VERIFIED.pop(str(path.resolve()), None)
 
 
 @dataclass(frozen=True)

@@ -64,6 +64,7 @@ from typing import Any
 import numpy as np
 
 from anticipation.experiments import _p1_pipeline as pipe
+from anticipation.experiments._p1_judgments import save_gif
 from anticipation.experiments.base import (
     Experiment,
     ExperimentResult,
@@ -271,7 +272,6 @@ def _obstacle_curve(pred: np.ndarray, truth: np.ndarray) -> dict[str, list[float
 
 def run(ctx: RunContext) -> ExperimentResult:
     """Simulate the turn raw and denoised and score it against the truth."""
-    import imageio.v2 as imageio
     import matplotlib
 
     matplotlib.use("Agg")
@@ -371,7 +371,8 @@ def run(ctx: RunContext) -> ExperimentResult:
         )
         big = np.kron(1.0 - row, np.ones((4, 4)))
         frames.append((big * 255).astype(np.uint8))
-    imageio.mimsave(gif_path, frames, duration=0.4, loop=0)
+    # the project's one GIF writer: 0.4 s per frame (imageio's duration is in ms), atomic
+    save_gif(gif_path, frames, seconds_per_frame=0.4)
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
     steps = np.arange(STEPS + 1)
     for k in sims:

@@ -10,6 +10,8 @@ figure but no numbers; this experiment has no target.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from anticipation.experiments import _p2_pipeline as P
@@ -40,6 +42,33 @@ def wander(series: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.
     return np.array(ks), np.array(msd)
 
 
+def plot(ks: np.ndarray, msd: np.ndarray, fit: tuple[float, float, float], title: str) -> Any:
+    """The figure: the curve ``msd`` over ``ks`` and the linear ``fit`` over k = 1 … 6.
+
+    Args:
+        ks: intervals ``k`` [K].
+        msd: mean squared distance per sector [K], px².
+        fit: ``(slope, intercept, r2)`` of the fit over 1 … 6.
+        title: the axes' title.
+
+    Returns:
+        The Matplotlib figure (5 × 3.6 in; every label inside it).
+    """
+    slope, intercept, r2 = fit
+    sel = (ks >= 1) & (ks <= 6)
+    plt = P.pyplot()
+    fig, ax = plt.subplots(figsize=(5, 3.6))
+    ax.plot(ks, msd, "o-", label="this run")
+    ax.plot(ks[sel], slope * ks[sel] + intercept, "--", label=f"linear fit 1–6 (R²={r2:.2f})")
+    ax.set_xlabel("interval k")
+    # two lines: on one, the label was taller than the 3.6 in figure and clipped at both ends
+    ax.set_ylabel("mean squared distance from\nthe start, per sector (px²)")
+    ax.set_title(title)
+    ax.legend()
+    fig.tight_layout()
+    return fig
+
+
 def run(ctx: RunContext) -> ExperimentResult:
     """Run the experiment (see the module docstring)."""
     series = P.series_of(P.load(ctx, "p2-test"))
@@ -47,15 +76,9 @@ def run(ctx: RunContext) -> ExperimentResult:
     sel = (ks >= 1) & (ks <= 6)
     slope, intercept, r2 = P.linear_fit(ks[sel], msd[sel])
 
-    plt = P.pyplot()
-    fig, ax = plt.subplots(figsize=(5, 3.6))
-    ax.plot(ks, msd, "o-", label="this run")
-    ax.plot(ks[sel], slope * ks[sel] + intercept, "--", label=f"linear fit 1–6 (R²={r2:.2f})")
-    ax.set_xlabel("interval k")
-    ax.set_ylabel("mean squared distance from start per sector (px²)")
-    ax.set_title(f"P2 Fig. 9 ({ctx.scale} scale, {len(series)} series)")
-    ax.legend()
-    fig.tight_layout()
+    fig = plot(
+        ks, msd, (slope, intercept, r2), f"P2 Fig. 9 ({ctx.scale} scale, {len(series)} series)"
+    )
     rel = ctx.save_figure(fig, "p2_fig9.png", dpi=120)
     return ExperimentResult(
         id=ID,

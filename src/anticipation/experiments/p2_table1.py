@@ -384,8 +384,9 @@ def run(ctx: RunContext) -> ExperimentResult:
     n_pooled = pooled["cem"]["n_runs"]
     targets.append(
         Target(
-            "Table 1, CEM: every row at least as good as the better of SA and Powell "
-            f"({n_pooled} runs per method, {n_seeds} goal seed{'s' if n_seeds > 1 else ''})",
+            "Table 1, CEM: every row at least as good as the better of SA and Powell, all three "
+            f"on the same {n_pooled} goals per method ({n_seeds} goal "
+            f"seed{'s' if n_seeds > 1 else ''}, pooled)",
             {k: pooled["cem"][k] for k, _, _ in ROWS}
             | {"better_of_sa_powell": {k: better[k] for k, _, _ in ROWS}, "rows_met": ok_cem},
             all(ok_cem.values()),

@@ -81,7 +81,8 @@ def format_value(value: Any, max_len: int = _MAX_CELL) -> str:
         return "—"
     if isinstance(value, bool):
         return "true" if value else "false"
-    if isinstance(value, int) and abs(value) >= 10 ** (max_len - 1):  # too long to print
+    # too long to print, or beyond str()'s 4300-digit limit (bit length: 10 ** max_len is slow)
+    if isinstance(value, int) and value.bit_length() > min(max_len - 1, 4000) * 3.3219:
         value = float(value) if abs(value) < 1e300 else (math.inf if value > 0 else -math.inf)
     if isinstance(value, int):
         return str(value)

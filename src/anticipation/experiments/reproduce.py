@@ -5,8 +5,10 @@ keeps those ``only`` selects, opens one executor (:mod:`~anticipation.experiment
 runs each experiment with a :class:`~anticipation.experiments.base.RunContext`. Every stage an
 experiment builds (data collection, training, evaluation sweeps) goes through
 ``ctx.artifact``, which caches it by content under ``OUT/cache``. Then it writes
-``OUT/results.json`` (:mod:`~anticipation.experiments.schema`, ``docs/results-json.md``),
-``OUT/report.html`` and ``OUT/report.md`` (:mod:`~anticipation.experiments.report`).
+``OUT/results.json`` (:mod:`~anticipation.experiments.schema`, ``docs/results-json.md``)
+and then ``OUT/report.html`` and ``OUT/report.md`` (:mod:`~anticipation.experiments.report`):
+results first, so that a failed write (a full disk) never leaves a report describing a
+missing or older ``results.json``.
 
 Caching and resuming work on two levels:
 
@@ -66,7 +68,12 @@ from anticipation.experiments.base import (
 )
 from anticipation.experiments.report import is_reproduction, targets_status
 from anticipation.experiments.schema import FORMAT_VERSION, check_results
-from anticipation.experiments.sweep import describe_executor, open_executor, usable_cpus
+from anticipation.experiments.sweep import (
+    describe_executor,
+    open_executor,
+    scheduler_address,
+    usable_cpus,
+)
 
 __all__ = [
     "PAPERS",
@@ -80,6 +87,7 @@ PAPERS = ("p1", "p2", "p3")
 """Paper ids, in report order."""
 
 RESULTS_FILE = "results.json"
+REPORT_FILES = ("report.html", "report.md")
 
 
 @dataclass
@@ -122,7 +130,7 @@ class _TrackedContext(RunContext):
 
     def artifact(self, stage: str, params: dict[str, Any], build: Callable[[Path], None]) -> Path:
         key = self.artifact_key(stage, params)
-        cached = (self.cache_dir / f"{stage}-{key}" / ".complete").is_file()
+        cached = self.is_cached(stage, params)
         if not cached and self.on_stage is not None:
             self.on_stage(stage)
         start = time.perf_counter()
@@ -153,7 +161,7 @@ def discover(only_papers: Iterable[str] = PAPERS) -> tuple[dict[str, Experiment]
         try:
             importlib.import_module(f"anticipation.experiments.{name}")
         except Exception as exc:
-            if name[:2] in papers:
+            if name[:2] in papers or name.startswith("act_"):
                 errors.append(
                     {
                         "module": f"anticipation.experiments.{name}",
@@ -241,7 +249,8 @@ def reproduce(
         only: paper ids and/or experiment ids to run (default: all).
         workers: local worker processes for independent runs (``None``: one per core; 0 or 1:
             in this process). Ignored when ``executor`` is given.
-        scheduler: a Dask scheduler address ``tcp://HOST:PORT`` instead of local workers.
+        scheduler: a Dask scheduler address ``tcp://HOST:PORT`` (or ``HOST:PORT``, as Dask
+            takes it: :func:`scheduler_address`) instead of local workers.
         executor: an already open executor to use (the caller shuts it down).
         rerun: ignore stored experiment results (stages stay cached).
         progress: tqdm bars and log lines: ``None`` on a terminal only, ``False`` never,
@@ -260,6 +269,8 @@ def reproduce(
         raise ConfigError(f"--scale must be one of {', '.join(SCALES)}; got {scale!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"--seed must be an integer >= 0; got {seed!r}")
+    if scheduler is not None:
+        scheduler = scheduler_address(scheduler)
     out_dir = Path(out_dir)
     started = _dt.datetime.now(_dt.timezone.utc)
     t_start = time.perf_counter()
@@ -320,14 +331,37 @@ def reproduce(
     render_html(results), render_markdown(results)  # timed once, then written with the times
     results["seconds"]["report"] = round(time.perf_counter() - t_report, 3)
     results["seconds"]["total"] = round(time.perf_counter() - t_start, 3)
-    html_path, md_path = write_report(results, out_dir)
     check_results(results, source=str(out_dir / RESULTS_FILE))
-    results_path = write_text_atomic(
-        out_dir / RESULTS_FILE, json.dumps(results, indent=2, allow_nan=False) + "\n"
-    )
+    results_path, html_path, md_path = _write_outputs(results, out_dir, write_report)
     failed = [i for i, e in entries.items() if e["status"] == "failed"]
     failed += [f"import:{e['module']}" for e in import_errors]
     return ReproduceOutcome(results, results_path, html_path, md_path, failed)
+
+
+def _write_outputs(
+    results: dict[str, Any],
+    out_dir: Path,
+    write_report: Callable[[Mapping[str, Any], Path], tuple[Path, Path]],
+) -> tuple[Path, Path, Path]:
+    """Write ``results.json``, then the reports; return the three paths.
+
+    The order keeps the outputs consistent when a write fails (a full disk, Ctrl-C): if
+    ``results.json`` cannot be written, the previous run's results and reports stay as they
+    were, matching each other; if a report cannot be written, the reports in ``out_dir``
+    (older than the new ``results.json``) are removed, so no report ever describes other
+    results than ``results.json`` (a rerun renders them again from the stored results; so
+    does :func:`~anticipation.experiments.report.render_from_results`).
+    """
+    results_path = write_text_atomic(
+        out_dir / RESULTS_FILE, json.dumps(results, indent=2, allow_nan=False) + "\n"
+    )
+    try:
+        html_path, md_path = write_report(results, out_dir)
+    except BaseException:
+        for name in REPORT_FILES:
+            (out_dir / name).unlink(missing_ok=True)
+        raise
+    return results_path, html_path, md_path
 
 
 class _maybe_executor:

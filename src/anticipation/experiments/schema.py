@@ -113,7 +113,7 @@ RESULTS_SCHEMA: dict[str, Any] = {
         },
         "experiments": {
             "type": "object",
-            "propertyNames": {"pattern": r"^p[1-3]\.[A-Za-z0-9_.-]+$"},
+            "propertyNames": {"pattern": r"^(p[1-3]|act)\.[A-Za-z0-9_.-]+$"},
             "additionalProperties": {"$ref": "#/$defs/experiment"},
         },
     },

@@ -34,6 +34,7 @@ from __future__ import annotations
 import contextlib
 import os
 import pickle
+import re
 import threading
 from collections.abc import Callable, Iterator
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
@@ -195,6 +196,36 @@ class LocalProcessPool(Executor):
             self._pool.shutdown(wait=wait, cancel_futures=cancel_futures)
 
 
+_HOST_PORT = re.compile(r"(?:\[[0-9A-Fa-f:.]+\]|[^\s/:\[\]]+):(\d{1,5})")
+
+
+def scheduler_address(address: str) -> str:
+    """A Dask scheduler address as Dask reads it: ``HOST:PORT`` means ``tcp://HOST:PORT``.
+
+    Dask's ``Client("10.0.0.5:8786")`` takes the default protocol (tcp); so does
+    ``--scheduler``. An address with a protocol (``tcp://``, ``tls://``, ...) is kept as given.
+
+    Args:
+        address: ``HOST:PORT``, ``[IPv6]:PORT`` or ``PROTOCOL://...``.
+
+    Returns:
+        The address with its protocol.
+
+    Raises:
+        ConfigError: no port, a port outside 1..65535, or not an address.
+    """
+    text = address.strip() if isinstance(address, str) else address
+    if isinstance(text, str) and "://" in text and not text.endswith(("://", ":")):
+        return text
+    match = _HOST_PORT.fullmatch(text) if isinstance(text, str) else None
+    if match is None or not 1 <= int(match.group(1)) <= 65535:
+        raise ConfigError(
+            f"--scheduler must be a Dask scheduler address HOST:PORT or tcp://HOST:PORT (port "
+            f"1-65535); got {address!r}"
+        )
+    return f"tcp://{text}"
+
+
 @contextlib.contextmanager
 def open_executor(
     workers: int | None = None,
@@ -208,7 +239,8 @@ def open_executor(
     Args:
         workers: number of local worker processes; ``None`` means one per usable core
             (:func:`usable_cpus`); 0 or 1 runs tasks in this process.
-        scheduler: address of a Dask scheduler, ``tcp://HOST:PORT``; excludes ``workers``.
+        scheduler: address of a Dask scheduler, ``tcp://HOST:PORT`` or ``HOST:PORT``
+            (:func:`scheduler_address`); excludes ``workers``.
         check_pickle: for the in-process executor, see :class:`InProcessExecutor`.
         connect_timeout: seconds to wait for the Dask scheduler to answer.
 
@@ -248,8 +280,7 @@ def open_executor(
 @contextlib.contextmanager
 def _dask_executor(address: str, connect_timeout: float) -> Iterator[Executor]:
     """Connect to the Dask scheduler at ``address`` and yield its ``concurrent.futures`` view."""
-    if not isinstance(address, str) or "://" not in address or address.endswith(":"):
-        raise ConfigError(f"--scheduler must be an address like tcp://HOST:PORT; got {address!r}")
+    address = scheduler_address(address)  # HOST:PORT means tcp://HOST:PORT, as in Dask
     try:
         import distributed
     except ImportError as exc:  # pragma: no cover - optional dependency

@@ -22,9 +22,9 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from anticipation import __version__
-from anticipation._atomic import atomic_path, write_text_atomic
 from anticipation._json import jsonable as _jsonable
 from anticipation.errors import ConfigError, ExperimentError
+from anticipation.explore._checkpoints import ChunkStore
 from anticipation.explore.dataset import Dataset, new_metadata, save_dataset
 
 SCALES = ("tiny", "quick", "paper")
@@ -284,26 +284,22 @@ class _Protocol:
         plan = self._plan(scenes)
         children = np.random.SeedSequence(entropy).spawn(len(plan))
         key = self._fingerprint(entropy, camera, sensor)
-        ckpt = Path(checkpoint_dir) if checkpoint_dir is not None else None
-        if ckpt is not None:
-            _prepare_checkpoint(ckpt, key)
+        store = ChunkStore(checkpoint_dir, key) if checkpoint_dir is not None else None
         total = sum(a for _, a in plan)
         bar = tqdm(total=total, disable=not progress or None, desc=self.name, unit=self.unit)
         chunks: list[dict[str, np.ndarray] | None] = [None] * len(plan)
         todo = []
         for k, (scene_idx, amount) in enumerate(plan):
-            path = None if ckpt is None else ckpt / f"chunk-{k:04d}.npz"
-            if path is not None and path.exists():
-                with np.load(path) as z:
-                    chunks[k] = {n: z[n] for n in z.files}
+            # only a chunk whose recorded checksum matches is reused; a damaged one is redone
+            chunks[k] = None if store is None else store.load(k)
+            if chunks[k] is not None:
                 bar.update(amount)
             else:
-                todo.append((k, path, (scenes[scene_idx], scene_idx, amount, children[k])))
+                todo.append((k, (scenes[scene_idx], scene_idx, amount, children[k])))
 
-        def done(k: int, path: Path | None, arrays: dict[str, np.ndarray]) -> None:
-            if path is not None:
-                with atomic_path(path, suffix=".npz") as tmp, open(tmp, "wb") as fh:
-                    np.savez(fh, **arrays)
+        def done(k: int, arrays: dict[str, np.ndarray]) -> None:
+            if store is not None:
+                store.save(k, arrays)
             chunks[k] = arrays
             bar.update(int(plan[k][1]))
 
@@ -311,14 +307,13 @@ class _Protocol:
             if workers > 1 and len(todo) > 1:
                 with ProcessPoolExecutor(max_workers=workers) as pool:
                     futures = {
-                        pool.submit(_chunk_job, self, factory, sensor, *job): (k, path)
-                        for k, path, job in todo
+                        pool.submit(_chunk_job, self, factory, sensor, *job): k for k, job in todo
                     }
                     for fut in as_completed(futures):
-                        done(*futures[fut], fut.result())
+                        done(futures[fut], fut.result())
             else:
-                for k, path, job in todo:
-                    done(k, path, _chunk_job(self, factory, sensor, *job))
+                for k, job in todo:
+                    done(k, _chunk_job(self, factory, sensor, *job))
         finally:
             bar.close()
         return self._assemble(chunks, scenes, entropy, camera, sensor, seed)
@@ -485,21 +480,6 @@ def _chunk_job(
     arrays = rec.to_arrays(protocol._frame_shape(sensor))
     arrays["scene"] = np.array([scene_idx], np.int64)
     return arrays
-
-
-def _prepare_checkpoint(path: Path, key: str) -> None:
-    """Create ``path`` for chunks of the run ``key``; drop chunks of a different run."""
-    tag = path / "run.json"
-    if path.exists():
-        try:
-            same = json.loads(tag.read_text("utf-8")).get("key") == key
-        except (OSError, ValueError):
-            same = False
-        if not same:
-            shutil.rmtree(path)
-    path.mkdir(parents=True, exist_ok=True)
-    if not tag.exists():
-        write_text_atomic(tag, json.dumps({"key": key}))
 
 
 def _split(total: int, parts: int) -> list[int]:

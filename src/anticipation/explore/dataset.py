@@ -12,19 +12,31 @@ partial reads (one slice of frames without loading the rest) and compresses chun
 lossless). ``.npz`` with a JSON sidecar splits one run over two files and reads whole arrays;
 Zarr is a directory tree and less widespread outside Python.
 
-Layout (``format_version`` 1)::
+Layout (``format_version`` 1; ``docs/datasets.md`` shows how to open it with h5py and xarray)::
 
     /                         attrs: format, format_version, kind ("retina" | "sectors"),
                                      content_hash (sha256 of the arrays), metadata (JSON),
-                                     protocol, seed, library_version (copies for browsing)
+                                     protocol (str), seed (int; absent when None),
+                                     library_version (str): native copies for browsing
+    /frame                    int64 (F,) dimension scale of the frame axis (0 .. F-1)
     /frames                   float32 (F, 40, 40) in [0, 1] or (F, 10) in px >= 0
+    /patterns/pattern         int64 (N,) dimension scale of the pattern axis (0 .. N-1)
     /patterns/src, dst        int64 (N,) indices into frames
-    /patterns/commands        float32 (N, 2) commanded (v_L, v_R), mm/s
-    /patterns/executed        float32 (N, 2) executed (measured) (v_L, v_R), mm/s
+    /patterns/commands        float32 (N, 2) commanded (v_L, v_R), mm s-1
+    /patterns/executed        float32 (N, 2) executed (measured) (v_L, v_R), mm s-1
     /patterns/sequence, step  int64 (N,) sequence id, interval number inside the sequence
     /evaluation_only/frame_pose   float64 (F, 3) ground-truth (x m, y m, heading rad); NaN where
                                   unknown (real recordings); attr evaluation_only = True
     /rgb                      uint8 (F, H, W, 3) raw camera frames (optional)
+
+Every array has a ``description`` and ``units`` (UDUNITS form: ``mm s-1``, ``1`` for
+dimensionless values; the pose gives ``component_units``) and each of its axes is an HDF5
+dimension scale (``/frame``, ``/row``, ``/column`` or ``/sector``, ``/rgb_row``, ``/rgb_column``,
+``/channel``, ``/patterns/pattern``, ``/patterns/wheel``, ``/evaluation_only/pose_component``),
+so netCDF-4 readers see ``frames``, ``rgb`` and ``frame_pose`` on one frame axis and the pattern
+arrays on one pattern axis. Images carry their ``orientation`` (:data:`IMAGE_ORIENTATION`).
+Files written before the root copies became native types (JSON text) load the same: the loader
+reads the ``metadata`` attribute only.
 
 Ground-truth poses are only for scoring and bookkeeping: models and mental simulation never
 read them (DESIGN.md), which the group name and the ``evaluation_only`` attribute make explicit.
@@ -51,6 +63,7 @@ from anticipation import __version__
 from anticipation._atomic import atomic_path
 from anticipation._seeding import SeedLike, resolve_rng
 from anticipation.errors import DatasetError
+from anticipation.explore._h5_safety import describe_error, read_attr, read_dataset, short
 
 FORMAT = "anticipation-dataset"
 FORMAT_VERSION = 1
@@ -313,6 +326,58 @@ def validate(ds: Dataset, source: str | os.PathLike = _MEMORY) -> None:
         raise _fail(source, "metadata", f"is not JSON-serialisable ({exc})") from exc
 
 
+MIN_TRAINING_PATTERNS = 2
+"""Fewest patterns a forward model is trained on (one pattern cannot show any dependence)."""
+
+
+def check_trainable(ds: Dataset, source: str | os.PathLike = _MEMORY) -> Dataset:
+    """Refuse a valid but degenerate dataset before a model is trained on it; return ``ds``.
+
+    A file can pass :func:`validate` yet hold nothing to learn from; training on it would
+    "succeed" (exit 0) with a meaningless model. Refused: no frames, fewer than
+    :data:`MIN_TRAINING_PATTERNS` patterns, all frames identical (constant images or sector
+    vectors), and only zero-velocity patterns (no movement to learn).
+
+    Args:
+        ds: the dataset (already validated, e.g. by :func:`load_dataset`).
+        source: the file's name for messages.
+
+    Raises:
+        DatasetError: naming the file, the field and what training needs.
+    """
+    source = str(source)
+    if ds.n_frames == 0:
+        raise _fail(source, "frames", "holds 0 images; training needs at least 2 distinct ones")
+    if ds.n_patterns < MIN_TRAINING_PATTERNS:
+        raise _fail(
+            source,
+            "patterns/src",
+            f"holds {ds.n_patterns} pattern(s); training needs at least {MIN_TRAINING_PATTERNS}",
+        )
+    used = np.unique(np.concatenate([ds.src, ds.dst]))
+    first = ds.frames[used[0]]
+    if all(np.array_equal(ds.frames[i], first) for i in used[1:]):
+        raise _fail(
+            source,
+            "frames",
+            f"holds {used.size} frame(s) used by patterns, all identical (constant images); "
+            "training needs frames that differ",
+        )
+    if bool(np.all(ds.is_zero_velocity)):
+        raise _fail(
+            source,
+            "patterns/commands",
+            f"holds only zero-velocity patterns ({ds.n_patterns}); training needs patterns "
+            "with movement",
+        )
+    return ds
+
+
+def load_training_dataset(path: str | os.PathLike, kind: str | None = None) -> Dataset:
+    """:func:`load_dataset` then :func:`check_trainable`: the loader for ``train`` commands."""
+    return check_trainable(load_dataset(path, kind), path)
+
+
 def content_hash(ds: Dataset) -> str:
     """SHA-256 (hex) over the arrays of ``ds`` (names, dtypes, shapes and bytes, fixed order)."""
     h = hashlib.sha256()
@@ -344,8 +409,70 @@ def _chunks(shape: tuple[int, ...]) -> tuple[int, ...] | None:
     return (per, *shape[1:])
 
 
+IMAGE_ORIENTATION = (
+    "row 0 is the robot's front (image up = robot forward); mirror reversed: the robot's left "
+    "lies at larger column indices (image right)"
+)
+"""The ``orientation`` attribute of ``/frames`` (retina) and ``/rgb``: the camera's orientation,
+kept by the retina (:mod:`anticipation.sensing.retina`)."""
+SECTOR_ORIENTATION = (
+    "sector k is centred on the robot-frame bearing -36 deg * k: 0 = front, numbers run "
+    "clockwise seen from above (1-4 right, 5 back, 6-9 left)"
+)
+"""The ``orientation`` attribute of ``/frames`` (sectors), :mod:`anticipation.sensing.sectors`."""
+
+_DIMENSIONLESS = "1"
+"""UDUNITS' unit of dimensionless quantities (indices, counts, grey values in [0, 1])."""
+
+
+def _root_attr(value: Any) -> Any:
+    """A metadata value as a native HDF5 attribute: numbers, text and flags as themselves.
+
+    ``None`` has no HDF5 type and gives ``None`` (the attribute is left out); lists and dicts
+    are written as JSON text (their structure stays in the ``metadata`` attribute).
+    """
+    if value is None:
+        return None
+    if isinstance(value, bool | int | float | str):
+        return value
+    return json.dumps(value, sort_keys=True)
+
+
+def _scale(
+    group: h5py.Group, name: str, values: np.ndarray, description: str, units: str | None = None
+) -> h5py.Dataset:
+    """Write the coordinate ``values`` of dimension ``name`` as an HDF5 dimension scale."""
+    d = group.create_dataset(name, data=values)
+    d.make_scale(name)
+    d.attrs["description"] = description
+    if units is not None:
+        d.attrs["units"] = units
+    return d
+
+
+def _attach(dset: h5py.Dataset, *scales: h5py.Dataset) -> None:
+    """Label each axis of ``dset`` with its dimension scale (shared axes share a scale)."""
+    for axis, scale in enumerate(scales):
+        dset.dims[axis].attach_scale(scale)
+
+
+def _describe(dset: h5py.Dataset, description: str, units: str | None, **extra: Any) -> None:
+    dset.attrs["description"] = description
+    if units is not None:
+        dset.attrs["units"] = units
+    for key, value in extra.items():
+        dset.attrs[key] = value
+
+
 def save_dataset(ds: Dataset, path: str | os.PathLike, *, compression: int = 4) -> Path:
     """Write ``ds`` to ``path`` (HDF5) atomically and return the path.
+
+    The file is self-describing (``docs/datasets.md``): root attributes ``protocol``, ``seed``
+    and ``library_version`` as native HDF5 types, every array with a ``description`` and
+    ``units`` (UDUNITS form, e.g. ``mm s-1``), and every axis labelled by an HDF5 dimension
+    scale, so netCDF-4 tools (``xarray.open_dataset(path, engine="h5netcdf")``) see the shared
+    axes: ``frames``, ``rgb`` and ``evaluation_only/frame_pose`` on the one ``frame`` axis, the
+    pattern arrays on the ``patterns/pattern`` axis.
 
     Args:
         ds: the dataset (validated again before writing).
@@ -355,6 +482,7 @@ def save_dataset(ds: Dataset, path: str | os.PathLike, *, compression: int = 4) 
     validate(ds)
     path = Path(path)
     digest = content_hash(ds)
+    n_frames, n = ds.n_frames, ds.n_patterns
     with atomic_path(path, suffix=".h5") as tmp, h5py.File(tmp, "w") as f:
         f.attrs["format"] = FORMAT
         f.attrs["format_version"] = FORMAT_VERSION
@@ -362,43 +490,196 @@ def save_dataset(ds: Dataset, path: str | os.PathLike, *, compression: int = 4) 
         f.attrs["content_hash"] = digest
         f.attrs["metadata"] = json.dumps(ds.metadata, sort_keys=True)
         for key in REQUIRED_METADATA:
-            f.attrs[key] = json.dumps(ds.metadata[key])
+            value = _root_attr(ds.metadata[key])
+            if value is not None:
+                f.attrs[key] = value
         gz = {"compression": "gzip", "compression_opts": compression} if compression else {}
+        frame = _scale(
+            f, "frame", np.arange(n_frames, dtype=np.int64), "frame index", _DIMENSIONLESS
+        )
         d = f.create_dataset("frames", data=ds.frames, chunks=_chunks(ds.frames.shape), **gz)
-        d.attrs["units"] = "gray value in [0, 1], 1 = obstacle" if ds.kind == "retina" else "px"
+        if ds.kind == "retina":
+            row = _scale(f, "row", np.arange(RETINA_SHAPE[0]), "retina row", _DIMENSIONLESS)
+            col = _scale(f, "column", np.arange(RETINA_SHAPE[1]), "retina column", _DIMENSIONLESS)
+            _attach(d, frame, row, col)
+            _describe(
+                d,
+                "processed retina image (P1 §3.2): 0 = white (no red), 1 = black (obstacle)",
+                _DIMENSIONLESS,
+                orientation=IMAGE_ORIENTATION,
+            )
+        else:
+            sector = _scale(f, "sector", np.arange(N_SECTORS), "sector number", _DIMENSIONLESS)
+            sector.attrs["bearing_deg"] = -36.0 * np.arange(N_SECTORS)
+            _attach(d, frame, sector)
+            _describe(
+                d,
+                "distance from the robot's centre to the nearest red obstacle per sector "
+                "(P2 §2.4), in camera image pixels",
+                _DIMENSIONLESS,
+                unit_of_measure="camera image pixel",
+                orientation=SECTOR_ORIENTATION,
+            )
+        if ds.rgb is not None:
+            r = f.create_dataset("rgb", data=ds.rgb, chunks=_chunks(ds.rgb.shape), **gz)
+            height, width = ds.rgb.shape[1:3]
+            _attach(
+                r,
+                frame,
+                _scale(f, "rgb_row", np.arange(height), "camera image row", _DIMENSIONLESS),
+                _scale(f, "rgb_column", np.arange(width), "camera image column", _DIMENSIONLESS),
+                _scale(
+                    f,
+                    "channel",
+                    np.array(["R", "G", "B"], dtype=h5py.string_dtype()),
+                    "colour channel",
+                ),
+            )
+            _describe(
+                r, "raw camera frame, 8-bit RGB", _DIMENSIONLESS, orientation=IMAGE_ORIENTATION
+            )
         g = f.create_group("patterns")
         g.attrs["meaning"] = "pattern i: frames[src[i]] --commands[i]--> frames[dst[i]]"
-        for name in ("src", "dst", "sequence", "step"):
-            g.create_dataset(name, data=getattr(ds, name))
-        for name in ("commands", "executed"):
-            g.create_dataset(name, data=getattr(ds, name)).attrs["units"] = "mm/s (v_L, v_R)"
+        pattern = _scale(g, "pattern", np.arange(n, dtype=np.int64), "pattern index", "1")
+        wheel = _scale(
+            g, "wheel", np.array(["left", "right"], dtype=h5py.string_dtype()), "wheel (v_L, v_R)"
+        )
+        texts = {
+            "src": "index into /frame of each pattern's start frame",
+            "dst": "index into /frame of each pattern's end frame (== src for zero velocity)",
+            "sequence": "id of the pattern's constant-velocity sequence or recording series",
+            "step": "number of the interval inside its sequence (from 1; 0 = added "
+            "zero-velocity pattern)",
+        }
+        for name, text in texts.items():
+            p = g.create_dataset(name, data=getattr(ds, name))
+            _attach(p, pattern)
+            _describe(p, text, _DIMENSIONLESS)
+        for name, text in (
+            ("commands", "commanded wheel speeds (v_L, v_R)"),
+            ("executed", "executed (measured) wheel speeds (v_L, v_R)"),
+        ):
+            p = g.create_dataset(name, data=getattr(ds, name))
+            _attach(p, pattern, wheel)
+            _describe(p, text, "mm s-1")
         e = f.create_group(EVAL_GROUP)
         e.attrs["evaluation_only"] = True
         e.attrs["note"] = "ground truth for scoring only; models never read it"
+        component = _scale(
+            e,
+            "pose_component",
+            np.array(["x", "y", "heading"], dtype=h5py.string_dtype()),
+            "pose component: x (m), y (m), heading (rad), world frame",
+        )
+        component.attrs["component_units"] = ["m", "m", "rad"]
         p = e.create_dataset("frame_pose", data=ds.frame_pose)
-        p.attrs["evaluation_only"] = True
-        p.attrs["units"] = "x m, y m, heading rad (world frame)"
-        if ds.rgb is not None:
-            f.create_dataset("rgb", data=ds.rgb, chunks=_chunks(ds.rgb.shape), **gz)
+        _attach(p, frame, component)
+        _describe(
+            p,
+            "ground-truth robot pose when each frame was taken, world frame; NaN where unknown",
+            None,
+            evaluation_only=True,
+            component_units=["m", "m", "rad"],
+        )
     return path
 
 
-def _read(f: h5py.File, source: str, name: str) -> np.ndarray:
-    if name not in f:
-        raise _fail(source, name, "is missing")
-    obj = f[name]
-    if not isinstance(obj, h5py.Dataset):
-        raise _fail(source, name, "is not an array")
-    return obj[()]
+MAX_ROWS = 100_000_000
+"""Most frames or patterns a file may declare (the paper's datasets hold about 10⁴)."""
+MAX_METADATA_CHARS = 16 << 20
+"""Longest metadata JSON text (characters) a file may hold."""
+MAX_METADATA_DEPTH = 32
+"""Deepest nesting of lists and dicts in the metadata (the library writes 3 levels)."""
+_FIELDS = (
+    # (HDF5 path, Dataset field, dtype, most values per row)
+    ("frames", "frames", np.float32, 4096),
+    (f"{EVAL_GROUP}/frame_pose", "frame_pose", np.float64, 64),
+    ("patterns/src", "src", np.int64, 64),
+    ("patterns/dst", "dst", np.int64, 64),
+    ("patterns/commands", "commands", np.float32, 64),
+    ("patterns/executed", "executed", np.float32, 64),
+    ("patterns/sequence", "sequence", np.int64, 64),
+    ("patterns/step", "step", np.int64, 64),
+    ("rgb", "rgb", np.uint8, 4096 * 4096 * 4),
+)
 
 
-def _attr(f: h5py.File, name: str) -> Any:
-    value = f.attrs.get(name)
-    return value.item() if isinstance(value, np.generic) else value
+def _json_depth(value: Any) -> int:
+    """Nesting depth of lists/dicts in ``value`` (iterative: no recursion on hostile input)."""
+    depth, stack = 0, [(value, 1)]
+    while stack:
+        item, d = stack.pop()
+        if isinstance(item, dict | list):
+            depth = max(depth, d)
+            if d > MAX_METADATA_DEPTH:
+                break
+            stack.extend((v, d + 1) for v in (item.values() if isinstance(item, dict) else item))
+    return depth
+
+
+def _parse_metadata(text: Any, source: str) -> dict[str, Any]:
+    """Parse the ``metadata`` attribute: a JSON object of bounded size and depth."""
+    if len(text) > MAX_METADATA_CHARS:
+        raise _fail(
+            source,
+            "metadata",
+            f"is {len(text)} characters of JSON; allowed: at most {MAX_METADATA_CHARS}",
+        )
+    try:
+        metadata = json.loads(text)
+    except RecursionError:
+        metadata = None  # nested deeper than the parser allows: reported below as too deep
+        depth = MAX_METADATA_DEPTH + 1
+    except ValueError as exc:
+        raise _fail(source, "metadata", f"is not valid JSON ({describe_error(exc)})") from None
+    else:
+        depth = _json_depth(metadata)
+    if depth > MAX_METADATA_DEPTH:
+        raise _fail(
+            source,
+            "metadata",
+            f"nests lists/objects more than {MAX_METADATA_DEPTH} levels deep; allowed: at most "
+            f"{MAX_METADATA_DEPTH}",
+        )
+    if not isinstance(metadata, dict):
+        raise _fail(source, "metadata", f"is JSON {short(metadata)}; expected a JSON object")
+    return metadata
+
+
+def _read_header(f: h5py.File, source: str, kind: str | None) -> tuple[str, dict[str, Any], Any]:
+    """Check the root attributes; return ``(kind, metadata, content_hash)``."""
+    fmt = read_attr(f, source, "format", str)
+    if fmt != FORMAT:
+        raise _fail(source, "format", f"is {short(fmt)}; expected {FORMAT!r}")
+    version = read_attr(f, source, "format_version", int)
+    if version != FORMAT_VERSION:
+        raise _fail(
+            source,
+            "format_version",
+            f"is {short(version)}; this library reads {FORMAT_VERSION}",
+        )
+    stored_kind = read_attr(f, source, "kind", str)
+    if stored_kind not in KINDS:
+        raise _fail(source, "kind", f"is {short(stored_kind)}; expected one of {KINDS}")
+    if kind is not None and stored_kind != kind:
+        raise _fail(source, "kind", f"is {stored_kind!r}; the caller needs {kind!r} data")
+    text = read_attr(f, source, "metadata", str)
+    if text is None:
+        raise _fail(source, "metadata", "is missing; expected a JSON object")
+    stored_hash = read_attr(f, source, "content_hash", str)
+    if stored_hash is None:
+        raise _fail(source, "content_hash", "is missing; expected a sha256 hex digest")
+    return stored_kind, _parse_metadata(text, source), stored_hash
 
 
 def load_dataset(path: str | os.PathLike, kind: str | None = None) -> Dataset:
     """Read and validate a dataset written by :func:`save_dataset`.
+
+    The file is treated as untrusted (:mod:`anticipation.explore._h5_safety`): only data inside
+    the file itself is read (no external storage, external or soft links, virtual datasets or
+    filter plugins), every declared shape is checked against limits before anything is
+    allocated, attributes must have their documented types and the metadata JSON is bounded
+    in size (:data:`MAX_METADATA_CHARS`) and depth (:data:`MAX_METADATA_DEPTH`).
 
     Args:
         path: the HDF5 file.
@@ -409,7 +690,9 @@ def load_dataset(path: str | os.PathLike, kind: str | None = None) -> Dataset:
 
     Raises:
         DatasetError: not a readable HDF5 file, wrong format or version, wrong kind, a missing
-            field, a wrong shape/dtype/range, or a content hash that does not match the arrays.
+            field, a refused storage layout, a declared size beyond the limits, an attribute of
+            the wrong type, a damaged chunk, a wrong shape/dtype/range, or a content hash that
+            does not match the arrays.
     """
     path = Path(path)
     source = str(path)
@@ -419,36 +702,18 @@ def load_dataset(path: str | os.PathLike, kind: str | None = None) -> Dataset:
         raise DatasetError(f"{source}: no such dataset file")
     try:
         f = h5py.File(path, "r")
-    except OSError as exc:
-        raise DatasetError(f"{source}: not a readable HDF5 file ({exc})") from exc
+    except (OSError, RuntimeError, ValueError) as exc:
+        raise DatasetError(f"{source}: not a readable HDF5 file ({describe_error(exc)})") from None
     with f:
-        fmt = _attr(f, "format")
-        if fmt != FORMAT:
-            raise _fail(source, "format", f"is {fmt!r}; expected {FORMAT!r}")
-        version = _attr(f, "format_version")
-        if version != FORMAT_VERSION:
-            raise _fail(
-                source, "format_version", f"is {version!r}; this library reads {FORMAT_VERSION}"
-            )
-        stored_kind = _attr(f, "kind")
-        if stored_kind not in KINDS:
-            raise _fail(source, "kind", f"is {stored_kind!r}; expected one of {KINDS}")
-        if kind is not None and stored_kind != kind:
-            raise _fail(source, "kind", f"is {stored_kind!r}; the caller needs {kind!r} data")
-        try:
-            metadata = json.loads(f.attrs.get("metadata", ""))
-        except (json.JSONDecodeError, TypeError) as exc:
-            raise _fail(source, "metadata", f"is not valid JSON ({exc})") from exc
-        arrays = {
-            "frames": _read(f, source, "frames"),
-            "frame_pose": _read(f, source, f"{EVAL_GROUP}/frame_pose"),
-        }
-        for name in ("src", "dst", "commands", "executed", "sequence", "step"):
-            arrays[name] = _read(f, source, f"patterns/{name}")
-        rgb = _read(f, source, "rgb") if "rgb" in f else None
-        stored_hash = _attr(f, "content_hash")
+        stored_kind, metadata, stored_hash = _read_header(f, source, kind)
+        arrays: dict[str, Any] = {}
+        for h5_path, name, dtype, per_row in _FIELDS:
+            arr = read_dataset(f, source, h5_path, dtype, name, MAX_ROWS, per_row)
+            if arr is None and name != "rgb":
+                raise _fail(source, h5_path, "is missing")
+            arrays[name] = arr
     try:
-        ds = Dataset(**arrays, metadata=metadata, rgb=rgb)
+        ds = Dataset(**arrays, metadata=metadata)
     except DatasetError as exc:
         raise DatasetError(str(exc).replace(_MEMORY, source, 1)) from None
     if ds.kind != stored_kind:
@@ -458,10 +723,31 @@ def load_dataset(path: str | os.PathLike, kind: str | None = None) -> Dataset:
         raise _fail(
             source,
             "content_hash",
-            f"is {str(stored_hash)[:12]}… but the arrays hash to {digest[:12]}…; the file was "
+            f"is {stored_hash[:12]}… but the arrays hash to {digest[:12]}…; the file was "
             "modified or corrupted",
         )
     return ds
+
+
+def stored_content_hash(path: str | os.PathLike) -> str:
+    """The ``content_hash`` root attribute of a dataset file, without reading the arrays.
+
+    For naming a model's training file (:func:`anticipation.models.io.training_data`) where the
+    file was loaded, and so checked against this hash, before.
+
+    Raises:
+        DatasetError: not a readable HDF5 file, or no string ``content_hash`` attribute.
+    """
+    source = str(path)
+    try:
+        f = h5py.File(path, "r")
+    except (OSError, RuntimeError, ValueError) as exc:
+        raise DatasetError(f"{source}: not a readable HDF5 file ({describe_error(exc)})") from None
+    with f:
+        digest = read_attr(f, source, "content_hash", str)
+    if digest is None:
+        raise _fail(source, "content_hash", "is missing; expected a sha256 hex digest")
+    return digest
 
 
 def new_metadata(protocol: str, seed: int | None, **extra: Any) -> dict[str, Any]:

@@ -241,35 +241,82 @@ def save_recording(rec: SequenceRecording, path: str | os.PathLike) -> Path:
     return path
 
 
+def _names(text: str | None, source: str) -> list[str]:
+    """The ``names`` attribute: a JSON list of strings, of bounded size."""
+    from anticipation.explore.dataset import MAX_METADATA_CHARS
+
+    problem = "is missing"
+    if text is not None and len(text) > MAX_METADATA_CHARS:
+        problem = f"is longer than {MAX_METADATA_CHARS} characters"
+    elif text is not None:
+        try:
+            names = json.loads(text)
+        except (ValueError, RecursionError):
+            names = None
+        if isinstance(names, list) and all(isinstance(n, str) for n in names):
+            return names
+        problem = "is not a JSON list of strings"
+    raise DatasetError(f"{source}: attribute 'names' {problem}")
+
+
+MAX_RECORDING_SAMPLES = 10_000_000
+"""Most samples a recording file may declare (P3's recordings hold a few thousand)."""
+
+
 def load_recording(path: str | os.PathLike, kind: str | None = None) -> SequenceRecording:
     """Read and validate a recording written by :func:`save_recording`.
+
+    Read as untrusted input, with the same guards as the datasets
+    (:mod:`anticipation.explore._h5_safety`): hard links only, no external storage or virtual
+    datasets, declared sizes checked before anything is allocated, attributes of the right type,
+    JSON attributes of bounded size and depth, read errors of damaged files as messages.
 
     Raises:
         DatasetError: not a recording, wrong kind, inconsistent shapes or values out of range.
     """
+    from anticipation.explore import _h5_safety as H
+    from anticipation.explore.dataset import _parse_metadata
+
     path = Path(path)
+    source = str(path)
+    if not path.is_file():
+        raise DatasetError(f"{path}: not a file; expected a P3 recording (anticipation p3 record)")
     try:
         f = h5py.File(path, "r")
     except OSError as exc:
-        raise DatasetError(f"{path}: not a readable HDF5 file ({exc})") from exc
+        raise DatasetError(f"{path}: not a readable HDF5 file ({H.describe_error(exc)})") from None
     with f:
-        if f.attrs.get("format") != "anticipation-p3-recording":
+        if H.read_attr(f, source, "format", str) != "anticipation-p3-recording":
             raise DatasetError(f"{path}: attribute 'format' is not 'anticipation-p3-recording'")
-        got = str(f.attrs["kind"])
+        got = H.read_attr(f, source, "kind", str)
         if got not in KINDS or (kind is not None and got != kind):
-            raise DatasetError(f"{path}: attribute 'kind' is {got!r}; expected {kind or KINDS!r}")
-        samples = np.asarray(f["samples"], dtype=np.float64)
-        lengths = np.asarray(f["lengths"], dtype=np.int64)
-        cup = np.asarray(f["cup"], dtype=np.float64)
-        names = json.loads(f.attrs["names"])
-        meta = json.loads(f.attrs["metadata"])
-    dim = 4 if got == "self-motion" else 2
+            raise DatasetError(
+                f"{path}: attribute 'kind' is {H.short(got)}; expected {kind or KINDS!r}"
+            )
+        dim = 4 if got == "self-motion" else 2
+        fields = {}
+        for name, dtype, width in (
+            ("samples", np.float64, dim),
+            ("lengths", np.int64, 1),
+            ("cup", np.float64, 3),
+        ):
+            arr = H.read_dataset(f, source, name, dtype, name, MAX_RECORDING_SAMPLES, width)
+            if arr is None:
+                raise DatasetError(f"{path}: dataset {name!r} is missing")
+            fields[name] = arr
+        names = _names(H.read_attr(f, source, "names", str), source)
+        meta = _parse_metadata(H.read_attr(f, source, "metadata", str) or "null", source)
+    samples, lengths, cup = fields["samples"], fields["lengths"], fields["cup"]
+    if samples.size == 0:
+        raise DatasetError(f"{path}: dataset 'samples' is empty; a recording needs samples")
     if samples.ndim != 2 or samples.shape[1] != dim:
         raise DatasetError(
             f"{path}: dataset 'samples' has shape {samples.shape}; expected (N, {dim})"
         )
     if (
-        lengths.sum() != len(samples)
+        lengths.ndim != 1
+        or np.any(lengths < 0)
+        or lengths.sum() != len(samples)
         or cup.shape != (len(samples), 3)
         or len(names) != len(lengths)
     ):

@@ -36,8 +36,11 @@ which is what P2's 10 mm/s deviation rules test.
 
 Collection is split into chunks with their own child seeds (``SeedSequence(seed).spawn``): the
 result depends only on the seed and the parameters, and an interrupted run resumes from a
-checkpoint directory beside the output (``OUT.partial/``, removed on success). The output file
-itself appears atomically, so an interruption never leaves a half-written dataset.
+checkpoint directory beside the output (``OUT.partial/``, removed on success). Each finished chunk
+is checksummed when written and verified before it is reused; a truncated, zeroed or otherwise
+damaged chunk is collected again (:mod:`anticipation.explore._checkpoints`), so the result still
+equals an uninterrupted run. The output file itself appears atomically, so an interruption never
+leaves a half-written dataset.
 """
 
 from __future__ import annotations

@@ -47,7 +47,7 @@ from tqdm import tqdm
 
 from anticipation._estimator import Estimator, InstanceOf, Interval
 from anticipation._seeding import SeedLike, resolve_rng, spawn_seed
-from anticipation.errors import DatasetError, ModelFileError
+from anticipation.errors import ConfigError, DatasetError, ModelFileError
 from anticipation.models.io import load_model_dir, save_model_dir
 
 KIND = "ctrnn"
@@ -493,7 +493,8 @@ class CTRNN(Estimator):
         hp = manifest.get("hyperparameters", {})
         try:
             net = cls(**hp)
-        except TypeError as exc:
+            net._validate_params()
+        except (TypeError, ConfigError) as exc:
             raise ModelFileError(
                 f"{path}/manifest.json: field 'hyperparameters' invalid: {exc}"
             ) from exc

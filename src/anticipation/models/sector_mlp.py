@@ -408,7 +408,8 @@ class SectorForwardModel(Estimator):
         hp = dict(manifest.get("hyperparameters", {}))
         try:
             model = cls(**hp)
-        except TypeError as exc:
+            model._validate_params()
+        except (TypeError, ConfigError) as exc:
             raise ModelFileError(
                 f"{Path(path) / 'manifest.json'}: field 'hyperparameters' does not match "
                 f"{cls.__name__} ({exc})"

@@ -21,11 +21,15 @@ hand-written gradients (the 1 600 per-pixel MLPs) need no autograd. :func:`train
 epoch loop: checkpoints every ``checkpoint_every`` epochs into a model directory (atomically, via
 :mod:`anticipation.models.io`), resumption that ends bit-identical to an uninterrupted run, and
 optional early stopping on a held-out loss (the best weights are kept and restored).
+Ctrl-C and SIGTERM (``timeout``, a batch scheduler) stop it after the current epoch and its
+checkpoint.
 """
 
 from __future__ import annotations
 
 import os
+import signal
+import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,6 +38,7 @@ from typing import Any
 import torch
 from tqdm.auto import tqdm
 
+from anticipation._atomic import sigterm_as_interrupt
 from anticipation.errors import ConfigError
 from anticipation.models.io import load_model_dir, save_model_dir
 
@@ -215,6 +220,10 @@ def train_full_batch(
 
     Raises:
         ConfigError: a checkpoint in ``checkpoint_dir`` belongs to a different run.
+        KeyboardInterrupt: on Ctrl-C or SIGTERM. With ``checkpoint_dir`` the first signal
+            lets the epoch finish and be checkpointed first (a second one stops at once), so a
+            rerun resumes bit-identically without losing finished epochs; without it SIGTERM
+            stops at once like Ctrl-C.
     """
     if epochs < 0:
         raise ConfigError(f"train_full_batch: 'epochs' must be >= 0; got {epochs}")
@@ -257,34 +266,43 @@ def train_full_batch(
     )
     epoch = start
     last = start if history.stopped_early else epochs
+    stop = _StopRequest() if checkpoint_dir is not None else None
     try:
-        for epoch in range(start + 1, last + 1):
-            loss, grads = loss_and_grad()
-            history.train_loss.append(float(loss))
-            opt.step(grads)
-            if held_out_loss is not None and (epoch % eval_every == 0 or epoch == epochs):
-                h = float(held_out_loss())
-                history.held_out_epochs.append(epoch)
-                history.held_out_loss.append(h)
-                if h < best_loss:
-                    best_loss = h
-                    history.best_epoch = epoch
-                    for b, p in zip(best, params, strict=True):
-                        b.copy_(p)
-                elif (
-                    patience is not None
-                    and epoch - history.best_epoch >= patience
-                    and epoch < epochs
-                ):
-                    history.stopped_early = True
-            bar.update(1)
-            bar.set_postfix(loss=f"{loss:.4g}")
-            if epoch % checkpoint_every == 0 or epoch == epochs or history.stopped_early:
-                _checkpoint(epoch)
-            if callback is not None:
-                callback(epoch, history)
-            if history.stopped_early:
-                break
+        with stop if stop is not None else sigterm_as_interrupt():
+            for epoch in range(start + 1, last + 1):
+                loss, grads = loss_and_grad()
+                history.train_loss.append(float(loss))
+                opt.step(grads)
+                if held_out_loss is not None and (epoch % eval_every == 0 or epoch == epochs):
+                    h = float(held_out_loss())
+                    history.held_out_epochs.append(epoch)
+                    history.held_out_loss.append(h)
+                    if h < best_loss:
+                        best_loss = h
+                        history.best_epoch = epoch
+                        for b, p in zip(best, params, strict=True):
+                            b.copy_(p)
+                    elif (
+                        patience is not None
+                        and epoch - history.best_epoch >= patience
+                        and epoch < epochs
+                    ):
+                        history.stopped_early = True
+                bar.update(1)
+                bar.set_postfix(loss=f"{loss:.4g}")
+                saved = epoch % checkpoint_every == 0 or epoch == epochs or history.stopped_early
+                if saved:
+                    _checkpoint(epoch)
+                if callback is not None:
+                    callback(epoch, history)
+                if stop is not None and stop.signum is not None:
+                    if not saved:
+                        _checkpoint(epoch)
+                    stop.raise_interrupt(epoch, checkpoint_dir)
+                if history.stopped_early:
+                    break
+            if stop is not None and stop.signum is not None:  # came after the last check
+                stop.raise_interrupt(epoch, checkpoint_dir)
     finally:
         bar.close()
     if held_out_loss is not None and history.held_out_loss:
@@ -293,6 +311,48 @@ def train_full_batch(
     else:
         history.best_epoch = epoch
     return history
+
+
+class _StopRequest:
+    """Within the block, SIGINT and SIGTERM ask the epoch loop to stop after a checkpoint.
+
+    The first signal is only recorded (``signum``): the loop finishes the epoch, writes a
+    checkpoint of it and raises ``KeyboardInterrupt``, so Ctrl-C, ``timeout`` or a scheduler's
+    time limit loses no finished epoch and the resumed run is bit-identical to an uninterrupted
+    one. A second signal raises ``KeyboardInterrupt`` at once (the atomic writers still leave
+    no partial checkpoint). Outside the main thread, and for a signal that is ignored
+    (``nohup``-style launches), nothing is installed; the previous handlers are restored on
+    exit.
+    """
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self._previous: dict[int, Any] = {}
+
+    def _handle(self, signum: int, frame: object) -> None:
+        if self.signum is not None:
+            raise KeyboardInterrupt(f"interrupted by signal {signum}")
+        self.signum = signum
+
+    def raise_interrupt(self, epoch: int, checkpoint_dir: str | os.PathLike | None) -> None:
+        """Raise the deferred ``KeyboardInterrupt`` (the checkpoint of ``epoch`` is written)."""
+        raise KeyboardInterrupt(
+            f"stopped by signal {self.signum} after epoch {epoch}; the checkpoint in "
+            f"{checkpoint_dir} resumes from there"
+        )
+
+    def __enter__(self) -> _StopRequest:
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, getattr(signal, "SIGTERM", None)):
+                if sig is None or signal.getsignal(sig) is signal.SIG_IGN:
+                    continue
+                self._previous[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, previous in self._previous.items():
+            signal.signal(sig, signal.SIG_DFL if previous is None else previous)
+        self._previous.clear()
 
 
 def _load_checkpoint(

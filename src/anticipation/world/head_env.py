@@ -1,7 +1,9 @@
 """``NaoHead-v0``: the P3 head world as a Gymnasium environment.
 
-Registered by :mod:`anticipation.world.envs` with entry point
-``"anticipation.world.head_env:NaoHeadEnv"``.
+Registered, with ``max_episode_steps`` = :data:`MAX_EPISODE_STEPS` (enforced by Gymnasium's
+``TimeLimit``), when this module or :mod:`anticipation.world.envs` is imported, so both
+``gym.make("anticipation.world.head_env:NaoHead-v0")`` and
+``gym.make("anticipation.world.envs:NaoHead-v0")`` work.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from anticipation.errors import ConfigError
 from anticipation.world.head import (
     DT_S,
     HOME_JOINTS_RAD,
@@ -26,15 +29,28 @@ from anticipation.world.head import (
     random_cup_position,
 )
 
+MAX_EPISODE_STEPS = 300
+"""Steps of a ``NaoHead-v0`` episode (the registration's ``max_episode_steps``, 300 / 7 Hz)."""
 
-def random_motion(rng: np.random.Generator, duration_s: float) -> CupMotion:
+
+def random_motion(
+    rng: np.random.Generator, duration_s: float, after: CupMotion | None = None
+) -> CupMotion:
     """A random cup trajectory: rests, fast jumps and smooth moves between random positions.
 
     Each segment is drawn independently: a rest of 1–3 s, then either a fast jump (0.15–0.3 s)
     or a smooth move (1–3 s) to a new :func:`random_cup_position`.
+
+    Args:
+        rng: the generator.
+        duration_s: draw segments until this time (s).
+        after: continue this trajectory from its last waypoint (``None``: start anew at 0 s).
     """
-    times, pos = [0.0], [random_cup_position(rng)]
-    t = 0.0
+    if after is None:
+        times, pos = [0.0], [random_cup_position(rng)]
+    else:
+        times, pos = list(after.times), list(after.positions)
+    t = times[-1]
     while t < duration_s:
         t += rng.uniform(1.0, 3.0)
         times.append(t)
@@ -43,6 +59,22 @@ def random_motion(rng: np.random.Generator, duration_s: float) -> CupMotion:
         times.append(t)
         pos.append(random_cup_position(rng))
     return CupMotion(np.array(times), np.array(pos))
+
+
+def _joints(value: Any, what: str) -> np.ndarray:
+    """``value`` as 2 finite normalised joint positions, clipped to [0, 1]; else ConfigError."""
+    try:
+        p = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        p = None
+    if p is None or p.shape != (2,) or not np.isfinite(p).all():
+        text = repr(value)
+        text = text if len(text) <= 80 else text[:77] + "..."
+        raise ConfigError(
+            f"NaoHeadEnv.{what} = {text}; allowed: 2 finite numbers (yaw, pitch), normalised to "
+            "[0, 1] (values outside are clipped)"
+        )
+    return np.clip(p, 0.0, 1.0)
 
 
 class NaoHeadEnv(gym.Env):
@@ -58,6 +90,10 @@ class NaoHeadEnv(gym.Env):
     ``Box(0, 1, (2,), float32)``: the new commanded joint positions (yaw, pitch), normalised
     to [0, 1] over yaw [-119.5°, 119.5°] and pitch [-38.5°, 29.5°] (positive pitch looks down).
     The joints move toward the command with a limited speed; they need not reach it in one step.
+    Following Gymnasium's ``Box`` convention for continuous controls, a finite command outside
+    [0, 1] is clipped to the box; a NaN or infinite command, or one that is not 2 numbers, is
+    refused with :class:`~anticipation.errors.ConfigError` (a ``ValueError``) and leaves the
+    world as it was (a NaN command would otherwise leave the joints NaN for good).
 
     ## Observation space
     ``Dict``:
@@ -80,10 +116,15 @@ class NaoHeadEnv(gym.Env):
     (:func:`random_motion`) unless ``options["motion"]`` gives one.
 
     ## Episode end
-    No termination; truncation after ``max_steps`` steps of 1/7 s (7 Hz, P3 §III-A).
+    No termination. Steps last 1/7 s (7 Hz, P3 §III-A); truncated by Gymnasium's ``TimeLimit``
+    after the registration's :data:`MAX_EPISODE_STEPS` (300) steps, or
+    ``gym.make(..., max_episode_steps=N)``; an env built directly truncates only with its own
+    ``max_steps``. A random cup trajectory is drawn for :data:`MAX_EPISODE_STEPS` steps (or
+    ``max_steps``) and extended while a longer episode runs.
 
     ## Arguments
-    ``render_mode`` (``None`` or ``"rgb_array"``: the camera image), ``max_steps`` (300),
+    ``render_mode`` (``None`` or ``"rgb_array"``: the camera image), ``max_steps`` (``None``:
+    no limit of the env's own),
     ``render_scale`` (0.25), ``image_noise`` (0.01), ``fraction_max_speed`` (0.15),
     ``sheet`` (a :class:`~anticipation.world.head.Sheet` or ``None``).
     ``reset(options=...)`` accepts ``"motion"`` (a :class:`CupMotion`), ``"sheet"``
@@ -94,7 +135,8 @@ class NaoHeadEnv(gym.Env):
     ``occluded`` (bool).
 
     ## Version History
-    * v0: initial version.
+    * v0: initial version; the episode length moved to the registration (``TimeLimit``,
+      issue 18): ``gym.make`` episodes are unchanged.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": SAMPLE_RATE_HZ}
@@ -102,7 +144,7 @@ class NaoHeadEnv(gym.Env):
     def __init__(
         self,
         render_mode: str | None = None,
-        max_steps: int = 300,
+        max_steps: int | None = None,
         render_scale: float = 0.25,
         image_noise: float = 0.01,
         fraction_max_speed: float = 0.15,
@@ -111,7 +153,13 @@ class NaoHeadEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise gym.error.Error(f"render_mode {render_mode!r} is not one of ['rgb_array']")
         self.render_mode = render_mode
-        self.max_steps = int(max_steps)
+        if max_steps is not None and (
+            isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1
+        ):
+            raise ConfigError(
+                f"NaoHeadEnv: option 'max_steps' = {max_steps!r}; allowed: an int >= 1 or None"
+            )
+        self.max_steps = max_steps
         self._sheet = sheet
         self._camera = HeadCamera(render_scale=render_scale)
         self._image_noise = float(image_noise)
@@ -127,6 +175,7 @@ class NaoHeadEnv(gym.Env):
         self._world: HeadWorld | None = None
         self._image: np.ndarray | None = None
         self._steps = 0
+        self._random_motion = False
 
     def _obs(self) -> dict[str, np.ndarray]:
         self._image = self._world.observe()
@@ -142,8 +191,10 @@ class NaoHeadEnv(gym.Env):
         super().reset(seed=seed)
         options = options or {}
         motion = options.get("motion")
+        self._random_motion = motion is None
         if motion is None:
-            motion = random_motion(self.np_random, (self.max_steps + 1) * DT_S)
+            steps = MAX_EPISODE_STEPS if self.max_steps is None else self.max_steps
+            motion = random_motion(self.np_random, (steps + 1) * DT_S)
         sheet = options.get("sheet", self._sheet)
         self._world = HeadWorld(
             motion=motion,
@@ -157,7 +208,7 @@ class NaoHeadEnv(gym.Env):
         if start is None:
             self._world.reset(HOME_JOINTS_RAD)
         else:
-            self._world.reset(denormalise_joints(np.asarray(start, dtype=float)))
+            self._world.reset(denormalise_joints(_joints(start, "reset: option 'joints'")))
         self._steps = 0
         return self._obs(), self._info()
 
@@ -165,16 +216,21 @@ class NaoHeadEnv(gym.Env):
         """Command new normalised joint positions and advance 1/7 s."""
         if self._world is None:
             raise gym.error.ResetNeeded("call reset() before step()")
-        action = np.asarray(action, dtype=float).reshape(2)
-        self._world.command(action)
-        self._world.step(DT_S)
+        self._world.command(_joints(action, "step: action"))
+        world = self._world
+        if self._random_motion and world.t + 2 * DT_S > world.motion.duration:
+            # a longer episode than the trajectory was drawn for (a TimeLimit above 300 steps)
+            world.motion = random_motion(
+                self.np_random, world.t + (MAX_EPISODE_STEPS + 1) * DT_S, after=world.motion
+            )
+        world.step(DT_S)
         self._steps += 1
         obs = self._obs()
         info = self._info()
         v = info["cup_image"]
         err = float(np.linalg.norm(v - 0.5)) if np.all(np.isfinite(v)) else 2.0
         reward = -min(err, 2.0)
-        truncated = self._steps >= self.max_steps
+        truncated = self.max_steps is not None and self._steps >= self.max_steps
         return obs, reward, False, truncated, info
 
     def render(self):
@@ -191,4 +247,22 @@ class NaoHeadEnv(gym.Env):
         return self._world
 
 
-__all__ = ["NaoHeadEnv", "random_motion", "normalise_joints"]
+def register_nao_head() -> None:
+    """Register ``NaoHead-v0`` with Gymnasium (idempotent), ``max_episode_steps`` 300."""
+    if "NaoHead-v0" not in gym.registry:
+        gym.register(
+            id="NaoHead-v0",
+            entry_point="anticipation.world.head_env:NaoHeadEnv",
+            max_episode_steps=MAX_EPISODE_STEPS,
+        )
+
+
+register_nao_head()
+
+__all__ = [
+    "NaoHeadEnv",
+    "random_motion",
+    "normalise_joints",
+    "register_nao_head",
+    "MAX_EPISODE_STEPS",
+]

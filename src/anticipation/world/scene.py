@@ -7,7 +7,7 @@ The YAML format (DESIGN.md, "Scene files")::
 
     name: dead-end-a                 # free text (required)
     description: P1 Fig. 11, ...     # free text (optional)
-    label: dead_end                  # optional: dead_end | passage | center | none
+    label: dead_end                  # optional: dead_end | passage | center | not_center | none
     distance_m: 0.45                 # optional: robot's front to the obstacle ahead (m)
     robot: {x: 0.0, y: 0.0, heading_deg: 0.0}      # required
     bricks:                                         # required (may be empty)
@@ -15,10 +15,16 @@ The YAML format (DESIGN.md, "Scene files")::
     border: {shape: oval, a: 1.6, b: 1.1}           # optional
 
 Validation (:func:`validate_scene`, run by every loader and by :func:`save_scene`) rejects
-unknown keys, missing fields, wrong types, non-finite numbers, non-positive sizes, overlapping
-bricks, a robot whose footprint overlaps a brick, and a robot whose footprint is not inside the
-border. Every :class:`~anticipation.errors.SceneError` names the source (file), the field and the
-allowed values.
+unknown keys, missing fields, wrong types, non-finite numbers, numbers out of their range
+(positions within :data:`COORD_LIMIT_M`, sizes in :data:`SIZE_RANGE_M`, angles within
+:data:`ANGLE_LIMIT_DEG`), more than :data:`MAX_BRICKS` bricks, overlapping bricks, a robot whose
+footprint overlaps a brick, and a robot whose footprint is not inside the border. Every
+:class:`~anticipation.errors.SceneError` names the source (file), the field and the allowed
+values; a value quoted in a message is cut to at most 120 characters.
+
+Files are read defensively (``_scene_limits``): regular files only, at most
+:data:`MAX_SCENE_BYTES`, strict UTF-8, safe YAML without aliases or duplicate keys, nesting and
+node count bounded. Overlaps are found on a grid, in memory linear in the number of bricks.
 
 Overlap is decided exactly for the convex footprints (separating-axis theorem): two footprints
 overlap when they share interior area deeper than :data:`OVERLAP_TOL_M` (1 nm); touching is
@@ -45,6 +51,17 @@ import yaml
 
 from anticipation._atomic import write_text_atomic
 from anticipation.errors import SceneError
+from anticipation.world._scene_limits import (
+    ANGLE_LIMIT_DEG,
+    COORD_LIMIT_M,
+    MAX_BRICKS,
+    MAX_SCENE_BYTES,  # noqa: F401  (re-exported: documented in the module docstring)
+    SIZE_RANGE_M,
+    brick_overlap_candidates,
+    parse_scene_yaml,
+    read_scene_text,
+    short,
+)
 
 NF_BRICK = (0.240, 0.115, 0.071)
 """German NF brick (Normalformat): length, width, height in metres."""
@@ -56,8 +73,9 @@ NF_ORIENTATIONS = {
 }
 """An NF brick's ``size`` (length along yaw, width across, height) in its three resting poses."""
 
-LABELS = ("dead_end", "passage", "center", "none")
-"""Allowed values of a scene's ``label``."""
+LABELS = ("dead_end", "passage", "center", "not_center", "none")
+"""Allowed values of a scene's ``label`` (the verdicts of ``judge deadend`` and ``judge center``).
+"""
 
 BORDER_SHAPES = ("oval",)
 """Allowed values of ``border.shape``."""
@@ -129,7 +147,7 @@ class Scene:
         robot: the robot's pose.
         bricks: the obstacles.
         border: the arena border, if any (only the training arenas have one).
-        label: optional ground truth, ``"dead_end" | "passage" | "center" | "none"`` or ``None``.
+        label: optional ground truth, one of :data:`LABELS` or ``None``.
         distance_m: optional ground truth, from the robot's front to the obstacle ahead (m).
         description: free text, e.g. the source figure.
     """
@@ -238,13 +256,40 @@ def _fail(source: str, field_name: str, problem: str, allowed: str) -> SceneErro
     return SceneError(f"{source}: field '{field_name}' {problem}; allowed: {allowed}")
 
 
-def _number(value: Any, source: str, field_name: str, allowed: str) -> float:
+_XY = (-COORD_LIMIT_M, COORD_LIMIT_M, "m")
+_ANGLE = (-ANGLE_LIMIT_DEG, ANGLE_LIMIT_DEG, "deg")
+_LENGTH = (0.0, COORD_LIMIT_M, "m")
+
+
+def _number(
+    value: Any,
+    source: str,
+    field_name: str,
+    allowed: str,
+    bounds: tuple[float, float, str] | None = None,
+) -> float:
+    """``value`` as a finite float (within ``bounds = (lo, hi, unit)`` if given)."""
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise _fail(source, field_name, f"= {value!r} is not a number", allowed)
-    value = float(value)
-    if not math.isfinite(value):
-        raise _fail(source, field_name, f"= {value!r} is not finite", allowed)
-    return value
+        raise _fail(source, field_name, f"= {short(value)} is not a number", allowed)
+    try:
+        number = float(value)
+    except OverflowError:  # an int beyond the float range
+        allowed = _range_text(bounds) if bounds else allowed
+        raise _fail(source, field_name, f"= {short(value)} is out of range", allowed) from None
+    if not math.isfinite(number):
+        raise _fail(source, field_name, f"= {short(value)} is not finite", allowed)
+    if bounds is not None and not bounds[0] <= number <= bounds[1]:
+        raise _fail(source, field_name, f"= {short(value)} is out of range", _range_text(bounds))
+    return number
+
+
+def _range_text(bounds: tuple[float, float, str]) -> str:
+    lo, hi, unit = bounds
+    return f"a number from {lo:g} to {hi:g} ({unit})"
+
+
+def _key(key: Any) -> str:
+    return key if isinstance(key, str) and len(key) <= 60 else short(key)
 
 
 def _mapping(value: Any, source: str, field_name: str, required, optional=()) -> dict:
@@ -253,13 +298,13 @@ def _mapping(value: Any, source: str, field_name: str, required, optional=()) ->
         raise _fail(
             source,
             field_name or "<document>",
-            f"= {value!r} is not a mapping",
+            f"= {short(value)} is not a mapping",
             f"a mapping of keys {keys}",
         )
     prefix = f"{field_name}." if field_name else ""
     for key in value:
         if key not in required and key not in optional:
-            raise _fail(source, f"{prefix}{key}", "is an unknown key", f"keys {keys}")
+            raise _fail(source, f"{prefix}{_key(key)}", "is an unknown key", f"keys {keys}")
     for key in required:
         if key not in value:
             raise _fail(source, f"{prefix}{key}", "is missing", f"keys {keys}")
@@ -298,48 +343,61 @@ def scene_from_dict(d: Any, source: str = "<dict>") -> Scene:
     d = _mapping(d, source, "", _TOP_REQUIRED, _TOP_OPTIONAL)
     name = d["name"]
     if not isinstance(name, str):
-        raise _fail(source, "name", f"= {name!r} is not a string", "free text")
+        raise _fail(source, "name", f"= {short(name)} is not a string", "free text")
     description = d.get("description", "")
     if not isinstance(description, str):
-        raise _fail(source, "description", f"= {description!r} is not a string", "free text")
+        raise _fail(source, "description", f"= {short(description)} is not a string", "free text")
     label = d.get("label")
-    if label is not None and label not in LABELS:
-        raise _fail(source, "label", f"= {label!r} is not a known label", ", ".join(LABELS))
+    if label is not None and not (isinstance(label, str) and label in LABELS):
+        raise _fail(source, "label", f"= {short(label)} is not a known label", ", ".join(LABELS))
     distance_m = d.get("distance_m")
     if distance_m is not None:
         distance_m = _number(distance_m, source, "distance_m", "a finite number >= 0 (m)")
         if distance_m < 0:
             raise _fail(source, "distance_m", f"= {distance_m!r} is negative", "a number >= 0 (m)")
+        if distance_m > COORD_LIMIT_M:
+            raise _fail(
+                source, "distance_m", f"= {distance_m!r} is out of range", _range_text(_LENGTH)
+            )
 
     r = _mapping(d["robot"], source, "robot", _ROBOT_KEYS)
     robot = Pose(
-        _number(r["x"], source, "robot.x", "a finite number (m)"),
-        _number(r["y"], source, "robot.y", "a finite number (m)"),
+        _number(r["x"], source, "robot.x", "a finite number (m)", _XY),
+        _number(r["y"], source, "robot.y", "a finite number (m)", _XY),
         _angle_from_deg(
-            _number(r["heading_deg"], source, "robot.heading_deg", "a finite number (deg)")
+            _number(r["heading_deg"], source, "robot.heading_deg", "a finite number (deg)", _ANGLE)
         ),
     )
 
     raw_bricks = d["bricks"]
     if not isinstance(raw_bricks, list):
-        raise _fail(source, "bricks", f"= {raw_bricks!r} is not a list", "a list of bricks")
+        raise _fail(source, "bricks", f"= {short(raw_bricks)} is not a list", "a list of bricks")
+    _check_count(len(raw_bricks), source)
     bricks = []
+    size_allowed = "three finite numbers > 0 [length, width, height] (m)"
     for i, rb in enumerate(raw_bricks):
         f = f"bricks[{i}]"
         rb = _mapping(rb, source, f, _BRICK_REQUIRED, _BRICK_OPTIONAL)
         size = rb.get("size", list(NF_BRICK))
-        size_allowed = "three finite numbers > 0 [length, width, height] (m)"
         if not isinstance(size, list | tuple) or len(size) != 3:
-            raise _fail(source, f"{f}.size", f"= {size!r} is not a list of 3", size_allowed)
+            raise _fail(source, f"{f}.size", f"= {short(size)} is not a list of 3", size_allowed)
         size = tuple(_number(s, source, f"{f}.size", size_allowed) for s in size)
         if min(size) <= 0:
             raise _fail(source, f"{f}.size", f"= {list(size)!r} has a size <= 0", size_allowed)
+        if not SIZE_RANGE_M[0] <= min(size) <= max(size) <= SIZE_RANGE_M[1]:
+            raise _fail(
+                source,
+                f"{f}.size",
+                f"= {short(list(size))} is out of range",
+                f"three numbers from {SIZE_RANGE_M[0]:g} to {SIZE_RANGE_M[1]:g} "
+                "[length, width, height] (m)",
+            )
         bricks.append(
             Brick(
-                _number(rb["x"], source, f"{f}.x", "a finite number (m)"),
-                _number(rb["y"], source, f"{f}.y", "a finite number (m)"),
+                _number(rb["x"], source, f"{f}.x", "a finite number (m)", _XY),
+                _number(rb["y"], source, f"{f}.y", "a finite number (m)", _XY),
                 _angle_from_deg(
-                    _number(rb["yaw_deg"], source, f"{f}.yaw_deg", "a finite number (deg)")
+                    _number(rb["yaw_deg"], source, f"{f}.yaw_deg", "a finite number (deg)", _ANGLE)
                 ),
                 size,
             )
@@ -348,16 +406,18 @@ def scene_from_dict(d: Any, source: str = "<dict>") -> Scene:
     border = None
     if d.get("border") is not None:
         rb = _mapping(d["border"], source, "border", _BORDER_KEYS)
-        if rb["shape"] not in BORDER_SHAPES:
-            shape = rb["shape"]
-            raise _fail(source, "border.shape", f"= {shape!r} is unknown", ", ".join(BORDER_SHAPES))
+        shape = rb["shape"]
+        if not (isinstance(shape, str) and shape in BORDER_SHAPES):
+            raise _fail(
+                source, "border.shape", f"= {short(shape)} is unknown", ", ".join(BORDER_SHAPES)
+            )
         semi = []
         for key in ("a", "b"):
-            v = _number(rb[key], source, f"border.{key}", "a finite number > 0 (m)")
+            v = _number(rb[key], source, f"border.{key}", "a finite number > 0 (m)", _LENGTH)
             if v <= 0:
                 raise _fail(source, f"border.{key}", f"= {v!r} is not > 0", "a number > 0 (m)")
             semi.append(v)
-        border = Border(semi[0], semi[1], rb["shape"])
+        border = Border(semi[0], semi[1], shape)
 
     scene = Scene(
         name=name,
@@ -372,31 +432,77 @@ def scene_from_dict(d: Any, source: str = "<dict>") -> Scene:
     return scene
 
 
+def _check_count(n: int, source: str) -> None:
+    if n > MAX_BRICKS:
+        raise _fail(source, "bricks", f"has {n} bricks", f"at most {MAX_BRICKS} bricks")
+
+
+def _check_ranges(scene: Scene, source: str) -> None:
+    """Every number of ``scene`` finite and within the bounds that files obey.
+
+    Scenes built in code get the same bounds: huge sizes would overflow the overlap test.
+    """
+    rows = [("robot", scene.robot.x, scene.robot.y, scene.robot.heading, (0.0, 0.0, 0.0))]
+    rows += [(f"bricks[{i}]", b.x, b.y, b.yaw, b.size) for i, b in enumerate(scene.bricks)]
+    values = np.array([(x, y, yaw, *size) for _, x, y, yaw, size in rows], dtype=float)
+    size_lo, size_hi = SIZE_RANGE_M
+    lim = [COORD_LIMIT_M, COORD_LIMIT_M, math.radians(ANGLE_LIMIT_DEG)]
+    ok = np.isfinite(values).all(axis=1) & (np.abs(values[:, :3]) <= lim).all(axis=1)
+    ok[1:] &= ((values[1:, 3:] >= size_lo) & (values[1:, 3:] <= size_hi)).all(axis=1)
+    bad = np.flatnonzero(~ok)
+    if bad.size:
+        what, x, y, angle, size = rows[int(bad[0])]
+        ranges = f"x, y within +-{COORD_LIMIT_M:g} m, angle within +-{ANGLE_LIMIT_DEG:g} deg"
+        if what != "robot":
+            ranges += f", size from {size_lo:g} to {size_hi:g} m"
+        raise _fail(
+            source,
+            what,
+            f"= (x {short(x)}, y {short(y)}, angle {short(angle)} rad, size {short(size)}) "
+            "is out of range",
+            f"finite numbers: {ranges}",
+        )
+    if scene.border is not None:
+        for key in ("a", "b"):
+            v = float(getattr(scene.border, key))
+            if not 0 < v <= COORD_LIMIT_M:
+                raise _fail(
+                    source, f"border.{key}", f"= {short(v)} is out of range", _range_text(_LENGTH)
+                )
+
+
 def validate_scene(scene: Scene, source: str = "<scene>") -> None:
-    """Check the geometry of ``scene``: no overlaps, the robot inside the border.
+    """Check the numbers and the geometry of ``scene``: in range, no overlaps, robot inside.
+
+    Overlapping bricks are found on a grid (``_scene_limits.brick_overlap_candidates``), in
+    memory linear in the number of bricks; of several overlapping pairs, the first one the
+    grid scan meets is named (the same scene always names the same pair).
 
     Args:
         scene: the scene to check.
         source: what to name in error messages.
 
     Raises:
-        SceneError: two bricks overlap, the robot's footprint overlaps a brick, or a corner of
-            the robot's footprint lies outside the border.
+        SceneError: more than :data:`MAX_BRICKS` bricks, a number out of range, two bricks
+            overlap, the robot's footprint overlaps a brick, or a corner of the robot's
+            footprint lies outside the border.
     """
     from anticipation.world.robot import robot_polygon  # robot.py imports this module
 
+    _check_count(len(scene.bricks), source)
+    _check_ranges(scene, source)
     polys = brick_polygons(scene.bricks)
     k = len(polys)
-    if k > 1:
-        depth = penetration_depth(polys[:, None], polys[None, :])
-        i, j = np.triu_indices(k, 1)
-        bad = np.nonzero(depth[i, j] > OVERLAP_TOL_M)[0]
+    rects = np.array([(b.x, b.y, b.yaw, b.size[0] / 2, b.size[1] / 2) for b in scene.bricks])
+    for i, j in brick_overlap_candidates(rects.reshape(-1, 5), polys):
+        depth = penetration_depth(polys[i], polys[j])
+        bad = np.flatnonzero(depth > OVERLAP_TOL_M)
         if bad.size:
-            a, b = int(i[bad[0]]), int(j[bad[0]])
+            best = bad[np.argmin(i[bad] * k + j[bad])]
             raise _fail(
                 source,
-                f"bricks[{b}]",
-                f"overlaps bricks[{a}] by {depth[a, b]:.4g} m",
+                f"bricks[{int(j[best])}]",
+                f"overlaps bricks[{int(i[best])}] by {float(depth[best]):.4g} m",
                 "bricks that touch at most (move one of them apart)",
             )
     rp = robot_polygon(scene.robot)
@@ -513,19 +619,16 @@ def save_scene(scene: Scene, path: str | Path) -> Path:
 def load_scene(path: str | Path) -> Scene:
     """Load and validate the scene file at ``path``.
 
+    Only a regular file of at most :data:`MAX_SCENE_BYTES` is read, as UTF-8; its YAML is
+    loaded safely, without aliases or duplicate keys (see ``_scene_limits``).
+
     Raises:
-        SceneError: the file is missing, is not YAML, or describes an invalid scene.
+        SceneError: the file is missing, unreadable, not a regular file, too large, not UTF-8,
+            not YAML within the limits, or describes an invalid scene.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise SceneError(f"{path}: cannot read the scene file ({exc.strerror})") from exc
-    try:
-        d = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise SceneError(f"{path}: not valid YAML: {exc}") from exc
-    return scene_from_dict(d, str(path))
+    text = read_scene_text(path)
+    return scene_from_dict(parse_scene_yaml(text, str(path)), str(path))
 
 
 def shipped_scene_paths(group: str | None = None) -> list[Path]:

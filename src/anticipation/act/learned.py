@@ -1,0 +1,210 @@
+"""P1 §5's proposal: the robot learns the mapping from mental image to command from its bumpers.
+
+P1 §5: "The mapping from a mental image onto the velocity commands may be learned beforehand
+[...] the robot might move randomly and observe the visual effect of collisions with obstacles.
+Tactile sensors could detect these collisions." Here the random exploration of P1 §3.1 is that
+experience: its dataset records every interval that ended at a bumper contact (``metadata
+["contacts"]``: sequence, interval, command). :func:`tactile_examples` turns it into examples
+*(retina image, command held, contact within* ``horizon`` *intervals)*, and
+:class:`ContactClassifier` (a small MLP) learns ``P(contact | image, command)``.
+
+:class:`LearnedAvoidancePlan` replaces the three-sector rules of P1 §4.2: on every mental image
+it reads the learned contact risk of three candidate commands, gentle left ``(20, 50)``,
+forward ``(60, 60)`` and gentle right ``(50, 20)`` mm/s (P1's own speeds), drives forward when
+that is safe (risk below ``threshold``), otherwise turns toward the safer side, and calls the
+arrangement a dead end when no candidate is safe. It has no passage rule: the simulation runs
+to its horizon, and the drive loop keeps going while no dead end lies ahead.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+
+from anticipation.errors import ConfigError, NotFittedError
+
+CANDIDATES = np.array([[20.0, 50.0], [60.0, 60.0], [50.0, 20.0]], dtype=np.float32)
+"""(left turn, forward, right turn) commands the learned plan chooses among (mm/s, P1 §4.2)."""
+
+
+def tactile_examples(dataset: Any, horizon: int = 2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Examples of "holding this command from this image hits something within ``horizon``".
+
+    Every exploration sequence holds one command; its images ``img_1 .. img_L`` are taken at
+    the ends of intervals 1..L (P1 §3.1). A contact in interval k (the bumper) labels the images
+    ``img_j`` with ``k - j <= horizon`` positive and the earlier ones negative; in a sequence
+    without contact an image is negative when the robot held the command for ``horizon`` more
+    intervals, and dropped otherwise (the sequence ended before telling). Zero-velocity patterns
+    are skipped.
+
+    Returns:
+        ``(images (N, 40, 40) float32, commands (N, 2) float32 mm/s, labels (N,) float32)``.
+    """
+    frames = np.asarray(dataset.frames, dtype=np.float32)
+    contacts = {int(c["sequence"]): int(c["step"]) for c in dataset.metadata.get("contacts", [])}
+    seq, step = np.asarray(dataset.sequence), np.asarray(dataset.step)
+    src, dst, cmd = np.asarray(dataset.src), np.asarray(dataset.dst), np.asarray(dataset.commands)
+    images: dict[int, dict[int, int]] = {}
+    command: dict[int, np.ndarray] = {}
+    for i in range(len(seq)):
+        s, k = int(seq[i]), int(step[i])
+        imgs = images.setdefault(s, {})
+        if k == 0:
+            imgs[1] = int(src[i])
+        else:
+            imgs[k - 1], imgs[k] = int(src[i]), int(dst[i])
+            command[s] = cmd[i]
+    xs, cs, ys = [], [], []
+    for s, imgs in images.items():
+        if s not in command:
+            continue
+        last = max(imgs)
+        hit = contacts.get(s)
+        for j, f in imgs.items():
+            if hit is not None:
+                label = 1.0 if hit - j <= horizon else 0.0
+            elif last - j >= horizon:
+                label = 0.0
+            else:
+                continue
+            xs.append(frames[f])
+            cs.append(command[s])
+            ys.append(label)
+    if not ys:
+        raise ConfigError("tactile_examples: the dataset has no moving sequences to learn from")
+    return np.stack(xs), np.asarray(cs, np.float32), np.asarray(ys, np.float32)
+
+
+class ContactClassifier:
+    """``P(contact within the horizon | retina image, command)``: a one-hidden-layer MLP.
+
+    The image is block-averaged ``pool x pool`` (default 4: 10 x 10 inputs); the command enters
+    as ``(vL, vR) / 60``. Trained full-batch with Adam on the logistic loss.
+
+    Args:
+        hidden: hidden units (default 16).
+        epochs: full-batch epochs (default 200).
+        lr: Adam's learning rate (default 1e-2).
+        weight_decay: L2 penalty (default 1e-3).
+        pool: block size of the image average (default 4).
+        seed: torch seed of the initial weights.
+    """
+
+    def __init__(
+        self,
+        hidden: int = 16,
+        epochs: int = 200,
+        lr: float = 1e-2,
+        weight_decay: float = 1e-3,
+        pool: int = 4,
+        seed: int = 0,
+    ) -> None:
+        self.hidden, self.epochs, self.lr = hidden, epochs, lr
+        self.weight_decay, self.pool, self.seed = weight_decay, pool, seed
+
+    def _features(self, images: Any, commands: Any) -> torch.Tensor:
+        x = torch.as_tensor(np.asarray(images, dtype=np.float32))
+        x = torch.nn.functional.avg_pool2d(x[:, None], self.pool).flatten(1)
+        c = torch.as_tensor(np.asarray(commands, dtype=np.float32)) / 60.0
+        return torch.cat([x, c.expand(x.shape[0], 2)], dim=1)
+
+    def fit(self, images: Any, commands: Any, labels: Any) -> ContactClassifier:
+        """Learn from examples (:func:`tactile_examples`); returns ``self``."""
+        y = torch.as_tensor(np.asarray(labels, dtype=np.float32))
+        if y.numel() == 0 or not (0 < float(y.sum()) < y.numel()):
+            raise ConfigError(
+                "ContactClassifier.fit: the examples need both contacts and free moves; got "
+                f"{int(y.sum())} contacts of {y.numel()}. Collect a longer exploration."
+            )
+        x = self._features(images, commands)
+        gen = torch.Generator().manual_seed(int(self.seed))
+        net = torch.nn.Sequential(
+            torch.nn.Linear(x.shape[1], self.hidden),
+            torch.nn.Tanh(),
+            torch.nn.Linear(self.hidden, 1),
+        )
+        with torch.no_grad():
+            for p in net.parameters():
+                p.copy_(torch.randn(p.shape, generator=gen) * 0.1)
+        pos = float(y.sum())
+        loss_fn = torch.nn.BCEWithLogitsLoss()
+        params = list(net.parameters())
+        m1 = [torch.zeros_like(p) for p in params]
+        m2 = [torch.zeros_like(p) for p in params]
+        b1, b2 = 0.9, 0.999
+        for t in range(1, self.epochs + 1):  # Adam, by hand (torch.optim imports dynamo: ~5 s)
+            loss = loss_fn(net(x)[:, 0], y)
+            grads = torch.autograd.grad(loss, params)
+            with torch.no_grad():
+                for p, g, a, b in zip(params, grads, m1, m2, strict=True):
+                    g = g + self.weight_decay * p
+                    a.mul_(b1).add_(g, alpha=1 - b1)
+                    b.mul_(b2).addcmul_(g, g, value=1 - b2)
+                    step = self.lr * (a / (1 - b1**t)) / ((b / (1 - b2**t)).sqrt() + 1e-8)
+                    p.sub_(step)
+        self.net_ = net.eval()
+        self.n_examples_, self.n_contacts_ = int(y.numel()), int(pos)
+        self.train_loss_ = float(loss.detach())
+        return self
+
+    @torch.no_grad()
+    def predict_proba(self, images: Any, commands: Any) -> np.ndarray:
+        """Contact probabilities ``(B,)`` for images ``(B, 40, 40)`` and commands ``(B, 2)``."""
+        if not hasattr(self, "net_"):
+            raise NotFittedError("ContactClassifier is not fitted; call fit() first")
+        return torch.sigmoid(self.net_(self._features(images, commands))[:, 0]).numpy()
+
+
+@dataclass(frozen=True)
+class LearnedAvoidancePlan:
+    """The learned replacement of P1's avoidance rules (module docstring).
+
+    Attributes:
+        classifier: a fitted :class:`ContactClassifier`.
+        threshold: a candidate is safe when its contact risk is below this (validation choice).
+        max_steps: step cap per simulation.
+    """
+
+    classifier: Any = field(compare=False, repr=False)
+    threshold: float = 0.5
+    max_steps: int = 40
+    forward_mm_s: float = 60.0
+
+    def reader(self, images: np.ndarray) -> np.ndarray:
+        """Risks ``(B, 3)`` of (left turn, forward, right turn) for images ``(B, 40, 40)``."""
+        imgs = np.asarray(images, dtype=np.float32)
+        b = imgs.shape[0]
+        rep = np.repeat(imgs, len(CANDIDATES), axis=0)
+        cmds = np.tile(CANDIDATES, (b, 1))
+        return self.classifier.predict_proba(rep, cmds).reshape(b, len(CANDIDATES)).astype(float)
+
+    def decide(self, risks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Risks ``(B, 3)`` -> commands ``(B, 2)`` mm/s and status (``simulate.plans`` codes)."""
+        from anticipation.simulate.plans import CONTINUE, DEAD_END
+
+        r = np.asarray(risks, dtype=np.float64)
+        side = np.where(r[:, 0] <= r[:, 2], 0, 2)
+        choice = np.where(r[:, 1] < self.threshold, 1, side)
+        safe = r[np.arange(len(r)), choice] < self.threshold
+        commands = CANDIDATES[choice].copy()
+        status = np.where(safe, CONTINUE, DEAD_END).astype(np.int8)
+        commands[~safe] = 0.0
+        return commands, status
+
+    def run(
+        self,
+        anticipator: Any,
+        images: Any,
+        sectors: Any,
+        keep: bool = False,
+        progress: bool | None = False,
+    ) -> Any:
+        """Simulate from each start image; ``sectors`` is :meth:`reader` (``run_rule_plan``)."""
+        from anticipation.simulate.plans import run_rule_plan
+
+        return run_rule_plan(
+            self.decide, anticipator, images, sectors, self.max_steps, keep, progress
+        )

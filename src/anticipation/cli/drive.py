@@ -1,0 +1,275 @@
+"""``anticipation drive``: the robot drives a scene by mental simulation in a closed loop.
+
+::
+
+    anticipation drive SCENE.yaml --models DIR --task pass --replan-every 3 --out RUN
+    anticipation drive circle.yaml --models SECTOR_DIR --task goal --sector 3 --target 55 --out RUN
+    anticipation drive train-1.yaml --task explore --max-steps 60 --out RUN
+
+``pass`` (P1 §4.2, §5): ``DIR`` holds ``forward/`` and optionally ``denoiser/`` (as for
+``judge``); ``--policy learned`` replaces the three-sector rules by the mapping learned from the
+bumper contacts of ``--exploration DATA.h5`` (``act.learned``). ``goal`` (P2 §3.2): ``DIR`` is
+a sector model (or holds ``sector/``). ``explore``: P1 §3.1's random exploration with the
+bumpers recorded. ``--replan-every inf`` is the open loop. ``--out`` gets ``drive.gif`` (camera
+view beside the mental simulation that chose each command), ``trajectory.png`` (top view) and
+``summary.json``; see docs/drive.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from anticipation.cli import _checks as C
+from anticipation.errors import ConfigError
+
+MAX_STEPS = 1000
+"""The largest ``--max-steps`` (2-s commands)."""
+MAX_K = 1000
+
+
+def _replan(text: str) -> int | None:
+    if text.strip().lower() in ("inf", "infinity", "none"):
+        return None
+    return C.int_in(1, MAX_K)(text)
+
+
+_replan.__name__ = "K"
+
+
+def _pass_planner(args: argparse.Namespace):
+    from anticipation.act.planners import AvoidancePlanner
+    from anticipation.cli.p1_judge import load_anticipator
+    from anticipation.sensing.retina import Retina
+    from anticipation.simulate.plans import AvoidancePlan, retina_sectors
+
+    anticipator = load_anticipator(args.models)
+    if args.prediction_noise is not None and anticipator.denoiser is not None:
+        anticipator.denoiser.prediction_noise = args.prediction_noise
+    if args.policy == "rules":
+        return AvoidancePlanner(
+            anticipator, AvoidancePlan(), retina_sectors(Retina()), args.horizon
+        )
+    if args.exploration is None:
+        raise ConfigError("--policy learned needs --exploration DATA.h5 (a p1 exploration)")
+    from anticipation.act.learned import LearnedAvoidancePlan
+    from anticipation.experiments.act_pass import LEARNED_THRESHOLD, fit_classifier
+
+    plan = LearnedAvoidancePlan(fit_classifier(str(args.exploration)), LEARNED_THRESHOLD)
+    return AvoidancePlanner(anticipator, plan, plan.reader, args.horizon)
+
+
+def _drive(args: argparse.Namespace) -> int:
+    out = C.check_out(args.out, "dir", args.force)
+    import numpy as np
+    import torch
+
+    from anticipation._atomic import atomic_dir
+    from anticipation.experiments import _act_outputs as draw
+    from anticipation.experiments import _p1_judgments as J
+    from anticipation.experiments._p2_pipeline import pyplot
+    from anticipation.world.scene import load_scene
+
+    torch.set_num_threads(1)
+    scene = load_scene(args.scene)
+    if args.task in ("pass", "goal") and args.models is None:
+        raise ConfigError(f"--task {args.task} needs --models DIR")
+    noise = args.speed_noise
+    if args.task == "pass":
+        from anticipation.act.episodes import pass_episode
+        from anticipation.sensing.retina import Retina
+
+        summary, ep, _ = pass_episode(
+            scene,
+            _pass_planner(args),
+            replan_every=args.replan_every,
+            max_steps=args.max_steps,
+            seed=args.seed,
+            speed_noise_mm_s=noise,
+            record=True,
+        )
+        frames = draw.side_by_side(ep.frames, center=Retina().robot_center)
+    elif args.task == "goal":
+        if args.sector is None or args.target is None:
+            raise ConfigError("--task goal needs --sector K and --target PX")
+        from anticipation.act.episodes import goal_episode
+        from anticipation.act.planners import GoalPlanner
+        from anticipation.cli.p2 import sector_model_dir
+        from anticipation.experiments._p2_pipeline import too_close_px
+        from anticipation.models.sector_mlp import SectorForwardModel
+        from anticipation.simulate.goal import make_optimizer
+
+        model = SectorForwardModel.load(sector_model_dir(args.models))
+        planner = GoalPlanner(
+            model,
+            make_optimizer(args.method),
+            args.sector,
+            args.target,
+            max_links=args.max_links,
+            min_distance_px=too_close_px(),
+            seed=args.seed,
+        )
+        summary, ep, _ = goal_episode(
+            scene,
+            planner,
+            scene.robot,
+            replan_every=args.replan_every,
+            max_steps=args.max_steps,
+            seed=args.seed,
+            speed_noise_mm_s=noise,
+            record=True,
+        )
+        frames = draw.side_by_side(ep.frames, goal=(args.sector, args.target))
+    else:
+        from anticipation.act.loop import explore
+        from anticipation.act.robot import SimulatedRobot
+        from anticipation.sensing.retina import Retina
+        from anticipation.world.pioneer import PioneerWorld
+
+        world = PioneerWorld(scene, seed=args.seed, speed_noise_mm_s=noise)
+        robot, retina = SimulatedRobot(world), Retina(world.camera)
+        data = explore(
+            robot,
+            retina.process,
+            np.random.default_rng(args.seed),
+            args.max_steps,
+            keep_camera=True,
+        )
+        frames = draw.side_by_side(
+            [(c, im, None) for c, im in zip(data.pop("camera"), data["images"], strict=True)],
+            center=retina.robot_center,
+        )
+        summary = {
+            "outcome": "explored",
+            "steps": len(data["commands"]),
+            "bumps": int(data["bumped"].sum()),
+            "commands": data["commands"].tolist(),
+            "bumped": data["bumped"].tolist(),
+            "path": [list(p) for p in robot.truth.poses],
+            "collisions": len(robot.truth.contacts),
+            "contacts": robot.truth.contacts,
+        }
+    summary.update(
+        task=args.task,
+        scene=str(args.scene),
+        replan_every=args.replan_every,
+        policy=args.policy if args.task == "pass" else None,
+        seed=args.seed,
+    )
+    with atomic_dir(out) as tmp:
+        J.save_gif(tmp / "drive.gif", frames, 0.5)
+        fig = draw.trajectory_figure([scene], [summary], [f"{scene.name}: {summary['outcome']}"])
+        fig.savefig(tmp / "trajectory.png", dpi=110)
+        pyplot().close(fig)
+        if args.task == "explore":
+            np.savez_compressed(tmp / "tactile.npz", **data)
+        (tmp / "summary.json").write_text(json.dumps(summary, indent=1, default=float), "utf-8")
+    brief = {
+        k: summary.get(k) for k in ("task", "outcome", "steps", "collisions", "success", "error_px")
+    }
+    print(json.dumps(brief) if args.json else f"{args.scene}: {brief} -> {out}")
+    return 0
+
+
+def register(
+    commands: argparse._SubParsersAction,
+    train: argparse._SubParsersAction,
+    judge: argparse._SubParsersAction,
+) -> None:
+    """Add ``drive``."""
+    text = "drive a scene by mental simulation in a closed loop (P1 §5, P2 §3.2; issue 16)"
+    p = commands.add_parser("drive", help=text, description=text)
+    p.add_argument("scene", type=Path, metavar="SCENE.yaml", help="scene file")
+    p.add_argument(
+        "--models",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="pass: forward/ [+ denoiser/]; goal: a sector model (not for explore)",
+    )
+    p.add_argument(
+        "--task",
+        choices=("pass", "goal", "explore"),
+        required=True,
+        help="pass a passage or stop at a dead end (P1), reach a goal (P2), explore",
+    )
+    p.add_argument(
+        "--replan-every",
+        type=_replan,
+        default=3,
+        metavar="K",
+        help=f"commands executed per cycle, 1..{MAX_K}, or 'inf' (open loop); "
+        "default 3 (goal: use 1)",
+    )
+    p.add_argument(
+        "--max-steps",
+        type=C.int_in(1, MAX_STEPS),
+        default=40,
+        metavar="N",
+        help=f"2-s commands executed at most, 1..{MAX_STEPS} (default 40)",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        metavar="DIR",
+        help="output directory: drive.gif, trajectory.png, summary.json",
+    )
+    C.add_force(p)
+    C.add_seed(p, "seed of the world's wheel and camera noise and of the planners")
+    p.add_argument(
+        "--policy",
+        choices=("rules", "learned"),
+        default="rules",
+        help="pass: P1's three-sector rules (default) or the learned policy",
+    )
+    p.add_argument(
+        "--exploration",
+        type=Path,
+        default=None,
+        metavar="DATA.h5",
+        help="pass --policy learned: the p1 exploration whose contacts it learns",
+    )
+    p.add_argument(
+        "--horizon",
+        type=C.int_in(1, 1000),
+        default=40,
+        help="pass: prediction steps per cycle at most, 1..1000 (default 40)",
+    )
+    p.add_argument(
+        "--prediction-noise",
+        type=C.float_in(0.0, 1.0),
+        default=None,
+        metavar="S2",
+        help="pass: the denoiser's s² (default: the one stored with it), 0..1",
+    )
+    p.add_argument(
+        "--speed-noise",
+        type=C.float_in(0.0, 100.0),
+        default=6.0,
+        metavar="MM_S",
+        help="the world's wheel-speed noise bound, 0..100 mm/s (default 6, P1 §5)",
+    )
+    p.add_argument("--sector", type=C.int_in(0, 9), default=None, help="goal: sector 0..9")
+    p.add_argument(
+        "--target",
+        type=C.float_in(0.0, 200.0),
+        default=None,
+        metavar="PX",
+        help="goal: the sector's target value, 0..200 px",
+    )
+    p.add_argument(
+        "--method",
+        choices=("anneal", "powell", "cem"),
+        default="powell",
+        help="goal: optimiser (default powell, P2 §2.6)",
+    )
+    p.add_argument(
+        "--max-links",
+        type=C.int_in(1, 20),
+        default=6,
+        help="goal: longest chain per plan, 1..20 (default 6)",
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON line")
+    p.set_defaults(handler=_drive)
