@@ -83,4 +83,6 @@ def test_train_denoiser_measures_the_prediction_noise_of_a_forward_model(tiny_ru
     assert main([*args, "--out", str(tmp_path / "den"), "--noise-from", str(forward[0])]) == 0
     den = PatchDenoiser.load(tmp_path / "den")
     assert 0.0 < den.prediction_noise < 1.0
-    assert main([*args, "--out", str(tmp_path / "bad"), "--prediction-noise", "2"]) == 2
+    with pytest.raises(SystemExit) as bad:  # a bounded option: argparse refuses it, status 2
+        main([*args, "--out", str(tmp_path / "bad"), "--prediction-noise", "2"])
+    assert bad.value.code == 2 and not (tmp_path / "bad").exists()
