@@ -261,9 +261,24 @@ def _small(**kw):
     return PixelForwardModel(radius=2, n_hidden=4, progress=False, seed=11, **kw)
 
 
+@pytest.fixture
+def default_signal_handlers():
+    """Python's own handlers for SIGINT and SIGTERM during the test, whatever the launcher set.
+
+    A shell starts background jobs with SIGINT ignored, and an ignored signal must stay ignored
+    (``nohup`` semantics), so without this the SIGINT case would test the launcher, not the code.
+    """
+    before = {s: signal.getsignal(s) for s in (signal.SIGTERM, signal.SIGINT)}
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    yield
+    for s, handler in before.items():
+        signal.signal(s, handler)
+
+
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
 def test_signal_during_training_checkpoints_the_epoch_and_resumes_bit_identically(
-    data, tmp_path, signum
+    data, tmp_path, signum, default_signal_handlers
 ):
     full = _small(epochs=7).fit(data)
     ckpt = tmp_path / "ckpt"
@@ -285,7 +300,7 @@ def test_signal_during_training_checkpoints_the_epoch_and_resumes_bit_identicall
     assert json.loads((ckpt / MANIFEST).read_text())["extra"]["epoch"] == 7
 
 
-def test_sigterm_without_checkpoint_stops_training_at_once(data):
+def test_sigterm_without_checkpoint_stops_training_at_once(data, default_signal_handlers):
     def send(epoch, history):
         if epoch == 2:
             os.kill(os.getpid(), signal.SIGTERM)
