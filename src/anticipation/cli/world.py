@@ -145,7 +145,8 @@ def show_figure(scene, out: str | Path, seed: int = 0, camera=None) -> Path:
     ax.set_ylabel("y (m)")
     ax.legend(loc="upper right", fontsize=7)
     ax.set_title(f"top view: {scene.name}" + (f" ({scene.label})" if scene.label else ""))
-    fig.tight_layout()
+    # room for the two-line titles and the sector labels drawn beyond the camera image
+    fig.tight_layout(rect=(0.0, 0.04, 1.0, 0.95))
     out = Path(out)
     with atomic_path(out, suffix=".png") as tmp:
         fig.savefig(tmp, dpi=100, format="png")
