@@ -28,25 +28,13 @@ import sys
 from pathlib import Path
 
 from anticipation.cli import _checks as C
+from anticipation.explore._bag_read import TYPESTORES  # numpy only: --help stays light
 
 PROTOCOL_NAMES = ("p1", "p2-train", "p2-test")
 """``explore.protocols.PROTOCOLS``' names (a test keeps them equal; no import to build --help)."""
 SCALES = ("tiny", "quick", "paper")
 """``explore.protocols.SCALES``."""
 MAX_WORKERS = 256
-TYPESTORES = (
-    "ros1_noetic",
-    "ros2_dashing",
-    "ros2_eloquent",
-    "ros2_foxy",
-    "ros2_galactic",
-    "ros2_humble",
-    "ros2_iron",
-    "ros2_jazzy",
-    "ros2_kilted",
-    "latest",
-)
-"""``explore._bag_read.TYPESTORES`` (a test keeps them equal; no rosbags import for --help)."""
 
 
 def _collect(args: argparse.Namespace) -> int:
