@@ -6,8 +6,16 @@ import os
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+# Under CI the property tests draw the same examples on every run (derandomize), so a CI
+# failure reproduces locally with CI=true; elsewhere they explore new examples each run and
+# print the blob that replays a failure.
+settings.register_profile("ci", derandomize=True, print_blob=True)
+settings.register_profile("dev", print_blob=True)
+settings.load_profile("ci" if os.environ.get("CI") else "dev")
 
 
 @pytest.fixture

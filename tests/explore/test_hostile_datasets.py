@@ -233,7 +233,10 @@ _PATHS = st.sampled_from(
 )
 _ATTR_VALUES = st.one_of(
     st.integers(-3, 3),
-    st.text(max_size=8),
+    # h5py stores str as a variable-length string, which cannot hold NUL (it refuses to write
+    # one); fixed-length byte strings can, so NUL-bearing values come as numpy bytes.
+    st.text(st.characters(exclude_characters="\x00"), max_size=8),
+    st.binary(max_size=8).map(np.bytes_),
     st.floats(allow_nan=True),
     st.just("retina"),
     st.just("anticipation-dataset"),
