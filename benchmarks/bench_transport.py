@@ -25,7 +25,7 @@ import numpy as np
 import torch
 from bench_anticipation import make_forward  # the same random Eq. 1 model
 
-from anticipation.experiments._p1_pipeline import TRANSPORT_SIZES
+from anticipation.experiments.p1._pipeline import TRANSPORT_SIZES
 from anticipation.explore.rules import p1_velocity_set
 from anticipation.models.pixel_mlp import PixelForwardModel
 from anticipation.models.transport import TransportForwardModel

@@ -47,13 +47,15 @@ print(json.dumps(sorted(m for m in sys.modules if m.split(".")[0] in heavy
 
 
 def test_the_parser_constants_equal_the_library_ones():
+    from anticipation import scales
     from anticipation.cli import explore, reproduce
-    from anticipation.experiments.base import SCALES
+    from anticipation.explore import protocols
     from anticipation.explore.protocols import PROTOCOLS
-    from anticipation.explore.protocols import SCALES as COLLECT_SCALES
 
     assert sorted(explore.PROTOCOL_NAMES) == sorted(PROTOCOLS)
-    assert explore.SCALES == tuple(COLLECT_SCALES) and reproduce.SCALES == tuple(SCALES)
+    # one list of scales: every module uses the same object
+    for module in (explore, reproduce, protocols):
+        assert module.SCALES is scales.SCALES
 
 
 def test_every_train_command_has_a_scale_defaulting_to_quick():

@@ -16,7 +16,7 @@ import pytest
 
 from anticipation.cli import main
 from anticipation.experiments import all_experiments, experiment_modules
-from anticipation.experiments.schema import check_results
+from anticipation.experiments.driver.schema import check_results
 
 pytestmark = pytest.mark.slow
 

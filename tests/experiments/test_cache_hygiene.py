@@ -18,9 +18,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from anticipation.experiments import _p1_pipeline as p1
 from anticipation.experiments import base
-from anticipation.experiments import reproduce as rep
 from anticipation.experiments.base import (
     CacheWarning,
     Experiment,
@@ -28,6 +26,8 @@ from anticipation.experiments.base import (
     RunContext,
     _relative_paths,
 )
+from anticipation.experiments.driver import reproduce as rep
+from anticipation.experiments.p1 import _pipeline as p1
 from anticipation.models.io import WEIGHTS, load_model_dir, save_model_dir
 
 # --------------------------------------------------------------------------- keys

@@ -18,10 +18,10 @@ import pytest
 from PIL import Image
 
 from anticipation.errors import ConfigError
-from anticipation.experiments._p1_judgments import gif_bytes, save_gif
+from anticipation.experiments.p1._judgments import gif_bytes, save_gif
 
 SRC = Path(__file__).resolve().parents[2] / "src" / "anticipation"
-GIF_WRITER = SRC / "experiments" / "_p1_judgments.py"
+GIF_WRITER = SRC / "experiments" / "p1" / "_judgments.py"
 
 
 # ----------------------------------------------------------------------------- GIFs
@@ -116,7 +116,7 @@ def test_the_text_check_sees_a_clipped_label():
 def test_every_text_of_p2_fig9_lies_inside_the_figure(n):
     import matplotlib.pyplot as plt
 
-    from anticipation.experiments import p2_fig9
+    from anticipation.experiments.p2 import fig9 as p2_fig9
 
     ks = np.arange(1, n + 1)
     msd = 40.0 * ks**1.3
@@ -139,7 +139,7 @@ def test_every_text_of_p2_fig9_lies_inside_the_figure(n):
 )
 def test_scheduler_addresses_as_dask_reads_them(given, address):
     from anticipation.cli import build_parser
-    from anticipation.experiments.reproduce import scheduler_address
+    from anticipation.experiments.driver.reproduce import scheduler_address
 
     assert scheduler_address(given) == address
     assert build_parser().parse_args(["reproduce", "--scheduler", given]).scheduler == address
@@ -148,7 +148,7 @@ def test_scheduler_addresses_as_dask_reads_them(given, address):
 @pytest.mark.parametrize("bad", ["10.0.0.5", "host:0", "host:65536", "tcp://", "a b:1"])
 def test_bad_scheduler_addresses_are_refused(bad, capsys):
     from anticipation.cli import build_parser
-    from anticipation.experiments.reproduce import scheduler_address
+    from anticipation.experiments.driver.reproduce import scheduler_address
 
     with pytest.raises(ConfigError, match=r"HOST:PORT or tcp://HOST:PORT \(port 1-65535\)"):
         scheduler_address(bad)
@@ -158,7 +158,7 @@ def test_bad_scheduler_addresses_are_refused(bad, capsys):
 
 
 def test_reproduce_passes_the_completed_address_to_dask(tmp_path, monkeypatch):
-    from anticipation.experiments import reproduce as R
+    from anticipation.experiments.driver import reproduce as R
 
     seen = []
 

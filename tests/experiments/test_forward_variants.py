@@ -1,7 +1,7 @@
 import pytest
 
 from anticipation.experiments.base import ExperimentResult, RunContext
-from anticipation.experiments.p1_variants import (
+from anticipation.experiments.p1.variants import (
     WRAPPED,
     forward_of,
     run_with_forward_model,

@@ -41,7 +41,7 @@ def test_registered_by_discovery():
 
 # ----------------------------------------------------------------------------- P1 Fig. 14
 def test_fig14_counts_only_blobs_new_in_the_mental_image_and_absent_in_the_world():
-    from anticipation.experiments.p1_fig14 import count_emerged
+    from anticipation.experiments.p1.fig14 import count_emerged
 
     truth = np.zeros((1, 3, 40, 40), dtype=np.float32)
     truth[:, :, 5:8, 5:8] = 1.0  # a true obstacle, present throughout
@@ -70,7 +70,7 @@ def test_fig14_counts_only_blobs_new_in_the_mental_image_and_absent_in_the_world
 
 
 def test_fig14_experiment(ctx, results):
-    from anticipation.experiments import p1_fig14
+    from anticipation.experiments.p1 import fig14 as p1_fig14
 
     res = results["p1.fig14"]
     _check_common(ctx, res, 1)
@@ -93,8 +93,8 @@ def test_fig14_experiment(ctx, results):
 # ----------------------------------------------------------------------------- P1 ⟨m⟩
 def test_units_experiment(ctx, results):
     from anticipation.denoise.patches import PatchDenoiser
-    from anticipation.experiments import _p1_pipeline as pipe
-    from anticipation.experiments.p1_denoiser_units import units_of
+    from anticipation.experiments.p1 import _pipeline as pipe
+    from anticipation.experiments.p1.denoiser_units import units_of
 
     res = results["p1.units"]
     _check_common(ctx, res, 1)
@@ -115,7 +115,7 @@ def test_units_experiment(ctx, results):
 
 # ----------------------------------------------------------------------------- P2 Fig. 4
 def test_fig4_velocity_counts_on_hand_made_commands():
-    from anticipation.experiments.p2_fig4 import shape_of, velocity_counts
+    from anticipation.experiments.p2.fig4 import shape_of, velocity_counts
 
     counts = velocity_counts([(20, 40)] * 3 + [(-60, 60)])
     assert counts[4, 5] == 3 and counts[0, 6] == 1 and counts.sum() == 4

@@ -13,9 +13,12 @@ import pytest
 import torch
 
 from anticipation.cli import main, p1_judge
-from anticipation.experiments import _p1_judgments as J
-from anticipation.experiments import p1_fig10, p1_fig13, p1_fig15, p1_fig16
 from anticipation.experiments.base import RunContext
+from anticipation.experiments.p1 import _judgments as J
+from anticipation.experiments.p1 import fig10 as p1_fig10
+from anticipation.experiments.p1 import fig13 as p1_fig13
+from anticipation.experiments.p1 import fig15 as p1_fig15
+from anticipation.experiments.p1 import fig16 as p1_fig16
 from anticipation.sensing.retina import frontal_sectors_batch
 
 CENTER = (20.25, 19.5)  # the default retina's robot centre (row, col)

@@ -16,7 +16,7 @@ def ctx(tmp_path_factory):
 
 def test_pipeline_stages_are_cached_and_loadable(ctx):
     from anticipation.denoise.patches import PatchDenoiser
-    from anticipation.experiments import _p1_pipeline as pipe
+    from anticipation.experiments.p1 import _pipeline as pipe
     from anticipation.models.pixel_mlp import PixelForwardModel
 
     fwd = pipe.p1_forward(ctx, run=0)
@@ -31,7 +31,7 @@ def test_pipeline_stages_are_cached_and_loadable(ctx):
 
 
 def test_onestep_experiment(ctx):
-    import anticipation.experiments.p1_onestep  # noqa: F401
+    import anticipation.experiments.p1.onestep  # noqa: F401
 
     res = registered()["p1.onestep"].run(ctx)
     out = res.to_json()
@@ -48,7 +48,7 @@ def test_onestep_experiment(ctx):
 
 
 def test_fig7_experiment(ctx):
-    import anticipation.experiments.p1_fig7 as fig7
+    import anticipation.experiments.p1.fig7 as fig7
 
     res = registered()["p1.fig7"].run(ctx)
     json.dumps(res.to_json())
@@ -71,7 +71,7 @@ def test_fig7_experiment(ctx):
 
 
 def test_blob_matching_on_hand_made_images():
-    from anticipation.experiments.p1_fig7 import blobs, match_blobs
+    from anticipation.experiments.p1.fig7 import blobs, match_blobs
 
     img = np.zeros((40, 40))
     img[5:8, 5:8] = 1.0
@@ -89,7 +89,7 @@ def test_blob_matching_on_hand_made_images():
 
 
 def test_vanished_by_size_on_hand_made_images():
-    from anticipation.experiments.p1_fig7 import vanished_by_size
+    from anticipation.experiments.p1.fig7 import vanished_by_size
 
     truth = np.zeros((1, 2, 40, 40))
     truth[0, 1, 5:7, 5:7] = 1.0  # a 4 px (far) blob
@@ -103,7 +103,7 @@ def test_vanished_by_size_on_hand_made_images():
 
 
 def test_vanished_kinds_tells_fading_from_merging():
-    from anticipation.experiments.p1_fig7 import vanished_kinds
+    from anticipation.experiments.p1.fig7 import vanished_kinds
 
     truth = np.zeros((1, 2, 40, 40))
     truth[0, 1, 5:8, 5:8] = 1.0  # blob A
@@ -121,7 +121,7 @@ def test_vanished_kinds_tells_fading_from_merging():
 
 
 def test_faded_where_tells_the_forward_step_from_the_denoiser():
-    from anticipation.experiments.p1_fig7 import faded_where
+    from anticipation.experiments.p1.fig7 import faded_where
 
     truth = np.zeros((1, 2, 40, 40))
     truth[0, 1, 5:8, 5:8] = 1.0  # A: the forward model already lost it

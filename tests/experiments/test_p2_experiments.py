@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from anticipation.cli import main
-from anticipation.experiments import _p2_pipeline as P
-from anticipation.experiments import p2_fig13
 from anticipation.experiments.base import RunContext, registered
+from anticipation.experiments.p2 import _pipeline as P
+from anticipation.experiments.p2 import fig13 as p2_fig13
 
 P2_IDS = ("p2.fig9", "p2.fig10", "p2.fig11", "p2.table1", "p2.fig13")
 
@@ -21,11 +21,11 @@ def ctx(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def results(ctx):
-    import anticipation.experiments.p2_fig9  # noqa: F401
-    import anticipation.experiments.p2_fig10  # noqa: F401
-    import anticipation.experiments.p2_fig11  # noqa: F401
-    import anticipation.experiments.p2_fig13  # noqa: F401
-    import anticipation.experiments.p2_table1  # noqa: F401
+    import anticipation.experiments.p2.fig9  # noqa: F401
+    import anticipation.experiments.p2.fig10  # noqa: F401
+    import anticipation.experiments.p2.fig11  # noqa: F401
+    import anticipation.experiments.p2.fig13  # noqa: F401
+    import anticipation.experiments.p2.table1  # noqa: F401
 
     reg = registered()
     return {i: reg[i].run(ctx) for i in P2_IDS}
@@ -165,7 +165,7 @@ def test_seen_patterns_drops_blind_frames():
 
 
 def test_table1_contact_episodes():
-    from anticipation.experiments.p2_table1 import summarise
+    from anticipation.experiments.p2.table1 import summarise
 
     def rec(run, contact):
         return {
@@ -187,7 +187,7 @@ def test_table1_contact_episodes():
 
 
 def test_table1_standard_errors():
-    from anticipation.experiments.p2_table1 import standard_errors, summarise
+    from anticipation.experiments.p2.table1 import standard_errors, summarise
 
     def rec(final, links, found=True):
         return {
@@ -215,7 +215,7 @@ def test_table1_standard_errors():
 
 
 def test_table1_near_goal_failures():
-    from anticipation.experiments.p2_table1 import near_goal_failures
+    from anticipation.experiments.p2.table1 import near_goal_failures
 
     def rec(initial, final):
         return {"target": 55.0, "initial": initial, "final": final, "n_links": 1, "found": True}
@@ -239,7 +239,7 @@ def test_table1_near_goal_failures():
 
 def test_table1_closer_is_p2s_definition():
     """P2 §3.2: "closer to the desired than to the initial value", not "closer than at first"."""
-    from anticipation.experiments.p2_table1 import summarise
+    from anticipation.experiments.p2.table1 import summarise
 
     def rec(initial, final):
         return {

@@ -24,7 +24,7 @@ from anticipation.experiments.base import (
     RunContext,
     Target,
 )
-from anticipation.experiments.report import (
+from anticipation.experiments.driver.report import (
     derived_rows,
     format_value,
     render_from_results,
@@ -32,7 +32,7 @@ from anticipation.experiments.report import (
     render_markdown,
     table_columns,
 )
-from anticipation.experiments.reproduce import reproduce
+from anticipation.experiments.driver.reproduce import reproduce
 
 CHROMIUM = Path("/usr/bin/chromium")
 

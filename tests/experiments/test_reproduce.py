@@ -15,10 +15,14 @@ from hypothesis import strategies as st
 from anticipation.cli import main
 from anticipation.errors import ConfigError, ExperimentError
 from anticipation.experiments import base
-from anticipation.experiments import reproduce as rep
 from anticipation.experiments.base import Experiment, ExperimentResult, RunContext, register
-from anticipation.experiments.reproduce import code_fingerprint, reproduce, select_experiments
-from anticipation.experiments.schema import RESULTS_SCHEMA, check_results, validate
+from anticipation.experiments.driver import reproduce as rep
+from anticipation.experiments.driver.reproduce import (
+    code_fingerprint,
+    reproduce,
+    select_experiments,
+)
+from anticipation.experiments.driver.schema import RESULTS_SCHEMA, check_results, validate
 
 # A toy experiment module, written to disk so that a test can change its parameters the way a
 # researcher would: by editing the source. Two stages: data (depends on N) and a model
@@ -352,7 +356,7 @@ def test_ctrl_c_in_the_cli_exits_130_and_writes_nothing(tmp_path, registry, caps
 
 SLOW_RUN = """
 import sys, time
-from anticipation.experiments import reproduce as rep
+from anticipation.experiments.driver import reproduce as rep
 from anticipation.experiments.base import Experiment, ExperimentResult, register
 
 rep.experiment_modules = lambda: []
@@ -401,13 +405,13 @@ def test_sigterm_is_handled_like_ctrl_c(tmp_path):
 
 
 def test_module_that_fails_to_import_is_a_failure_of_its_paper(tmp_path, registry, monkeypatch):
-    monkeypatch.setattr(rep, "experiment_modules", lambda: ["p2_does_not_exist_xyz"])
+    monkeypatch.setattr(rep, "experiment_modules", lambda: ["p2.does_not_exist_xyz"])
     register(Experiment("p1.ok", "p1", "ok", lambda ctx: ExperimentResult("p1.ok", "ok")))
     outcome = _run(tmp_path / "run", progress=False)
-    assert outcome.failed == ["import:anticipation.experiments.p2_does_not_exist_xyz"]
+    assert outcome.failed == ["import:anticipation.experiments.p2.does_not_exist_xyz"]
     error = outcome.results["import_errors"][0]
     assert error["error"].startswith("ModuleNotFoundError")
-    assert "p2_does_not_exist_xyz" in (tmp_path / "run" / "report.md").read_text()
+    assert "p2.does_not_exist_xyz" in (tmp_path / "run" / "report.md").read_text()
     # Restricted to p1, the broken p2 module is not this run's business.
     assert _run(tmp_path / "run", only="p1").ok
 
@@ -482,9 +486,15 @@ def test_fingerprint_follows_imports_of_the_package(tmp_path):
     import functools
 
     assert code_fingerprint(functools.partial(boom)) == code_fingerprint(boom)
-    pkg = Path(rep.__file__).parent
-    relative = rep._imports(pkg / "__init__.py", "anticipation.experiments")
+    package = tmp_path / "pkg"
+    package.mkdir()
+    (package / "__init__.py").write_text("from .base import Experiment\n")
+    (package / "fig.py").write_text("from ..base import Experiment\nfrom . import _pipeline\n")
+    relative = rep._imports(package / "__init__.py", "anticipation.experiments")
     assert "anticipation.experiments.base" in relative  # ``from .base import`` style resolved
+    nested = rep._imports(package / "fig.py", "anticipation.experiments.p1.fig")
+    assert "anticipation.experiments.base" in nested
+    assert "anticipation.experiments.p1._pipeline" in nested
 
 
 # ---------------------------------------------------------------------------------- schema

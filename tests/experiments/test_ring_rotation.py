@@ -3,7 +3,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from anticipation.experiments._ring_rotation import lead_deg, rotation_deg, step_rotations
+from anticipation.experiments.p1._ring_rotation import lead_deg, rotation_deg, step_rotations
 
 _yy, _xx = np.mgrid[0:40, 0:40] + 0.5
 

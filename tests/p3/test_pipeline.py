@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from anticipation.cli import main
-from anticipation.experiments import _p3_pipeline as P
 from anticipation.experiments.base import RunContext, registered
+from anticipation.experiments.p3 import _pipeline as P
 from anticipation.explore.head_recording import (
     load_recording,
     record_object_motion,
@@ -90,11 +90,11 @@ def test_cli_train_and_track(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_tiny_scale_experiments_run_end_to_end(tmp_path):
-    import anticipation.experiments.p3_fig4  # noqa: F401
-    import anticipation.experiments.p3_fig5  # noqa: F401
-    import anticipation.experiments.p3_fig6  # noqa: F401
-    import anticipation.experiments.p3_fig7  # noqa: F401
-    import anticipation.experiments.p3_fig8  # noqa: F401
+    import anticipation.experiments.p3.fig4  # noqa: F401
+    import anticipation.experiments.p3.fig5  # noqa: F401
+    import anticipation.experiments.p3.fig6  # noqa: F401
+    import anticipation.experiments.p3.fig7  # noqa: F401
+    import anticipation.experiments.p3.fig8  # noqa: F401
 
     ctx = RunContext(tmp_path, scale="tiny", seed=0)
     results = {

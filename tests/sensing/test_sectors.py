@@ -151,7 +151,7 @@ def test_p2_every_sector_attains_the_goal_range_away_from_the_bricks(p2_noiseles
     the protocols' too-close thresholds (where the exploration goes and the planner's proximity
     penalty is zero). In each sector the admissible values reach below 50 and above 65 px.
     """
-    from anticipation.experiments._p2_pipeline import circle_scene, too_close_px
+    from anticipation.experiments.p2._pipeline import circle_scene, too_close_px
     from anticipation.world.scene import brick_polygons
 
     scene = circle_scene()
@@ -178,7 +178,7 @@ def test_p2_front_and_side_sectors_see_a_brick_down_to_contact(p2_noiseless, sec
     With P1's default camera the body hid the bottom of bricks up to 0.3 m beside the robot and
     the side sectors read 44.5 px anywhere from 0.1 to 0.3 m; a too-close rule was blind there.
     """
-    from anticipation.experiments._p2_pipeline import circle_scene, too_close_px
+    from anticipation.experiments.p2._pipeline import circle_scene, too_close_px
     from anticipation.world.scene import brick_polygons
 
     scene = circle_scene()

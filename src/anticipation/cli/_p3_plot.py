@@ -38,7 +38,7 @@ def episode_figure(
         mode: the action-selection mode the episode ran with.
         schedule: the task signal per step (``None``: tracking throughout).
     """
-    from anticipation.experiments import _p3_pipeline as P
+    from anticipation.experiments.p3 import _pipeline as P
 
     plt = P.pyplot()
     e_obs = np.asarray(log["e_obs"], dtype=float)

@@ -2,7 +2,7 @@
 
 ``train forward|denoiser|sector|ctrnn --scale tiny|quick|paper`` (default ``quick``, as for
 ``collect`` and ``reproduce``) takes its sizes from the same recipes the reproduction uses
-(``experiments/_p1_pipeline.py``, ``_p2_pipeline.py``, ``_p3_pipeline.py``, imported only when a
+(``experiments/p1/_pipeline.py``, ``_p2_pipeline.py``, ``_p3_pipeline.py``, imported only when a
 command runs); an explicit option (``--epochs``, ``--max-images``, ...) overrides the recipe.
 
 Before training, a command prints its expected time: an *estimate*, the epoch count times the
@@ -15,7 +15,6 @@ from __future__ import annotations
 import sys
 from typing import Any
 
-TRAIN_SCALES = ("tiny", "quick", "paper")
 SCALE_HELP = (
     "sizes from the reproduction's recipe: quick (default: minutes on 2 cores), paper (the "
     "papers' sizes, P1's forward model takes hours), tiny (seconds, for smoke tests; the model "
@@ -73,28 +72,28 @@ def epoch_estimate(model: str, epochs: int, amount: float) -> tuple[float, str]:
 
 def forward_recipe(model: str, scale: str) -> dict[str, Any]:
     """The forward model keyword arguments of ``scale`` (``_p1_pipeline.FORWARD_RECIPES``)."""
-    from anticipation.experiments._p1_pipeline import FORWARD_RECIPES
+    from anticipation.experiments.p1._pipeline import FORWARD_RECIPES
 
     return dict(FORWARD_RECIPES[model][scale])
 
 
 def denoiser_recipe(scale: str) -> dict[str, Any]:
     """``max_images``, ``t_max_per_unit`` and ``n_iter`` of ``scale`` (``DENOISER_SIZES``)."""
-    from anticipation.experiments._p1_pipeline import DENOISER_SIZES
+    from anticipation.experiments.p1._pipeline import DENOISER_SIZES
 
     return dict(DENOISER_SIZES[scale])
 
 
 def sector_epochs(scale: str) -> int:
     """The sector model's RPROP epochs of ``scale`` (``_p2_pipeline.SIZES``)."""
-    from anticipation.experiments._p2_pipeline import SIZES
+    from anticipation.experiments.p2._pipeline import SIZES
 
     return int(SIZES[scale]["epochs"])
 
 
 def ctrnn_recipe(kind: str, scale: str) -> dict[str, int]:
     """``epochs`` and recording size (``n``) of a CTRNN of ``kind`` at ``scale`` (P3 sizes)."""
-    from anticipation.experiments._p3_pipeline import sizes
+    from anticipation.experiments.p3._pipeline import sizes
 
     sz = sizes(scale)
     if kind == "self-motion":

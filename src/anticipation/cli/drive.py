@@ -54,7 +54,7 @@ def _pass_planner(args: argparse.Namespace):
     if args.exploration is None:
         raise ConfigError("--policy learned needs --exploration DATA.h5 (a p1 exploration)")
     from anticipation.act.learned import LearnedAvoidancePlan
-    from anticipation.experiments.act_pass import LEARNED_THRESHOLD, fit_classifier
+    from anticipation.experiments.act.passage import LEARNED_THRESHOLD, fit_classifier
 
     plan = LearnedAvoidancePlan(fit_classifier(str(args.exploration)), LEARNED_THRESHOLD)
     return AvoidancePlanner(anticipator, plan, plan.reader, args.horizon)
@@ -66,9 +66,9 @@ def _drive(args: argparse.Namespace) -> int:
     import torch
 
     from anticipation._atomic import atomic_dir
-    from anticipation.experiments import _act_outputs as draw
-    from anticipation.experiments import _p1_judgments as J
-    from anticipation.experiments._p2_pipeline import pyplot
+    from anticipation.experiments.act import _outputs as draw
+    from anticipation.experiments.p1 import _judgments as J
+    from anticipation.experiments.p2._pipeline import pyplot
     from anticipation.world.scene import load_scene
 
     torch.set_num_threads(1)
@@ -96,7 +96,7 @@ def _drive(args: argparse.Namespace) -> int:
         from anticipation.act.episodes import goal_episode
         from anticipation.act.planners import GoalPlanner
         from anticipation.cli.p2 import sector_model_dir
-        from anticipation.experiments._p2_pipeline import too_close_px
+        from anticipation.experiments.p2._pipeline import too_close_px
         from anticipation.models.sector_mlp import SectorForwardModel
         from anticipation.simulate.goal import make_optimizer
 

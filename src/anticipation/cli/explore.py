@@ -29,11 +29,10 @@ from pathlib import Path
 
 from anticipation.cli import _checks as C
 from anticipation.explore._bag_read import TYPESTORES  # numpy only: --help stays light
+from anticipation.scales import SCALES
 
 PROTOCOL_NAMES = ("p1", "p2-train", "p2-test")
 """``explore.protocols.PROTOCOLS``' names (a test keeps them equal; no import to build --help)."""
-SCALES = ("tiny", "quick", "paper")
-"""``explore.protocols.SCALES``."""
 MAX_WORKERS = 256
 
 

@@ -35,6 +35,7 @@ import numpy as np
 from anticipation.cli import _checks as C
 from anticipation.cli import _recipes as R
 from anticipation.errors import ConfigError
+from anticipation.scales import SCALES
 
 
 def _train_forward(args: argparse.Namespace) -> int:
@@ -134,7 +135,7 @@ def _train_denoiser(args: argparse.Namespace) -> int:
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--data", required=True, help="P1 exploration dataset (HDF5, collect p1)")
     p.add_argument("--out", required=True, help="model directory to write")
-    p.add_argument("--scale", choices=R.TRAIN_SCALES, default="quick", help=R.SCALE_HELP)
+    p.add_argument("--scale", choices=SCALES, default="quick", help=R.SCALE_HELP)
     C.add_force(p)
 
 

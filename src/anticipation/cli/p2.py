@@ -28,6 +28,7 @@ import numpy as np
 from anticipation.cli import _checks as C
 from anticipation.cli import _recipes as R
 from anticipation.errors import DatasetError, ModelFileError
+from anticipation.scales import SCALES
 
 FRONT_SECTOR = 0
 """Index of the frontal sector in the SectorSensor's numbering."""
@@ -75,7 +76,7 @@ def _train(args: argparse.Namespace) -> int:
 
     C.check_epochs(args.epochs)
     out = C.check_out(args.out, "dir", args.force)
-    from anticipation.experiments._p2_pipeline import seen_patterns
+    from anticipation.experiments.p2._pipeline import seen_patterns
 
     epochs = args.epochs if args.epochs is not None else R.sector_epochs(args.scale)
 
@@ -149,7 +150,7 @@ def register(
     p = train.add_parser("sector", help="train P2's 12-15-10 sector forward model (RPROP)")
     p.add_argument("--data", required=True, type=Path, help="a p2-train sector dataset (HDF5)")
     p.add_argument("--out", required=True, type=Path, help="model directory to write")
-    p.add_argument("--scale", choices=R.TRAIN_SCALES, default="quick", help=R.SCALE_HELP)
+    p.add_argument("--scale", choices=SCALES, default="quick", help=R.SCALE_HELP)
     p.add_argument(
         "--epochs",
         type=int,

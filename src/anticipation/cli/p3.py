@@ -10,7 +10,7 @@ anticipation p3 track --models DIR --out DIR [--scenario jumps|occlusion|switch]
 ```
 
 ``--scale`` (default ``quick``) takes the epochs and recording sizes of the reproduction's P3
-recipe (``experiments/_p3_pipeline.py``); the expected training time is printed first.
+recipe (``experiments/p3/_pipeline.py``); the expected training time is printed first.
 
 ``train ctrnn`` fits one CTRNN (P3 §II-B) on a recording (``--data``) or records one first in
 the simulated head world (``--recording``). ``p3 track`` runs the predictive action selector in
@@ -31,14 +31,15 @@ import numpy as np
 from anticipation.cli import _checks as C
 from anticipation.cli import _recipes as R
 from anticipation.errors import ConfigError, ModelFileError
+from anticipation.scales import SCALES
 
-# closed-loop ratio used for each recording kind (see experiments/_p3_pipeline.py)
+# closed-loop ratio used for each recording kind (see experiments/p3/_pipeline.py)
 _CLOSED_LOOP = {"self-motion": 1.0, "object": 0.0}
 KINDS = ("self-motion", "object")
 
 
 def _record(kind: str, seed: int, scale: str):
-    from anticipation.experiments._p3_pipeline import SM_STEP_DEG
+    from anticipation.experiments.p3._pipeline import SM_STEP_DEG
     from anticipation.explore.head_recording import record_object_motion, record_self_motion
 
     n = R.ctrnn_recipe(kind, scale)["n"]
@@ -97,7 +98,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
 def _cmd_track(args: argparse.Namespace) -> int:
     from anticipation._atomic import atomic_path
     from anticipation._seeding import resolve_rng
-    from anticipation.experiments import _p3_pipeline as P
+    from anticipation.experiments.p3 import _pipeline as P
     from anticipation.models.ctrnn import CTRNN
 
     out = C.check_out(args.out, "dir", args.force)
@@ -189,7 +190,7 @@ def register(
         "predictor, track's self_motion/) or object (the feature predictor, track's feature/)",
     )
     tr.add_argument("--out", required=True, help="model directory to write")
-    tr.add_argument("--scale", choices=R.TRAIN_SCALES, default="quick", help=R.SCALE_HELP)
+    tr.add_argument("--scale", choices=SCALES, default="quick", help=R.SCALE_HELP)
     tr.add_argument(
         "--epochs",
         type=int,
@@ -219,7 +220,7 @@ def register(
     rec.add_argument("--out", required=True, help="HDF5 file to write")
     rec.add_argument(
         "--scale",
-        choices=R.TRAIN_SCALES,
+        choices=SCALES,
         default="quick",
         help="recording size of the recipe (object: tiny 10, quick and paper 46 sequences)",
     )

@@ -22,9 +22,8 @@ import sys
 import threading
 
 from anticipation.cli import _checks as C
+from anticipation.scales import SCALES
 
-SCALES = ("tiny", "quick", "paper")
-"""``experiments.base.SCALES`` (a test keeps them equal; no import to build --help)."""
 SCALE_HELP = {
     "tiny": "seconds per paper; only for the end-to-end test, the numbers mean nothing",
     "quick": "the default: every experiment with smaller data, fewer epochs and fewer runs "
@@ -36,7 +35,7 @@ SCALE_HELP = {
 def _scheduler(text: str) -> str:
     """``--scheduler``: a Dask address; ``HOST:PORT`` becomes ``tcp://HOST:PORT``."""
     from anticipation.errors import ConfigError
-    from anticipation.experiments.reproduce import scheduler_address
+    from anticipation.experiments.driver.reproduce import scheduler_address
 
     try:
         return scheduler_address(text)
@@ -133,8 +132,8 @@ def _only_for_forward_models(only: list[str] | None, forward: str) -> list[str] 
         )
     if set(allowed) <= set(names):
         return only  # every model: nothing to narrow (and no experiment module imported)
-    from anticipation.experiments.p1_variants import forward_of
-    from anticipation.experiments.reproduce import discover, select_experiments
+    from anticipation.experiments.driver.reproduce import discover, select_experiments
+    from anticipation.experiments.p1.variants import forward_of
 
     experiments, _ = discover()
     return [e.id for e in select_experiments(experiments, only) if forward_of(e.id) in names]
@@ -150,7 +149,7 @@ def run(args: argparse.Namespace) -> int:
     SIGTERM (``timeout``, a batch scheduler's time limit) is handled like Ctrl-C: the
     temporary files of the stage being built are removed and the worker processes shut down.
     """
-    from anticipation.experiments.reproduce import reproduce
+    from anticipation.experiments.driver.reproduce import reproduce
 
     only = _only_for_forward_models(args.only, args.forward)
     in_main_thread = threading.current_thread() is threading.main_thread()

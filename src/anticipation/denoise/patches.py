@@ -21,7 +21,7 @@ N(c_i, U_i (Λ_i + s² I) U_iᵀ + (σ_i² + s²) I), so line 6 with λ → λ +
 the likelihood of the patch actually observed. Without it, a tight unit (small σ², which the
 log-determinant favours) wins even where the patch lies far outside it; in P1 Fig. 7's turn the
 bricks then smear into a ring within about 10 steps, and with s² they stay separate blobs
-(``experiments/p1_fig7.py``). The projection (line 9) is unchanged.
+(``experiments/p1/fig7.py``). The projection (line 9) is unchanged.
 :func:`patch_prediction_noise` measures s² from a forward model's one-step predictions on
 held-out exploration data (the robot's own images and commands).
 

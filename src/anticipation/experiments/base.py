@@ -6,8 +6,8 @@ content: the key is the stage name, its parameters (including the keys of what i
 and the seed, so a second run reuses what is valid and a changed parameter recomputes exactly
 what depends on it. Results are plain JSON-able numbers plus figure files.
 
-The reproduce command (``experiments/reproduce.py``) owns the loop over experiments, the timing,
-``results.json`` and the report; experiment modules only fill in ``run``.
+The reproduce command (``experiments/driver/reproduce.py``) owns the loop over experiments,
+the timing, ``results.json`` and the report; experiment modules only fill in ``run``.
 """
 
 from __future__ import annotations
@@ -26,11 +26,6 @@ from typing import Any
 
 from anticipation import __version__
 from anticipation._atomic import atomic_dir, atomic_path, file_lock
-
-SCALES = ("tiny", "quick", "paper")
-"""``tiny``: the end-to-end test (seconds); ``quick``: the default (minutes on 2 cores);
-``paper``: the papers' sizes."""
-
 
 TARGET_KINDS = ("reproduction", "software")
 """Allowed :attr:`Target.kind` values."""
@@ -217,7 +212,7 @@ class RunContext:
 
     Attributes:
         out_dir: the run's output directory (figures go under ``out_dir / "figures"``).
-        scale: one of :data:`SCALES`.
+        scale: one of :data:`anticipation.scales.SCALES`.
         seed: the run's seed; every random choice derives from it.
         executor: where independent runs go (a process pool or a Dask executor); ``None`` runs
             them in this process. Results must not depend on which executor ran them.

@@ -26,8 +26,8 @@ from anticipation._json import jsonable as _jsonable
 from anticipation.errors import ConfigError, ExperimentError
 from anticipation.explore._checkpoints import ChunkStore
 from anticipation.explore.dataset import Dataset, new_metadata, save_dataset
+from anticipation.scales import SCALES
 
-SCALES = ("tiny", "quick", "paper")
 """``tiny``: the end-to-end test (a few hundred patterns, seconds); ``quick``: minutes on
 2 cores; ``paper``: the papers' amounts."""
 

@@ -52,7 +52,7 @@ from typing import Any
 import numpy as np
 
 from anticipation.errors import ConfigError
-from anticipation.explore._protocol_base import SCALES, PioneerFactory, _Protocol, describe
+from anticipation.explore._protocol_base import PioneerFactory, _Protocol, describe
 from anticipation.explore.p1_protocol import P1Exploration
 from anticipation.explore.p2_protocols import P2TestExploration, P2TrainExploration
 from anticipation.explore.rules import (
@@ -64,6 +64,7 @@ from anticipation.explore.rules import (
     retina_clearance,
     sector_nearest,
 )
+from anticipation.scales import SCALES
 
 __all__ = [
     "PROTOCOLS",
