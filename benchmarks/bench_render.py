@@ -24,8 +24,8 @@ import torch
 
 from anticipation.sensing.retina import Retina, frontal_sectors, frontal_sectors_batch
 from anticipation.sensing.sectors import SectorSensor
-from anticipation.world.envs import p2_circle_scene
 from anticipation.world.omnicam import OmniCamera
+from anticipation.world.scene import p2_circle_scene
 
 
 def _scene():

@@ -4,7 +4,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.utils.env_checker import check_env
 
-import anticipation.world.envs  # noqa: F401  (registers NaoHead-v0)
+import anticipation.envs  # noqa: F401  (registers NaoHead-v0)
 from anticipation.world.head import CupMotion, home_cup_position
 from anticipation.world.head_env import NaoHeadEnv
 

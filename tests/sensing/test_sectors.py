@@ -9,9 +9,8 @@ from hypothesis import strategies as st
 
 from anticipation.errors import ConfigError
 from anticipation.sensing.sectors import N_SECTORS, SectorSensor, binomial_kernel
-from anticipation.world.envs import p2_circle_scene
 from anticipation.world.omnicam import OmniCamera
-from anticipation.world.scene import Pose
+from anticipation.world.scene import Pose, p2_circle_scene
 
 
 @pytest.fixture(scope="module")
@@ -134,14 +133,20 @@ def p2_noiseless() -> SectorSensor:
 
 
 def test_p2_camera_is_the_default_camera_raised_and_the_default_is_unchanged():
-    from anticipation.sensing.sectors import P2_CAMERA_PARAMS, p2_camera, p2_sensor
+    from anticipation.camera import OmniGeometry
+    from anticipation.sensing.sectors import P2_CAMERA_PARAMS, p2_geometry, p2_sensor
+    from anticipation.world.omnicam import p2_camera
 
     cam, default = p2_camera(), OmniCamera()
     assert default.height_m == 0.40 and default.focal_px == 150.0  # P1's camera untouched
     diff = {k for k, v in cam.params().items() if default.params()[k] != v}
     assert diff == set(P2_CAMERA_PARAMS) | {"gamma_px"}
     assert cam.offset_m == 0.12  # P2 §2.1
-    assert p2_sensor().camera.params() == cam.params()
+    # perception reads only the geometry, and it is the rendering camera's own
+    assert p2_sensor().camera.geometry_params() == cam.geometry_params()
+    assert p2_geometry().geometry_params() == cam.geometry_params()
+    assert OmniGeometry().geometry_params() == default.geometry_params()
+    assert type(p2_sensor().camera) is OmniGeometry
 
 
 def test_p2_every_sector_attains_the_goal_range_away_from_the_bricks(p2_noiseless):

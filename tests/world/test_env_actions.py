@@ -13,9 +13,9 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import anticipation.world.envs  # noqa: F401  (registers the ids)
+import anticipation.envs  # noqa: F401  (registers the ids)
+from anticipation.envs import OmniRobotEnv
 from anticipation.errors import ConfigError
-from anticipation.world.envs import OmniRobotEnv
 from anticipation.world.head import CupMotion, home_cup_position
 from anticipation.world.head_env import NaoHeadEnv
 

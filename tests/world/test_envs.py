@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import anticipation.world.envs  # noqa: F401  (registers the ids)
+import anticipation.envs  # noqa: F401  (registers the ids)
+from anticipation.envs import OmniRobotEnv
 from anticipation.errors import ConfigError, SceneError
-from anticipation.world.envs import OmniRobotEnv
 from anticipation.world.omnicam import OmniCamera
 from anticipation.world.robot import PIONEER_LENGTH
 from anticipation.world.scene import Brick, Pose, Scene

@@ -18,11 +18,11 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import anticipation.world.envs  # noqa: F401  (registers the ids)
+import anticipation.envs  # noqa: F401  (registers the ids)
+from anticipation import envs as envs_module
+from anticipation.envs import OmniRobotEnv
 from anticipation.errors import ConfigError
-from anticipation.world import envs as envs_module
 from anticipation.world import head_env as head_module
-from anticipation.world.envs import OmniRobotEnv
 from anticipation.world.head import HeadWorld
 from anticipation.world.omnicam import OmniCamera
 
@@ -82,9 +82,9 @@ def test_a_directly_built_env_truncates_only_with_its_own_limit(no_rendering):
 @pytest.mark.parametrize(
     ("module", "env_id"),
     [
-        ("anticipation.world.envs", "OmniRobot-v0"),
+        ("anticipation.envs", "OmniRobot-v0"),
         ("anticipation.world.head_env", "NaoHead-v0"),
-        ("anticipation.world.envs", "NaoHead-v0"),
+        ("anticipation.envs", "NaoHead-v0"),
     ],
 )
 def test_each_env_is_made_from_the_module_that_defines_it(monkeypatch, module, env_id):

@@ -3,8 +3,7 @@ from __future__ import annotations
 import numpy as np
 
 from anticipation.cli import main
-from anticipation.world.envs import p2_circle_scene
-from anticipation.world.scene import save_scene
+from anticipation.world.scene import p2_circle_scene, save_scene
 
 
 def test_show_writes_a_png(tmp_path, capsys):

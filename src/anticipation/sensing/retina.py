@@ -36,8 +36,8 @@ import numpy as np
 import scipy.ndimage as ndi
 import scipy.sparse as sp
 
+from anticipation.camera import OmniGeometry
 from anticipation.errors import ConfigError
-from anticipation.world.omnicam import OmniCamera
 
 __all__ = [
     "Retina",
@@ -52,7 +52,7 @@ RETINA_MAX_VIEW_DEG = 72.0
 
 Calibrated (chosen) so that with the default camera a brick 85 cm in front of the robot lies
 about 18.5 retina px from the robot's centre and free floor beyond about 1 m reads 20 px or
-more (see :mod:`anticipation.sensing.calibration`)."""
+more (see :mod:`anticipation.calibration`)."""
 
 FRONTAL_SECTOR_DEG = 36.0
 """Width of each of P1's three frontal sectors (deg), P1 §4.2."""
@@ -107,7 +107,7 @@ class Retina:
 
     Args:
         camera: the camera whose images are processed; its image size, centre and robot centre
-            are used. Default: ``OmniCamera()``.
+            are used. Default: ``OmniGeometry()`` (the simulated rig's geometry).
         size: output width = height (retina pixels), default 40 (P1 §3.2).
         exponent: the radial law's exponent, default 2 (P1 §3.2: new radius proportional to
             the square of the old).
@@ -121,10 +121,10 @@ class Retina:
             come out black as in P1's figures; floor, walls and the robot read about 0).
         image_size: ``(height, width)`` of the input images (px); default the camera's. With
             ``center_px`` and ``robot_center_px`` this describes another camera's images (e.g.
-            a real robot's frames) without an :class:`OmniCamera`.
+            a real robot's frames) without an :class:`~anticipation.camera.OmniGeometry`.
         center_px: ``(u, v)`` of the mirror axis in the input images; default the camera's.
         robot_center_px: ``(u, v)`` of the robot's centre in the input images; default the
-            camera's :attr:`~OmniCamera.robot_center_px`.
+            camera's :attr:`~anticipation.camera.OmniGeometry.robot_center_px`.
 
     Attributes:
         robot_center: ``(row, col)`` of the robot's centre in retina pixel-index coordinates.
@@ -132,7 +132,7 @@ class Retina:
 
     def __init__(
         self,
-        camera: OmniCamera | None = None,
+        camera: OmniGeometry | None = None,
         *,
         size: int = 40,
         exponent: float = 2.0,
@@ -144,7 +144,7 @@ class Retina:
         center_px: tuple[float, float] | None = None,
         robot_center_px: tuple[float, float] | None = None,
     ) -> None:
-        self.camera = OmniCamera() if camera is None else camera
+        self.camera = OmniGeometry() if camera is None else camera
         self.image_size = _pair("image_size", image_size, self.camera.image_size, int)
         self.center_px = _pair("center_px", center_px, self.camera.center_px, float)
         self.robot_center_px = _pair(

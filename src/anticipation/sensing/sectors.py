@@ -20,28 +20,27 @@ A sector in which no pixel passes the threshold reports its farthest visible pix
 as the mirror sees). Distances are in the pixels of the camera image. Pixels the robot's body
 hides (P2 §2.3: the bottom of obstacles close behind the robot) simply show no red.
 
-P2's camera (:func:`p2_camera`, used by every P2 protocol, experiment and command): the default
-:class:`~anticipation.world.omnicam.OmniCamera` (P1's, whose calibration and retina thresholds
-depend on it) with the viewpoint raised to :data:`P2_CAMERA_PARAMS` ``height_m`` = 0.70 m and the
-focal length ``focal_px`` = 210 px. Why (measured with the world's ground truth, noise off,
-1 500 random collision-free poses in the circle; checked in ``tests/sensing/test_sectors.py``):
-with the
-default camera (viewpoint 0.40 m, 150 px) the back sectors never exceed 58.8-60 px (sectors
-4-6; 64-65 px in sectors 3 and 7: the robot's centre lies 12.7 px behind the image centre, so
-a brick straight behind at the farthest reachable 1.6 m reads 71 - 12.7 px), so P2 §3.2's goals
-up to 65 px, which "it was physically possible for each sector to attain", were out of reach
-for about 12 % of uniform goal draws (16 % counting only poses at least 5 cm from a brick); and
-the body (deck 0.25 m, wheels 0.215 m high) hid the bottom of bricks up to 0.3 m beside the
-robot, so the side sectors stayed at 44.5 px from 0.3 m down to 0.1 m and a too-close rule on
-sector values could not see a brick beside the robot. With P2's camera every sector attains
-every value of [50, 65] px (to 0.5 px) at poses where no sector is below the P2 protocols'
-too-close thresholds (:class:`~anticipation.explore.p2_protocols.P2TrainExploration`), the
-largest there being 67-68 px in the back sectors 4-6 (straight behind: 67 px with the front
-0.2 m from a brick), the robot at the circle's centre reads 55-66 px, the brick ring spans
-about 110-160 px in diameter (P2 §4: "about 140 pixels"), and the front and side sectors fall
-monotonically down to contact (front 50 px at 0.3 m, 35 px at 0.1 m; side 44.5 px at 0.3 m,
-31 px at 0.1 m); only straight behind do the bricks' bottoms stay hidden closer than 0.15 m
-(34 px), as P2 §2.3 reports for its robot.
+P2's camera (:func:`p2_geometry` here; the simulated camera that renders with it is
+:func:`anticipation.world.omnicam.p2_camera`, used by every P2 protocol, experiment and command):
+the default :class:`~anticipation.camera.OmniGeometry` (P1's, whose calibration and retina
+thresholds depend on it) with the viewpoint raised to :data:`P2_CAMERA_PARAMS` ``height_m`` = 0.70 m
+and the focal length ``focal_px`` = 210 px. Why (measured with the world's ground truth, noise off,
+1 500 random collision-free poses in the circle; checked in ``tests/sensing/test_sectors.py``): with
+the default camera (viewpoint 0.40 m, 150 px) the back sectors never exceed 58.8-60 px (sectors 4-6;
+64-65 px in sectors 3 and 7: the robot's centre lies 12.7 px behind the image centre, so a brick
+straight behind at the farthest reachable 1.6 m reads 71 - 12.7 px), so P2 §3.2's goals up to 65 px,
+which "it was physically possible for each sector to attain", were out of reach for about 12 % of
+uniform goal draws (16 % counting only poses at least 5 cm from a brick); and the body (deck 0.25 m,
+wheels 0.215 m high) hid the bottom of bricks up to 0.3 m beside the robot, so the side sectors
+stayed at 44.5 px from 0.3 m down to 0.1 m and a too-close rule on sector values could not see a
+brick beside the robot. With P2's camera every sector attains every value of [50, 65] px (to 0.5 px)
+at poses where no sector is below the P2 protocols' too-close thresholds
+(:class:`~anticipation.explore.p2_protocols.P2TrainExploration`), the largest there being 67-68 px
+in the back sectors 4-6 (straight behind: 67 px with the front 0.2 m from a brick), the robot at the
+circle's centre reads 55-66 px, the brick ring spans about 110-160 px in diameter (P2 §4: "about 140
+pixels"), and the front and side sectors fall monotonically down to contact (front 50 px at 0.3 m,
+35 px at 0.1 m; side 44.5 px at 0.3 m, 31 px at 0.1 m); only straight behind do the bricks' bottoms
+stay hidden closer than 0.15 m (34 px), as P2 §2.3 reports for its robot.
 """
 
 from __future__ import annotations
@@ -53,11 +52,18 @@ import numpy as np
 import scipy.ndimage as ndi
 from scipy.special import comb
 
+from anticipation.camera import P2_CAMERA_PARAMS, OmniGeometry
 from anticipation.errors import ConfigError
 from anticipation.sensing.retina import _pair, red_contrast
-from anticipation.world.omnicam import OmniCamera
 
-__all__ = ["SectorSensor", "N_SECTORS", "P2_CAMERA_PARAMS", "p2_camera", "p2_sensor"]
+__all__ = [
+    "SectorSensor",
+    "N_SECTORS",
+    "P2_CAMERA_PARAMS",
+    "p2_camera",
+    "p2_geometry",
+    "p2_sensor",
+]
 
 N_SECTORS = 10
 """Number of sectors (P2 §2.4)."""
@@ -66,24 +72,24 @@ SECTOR_DEG = 360.0 / N_SECTORS
 """Angular width of one sector (deg): 36."""
 
 
-P2_CAMERA_PARAMS: dict[str, float] = {"height_m": 0.70, "focal_px": 210.0}
-"""P2's camera: the :class:`OmniCamera` arguments that differ from the default (module docstring).
+def p2_camera(**overrides: Any) -> Any:
+    """P2's simulated camera (moved to :func:`anticipation.world.omnicam.p2_camera`).
 
-Chosen values (P2 gives neither): the viewpoint 0.70 m above the floor, the mirror on a mast
-above the Pioneer's deck as in P2 Fig. 1; the focal length so that every sector can attain P2's
-goal values 50-65 px inside the circle (P2 §3.2) with the camera 12 cm in front of the rotation
-axis (P2 §2.1, unchanged). The image stays a 240 px crop around the mirror (the disc is about
-330 px wide; the crop sees the floor to 8 m, every brick of the circle from every pose)."""
+    Kept until the last callers import it from the world; perception uses :func:`p2_geometry`.
+    """
+    from anticipation.world.omnicam import p2_camera as world_p2_camera
 
-
-def p2_camera(**overrides: Any) -> OmniCamera:
-    """P2's camera: ``OmniCamera(**P2_CAMERA_PARAMS, **overrides)`` (module docstring)."""
-    return OmniCamera(**(P2_CAMERA_PARAMS | overrides))
+    return world_p2_camera(**overrides)
 
 
-def p2_sensor(camera: OmniCamera | None = None) -> SectorSensor:
-    """P2's sector sensor on ``camera`` (default :func:`p2_camera`)."""
-    return SectorSensor(p2_camera() if camera is None else camera)
+def p2_geometry(**overrides: Any) -> OmniGeometry:
+    """P2's camera geometry: ``OmniGeometry(**P2_CAMERA_PARAMS, **overrides)``."""
+    return OmniGeometry(**(P2_CAMERA_PARAMS | overrides))
+
+
+def p2_sensor(camera: OmniGeometry | None = None) -> SectorSensor:
+    """P2's sector sensor on ``camera`` (default :func:`p2_geometry`)."""
+    return SectorSensor(p2_geometry() if camera is None else camera)
 
 
 def binomial_kernel(order: int) -> np.ndarray:
@@ -95,14 +101,15 @@ class SectorSensor:
     """Distances (camera px) to the nearest red obstacle in 10 sectors of 36° (P2 §2.4).
 
     Args:
-        camera: the camera whose images are processed. Default: ``OmniCamera()``.
+        camera: the geometry of the camera whose images are processed. Default:
+            ``OmniGeometry()``.
         threshold: smoothed red contrast (0-255 scale) above which a pixel is obstacle,
             default 50 (chosen: lit red bricks read 80-140, floor, walls and body about 0).
         binomial_order: order of the binomial smoothing filter, default 2 (3 taps; chosen,
             P2 names no size); 0 disables smoothing.
         image_size: ``(height, width)`` of the input images (px); default the camera's.
         robot_center_px: ``(u, v)`` of the robot's centre in the input images; default the
-            camera's :attr:`~anticipation.world.omnicam.OmniCamera.robot_center_px`. With
+            camera's :attr:`~anticipation.camera.OmniGeometry.robot_center_px`. With
             ``image_size`` this describes another camera's frames.
         visible: boolean ``(H, W)``, the pixels that see the world (a sector's "farthest
             visible pixel" is taken among them); default the camera's mirror disc, or every
@@ -115,7 +122,7 @@ class SectorSensor:
 
     def __init__(
         self,
-        camera: OmniCamera | None = None,
+        camera: OmniGeometry | None = None,
         *,
         threshold: float = 50.0,
         binomial_order: int = 2,
@@ -123,7 +130,7 @@ class SectorSensor:
         robot_center_px: tuple[float, float] | None = None,
         visible: np.ndarray | None = None,
     ) -> None:
-        self.camera = OmniCamera() if camera is None else camera
+        self.camera = OmniGeometry() if camera is None else camera
         self.image_size = _pair("image_size", image_size, self.camera.image_size, int)
         self.robot_center_px = _pair(
             "robot_center_px", robot_center_px, self.camera.robot_center_px, float

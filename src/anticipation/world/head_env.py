@@ -1,9 +1,9 @@
 """``NaoHead-v0``: the P3 head world as a Gymnasium environment.
 
 Registered, with ``max_episode_steps`` = :data:`MAX_EPISODE_STEPS` (enforced by Gymnasium's
-``TimeLimit``), when this module or :mod:`anticipation.world.envs` is imported, so both
+``TimeLimit``), when this module or :mod:`anticipation.envs` is imported, so both
 ``gym.make("anticipation.world.head_env:NaoHead-v0")`` and
-``gym.make("anticipation.world.envs:NaoHead-v0")`` work.
+``gym.make("anticipation.envs:NaoHead-v0")`` work.
 """
 
 from __future__ import annotations

@@ -39,7 +39,7 @@ caller passes. Everything is vectorised numpy.
 Parameter sources (the class docstring repeats them per argument): mirror ``a, b`` -- the issue's
 starting point, a mirror once listed for this rig; viewpoint offset -- P2 §2.1; focal length,
 viewpoint height, field of view, body shape, colours and noise -- chosen values, calibrated as
-described in :mod:`anticipation.sensing.calibration` (P2's goal distances 50-65 px and P1's
+described in :mod:`anticipation.calibration` (P2's goal distances 50-65 px and P1's
 pixel thresholds 6-20 px get sensible physical meanings).
 """
 
@@ -53,11 +53,12 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.ndimage as ndi
 
+from anticipation.camera import P2_CAMERA_PARAMS, OmniGeometry, mirror_parameters
 from anticipation.errors import ConfigError
 from anticipation.world.robot import CAMERA_OFFSET, PIONEER_LENGTH, PIONEER_WIDTH
 from anticipation.world.scene import Brick, Pose, Scene
 
-__all__ = ["OmniCamera", "BodyBox", "PIONEER_BODY", "mirror_parameters"]
+__all__ = ["OmniCamera", "BodyBox", "PIONEER_BODY", "mirror_parameters", "p2_camera"]
 
 
 @dataclass(frozen=True)
@@ -106,42 +107,6 @@ _TEXEL_M = 0.01  # floor texture resolution (m per texel), chosen
 _TEXTURE_N = 512  # floor texture period in texels (5.12 m), chosen
 
 
-def mirror_parameters(a_mm: float, b_mm: float) -> tuple[float, float]:
-    """Unified-model parameters of a hyperbolic mirror ``(z + c)^2/a^2 - rho^2/b^2 = 1``.
-
-    Args:
-        a_mm: the hyperbola's semi-axis along the mirror axis (mm).
-        b_mm: the semi-axis across it (mm).
-
-    Returns:
-        ``(xi, eta)``: the sphere-projection offset ``xi = 2 c / (2 a + 2 p)`` in (0, 1) and the
-        factor ``eta = 2 p / (2 a + 2 p)`` with ``gamma = eta * f`` for a camera of focal
-        length ``f``, where ``c = sqrt(a^2 + b^2)`` and ``p = b^2 / (2 a)`` (Mei & Rives 2007).
-
-    Example:
-        >>> xi, eta = mirror_parameters(21.57, 32.49)
-        >>> round(xi, 4), round(eta, 4)
-        (0.8471, 0.5315)
-    """
-    c = math.hypot(a_mm, b_mm)
-    p = b_mm * b_mm / (2.0 * a_mm)
-    return 2.0 * c / (2.0 * a_mm + 2.0 * p), 2.0 * p / (2.0 * a_mm + 2.0 * p)
-
-
-def _check(name: str, value, low: float, high: float, unit: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise ConfigError(
-            f"OmniCamera: parameter {name!r} = {value!r} is not a finite number; "
-            f"allowed: a number in [{low:g}, {high:g}] {unit}"
-        )
-    if not low <= value <= high:
-        raise ConfigError(
-            f"OmniCamera: parameter {name!r} = {value!r} is out of range; "
-            f"allowed: [{low:g}, {high:g}] {unit}"
-        )
-    return float(value)
-
-
 def _floor_texture(seed: int) -> np.ndarray:
     """A periodic grey-level texture ``(N, N)`` in [-1, 1]: summed octaves of value noise."""
     rng = np.random.default_rng(seed)
@@ -165,8 +130,11 @@ def _brick_tint(brick: Brick) -> np.ndarray:
     return (bright * (1.0 + hue)).astype(np.float32)
 
 
-class OmniCamera:
+class OmniCamera(OmniGeometry):
     """A single-viewpoint hyperbolic catadioptric camera on the Pioneer, rendered by ray casting.
+
+    The projection is :class:`anticipation.camera.OmniGeometry`'s (what perception may read);
+    this class adds the robot's body, the sensor noise and the rendering of a scene.
 
     Args:
         image_size: width = height of the rendered image (pixels), default 240: a crop around
@@ -180,7 +148,7 @@ class OmniCamera:
             at the centre measures 49-67 px to the bricks, P2 §3.2's goal range being 50-65 px).
         height_m: height of the single viewpoint above the floor (m), default 0.40 (chosen in
             the realistic 0.35-0.45 m range; calibrated so that P1's pixel thresholds mean
-            17-100 cm, see :mod:`anticipation.sensing.calibration`).
+            17-100 cm, see :mod:`anticipation.calibration`).
         offset_m: viewpoint position in front of the rotation axis (m), default 0.12 (P2 §2.1).
         max_view_deg: largest ray angle from straight down that the mirror reflects (deg),
             default 100, i.e. 10 deg above the horizon (chosen for a "wide view" mirror; this
@@ -215,25 +183,17 @@ class OmniCamera:
         body: tuple[BodyBox, ...] = PIONEER_BODY,
         texture_seed: int = 0,
     ) -> None:
-        if isinstance(image_size, bool) or not isinstance(image_size, int) or image_size < 16:
-            raise ConfigError(
-                f"OmniCamera: parameter 'image_size' = {image_size!r}; allowed: an int >= 16 (px)"
-            )
-        self.image_size_px = image_size
-        self.mirror_a_mm = _check("mirror_a_mm", mirror_a_mm, 1e-3, 1e4, "mm")
-        self.mirror_b_mm = _check("mirror_b_mm", mirror_b_mm, 1e-3, 1e4, "mm")
-        self.focal_px = _check("focal_px", focal_px, 1.0, 1e5, "px")
-        self.height_m = _check("height_m", height_m, 0.05, 3.0, "m")
-        self.offset_m = _check("offset_m", offset_m, -PIONEER_LENGTH / 2, PIONEER_LENGTH / 2, "m")
-        self.xi, eta = mirror_parameters(self.mirror_a_mm, self.mirror_b_mm)
-        self.gamma = eta * self.focal_px
-        # rays from the inner focus reach the hyperbola's sheet only below its asymptote,
-        # cos(theta) > -1/e (polar form of a conic about its focus)
-        ecc = math.hypot(self.mirror_a_mm, self.mirror_b_mm) / self.mirror_a_mm
-        horizon_limit = math.degrees(math.acos(-1.0 / ecc)) - 1.0
-        self.max_view_deg = _check("max_view_deg", max_view_deg, 10.0, horizon_limit, "deg")
-        self.lens_view_deg = _check("lens_view_deg", lens_view_deg, 0.0, self.max_view_deg, "deg")
-        self.noise_std = _check("noise_std", noise_std, 0.0, 100.0, "grey levels")
+        super().__init__(
+            image_size=image_size,
+            mirror_a_mm=mirror_a_mm,
+            mirror_b_mm=mirror_b_mm,
+            focal_px=focal_px,
+            height_m=height_m,
+            offset_m=offset_m,
+            max_view_deg=max_view_deg,
+            lens_view_deg=lens_view_deg,
+        )
+        self.noise_std = self._check("noise_std", noise_std, 0.0, 100.0, "grey levels")
         self.body = tuple(body)
         for i, box in enumerate(self.body):
             if not isinstance(box, BodyBox):
@@ -246,6 +206,10 @@ class OmniCamera:
             )
         self.texture_seed = int(texture_seed)
         self._precompute()
+
+    def _offset_range(self) -> tuple[float, float]:
+        """The viewpoint must lie over the Pioneer's footprint."""
+        return (-PIONEER_LENGTH / 2, PIONEER_LENGTH / 2)
 
     def params(self) -> dict:
         """The scalar constructor arguments and the derived ``xi``, ``gamma`` (for metadata)."""
@@ -265,10 +229,6 @@ class OmniCamera:
             "gamma_px": self.gamma,
         }
 
-    def visible_mask(self) -> np.ndarray:
-        """Boolean ``(H, W)``: the pixels inside the mirror's disc (they see something)."""
-        return self._disc.copy()
-
     def visible(self, uv: np.ndarray) -> np.ndarray:
         """Whether image points ``(N, 2)`` ``(u, v)`` see the world (bool ``(N,)``).
 
@@ -286,34 +246,6 @@ class OmniCamera:
         return out
 
     # ------------------------------------------------------------------ geometry
-
-    @property
-    def image_size(self) -> tuple[int, int]:
-        """``(height, width)`` of rendered images in pixels."""
-        return (self.image_size_px, self.image_size_px)
-
-    @property
-    def center_px(self) -> tuple[float, float]:
-        """The image of the mirror axis ``(u, v)`` = (column, row), in pixel-index coordinates."""
-        c = (self.image_size_px - 1) / 2.0
-        return (c, c)
-
-    def radius_px(self, theta_rad) -> np.ndarray:
-        """Image radius (px) of rays at angle ``theta_rad`` from straight down (array-like)."""
-        th = np.asarray(theta_rad, dtype=float)
-        return self.gamma * np.sin(th) / (self.xi + np.cos(th))
-
-    def theta_of_radius(self, r_px) -> np.ndarray:
-        """Inverse of :meth:`radius_px`: ray angle from straight down (rad) of an image radius."""
-        m2 = (np.asarray(r_px, dtype=float) / self.gamma) ** 2
-        eta = (self.xi + np.sqrt(1.0 + (1.0 - self.xi**2) * m2)) / (1.0 + m2)
-        return np.arccos(np.clip(eta - self.xi, -1.0, 1.0))
-
-    @property
-    def robot_center_px(self) -> tuple[float, float]:
-        """Image ``(u, v)`` of the floor point under the rotation axis (the robot's centre)."""
-        uv = self.project(np.array([[0.0, 0.0, 0.0]]), Pose(0.0, 0.0, 0.0))[0]
-        return (float(uv[0]), float(uv[1]))
 
     def viewpoint(self, pose: Pose) -> np.ndarray:
         """World position ``(3,)`` (m) of the single viewpoint for robot ``pose``."""
@@ -338,28 +270,11 @@ class OmniCamera:
         c, s = math.cos(pose.heading), math.sin(pose.heading)
         fwd = c * rel[:, 0] + s * rel[:, 1]
         left = -s * rel[:, 0] + c * rel[:, 1]
-        up = rel[:, 2]
-        denom = self.xi * np.linalg.norm(rel, axis=1) - up
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ok = denom > 1e-12
-            u0, v0 = self.center_px
-            u = np.where(ok, u0 + self.gamma * left / denom, np.nan)
-            v = np.where(ok, v0 - self.gamma * fwd / denom, np.nan)
-        return np.stack([u, v], axis=1)
+        return self.image_of(fwd, left, rel[:, 2], np.linalg.norm(rel, axis=1))
 
     def _precompute(self) -> None:
         n = self.image_size_px
-        u0, v0 = self.center_px
-        vv, uu = np.mgrid[0:n, 0:n].astype(float)
-        mx = (uu - u0) / self.gamma  # robot's left (mirror reversed: left is image right)
-        my = (v0 - vv) / self.gamma  # robot's forward (image up)
-        m2 = mx**2 + my**2
-        eta = (self.xi + np.sqrt(1.0 + (1.0 - self.xi**2) * m2)) / (1.0 + m2)
-        fwd, left, down = eta * my, eta * mx, eta - self.xi
-        theta = np.degrees(np.arccos(np.clip(down, -1.0, 1.0)))
-        disc = theta <= self.max_view_deg
-        lens = theta < self.lens_view_deg
-        dirs = np.stack([fwd, left, -down], axis=-1)  # robot frame, unit vectors
+        dirs, disc, lens = self.pixel_rays()  # robot frame, unit vectors
 
         # The robot's body (fixed in the camera frame): nearest box hit per pixel.
         origin = np.array([self.offset_m, 0.0, self.height_m])
@@ -690,3 +605,8 @@ def _border_hits(o, dx, dy, dz, a, b, height) -> np.ndarray:
             valid = ok & (tr > 1e-9) & (z >= 0.0) & (z <= height)
             best = np.where(valid & (tr < best), tr, best)
     return best
+
+
+def p2_camera(**overrides) -> OmniCamera:
+    """P2's camera: ``OmniCamera(**P2_CAMERA_PARAMS, **overrides)`` (P2's mast-mounted mirror)."""
+    return OmniCamera(**(P2_CAMERA_PARAMS | overrides))

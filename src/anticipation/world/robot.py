@@ -36,6 +36,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from anticipation.errors import ConfigError, SceneError
+from anticipation.world.footprint import (  # the footprint's names, re-exported here too
+    CAMERA_OFFSET,  # noqa: F401
+    PIONEER_LENGTH,
+    PIONEER_WIDTH,
+    camera_position,  # noqa: F401
+    robot_polygon,
+)
 from anticipation.world.scene import (
     OVERLAP_TOL_M,
     Pose,
@@ -45,14 +52,8 @@ from anticipation.world.scene import (
     polygon_distance,
 )
 
-PIONEER_LENGTH = 0.626
-"""Footprint length with bumpers (m), ARIA ``p2at.p`` RobotLength."""
-PIONEER_WIDTH = 0.505
-"""Footprint width (m), ARIA ``p2at.p`` RobotWidth."""
 W_EFF = 0.588
 """Effective skid-steer wheel separation (m), from the firmware's DiffConvFactor 0.0034."""
-CAMERA_OFFSET = 0.12
-"""Distance (m) of the camera's optical axis in front of the rotation axis (P2 §2.1)."""
 INTERVAL_S = 2.0
 """Length of one movement interval (s) in P1 and P2."""
 CONTACT_TOL_M = 1e-6
@@ -125,29 +126,6 @@ def arc(pose: Pose, vl: float, vr: float, dt: float = INTERVAL_S) -> Pose:
     """
     v, w = body_velocity(vl, vr)
     return Pose(*_arc_xy(float(pose.x), float(pose.y), float(pose.heading), v, w, dt))
-
-
-def robot_polygon(pose: Pose) -> np.ndarray:
-    """The footprint's corners ``(4, 2)`` (m): front-left, rear-left, rear-right, front-right."""
-    c, s = math.cos(pose.heading), math.sin(pose.heading)
-    x, y = pose.x, pose.y
-    ax, ay, bx, by = c * _HL, s * _HL, -s * _HW, c * _HW  # half-length and half-width vectors
-    return np.array(
-        [
-            [x + ax + bx, y + ay + by],
-            [x - ax + bx, y - ay + by],
-            [x - ax - bx, y - ay - by],
-            [x + ax - bx, y + ay - by],
-        ]
-    )
-
-
-def camera_position(pose: Pose) -> tuple[float, float]:
-    """The camera's optical axis on the floor, ``CAMERA_OFFSET`` ahead of the axis (m)."""
-    return (
-        pose.x + CAMERA_OFFSET * math.cos(pose.heading),
-        pose.y + CAMERA_OFFSET * math.sin(pose.heading),
-    )
 
 
 # --------------------------------------------------------------------------------------------

@@ -62,6 +62,7 @@ from anticipation.world._scene_limits import (
     read_scene_text,
     short,
 )
+from anticipation.world.footprint import robot_polygon
 
 NF_BRICK = (0.240, 0.115, 0.071)
 """German NF brick (Normalformat): length, width, height in metres."""
@@ -487,8 +488,6 @@ def validate_scene(scene: Scene, source: str = "<scene>") -> None:
             overlap, the robot's footprint overlaps a brick, or a corner of the robot's
             footprint lies outside the border.
     """
-    from anticipation.world.robot import robot_polygon  # robot.py imports this module
-
     _check_count(len(scene.bricks), source)
     _check_ranges(scene, source)
     polys = brick_polygons(scene.bricks)
@@ -665,3 +664,8 @@ def load_shipped(name: str) -> Scene:
         return load_scene(matches[0])
     problem = "is ambiguous" if matches else "is not a shipped scene"
     raise SceneError(f"shipped scenes: {name!r} {problem}; allowed: {', '.join(sorted(names))}")
+
+
+def p2_circle_scene() -> Scene:
+    """P2 Fig. 1: the shipped circle of 15 bricks (inner diameter 1.80 m), robot at the centre."""
+    return load_shipped("p2-circle/circle")

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from anticipation.sensing.calibration import (
+from anticipation.calibration import (
     P1_THRESHOLDS_PX,
     distance_table,
     p1_velocity_set,

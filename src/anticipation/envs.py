@@ -1,4 +1,7 @@
-"""Gymnasium environments of the project's worlds.
+"""Gymnasium environments of the project's worlds, seen through the robot's sensors.
+
+They sit above ``sensing`` (an observation may be the retina or the sector distances) and
+``world`` (the simulator), so neither of those imports them.
 
 Importing this module registers ``OmniRobot-v0`` (:class:`OmniRobotEnv`, the Pioneer with its
 omnidirectional camera, P1 and P2; episodes of :data:`MAX_EPISODE_STEPS` steps) and
@@ -9,13 +12,13 @@ it. Gymnasium's ``"module:id"`` form imports the defining module itself::
 
     import gymnasium as gym
 
-    env = gym.make("anticipation.world.envs:OmniRobot-v0", observation="sectors",
+    env = gym.make("anticipation.envs:OmniRobot-v0", observation="sectors",
                    max_episode_steps=150)
     obs, info = env.reset(seed=0)
     obs, reward, terminated, truncated, info = env.step(np.array([50.0, 50.0], np.float32))
 
     # actions in [-1, 1] (scaled to +-max_speed_mm_s), as stock RL libraries explore
-    env = gym.make("anticipation.world.envs:OmniRobot-v0", normalised_actions=True)
+    env = gym.make("anticipation.envs:OmniRobot-v0", normalised_actions=True)
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ from anticipation.errors import ConfigError, SceneError
 from anticipation.world.omnicam import OmniCamera
 from anticipation.world.pioneer import PioneerWorld
 from anticipation.world.robot import INTERVAL_S
-from anticipation.world.scene import Pose, Scene, load_scene, load_shipped
+from anticipation.world.scene import Pose, Scene, load_scene, load_shipped, p2_circle_scene
 
 __all__ = ["OmniRobotEnv", "p2_circle_scene", "register_envs", "OBSERVATIONS", "MAX_EPISODE_STEPS"]
 
@@ -41,11 +44,6 @@ MAX_EPISODE_STEPS = 100
 
 OBSERVATIONS = ("rgb", "retina", "sectors")
 """Allowed values of :class:`OmniRobotEnv`'s ``observation`` option."""
-
-
-def p2_circle_scene() -> Scene:
-    """P2 Fig. 1: the shipped circle of 15 bricks (inner diameter 1.80 m), robot at the centre."""
-    return load_shipped("p2-circle/circle")
 
 
 def _scene_arg(scene: Scene | str | Path | None) -> Scene:
@@ -132,7 +130,7 @@ class OmniRobotEnv(gym.Env):
     ``scene`` (a :class:`Scene`, a path to a scene YAML file, a shipped scene's name such as
     ``"p1-train/train-1"``, or ``None`` for :func:`p2_circle_scene`), ``observation`` (default
     ``"retina"``), ``camera`` (default ``OmniCamera()``; for ``"sectors"`` P2's camera,
-    :func:`~anticipation.sensing.sectors.p2_camera`, the one P2's models are trained with),
+    :func:`~anticipation.world.omnicam.p2_camera`, the one P2's models are trained with),
     ``max_speed_mm_s`` (60),
     ``speed_noise_mm_s`` (6, P1 §5), ``dt`` (2 s, P1 §3.1), ``max_episode_steps`` (``None``:
     no limit of the env's own, ``gym.make``'s ``TimeLimit`` ends episodes),
@@ -203,7 +201,7 @@ class OmniRobotEnv(gym.Env):
         self.observation = observation
         if camera is None:
             # P2's robot (sectors) carries its own camera; see anticipation.sensing.sectors
-            from anticipation.sensing.sectors import p2_camera
+            from anticipation.world.omnicam import p2_camera
 
             camera = p2_camera() if observation == "sectors" else OmniCamera()
         self.camera = camera
@@ -317,7 +315,7 @@ def register_envs() -> None:
     if "OmniRobot-v0" not in gym.registry:
         gym.register(
             id="OmniRobot-v0",
-            entry_point="anticipation.world.envs:OmniRobotEnv",
+            entry_point="anticipation.envs:OmniRobotEnv",
             max_episode_steps=MAX_EPISODE_STEPS,
         )
     register_nao_head()

@@ -16,7 +16,7 @@ measures, for a camera and a retina:
   of the visible floor points during one 2 s interval: median, 90th percentile and maximum;
 * :func:`calibrate` and :func:`write_calibration`: all of it as a JSON file and a figure.
 
-Run ``python -m anticipation.sensing.calibration --out docs`` to regenerate ``docs/calibration
+Run ``python -m anticipation.calibration --out docs`` to regenerate ``docs/calibration
 .json`` and ``docs/calibration.png``.
 """
 
