@@ -15,3 +15,23 @@ Above ``simulate`` (it runs the plans on the learned models) and below ``experim
 ``act.planners``, ``act.learned`` and ``act.loop`` never import ``anticipation.world``
 (an import-linter contract); only the adapter and the scoring do.
 """
+
+from anticipation._lazy import lazy_exports
+
+__all__, __getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "Robot": "robot",
+        "Feedback": "robot",
+        "SimulatedRobot": "robot",
+        "Decision": "planners",
+        "AvoidancePlanner": "planners",
+        "GoalPlanner": "planners",
+        "ContactClassifier": "learned",
+        "LearnedAvoidancePlan": "learned",
+        "Episode": "loop",
+        "drive": "loop",
+        "pass_episode": "episodes",
+        "goal_episode": "episodes",
+    },
+)
