@@ -6,6 +6,10 @@ assertions). Usage::
 
     .venv/bin/python benchmarks/run_all.py            # all benchmarks
     .venv/bin/python benchmarks/run_all.py render     # only bench_render.py
+    .venv/bin/python benchmarks/run_all.py threads    # only bench_threads.py
+
+The scripts it runs (every ``bench_*.py`` here): anticipation, collect, drive, render,
+threads (torch threads idle and beside a busy process, issue 17), training, transport.
 """
 
 from __future__ import annotations

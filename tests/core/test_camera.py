@@ -41,7 +41,8 @@ _GEOMETRY_ARGS = {
 @given(theta=st.floats(0.0, np.radians(100.0)))
 def test_radius_and_angle_are_inverse(theta):
     geo = OmniGeometry()
-    assert geo.theta_of_radius(geo.radius_px(theta)) == pytest.approx(theta, abs=1e-9)
+    # the inverse goes through arccos, whose error near 0 is about sqrt(2 * 2.2e-16) = 2e-8 rad
+    assert geo.theta_of_radius(geo.radius_px(theta)) == pytest.approx(theta, abs=1e-7)
 
 
 @pytest.mark.parametrize(

@@ -2,7 +2,7 @@
 
 * P1 Fig. 7's GIF played at 0 ms per frame (``imageio.mimsave(..., duration=0.4)`` is in
   milliseconds with imageio 2.38) and was written non-atomically: every GIF goes through the
-  one writer, ``_p1_judgments.save_gif`` / ``gif_bytes``.
+  one writer, ``anticipation.experiments.p1.save_gif`` / ``gif_bytes`` (``p1/_drawings.py``).
 * P2 Fig. 9's y-axis label was clipped: every text artist must lie inside the figure.
 * ``--scheduler HOST:PORT`` (without ``tcp://``) is accepted, as Dask accepts it.
 """
@@ -18,10 +18,10 @@ import pytest
 from PIL import Image
 
 from anticipation.errors import ConfigError
-from anticipation.experiments.p1._judgments import gif_bytes, save_gif
+from anticipation.experiments.p1 import gif_bytes, save_gif
 
 SRC = Path(__file__).resolve().parents[2] / "src" / "anticipation"
-GIF_WRITER = SRC / "experiments" / "p1" / "_judgments.py"
+GIF_WRITER = SRC / "experiments" / "p1" / "_drawings.py"
 
 
 # ----------------------------------------------------------------------------- GIFs

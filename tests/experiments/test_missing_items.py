@@ -40,43 +40,16 @@ def test_registered_by_discovery():
 
 
 # ----------------------------------------------------------------------------- P1 Fig. 14
-def test_fig14_counts_only_blobs_new_in_the_mental_image_and_absent_in_the_world():
-    from anticipation.experiments.p1.fig14 import count_emerged
-
-    truth = np.zeros((1, 3, 40, 40), dtype=np.float32)
-    truth[:, :, 5:8, 5:8] = 1.0  # a true obstacle, present throughout
-    pred = truth.copy()
-    pred[0, 1, 5:8, 7:10] = 1.0  # step 1: the obstacle drifts by 2 px (not new)
-    pred[0, 1, 5:8, 5:7] = 0.0
-    pred[0, 2, 30:33, 30:33] = 1.0  # step 2: a blob where nothing is, and nothing was before
-    out = count_emerged(pred, truth, centre=(31.0, 31.0))
-    np.testing.assert_array_equal(out["emerged"], [[0, 1]])
-    np.testing.assert_array_equal(out["emerged_near"], [[0, 1]])
-    assert out["events"] == [(0, 2, 31.0, 31.0)]
-    far = count_emerged(pred, truth, centre=(0.0, 39.0))  # > 20 px from the new blob
-    np.testing.assert_array_equal(far["emerged_near"], [[0, 0]])
-    # a prediction beside a long true brick: its centroid is > 5 px from the brick's centroid
-    # but within 5 px of the brick's pixels, so it has not emerged out of noise
-    brick = np.zeros((1, 2, 40, 40), dtype=np.float32)
-    brick[:, :, 10:12, 10:30] = 1.0  # centroid (10.5, 19.5)
-    beside = brick.copy()
-    beside[0, 1, 14:17, 10:13] = 1.0  # centroid (15, 11): 9.6 px from it, 3 px below its pixels
-    assert count_emerged(beside, brick, (0, 0))["emerged"].sum() == 0
-    # a blob that persists from step 2 to 3 emerged once only
-    longer = np.concatenate([pred, pred[:, 2:]], axis=1)
-    assert count_emerged(longer, np.concatenate([truth, truth[:, 2:]], axis=1), (0, 0))[
-        "emerged"
-    ].sum() == pytest.approx(1)
-
-
+# (the emerged-blob count itself: tests/sensing/test_obstacles.py)
 def test_fig14_experiment(ctx, results):
     from anticipation.experiments.p1 import fig14 as p1_fig14
 
     res = results["p1.fig14"]
     _check_common(ctx, res, 1)
     v = res.values
-    qs = p1_fig14.Q_PER_SCALE["tiny"]
-    assert v["q"] == qs and v["steps"] == p1_fig14.STEPS["tiny"]
+    cfg = p1_fig14.Fig14Config.for_scale("tiny")
+    qs = list(cfg.qs)
+    assert v["q"] == qs and v["steps"] == cfg.steps
     for key in ("emerged", "emerged_near", "spurious"):
         assert len(v["per_step"][key]["mean"]) == len(qs)
         assert all(x >= 0 for x in v["per_step"][key]["mean"])

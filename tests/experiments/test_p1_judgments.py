@@ -197,15 +197,18 @@ def test_fig10_r_squared_and_slope_targets_can_fail():
     d = np.linspace(0.2, 0.85, 14)
     assert p1_fig10.r_squared(d, 10 * d + 3) == pytest.approx(1.0)
     wobbly = 10 * d + np.where(np.arange(14) % 2, 1.0, -1.0)  # ±1 step around the line
-    assert p1_fig10.r_squared(d, wobbly) < p1_fig10.MIN_R2
+    assert p1_fig10.r_squared(d, wobbly) < p1_fig10.Fig10Config().min_r2
     assert np.isnan(p1_fig10.r_squared(d[:2], d[:2]))
-    assert p1_fig10.SLOPE_TOLERANCE == 0.15 and p1_fig10.MIN_R2 == 0.97
+    for scale in ("tiny", "quick", "paper"):
+        cfg = p1_fig10.Fig10Config.for_scale(scale)
+        assert cfg.slope_tolerance == 0.15 and cfg.min_r2 == 0.97
 
 
 def test_fig10_extra_steps_of_setup2_at_far_distances():
     d1 = np.arange(0.20, 0.851, 0.05)
     d2 = np.arange(0.225, 0.826, 0.05)
     m2 = 10 * d2 + (d2 >= p1_fig10.FAR_M)  # one more step from 60 cm on
+    assert p1_fig10.Fig10Config.for_scale("paper").far_m == p1_fig10.FAR_M == 0.60
     out = p1_fig10.extra_steps(d1, 10 * d1, d2, m2)
     assert out["far"] == pytest.approx(1.0) and out["near"] == pytest.approx(0.0)
     assert len(out["per_distance"]) == len(d2)
@@ -219,9 +222,10 @@ def test_fig10_extra_steps_of_setup2_at_far_distances():
 def test_fig15_sweeps_q_and_counts_errors_per_class(tmp_path, flat_world, monkeypatch):
     monkeypatch.setattr(J, "observe_group", lambda ctx, group: deadend_group())
     res = p1_fig15.run(RunContext(tmp_path, scale="quick", progress=False))
-    assert res.values["q"] == p1_fig15.Q_PER_SCALE["quick"]
+    qs = list(p1_fig15.Fig15Config.for_scale("quick").qs)
+    assert res.values["q"] == qs
     assert res.values["runs_per_q"] == 1  # one denoiser training per q at quick scale
-    n_q = len(p1_fig15.Q_PER_SCALE["quick"])
+    n_q = len(qs)
     assert res.values["dead_end"]["mean"] == [0.0] * n_q
     assert res.values["passage"]["max"] == [0.0] * n_q
     good, q0_pattern, big_q_pattern = res.targets
@@ -238,35 +242,36 @@ def test_fig15_targets_check_p1s_pattern_over_every_q_in_1_to_5():
     qs = [0, 1, 2, 3, 4, 5, 20]
     dead = [3.0, 1.0, 0.5, 0.0, 0.0, 0.5, 0.0]
     passage = [0.0, 0.0, 0.0, 1.0, 0.0, 0.5, 4.0]
-    good, q0, big = p1_fig15._targets(qs, _sweep(qs, dead, passage))
+    good, q0, big = p1_fig15.q_targets(qs, _sweep(qs, dead, passage))
     assert good.meets and q0.meets and big.meets
     assert q0.measured == {"q = 0": 3.0, "highest at q = 1..5": 1.0}
     # one q in 1..5 as bad as q = 0 / q = 20: the patterns fail; errors above 1: the first
     dead[2], passage[4] = 3.0, 4.0
-    good, q0, big = p1_fig15._targets(qs, _sweep(qs, dead, passage))
+    good, q0, big = p1_fig15.q_targets(qs, _sweep(qs, dead, passage))
     assert not good.meets and not q0.meets and not big.meets
     # a grid without q = 4 cannot show "every q in 1..5"
     qs4 = [0, 1, 2, 3, 5, 20]
     sweep = _sweep(qs4, [3.0, 0, 0, 0, 0, 0], [0, 0, 0, 0, 0, 4.0])
-    targets = p1_fig15._targets(qs4, sweep)
+    targets = p1_fig15.q_targets(qs4, sweep)
     assert not any(t.meets for t in targets)
     assert targets[0].measured["q not measured"] == [4]
     # the largest q must lie beyond 5
     qs5 = [0, 1, 2, 3, 4, 5]
-    assert not p1_fig15._targets(qs5, _sweep(qs5, [3.0] + [0] * 5, [0] * 6))[2].meets
+    assert not p1_fig15.q_targets(qs5, _sweep(qs5, [3.0] + [0] * 5, [0] * 6))[2].meets
 
 
 def test_fig16_sweeps_depth_and_times_both_orders(tmp_path, flat_world, monkeypatch):
     monkeypatch.setattr(J, "observe_group", lambda ctx, group: deadend_group(1))
     res = p1_fig16.run(RunContext(tmp_path, scale="tiny", progress=False))
     v = res.values
-    assert v["depths"] == p1_fig16.DEPTHS_PER_SCALE["tiny"]
+    depths = list(p1_fig16.Fig16Config.for_scale("tiny").depths)
+    assert v["depths"] == depths
     cmp = v["depth_first_vs_level"]
     assert cmp["same_verdicts_and_counts"]
     assert cmp["steps_depth_first"] == cmp["steps_level"] <= cmp["computed_level"]
     # more depth never reduces the depth-first work on a dead end
     assert v["steps_total"]["mean"] == sorted(v["steps_total"]["mean"])
-    shown = p1_fig16.DEPTHS_PER_SCALE["tiny"][-1]
+    shown = depths[-1]
     assert v[f"steps_total_depth{shown}_per_run"] == [v[f"steps_total_depth{shown}"]["max"]]
     # tiny scale measures no depth in 9..12: neither target can be met; the software check
     # (batched == depth-first) is a value, not a target

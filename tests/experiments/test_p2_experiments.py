@@ -261,3 +261,67 @@ def test_table1_closer_is_p2s_definition():
     assert summarise([rec(50.0, 62.0)])["closer"] == 100.0
     assert summarise([rec(50.0, 62.0)])["closer_than_start"] == 0.0
     assert summarise([rec(50.0, 51.0)])["right_direction"] == 100.0
+
+
+def test_p2_config_per_scale_matches_the_sizes():
+    from anticipation.errors import ConfigError
+    from anticipation.experiments.p2 import SIZES, P2Config
+    from anticipation.experiments.p2.fig13 import Fig13Config
+
+    for scale in ("tiny", "quick", "paper"):
+        cfg = P2Config.for_scale(scale)
+        assert cfg.scale == scale and SIZES[scale] == {
+            k: v for k, v in cfg.to_json().items() if k != "scale"
+        }
+    assert Fig13Config.for_scale("tiny").radius_m == p2_fig13.RADIUS_M
+    with pytest.raises(ConfigError, match="scale 'huge'; allowed: one of"):
+        P2Config.for_scale("huge")
+
+
+def test_fig10_targets_on_made_up_errors():
+    from anticipation.experiments.p2 import fig10
+
+    cfg = fig10.Fig10Config.for_scale("tiny")
+    ns = np.arange(1, 8)
+
+    def measured(mse):
+        sel = (ns >= 2) & (ns <= 6)
+        return {
+            "n_series": 3,
+            "ns": ns,
+            "mse": mse,
+            "sem": np.zeros(7),
+            "fit": P.linear_fit(ns[sel], mse[sel]),
+            "sigma2": float(mse[0]),
+            "theory": ns * mse[0],
+        }
+
+    bound, linear = fig10.result(cfg, measured(0.3 * ns), []).targets
+    assert bound.meets and linear.meets
+    bound, linear = fig10.result(cfg, measured(0.4 * ns), []).targets  # 2.8 px² at n = 7
+    assert not bound.meets and bound.measured == pytest.approx(2.8)
+    wobbly = np.array([0.2, 1.0, 0.2, 1.0, 0.2, 1.0, 0.2])
+    assert not fig10.result(cfg, measured(wobbly), []).targets[1].meets
+
+
+def test_experiment_packages_layout():
+    """Issue 14: modules of about 250 lines at most; figure modules never import each other."""
+    import ast
+    from pathlib import Path
+
+    import anticipation.experiments as E
+
+    root = Path(E.__file__).parent
+    for package in ("p2", "p3", "act"):
+        for path in sorted((root / package).glob("*.py")):
+            lines = path.read_text("utf-8").count("\n")
+            assert lines <= 260, f"{path.name}: {lines} lines"
+            public = {p.stem for p in (root / package).glob("*.py") if not p.stem.startswith("_")}
+            for node in ast.walk(ast.parse(path.read_text("utf-8"))):
+                if isinstance(node, ast.ImportFrom) and node.module:
+                    parts = node.module.split(".")
+                    names = {a.name for a in node.names}
+                    assert not (
+                        parts[:3] == ["anticipation", "experiments", package]
+                        and (set(parts[3:]) | names) & public
+                    ), f"{package}/{path.name} imports a figure module: {node.module}"

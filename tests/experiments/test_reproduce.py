@@ -17,11 +17,7 @@ from anticipation.errors import ConfigError, ExperimentError
 from anticipation.experiments import base
 from anticipation.experiments.base import Experiment, ExperimentResult, RunContext, register
 from anticipation.experiments.driver import reproduce as rep
-from anticipation.experiments.driver.reproduce import (
-    code_fingerprint,
-    reproduce,
-    select_experiments,
-)
+from anticipation.experiments.driver.reproduce import reproduce, select_experiments
 from anticipation.experiments.driver.schema import RESULTS_SCHEMA, check_results, validate
 
 # A toy experiment module, written to disk so that a test can change its parameters the way a
@@ -340,7 +336,9 @@ def test_cli_exits_non_zero_when_an_experiment_failed(tmp_path, toy, capsys):
     assert "failed: p1.boom (see the report)" in captured.err
     assert main([*args, "--quiet", "--only", "p3"]) == 0
     assert main([*args, "--only", "p9"]) == 2
-    assert "--only 'p9' is neither a paper nor a registered experiment" in capsys.readouterr().err
+    assert "reproduce: only 'p9'; allowed: a paper or a registered experiment id: p1, p2, p3, " in (
+        capsys.readouterr().err
+    )
 
 
 def test_ctrl_c_in_the_cli_exits_130_and_writes_nothing(tmp_path, registry, capsys):
@@ -439,22 +437,36 @@ def test_select_by_paper_and_id_in_report_order():
     assert [e.id for e in select_experiments(exps, "p1")] == ["p1.onestep", "p1.fig7", "p1.fig16"]
     assert [e.id for e in select_experiments(exps, ["p3", "p2.fig10"])] == ["p2.fig10", "p3.fig4"]
     assert [e.id for e in select_experiments(exps, "p2.fig10, p1.fig7")] == ["p1.fig7", "p2.fig10"]
-    with pytest.raises(ConfigError, match=r"--only 'p2.fig99' .*allowed: p1, p2, p3, p1.fig16"):
+    allowed = "a paper or a registered experiment id: p1, p2, p3, p1.fig16, p1.fig7, p1.onestep"
+    with pytest.raises(ConfigError, match=rf"^reproduce: only 'p2.fig99'; allowed: {allowed}, "):
         select_experiments(exps, "p2.fig99")
 
 
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"scale": "huge"}, "--scale must be one of tiny, quick, paper; got 'huge'"),
-        ({"seed": -1}, "--seed must be an integer >= 0; got -1"),
-        ({"seed": 1.5}, "--seed must be an integer >= 0; got 1.5"),
-        ({"only": "p3"}, "--only 'p3' selects no registered experiment"),
+        ({"scale": "huge"}, "reproduce: scale 'huge'; allowed: one of ('tiny', 'quick', 'paper')"),
+        ({"seed": -1}, "reproduce: seed -1; allowed: an integer >= 0"),
+        ({"seed": 1.5}, "reproduce: seed 1.5; allowed: an integer >= 0"),
+        ({"seed": False}, "reproduce: seed False; allowed: an integer >= 0"),
+        ({"workers": -1}, "reproduce: workers -1; allowed: None (one per core) or an integer >= 0"),
+        ({"workers": 1.5}, "reproduce: workers 1.5; allowed: None (one per core) or an integer "),
+        ({"rerun": "yes"}, "reproduce: rerun 'yes'; allowed: True or False"),
+        ({"progress": 0}, "reproduce: progress 0; allowed: None, True or False"),
+        ({"only": 3}, "reproduce: only 3; allowed: None, or paper and experiment ids (a str or "),
+        ({"only": ["p1", 2]}, "reproduce: only ['p1', 2]; allowed: None, or paper and experiment"),
+        (
+            {"only": "p3"},
+            "reproduce: only 'p3'; allowed: selectors of at least one registered experiment "
+            "(registered: none)",
+        ),
     ],
 )
 def test_bad_options(tmp_path, registry, kwargs, message):
-    with pytest.raises(ConfigError, match=message):
+    with pytest.raises(ConfigError) as info:
         _run(tmp_path / "run", **kwargs)
+    assert str(info.value).startswith(message)
+    assert not (tmp_path / "run").exists()  # refused before anything is written
 
 
 def test_full_run_without_any_experiment_writes_an_empty_report(tmp_path, registry):
@@ -462,39 +474,6 @@ def test_full_run_without_any_experiment_writes_an_empty_report(tmp_path, regist
     assert outcome.ok and outcome.results["experiments"] == {}
     assert outcome.results["summary"]["experiments"] == 0
     assert "## Timings" in outcome.report_md.read_text()
-
-
-# ---------------------------------------------------------------------- code fingerprint
-
-
-def test_fingerprint_follows_imports_of_the_package(tmp_path):
-    src = tmp_path / "fp_mod.py"
-    src.write_text("def run(ctx):\n    from anticipation.experiments import base\n")
-    spec = importlib.util.spec_from_file_location("fp_mod", src)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    sys.modules["fp_mod"] = module
-    try:
-        first = code_fingerprint(module.run)
-        imports = rep._imports(src, "fp_mod")
-        assert "anticipation.experiments" in imports
-        assert "anticipation.experiments.base" in imports
-        src.write_text(src.read_text() + "# a comment is a change too\n")
-        assert code_fingerprint(module.run) != first
-    finally:
-        del sys.modules["fp_mod"]
-    import functools
-
-    assert code_fingerprint(functools.partial(boom)) == code_fingerprint(boom)
-    package = tmp_path / "pkg"
-    package.mkdir()
-    (package / "__init__.py").write_text("from .base import Experiment\n")
-    (package / "fig.py").write_text("from ..base import Experiment\nfrom . import _pipeline\n")
-    relative = rep._imports(package / "__init__.py", "anticipation.experiments")
-    assert "anticipation.experiments.base" in relative  # ``from .base import`` style resolved
-    nested = rep._imports(package / "fig.py", "anticipation.experiments.p1.fig")
-    assert "anticipation.experiments.base" in nested
-    assert "anticipation.experiments.p1._pipeline" in nested
 
 
 # ---------------------------------------------------------------------------------- schema

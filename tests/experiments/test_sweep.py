@@ -142,8 +142,56 @@ def test_tasks_run_with_one_torch_thread_and_the_caller_keeps_its_setting():
     assert run_map(InProcessExecutor(), torch_threads_seen, [0, 1]) == [1, 1]
     assert run_map(None, torch_threads_seen, [0], torch_threads=None) == [before]
     assert torch.get_num_threads() == before
-    with pytest.raises(ConfigError, match="torch_threads must be an integer >= 1; got 0"):
+    with pytest.raises(ConfigError, match=r"run_map: torch_threads 0; allowed: an integer >= 1"):
         run_map(None, torch_threads_seen, [0], torch_threads=0)
+
+
+def device_settings_seen(_: int) -> tuple:
+    """What a task sees of the command's ``--device``/``--threads`` (module-level: picklable)."""
+    import torch
+
+    from anticipation.device import DEVICE_ENV, THREADS_ENV, default_device
+
+    return (
+        os.environ.get(DEVICE_ENV),
+        os.environ.get(THREADS_ENV),
+        torch.get_num_threads(),
+        str(default_device()),
+    )
+
+
+def test_threads_and_device_of_the_command_reach_every_task_and_are_restored(monkeypatch):
+    import torch
+
+    from anticipation.device import DEVICE_ENV, THREADS_ENV
+
+    before = torch.get_num_threads()
+    monkeypatch.setenv(DEVICE_ENV, "cpu")
+    monkeypatch.setenv(THREADS_ENV, "2")
+    assert run_map(InProcessExecutor(), device_settings_seen, [0]) == [("cpu", "2", 2, "cpu")]
+    assert torch.get_num_threads() == before
+    # an explicit count wins over the environment's
+    assert run_map(None, device_settings_seen, [0], torch_threads=1)[0][2] == 1
+    monkeypatch.setenv(THREADS_ENV, "many")
+    with pytest.raises(ConfigError, match=r"\$ANTICIPATION_THREADS: threads 'many'; allowed"):
+        run_map(None, device_settings_seen, [0])
+
+
+def test_the_device_environment_travels_with_a_task_to_a_worker_that_lacks_it(monkeypatch):
+    # A Dask worker on another machine has its own environment: the task carries the entries.
+    import pickle
+
+    from anticipation.device import DEVICE_ENV, THREADS_ENV
+    from anticipation.experiments.sweep import _PinnedTask
+
+    task = pickle.loads(
+        pickle.dumps(_PinnedTask(device_settings_seen, 1, True, {DEVICE_ENV: "cpu"}))
+    )
+    for name in (DEVICE_ENV, THREADS_ENV):
+        monkeypatch.setenv(name, "")  # recorded: restored when the test ends
+        monkeypatch.delenv(name)
+    assert task(0)[0] == "cpu"
+    assert DEVICE_ENV not in os.environ  # restored in-process
 
 
 def test_context_map_uses_the_context_executor(tmp_path, reference):

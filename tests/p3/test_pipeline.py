@@ -128,3 +128,70 @@ def test_tiny_scale_experiments_run_end_to_end(tmp_path):
     # the same seed gives the same numbers (cached stages are rebuilt in a fresh directory)
     again = registered()["p3.fig4"].run(RunContext(tmp_path / "again", scale="tiny", seed=0))
     assert again.values["residuals"] == results["p3.fig4"]["values"]["residuals"]
+
+
+def test_p3_config_per_scale_matches_the_sizes():
+    from anticipation.errors import ConfigError
+    from anticipation.experiments.p3 import P3Config
+    from anticipation.experiments.p3.fig6 import Fig6Config
+
+    for scale in ("tiny", "quick", "paper"):
+        cfg = P3Config.for_scale(scale)
+        assert cfg.scale == scale
+        assert {k: v for k, v in cfg.to_json().items() if k != "scale"} == P.sizes(scale)
+    assert Fig6Config.for_scale("paper").horizons == (1, 2, 3, 15)
+    with pytest.raises(ConfigError, match="scale 'huge'; allowed: one of"):
+        P3Config.for_scale("huge")
+    with pytest.raises(ConfigError, match="P3 pipeline: scale 'huge' unknown"):
+        P.sizes("huge")
+
+
+@pytest.fixture(scope="module")
+def small_models(tmp_path_factory):
+    from anticipation.models.ctrnn import CTRNN
+
+    root = tmp_path_factory.mktemp("p3m")
+    sm = record_self_motion(n_samples=5, seed=0)
+    obj = record_object_motion(n_sequences=3, length_range=(30, 30), seed=0)
+    CTRNN(n_epochs=30, seed=0, progress=False).fit(sm.sequences).save(root / "self_motion")
+    CTRNN(n_epochs=5, closed_loop=0.0, seed=0, progress=False).fit(obj.sequences).save(
+        root / "feature"
+    )
+    return P.P3Models.load(root)
+
+
+def test_world_episode_is_the_library_loop_plus_ground_truth(small_models):
+    from anticipation.simulate import tracking
+
+    motion, sheet, _ = P.occlusion_setup(np.random.default_rng(3))
+    log = P.run_episode(small_models, motion, 12, seed=5, sheet=sheet)
+    assert list(log) == [*tracking.LOG_KEYS, "v_true", "e_obs", "e_true"]
+    assert log["v_true"].shape == (12, 2)
+    np.testing.assert_array_equal(log["e_true"], P.true_errors(log["v_true"]))
+    # the loop alone, on the same simulated head, gives the same observations and commands
+    head = P.SimulatedHead(12, 5, {"motion": motion, "sheet": sheet})
+    alone = tracking.run_episode(small_models, head, 12)
+    for k in (*tracking.LOG_KEYS, "e_obs"):
+        np.testing.assert_array_equal(alone[k], log[k])
+    assert len(head.truth) == 13  # after the reset and after each of the 12 commands
+
+
+def test_true_errors_are_two_behind_the_camera():
+    v = np.array([[0.5, 0.5], [0.8, 0.9], [np.nan, np.nan]])
+    np.testing.assert_allclose(P.true_errors(v), [0.0, 0.5, 2.0])
+
+
+def test_fig8_targets_on_made_up_errors():
+    from anticipation.experiments.p3 import fig8
+
+    cfg = fig8.Fig8Config.for_scale("tiny")
+    measured = {
+        "e_switch": np.array([0.05, 0.05]),
+        "e_peak": np.array([0.30, 0.30]),
+        "e_back": np.array([0.28, 0.28]),
+        "e_end": np.array([0.04, 0.27]),  # the second trial does not come back
+        "e_true_first": [],
+    }
+    rise, fall = fig8.result(cfg, measured, []).targets
+    assert rise.meets and rise.measured == {"rises": 2, "trials": 2}
+    assert not fall.meets and fall.measured == {"falls": 1, "trials": 2}

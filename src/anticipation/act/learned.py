@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from anticipation.device import resolve_device
 from anticipation.errors import ConfigError, NotFittedError
 
 CANDIDATES = np.array([[20.0, 50.0], [60.0, 60.0], [50.0, 20.0]], dtype=np.float32)
@@ -105,21 +106,40 @@ class ContactClassifier:
         self.hidden, self.epochs, self.lr = hidden, epochs, lr
         self.weight_decay, self.pool, self.seed = weight_decay, pool, seed
 
-    def _features(self, images: Any, commands: Any) -> torch.Tensor:
-        x = torch.as_tensor(np.asarray(images, dtype=np.float32))
+    @property
+    def device(self) -> torch.device:
+        """The device of the fitted network (the CPU before ``fit``)."""
+        net = getattr(self, "net_", None)
+        return next(net.parameters()).device if net is not None else torch.device("cpu")
+
+    def _features(self, images: Any, commands: Any, device: torch.device) -> torch.Tensor:
+        if isinstance(images, torch.Tensor):
+            images = images.detach().cpu()
+        if isinstance(commands, torch.Tensor):
+            commands = commands.detach().cpu()
+        x = torch.as_tensor(np.asarray(images, dtype=np.float32)).to(device)
         x = torch.nn.functional.avg_pool2d(x[:, None], self.pool).flatten(1)
-        c = torch.as_tensor(np.asarray(commands, dtype=np.float32)) / 60.0
+        c = torch.as_tensor(np.asarray(commands, dtype=np.float32)).to(device) / 60.0
         return torch.cat([x, c.expand(x.shape[0], 2)], dim=1)
 
-    def fit(self, images: Any, commands: Any, labels: Any) -> ContactClassifier:
-        """Learn from examples (:func:`tactile_examples`); returns ``self``."""
+    def fit(
+        self, images: Any, commands: Any, labels: Any, *, device: Any = None
+    ) -> ContactClassifier:
+        """Learn from examples (:func:`tactile_examples`); returns ``self``.
+
+        ``device``: where to train and then predict (``"cpu"``, ``"cuda"``, ``"auto"``;
+        ``None``: :func:`~anticipation.device.default_device`); the initial weights are drawn
+        on the CPU, so every device starts alike.
+        """
+        dev = resolve_device(device, where="ContactClassifier.fit")
         y = torch.as_tensor(np.asarray(labels, dtype=np.float32))
         if y.numel() == 0 or not (0 < float(y.sum()) < y.numel()):
             raise ConfigError(
                 "ContactClassifier.fit: the examples need both contacts and free moves; got "
                 f"{int(y.sum())} contacts of {y.numel()}. Collect a longer exploration."
             )
-        x = self._features(images, commands)
+        x = self._features(images, commands, dev)
+        y = y.to(dev)
         gen = torch.Generator().manual_seed(int(self.seed))
         net = torch.nn.Sequential(
             torch.nn.Linear(x.shape[1], self.hidden),
@@ -129,6 +149,7 @@ class ContactClassifier:
         with torch.no_grad():
             for p in net.parameters():
                 p.copy_(torch.randn(p.shape, generator=gen) * 0.1)
+        net = net.to(dev)
         pos = float(y.sum())
         loss_fn = torch.nn.BCEWithLogitsLoss()
         params = list(net.parameters())
@@ -155,7 +176,8 @@ class ContactClassifier:
         """Contact probabilities ``(B,)`` for images ``(B, 40, 40)`` and commands ``(B, 2)``."""
         if not hasattr(self, "net_"):
             raise NotFittedError("ContactClassifier is not fitted; call fit() first")
-        return torch.sigmoid(self.net_(self._features(images, commands))[:, 0]).numpy()
+        x = self._features(images, commands, self.device)
+        return torch.sigmoid(self.net_(x)[:, 0]).cpu().numpy()
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,11 @@ judge)``; handlers are set with ``parser.set_defaults(handler=fn)`` and get the 
 
 Building the parser imports nothing heavy (no torch, h5py, models or experiments): the
 registration modules import those inside their handlers, so ``--help`` answers at once.
+
+Every command that computes has ``--device`` and ``--threads`` (``_checks.add_device``);
+:func:`main` applies them (:func:`anticipation.device.configure`) before the handler runs, so
+no handler has to pass a device on: the models' default device and every worker process follow
+the environment it sets.
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from anticipation import __version__
 
@@ -58,7 +63,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     parser = build_parser()
     args = parser.parse_args(argv)
+    restore = None
     try:
+        if getattr(args, "device", None) is not None:
+            restore = _configure_device(args)
         with sigterm_as_interrupt():  # a scheduler's SIGTERM cleans up like Ctrl-C
             result = args.handler(args)
     except KeyboardInterrupt:
@@ -70,7 +78,49 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         print(f"anticipation: error: {_errors.describe(exc)}", file=sys.stderr)
         return 2
+    finally:
+        if restore is not None:
+            restore()
     return int(result or 0)
+
+
+def _configure_device(args: argparse.Namespace) -> Callable[[], None]:
+    """Apply ``--device``/``--threads``; warn when workers x threads oversubscribe the cores.
+
+    Returns a function that puts the process's previous settings back (the environment
+    variables and torch's thread count), so that an in-process caller of :func:`main` (a test,
+    a notebook) keeps its own.
+    """
+    import os
+
+    import torch
+
+    from anticipation import device
+
+    names = (device.DEVICE_ENV, device.THREADS_ENV)
+    saved = {k: os.environ.get(k) for k in names}
+    threads_before = torch.get_num_threads()
+
+    def restore() -> None:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+        if torch.get_num_threads() != threads_before:
+            torch.set_num_threads(threads_before)
+
+    try:
+        _, threads = device.configure(args.device, getattr(args, "threads", None))
+    except BaseException:
+        restore()
+        raise
+    workers = getattr(args, "workers", None)
+    if isinstance(workers, int) and getattr(args, "scheduler", None) is None:
+        warning = device.check_threads(threads, workers)
+        if warning:
+            print(f"anticipation: warning: {warning}", file=sys.stderr)
+    return restore
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -75,6 +75,38 @@ def add_seed(parser: argparse.ArgumentParser, help: str = "seed of all randomnes
     )
 
 
+DEVICE_CHOICES = ("cpu", "cuda", "auto")
+"""``--device`` values (the same as :data:`anticipation.device.DEVICES`; a test checks it)."""
+
+
+def add_device(parser: argparse.ArgumentParser, workers: bool = False) -> None:
+    """Add ``--device cpu|cuda|auto`` and ``--threads N`` to a command that computes.
+
+    :func:`anticipation.cli.main` applies them before the handler runs
+    (:func:`anticipation.device.configure`), so the handler's models train and predict on the
+    device and every worker process inherits the choice. ``workers``: the command also has
+    ``--workers`` (the help then speaks of threads per worker).
+    """
+    parser.add_argument(
+        "--device",
+        choices=DEVICE_CHOICES,
+        default="auto",
+        help="where the models train and simulate: cpu, cuda (an NVIDIA GPU; an error where "
+        "torch sees none) or auto (cuda when torch sees a GPU, else cpu; default). Model files "
+        "are the same whichever device wrote them",
+    )
+    per = " per worker process" if workers else ""
+    parser.add_argument(
+        "--threads",
+        type=int_in(1),
+        default=None,
+        metavar="N",
+        help=f"torch CPU threads{per} (default 1: fastest for this project's small batched "
+        "kernels, above all beside other busy processes; workers x threads should not exceed "
+        "the cores). Another count can change the last bits of trained weights",
+    )
+
+
 def add_force(parser: argparse.ArgumentParser) -> None:
     """Add ``--force``: replace an existing ``--out``."""
     parser.add_argument(

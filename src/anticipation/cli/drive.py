@@ -46,7 +46,7 @@ def _pass_planner(args: argparse.Namespace):
 
     anticipator = load_anticipator(args.models)
     if args.prediction_noise is not None and anticipator.denoiser is not None:
-        anticipator.denoiser.prediction_noise = args.prediction_noise
+        anticipator.prediction_noise = args.prediction_noise  # the denoiser stays unchanged
     if args.policy == "rules":
         return AvoidancePlanner(
             anticipator, AvoidancePlan(), retina_sectors(Retina()), args.horizon
@@ -63,7 +63,6 @@ def _pass_planner(args: argparse.Namespace):
 def _drive(args: argparse.Namespace) -> int:
     out = C.check_out(args.out, "dir", args.force)
     import numpy as np
-    import torch
 
     from anticipation._atomic import atomic_dir
     from anticipation.experiments.act import _outputs as draw
@@ -71,8 +70,7 @@ def _drive(args: argparse.Namespace) -> int:
     from anticipation.experiments.p2._pipeline import pyplot
     from anticipation.world.scene import load_scene
 
-    torch.set_num_threads(1)
-    scene = load_scene(args.scene)
+    scene = load_scene(args.scene)  # torch threads: --threads (main applied it; default 1)
     if args.task in ("pass", "goal") and args.models is None:
         raise ConfigError(f"--task {args.task} needs --models DIR")
     noise = args.speed_noise
@@ -218,6 +216,7 @@ def register(
     )
     C.add_force(p)
     C.add_seed(p, "seed of the world's wheel and camera noise and of the planners")
+    C.add_device(p)
     p.add_argument(
         "--policy",
         choices=("rules", "learned"),

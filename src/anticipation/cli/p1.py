@@ -193,6 +193,7 @@ def register(
     )
     fwd.add_argument("--checkpoint", default=None, help="checkpoint directory (resumable)")
     C.add_seed(fwd, "seed of the weight initialisation and the held-out split")
+    C.add_device(fwd)
     fwd.set_defaults(handler=_train_forward)
     den = train.add_parser(
         "denoiser",
@@ -211,6 +212,7 @@ def register(
         help="subsample the frames to this many (default: the recipe's; quick 1500, paper all)",
     )
     C.add_seed(den, "seed of the subsample and the fit")
+    C.add_device(den)
     noise = den.add_mutually_exclusive_group()
     noise.add_argument(
         "--prediction-noise",

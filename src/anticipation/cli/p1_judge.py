@@ -239,6 +239,7 @@ def register(
             help="write the mental image sequence (.gif animation, otherwise .npz arrays)",
         )
         C.add_seed(p, "camera noise seed")
+        C.add_device(p)
         p.add_argument(
             "--max-steps",
             type=C.int_in(1, MAX_STEPS),

@@ -159,6 +159,7 @@ def register(
         "as in P2, tiny 100)",
     )
     C.add_seed(p, "weight initialisation seed")
+    C.add_device(p)
     C.add_force(p)
     p.add_argument(
         "--rprop",
@@ -172,5 +173,6 @@ def register(
     c.add_argument("scene", type=Path, help="scene YAML")
     c.add_argument("--models", type=Path, required=True, help="sector model directory")
     C.add_seed(c, "camera noise seed")
+    C.add_device(c)
     c.add_argument("--json", action="store_true", help="print one JSON object")
     c.set_defaults(handler=_center)

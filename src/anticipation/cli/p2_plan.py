@@ -120,5 +120,6 @@ def register(
         help="longest chain tried, 1..16 (default 8, P2)",
     )
     C.add_seed(g, "camera noise and optimiser seed")
+    C.add_device(g)
     g.add_argument("--json", action="store_true", help="print one JSON object")
     g.set_defaults(handler=_plan)

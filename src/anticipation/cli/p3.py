@@ -199,6 +199,7 @@ def register(
         "paper 6000; object quick 800, paper 3000)",
     )
     C.add_seed(tr, "seed of the recording and the weight initialisation")
+    C.add_device(tr)
     C.add_force(tr)
     tr.add_argument(
         "--closed-loop",
@@ -246,6 +247,7 @@ def register(
         "selector as written, without it; stop: the head stops when the cup is lost",
     )
     C.add_seed(tk, "seed of the cup's motion and the world")
+    C.add_device(tk)
     C.add_force(tk)
     tk.add_argument("--json", action="store_true", help="print one JSON object")
     tk.set_defaults(handler=_cmd_track)

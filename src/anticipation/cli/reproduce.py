@@ -86,6 +86,7 @@ def register(
         help="output directory (default: ./reproduction)",
     )
     C.add_seed(parser, "seed of the whole run")
+    C.add_device(parser, workers=True)
     where = parser.add_mutually_exclusive_group()
     where.add_argument(
         "--workers",

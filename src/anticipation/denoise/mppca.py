@@ -33,6 +33,7 @@ import torch
 from anticipation._estimator import Estimator, InstanceOf, Interval, Options
 from anticipation._seeding import resolve_rng
 from anticipation.denoise.neural_gas import neural_gas_many
+from anticipation.device import resolve_device
 from anticipation.errors import ConfigError, ConvergenceWarning
 
 LOG_2PI = math.log(2.0 * math.pi)
@@ -89,8 +90,8 @@ class BaseEM(Estimator):
             )
 
 
-def _as_data(x: Any, name: str) -> torch.Tensor:
-    t = torch.as_tensor(np.asarray(x, dtype=np.float64))
+def _as_data(x: Any, name: str, device: torch.device | None = None) -> torch.Tensor:
+    t = torch.as_tensor(np.asarray(x, dtype=np.float64), device=device)
     if t.ndim != 2 or t.shape[0] < 1 or t.shape[1] < 1:
         raise ConfigError(f"{name}: x must be a non-empty (N, d) array; got {tuple(t.shape)}")
     return t
@@ -166,19 +167,27 @@ class MixturePPCA(BaseEM):
         self.progress = progress
 
     # ------------------------------------------------------------------ public
-    def fit(self, x: Any, *, means_init: np.ndarray | None = None) -> MixturePPCA:
+    def fit(
+        self, x: Any, *, means_init: np.ndarray | None = None, device: Any = None
+    ) -> MixturePPCA:
         """Fit the mixture to the rows of ``x`` (N, d).
 
         Args:
             x: training data (N, d).
             means_init: optional (n_units, d) initial centres (e.g. a cached Neural Gas run);
                 replaces the ``init`` step.
+            device: where the E- and M-steps run (``"cpu"``, ``"cuda"``, ``"auto"``, a
+                ``torch.device``; ``None``: :func:`~anticipation.device.default_device`). The
+                data stay there for the whole fit; the m units' parameters (a few KB) visit
+                the host once per step for the sequential unit splitting. The fitted
+                parameters are NumPy arrays whatever the device.
 
         Returns:
             ``self``.
         """
         self._validate_params()
-        t = _as_data(x, "MixturePPCA.fit")
+        dev = resolve_device(device, where="MixturePPCA.fit")
+        t = _as_data(x, "MixturePPCA.fit", dev)
         d = t.shape[1]
         if self.n_components > d:
             raise ConfigError(
@@ -253,33 +262,40 @@ class MixturePPCA(BaseEM):
                     f"MixturePPCA.fit: means_init must have shape ({m}, {d}); got {means.shape}"
                 )
         elif self.init == "random" or m == 1:
-            means = x.numpy()[rng.choice(n, size=m, replace=False)]
+            host = x.cpu().numpy()
+            means = host[rng.choice(n, size=m, replace=False)]
             if m == 1:
-                means = x.numpy().mean(axis=0, keepdims=True)
+                means = host.mean(axis=0, keepdims=True)
         else:
-            (means,) = neural_gas_many(
-                [x.numpy()], [m], rng, t_max_per_unit=self.t_max_per_unit, progress=self.progress
+            (means,) = neural_gas_many(  # NumPy, on the host, once per fit
+                [x.cpu().numpy()],
+                [m],
+                rng,
+                t_max_per_unit=self.t_max_per_unit,
+                progress=self.progress,
             )
         # Initial responsibilities: hard assignment to the nearest centre, then one M-step.
-        mu = torch.as_tensor(means, dtype=torch.float64)
+        dev = x.device
+        mu = torch.as_tensor(means, dtype=torch.float64, device=dev)
         d2 = torch.cdist(x, mu) ** 2
-        hard = torch.full((n, m), -math.inf, dtype=torch.float64)
+        hard = torch.full((n, m), -math.inf, dtype=torch.float64, device=dev)
         hard.scatter_(1, d2.argmin(dim=1, keepdim=True), 0.0)
         self.means_ = mu.clone()
-        self.weights_ = torch.full((m,), 1.0 / m, dtype=torch.float64)
-        self.components_ = torch.zeros(m, d, q, dtype=torch.float64)
-        self.explained_variance_ = torch.ones(m, q, dtype=torch.float64)
-        self.noise_variance_ = torch.ones(m, dtype=torch.float64)
+        self.weights_ = torch.full((m,), 1.0 / m, dtype=torch.float64, device=dev)
+        self.components_ = torch.zeros(m, d, q, dtype=torch.float64, device=dev)
+        self.explained_variance_ = torch.ones(m, q, dtype=torch.float64, device=dev)
+        self.noise_variance_ = torch.ones(m, dtype=torch.float64, device=dev)
         self._m_step(x, hard)
         # Units that got no point keep their centre and a unit-scale isotropic covariance.
         self._to_numpy()
 
     def _distances(self, x: torch.Tensor, noise: float = 0.0) -> torch.Tensor:
         """Algorithm 1 line 6 for all units (with white noise s² added, see mahalanobis)."""
-        mu = torch.as_tensor(self.means_)
-        u = torch.as_tensor(self.components_)
-        lam = torch.as_tensor(self.explained_variance_) + noise
-        s2 = torch.as_tensor(self.noise_variance_) + noise
+        dev = x.device
+        mu = torch.as_tensor(self.means_, device=dev)
+        u = torch.as_tensor(self.components_, device=dev)
+        lam = torch.as_tensor(self.explained_variance_, device=dev) + noise
+        s2 = torch.as_tensor(self.noise_variance_, device=dev) + noise
         d, q = x.shape[1], u.shape[2]
         xi2 = torch.cdist(x, mu) ** 2  # (N, m)
         y = torch.einsum("nd,mdq->nmq", x, u) - torch.einsum("md,mdq->mq", mu, u)[None]
@@ -291,7 +307,7 @@ class MixturePPCA(BaseEM):
 
     def _e_step(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         d = x.shape[1]
-        w = torch.as_tensor(self.weights_)
+        w = torch.as_tensor(self.weights_, device=x.device)
         log_p = -0.5 * (self._distances(x) + d * LOG_2PI) + torch.log(w.clamp_min(1e-300))[None]
         ll = torch.logsumexp(log_p, dim=1)
         return ll, log_p - ll[:, None]
@@ -301,12 +317,13 @@ class MixturePPCA(BaseEM):
         m, q = self.n_units, self.n_components
         resp = log_resp.exp()
         nk = resp.sum(0)
-        means = torch.as_tensor(self.means_).clone()
-        comps = torch.as_tensor(self.components_).clone()
-        lams = torch.as_tensor(self.explained_variance_).clone()
-        s2s = torch.as_tensor(self.noise_variance_).clone()
-        lead_vec = torch.zeros(m, d, dtype=torch.float64)
-        lead_val = torch.zeros(m, dtype=torch.float64)
+        dev = x.device
+        means = torch.as_tensor(self.means_, device=dev).clone()
+        comps = torch.as_tensor(self.components_, device=dev).clone()
+        lams = torch.as_tensor(self.explained_variance_, device=dev).clone()
+        s2s = torch.as_tensor(self.noise_variance_, device=dev).clone()
+        lead_vec = torch.zeros(m, d, dtype=torch.float64, device=dev)
+        lead_val = torch.zeros(m, dtype=torch.float64, device=dev)
         # Sparse, vectorised weighted covariances: only pairs (n, i) with r_ni > resp_tol,
         # grouped by unit into a padded (m, L, d) block, so one batched matmul gives every S_i.
         n_idx, u_idx = torch.nonzero(resp > self.resp_tol, as_tuple=True)
@@ -314,13 +331,15 @@ class MixturePPCA(BaseEM):
         n_idx, u_idx = n_idx[order], u_idx[order]
         r = resp[n_idx, u_idx]
         counts = torch.bincount(u_idx, minlength=m)
-        rs = torch.zeros(m, dtype=torch.float64).index_add_(0, u_idx, r)
+        rs = torch.zeros(m, dtype=torch.float64, device=dev).index_add_(0, u_idx, r)
         has = rs > 0
-        mu = torch.zeros(m, d, dtype=torch.float64).index_add_(0, u_idx, r[:, None] * x[n_idx])
+        mu = torch.zeros(m, d, dtype=torch.float64, device=dev)
+        mu = mu.index_add_(0, u_idx, r[:, None] * x[n_idx])
         means[has] = mu[has] / rs[has, None]
         offsets = torch.cumsum(counts, 0) - counts
-        pos = torch.arange(n_idx.numel()) - offsets[u_idx]
-        z = torch.zeros(m, int(counts.max()) if n_idx.numel() else 0, d, dtype=torch.float64)
+        pos = torch.arange(n_idx.numel(), device=dev) - offsets[u_idx]
+        width = int(counts.max()) if n_idx.numel() else 0
+        z = torch.zeros(m, width, d, dtype=torch.float64, device=dev)
         z[u_idx, pos] = (x[n_idx] - means[u_idx]) * r.sqrt()[:, None]
         covs = torch.bmm(z.transpose(1, 2), z) / rs.clamp_min(1e-300)[:, None, None]
         idx = torch.nonzero(has).flatten()
@@ -351,7 +370,7 @@ class MixturePPCA(BaseEM):
             return
         n = x.shape[0]
         threshold = (self.n_components + 2) / n
-        lead_vec, lead_val = (a.numpy() for a in self._lead)
+        lead_vec, lead_val = (a.cpu().numpy() for a in self._lead)
         for _ in range(self.n_units):
             low = np.flatnonzero(self.weights_ < threshold)
             if low.size == 0:
@@ -376,4 +395,4 @@ class MixturePPCA(BaseEM):
         for name in ("means_", "weights_", "components_", "explained_variance_", "noise_variance_"):
             v = getattr(self, name)
             if isinstance(v, torch.Tensor):
-                setattr(self, name, v.numpy().copy())
+                setattr(self, name, v.cpu().numpy().copy())

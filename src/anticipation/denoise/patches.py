@@ -35,6 +35,17 @@ batched matrix multiply per tile, ``x @ [U_1 … U_m | c_1 … c_m]``, yields ev
 projections y_i and the cross terms x·c_i; with ξᵀξ = xᵀx − 2 xᵀc_i + c_iᵀc_i, line 6 becomes
 Σ_j y_ij² (1/λ_ij − 1/σ_i²) + (xᵀx − 2 xᵀc_i)/σ_i² + const_i. :meth:`PatchDenoiser.transform_loop`
 is the literal per-tile, per-unit loop of Algorithm 1 (the reference and the benchmark baseline).
+
+**Devices** (issue 17). ``fit(..., device=...)`` runs every tile's EM on a torch device (the
+Neural Gas initialisation stays a NumPy computation on the host), ``load(path, device=...)``
+and :meth:`PatchDenoiser.to` put the packed matrices there, and :meth:`PatchDenoiser.transform`
+denoises there, returning the images on the device they came from. The fitted mixtures
+themselves are NumPy arrays, so the model file is the same whichever device fitted it.
+
+**Passing s².** ``transform(images, prediction_noise=s2)`` (and the rollout's
+``Anticipator(..., prediction_noise=s2)``) denoises with s² without changing the estimator; the
+packed matrices of each s² used are kept, so alternating values costs nothing. The attribute
+stays the default for calls that give none.
 """
 
 from __future__ import annotations
@@ -51,6 +62,7 @@ from anticipation._estimator import Estimator, InstanceOf, Interval
 from anticipation._seeding import resolve_rng
 from anticipation.denoise.mppca import MixturePPCA
 from anticipation.denoise.neural_gas import neural_gas_many
+from anticipation.device import resolve_device
 from anticipation.errors import ConfigError, ModelFileError
 from anticipation.models.io import load_model_dir, save_model_dir
 
@@ -132,10 +144,14 @@ def forward_prediction_noise(forward: Any, dataset: Any, blank_threshold: float 
     return patch_prediction_noise(predicted, frames[dataset.dst], blank_threshold)
 
 
-def _images(x: Any) -> torch.Tensor:
+_PACKS_KEPT = 4
+"""Packed matrix sets (one per s² and device) a denoiser keeps for :meth:`transform`."""
+
+
+def _images(x: Any, device: torch.device | None = None) -> torch.Tensor:
     t = torch.as_tensor(x)
-    if t.dtype != torch.float32:
-        t = t.to(torch.float32)
+    if t.dtype != torch.float32 or (device is not None and t.device != device):
+        t = t.to(device=device, dtype=torch.float32)
     if t.ndim == 2:
         t = t.unsqueeze(0)
     if t.ndim != 3 or tuple(t.shape[1:]) != (SIZE, SIZE):
@@ -144,6 +160,17 @@ def _images(x: Any) -> torch.Tensor:
             f"{tuple(torch.as_tensor(x).shape)}"
         )
     return t
+
+
+def _check_noise(value: Any, where: str) -> float:
+    """``value`` as s² in [0, 1], or a :class:`ConfigError` naming ``where``."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        v = float("nan")
+    if isinstance(value, bool) or not (0.0 <= v <= 1.0):
+        raise ConfigError(f"{where}: prediction_noise {value!r}; allowed: a float in [0, 1]")
+    return v
 
 
 class PatchDenoiser(Estimator):
@@ -258,18 +285,28 @@ class PatchDenoiser(Estimator):
             progress=self.progress,
         )
 
-    def fit(self, images: Any, *, means_init: list[np.ndarray] | None = None) -> PatchDenoiser:
+    def fit(
+        self,
+        images: Any,
+        *,
+        means_init: list[np.ndarray] | None = None,
+        device: Any = None,
+    ) -> PatchDenoiser:
         """Fit the 100 mixtures to training images (N, 40, 40) in [0, 1].
 
         Args:
             images: the training images (P1: the exploration images).
             means_init: optional per-tile initial centres from :meth:`neural_gas_init` with the
                 same images and seed (skips the Neural Gas run).
+            device: where the EM runs and the denoiser then denoises (``"cpu"``, ``"cuda"``,
+                ``"auto"``, a ``torch.device``; ``None``:
+                :func:`~anticipation.device.default_device`).
 
         Returns:
             ``self``.
         """
         self._validate_params()
+        dev = resolve_device(device, where="PatchDenoiser.fit")
         rng = resolve_rng(self.seed)
         per_tile, self.background_ = self.training_patches(images)
         self.n_train_ = np.array([x.shape[0] for x in per_tile], dtype=np.int64)
@@ -305,19 +342,58 @@ class PatchDenoiser(Estimator):
                     seed=rng,
                     progress=False,
                 )
-                self.mixtures_.append(mix.fit(per_tile[k], means_init=means_init[k]))
+                self.mixtures_.append(mix.fit(per_tile[k], means_init=means_init[k], device=dev))
             bar.update(1)
         bar.close()
+        self._device = dev
         self._pack()
+        return self
+
+    # ------------------------------------------------------------------ devices
+    @property
+    def device(self) -> torch.device:
+        """The device :meth:`transform` denoises on (the CPU unless fitted or moved elsewhere)."""
+        return getattr(self, "_device", torch.device("cpu"))
+
+    def to(self, device: Any) -> PatchDenoiser:
+        """Denoise on ``device`` from now on (``"cpu"``, ``"cuda"``, ``"auto"``); returns self.
+
+        Raises:
+            ConfigError: an unknown device, or ``cuda`` without a GPU.
+        """
+        self._device = resolve_device(device, where="PatchDenoiser.to")
+        if hasattr(self, "mixtures_"):
+            self._pack()
         return self
 
     # ------------------------------------------------------------------ packing
     def _pack(self) -> None:
-        """Precompute the padded per-tile matrices used by :meth:`transform` (float32)."""
-        q, noise = self.n_components, float(self.prediction_noise)
+        """Pack for the attribute ``prediction_noise`` and keep it as the current matrices.
+
+        Sets ``_mats``, ``_off``, ... (what :meth:`_transform_chunk` reads by default) and
+        starts a fresh cache of packs (the mixtures may have changed).
+        """
+        noise = float(self.prediction_noise)
+        pack = self._build_pack(noise, self.device)
+        self._packs = {(noise, str(self.device)): pack}
         self._packed_noise = noise
+        for name, value in pack.items():
+            setattr(self, "_" + name, value)
+
+    def _pack_for(self, noise: float) -> dict[str, Any]:
+        """The packed matrices for s² = ``noise`` on the current device (cached)."""
+        packs = self.__dict__.setdefault("_packs", {})
+        key = (float(noise), str(self.device))
+        if key not in packs:
+            if len(packs) >= _PACKS_KEPT:
+                del packs[next(iter(packs))]
+            packs[key] = self._build_pack(float(noise), self.device)
+        return packs[key]
+
+    def _build_pack(self, noise: float, device: torch.device) -> dict[str, Any]:
+        """The padded per-tile matrices used by :meth:`transform` (float32), on ``device``."""
+        q = self.n_components
         m_max = max([mx.n_units for mx in self.mixtures_ if mx is not None] or [1])
-        self._m_max = m_max
         mats = torch.zeros(N_TILES, D, m_max * (q + 1))
         off = torch.zeros(N_TILES, m_max, q)
         w = torch.zeros(N_TILES, m_max, q)
@@ -349,64 +425,101 @@ class PatchDenoiser(Estimator):
             const[k, :mk] = ((c * c).sum(-1) * i_s2 + logdet).float()
             cen_c[k, :mk] = c[:, CENTRE].float()
             cen_u[k, :mk] = u[:, CENTRE, :].float()
-        self._mats, self._off, self._w, self._inv_s2 = mats, off, w, inv_s2
-        self._scale = scales
         # Σ_q w_q y_q² = sign · ‖scaled y‖² when every w has one sign: w = 1/λ − 1/σ² ≤ 0 for
         # q < d (λ ≥ σ², the mean of the discarded eigenvalues); w = 1/λ > 0 for q = d.
         live = w[scales > 0] if q else w.reshape(-1)
-        self._w_sign = -1.0 if bool((live <= 0).all()) else 1.0 if bool((live >= 0).all()) else 0.0
-        self._const, self._cen_c, self._cen_u = const, cen_c, cen_u
-        self._has_mix = torch.tensor([mx is not None for mx in self.mixtures_])
-        self._bg = torch.from_numpy(np.asarray(self.background_, dtype=np.float32))
+        w_sign = -1.0 if bool((live <= 0).all()) else 1.0 if bool((live >= 0).all()) else 0.0
+        pack: dict[str, Any] = {
+            "mats": mats,
+            "off": off,
+            "w": w,
+            "inv_s2": inv_s2,
+            "scale": scales,
+            "const": const,
+            "cen_c": cen_c,
+            "cen_u": cen_u,
+            "has_mix": torch.tensor([mx is not None for mx in self.mixtures_]),
+            "bg": torch.from_numpy(np.asarray(self.background_, dtype=np.float32)),
+        }
+        pack = {k: v.to(device) for k, v in pack.items()}
+        pack["tiles"] = torch.arange(N_TILES, device=device)[:, None]
+        pack["w_sign"] = w_sign
+        pack["m_max"] = m_max
+        return pack
 
     # ------------------------------------------------------------------ denoising
-    def _transform_chunk(self, x: torch.Tensor) -> torch.Tensor:
+    def _transform_chunk(self, x: torch.Tensor, pk: dict[str, Any]) -> torch.Tensor:
         b = x.shape[0]
-        q, m_max = self.n_components, self._m_max
+        q, m_max = self.n_components, pk["m_max"]
         p = extract_patches(x).transpose(0, 1).contiguous()  # (100, B, 64)
-        z = torch.bmm(p, self._mats)  # (100, B, m(q+1))
-        y = z[:, :, : m_max * q].view(N_TILES, b, m_max, q).sub_(self._off[:, None])  # sqrt|w|·y
+        z = torch.bmm(p, pk["mats"])  # (100, B, m(q+1))
+        y = z[:, :, : m_max * q].view(N_TILES, b, m_max, q).sub_(pk["off"][:, None])  # sqrt|w|·y
         xc = z[:, :, m_max * q :]  # (100, B, m)
         xx = (p * p).sum(-1, keepdim=True)  # (100, B, 1)
-        dist = (xx - 2.0 * xc) * self._inv_s2[:, None] + self._const[:, None]
-        if q and self._w_sign:
-            dist.add_(torch.linalg.vector_norm(y, dim=-1).square_(), alpha=self._w_sign)
+        dist = (xx - 2.0 * xc) * pk["inv_s2"][:, None] + pk["const"][:, None]
+        if q and pk["w_sign"]:
+            dist.add_(torch.linalg.vector_norm(y, dim=-1).square_(), alpha=pk["w_sign"])
         elif q:
-            dist.add_((y * y * (self._w / self._scale.square())[:, None]).sum(-1))
+            dist.add_((y * y * (pk["w"] / pk["scale"].square())[:, None]).sum(-1))
         j = dist.argmin(dim=2)  # (100, B)
-        tiles = torch.arange(N_TILES)[:, None]
-        out = self._cen_c[tiles, j]  # (100, B, 16)
+        tiles = pk["tiles"]
+        out = pk["cen_c"][tiles, j]  # (100, B, 16)
         if q:
-            yj = y[tiles, torch.arange(b)[None, :], j] / self._scale[tiles, j]  # (100, B, q)
-            out = out + torch.einsum("kbpq,kbq->kbp", self._cen_u[tiles, j], yj)
-        blank = (p.amax(dim=2) < self.blank_threshold) | ~self._has_mix[:, None]
-        out = torch.where(blank[:, :, None], self._bg[:, None, :], out)
+            batch = torch.arange(b, device=x.device)[None, :]
+            yj = y[tiles, batch, j] / pk["scale"][tiles, j]  # (100, B, q)
+            out = out + torch.einsum("kbpq,kbq->kbp", pk["cen_u"][tiles, j], yj)
+        blank = (p.amax(dim=2) < self.blank_threshold) | ~pk["has_mix"][:, None]
+        out = torch.where(blank[:, :, None], pk["bg"][:, None, :], out)
         return compose_tiles(out.transpose(0, 1))
 
     @torch.no_grad()
-    def transform(self, images: Any) -> torch.Tensor:
-        """Denoise images [B, 40, 40] (torch or NumPy) -> float32 tensor [B, 40, 40]."""
+    def transform(self, images: Any, prediction_noise: float | None = None) -> torch.Tensor:
+        """Denoise images [B, 40, 40] (torch or NumPy) -> float32 tensor [B, 40, 40].
+
+        Args:
+            images: the images; the result is on their device (NumPy: the CPU), computed on
+                :attr:`device`.
+            prediction_noise: s² for this call (module docstring); ``None`` uses the attribute
+                ``prediction_noise``. The estimator is not changed.
+
+        Raises:
+            ConfigError: ``prediction_noise`` outside [0, 1].
+        """
         self._check_is_fitted()
-        if getattr(self, "_packed_noise", None) != float(self.prediction_noise):
-            self._validate_params()
-            self._pack()  # prediction_noise changed since the last packing
-        x = _images(images)
-        return (
+        if prediction_noise is None:
+            if getattr(self, "_packed_noise", None) != float(self.prediction_noise):
+                self._validate_params()  # the attribute changed since the last packing
+            noise = float(self.prediction_noise)
+        else:
+            noise = _check_noise(prediction_noise, "PatchDenoiser.transform")
+        pk = self._pack_for(noise)
+        back = images.device if isinstance(images, torch.Tensor) else torch.device("cpu")
+        x = _images(images, self.device)
+        out = (
             torch.cat(
                 [
-                    self._transform_chunk(x[i : i + self.chunk])
+                    self._transform_chunk(x[i : i + self.chunk], pk)
                     for i in range(0, x.shape[0], self.chunk)
                 ]
             )
             if x.shape[0]
             else x.clone()
         )
+        return out.to(back)
 
     @torch.no_grad()
-    def transform_loop(self, image: Any) -> torch.Tensor:
-        """Reference: Algorithm 1 literally, a loop over tiles and units (float64) -> [40, 40]."""
+    def transform_loop(self, image: Any, prediction_noise: float | None = None) -> torch.Tensor:
+        """Reference: Algorithm 1 literally, a loop over tiles and units (float64) -> [40, 40].
+
+        ``prediction_noise`` as in :meth:`transform`. Runs on the CPU.
+        """
         self._check_is_fitted()
-        x = _images(image)[:1]
+        noise = (
+            float(self.prediction_noise)
+            if prediction_noise is None
+            else _check_noise(prediction_noise, "PatchDenoiser.transform_loop")
+        )
+        x = _images(image, torch.device("cpu"))[:1]
         patches = extract_patches(x)[0].double()
         q = self.n_components
         out = torch.zeros(N_TILES, TILE * TILE, dtype=torch.float64)
@@ -417,7 +530,6 @@ class PatchDenoiser(Estimator):
                 out[k] = torch.from_numpy(self.background_[k]).double()
                 continue
             best, best_p = None, float("inf")
-            noise = float(self.prediction_noise)
             for i in range(mx.n_units):
                 xi = xk - torch.from_numpy(mx.means_[i])
                 u = torch.from_numpy(mx.components_[i])
@@ -465,8 +577,11 @@ class PatchDenoiser(Estimator):
         )
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> PatchDenoiser:
-        """Read a model directory written by :meth:`save`.
+    def load(cls, path: str | os.PathLike, device: Any = None) -> PatchDenoiser:
+        """Read a model directory written by :meth:`save`; it denoises on ``device``.
+
+        ``device``: ``"cpu"``, ``"cuda"``, ``"auto"``, a ``torch.device`` or ``None`` (the
+        default device, :func:`~anticipation.device.default_device`).
 
         Raises:
             ModelFileError: wrong kind, corrupted files, or tensors that disagree with the
@@ -508,5 +623,6 @@ class PatchDenoiser(Estimator):
                 setattr(mx, name + "_", tensors[key].numpy().astype(np.float64))
             mx.n_features_in_ = D
             den.mixtures_.append(mx)
+        den._device = resolve_device(device, where="PatchDenoiser.load")
         den._pack()
         return den

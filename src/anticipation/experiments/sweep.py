@@ -18,9 +18,15 @@ Results do not depend on the executor: a task's randomness comes from a seed pas
 arguments (:func:`anticipation.experiments.base.derive_seed`, ``RunContext.seed_for``), never
 from the order in which tasks start or finish, and :func:`run_map` returns results in input
 order. Every task also runs with the same number of torch intra-op threads
-(:data:`TASK_TORCH_THREADS`, one), wherever it runs: torch's parallel reductions round
-differently with different thread counts, and a training run of thousands of epochs turns a
-last-bit difference into a visibly different model.
+(:data:`TASK_TORCH_THREADS`, one, unless ``--threads`` set ``$ANTICIPATION_THREADS``), wherever
+it runs: torch's parallel reductions round differently with different thread counts, and a
+training run of thousands of epochs turns a last-bit difference into a visibly different model.
+
+The device and thread choice of the command (:func:`anticipation.device.configure`: the
+environment variables ``ANTICIPATION_DEVICE`` and ``ANTICIPATION_THREADS``) travels with every
+task: local ``spawn`` workers inherit the environment, and each task also carries the entries
+and sets them while it runs (a Dask worker on another machine has its own environment), so
+``reproduce --device cuda`` reaches the training code of every experiment.
 
 Example:
     >>> from anticipation.experiments.sweep import open_executor, run_map
@@ -43,6 +49,7 @@ from typing import Any
 
 from tqdm.auto import tqdm
 
+from anticipation import device as _device
 from anticipation.errors import ConfigError
 
 __all__ = [
@@ -52,6 +59,7 @@ __all__ = [
     "describe_executor",
     "open_executor",
     "run_map",
+    "task_threads",
     "usable_cpus",
 ]
 
@@ -62,10 +70,18 @@ TASK_TORCH_THREADS = 1
 
 def usable_cpus() -> int:
     """Number of CPU cores this process may run on (the affinity mask where there is one)."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # pragma: no cover - macOS, Windows
-        return max(1, os.cpu_count() or 1)
+    return _device.usable_cpus()
+
+
+def task_threads() -> int:
+    """Torch threads of every task: ``$ANTICIPATION_THREADS`` if set, else one.
+
+    Raises:
+        ConfigError: a malformed ``$ANTICIPATION_THREADS``.
+    """
+    if os.environ.get(_device.THREADS_ENV, "").strip():
+        return _device.default_threads()
+    return TASK_TORCH_THREADS
 
 
 class InProcessExecutor(Executor):
@@ -124,32 +140,50 @@ def _init_worker(threads: int) -> None:
 
 
 class _PinnedTask:
-    """``fn`` run with a fixed number of torch intra-op threads (picklable if ``fn`` is).
+    """``fn`` run with fixed torch threads and device settings (picklable if ``fn`` is).
 
     Args:
         fn: the task.
-        threads: torch intra-op threads during the task.
-        restore: set the previous thread count again afterwards (only where one task runs at
-            a time in the process, i.e. in-process; on Dask's threaded workers a restore could
-            race with a concurrent task, so the setting stays).
+        threads: torch intra-op threads during the task (``None``: left alone).
+        restore: set the previous thread count and environment again afterwards (only where
+            one task runs at a time in the process, i.e. in-process; on Dask's threaded
+            workers a restore could race with a concurrent task, so the setting stays).
+        env: environment entries set during the task (the ``ANTICIPATION_DEVICE`` and
+            ``ANTICIPATION_THREADS`` of the submitting process, :func:`anticipation.device.
+            environment`).
     """
 
-    def __init__(self, fn: Callable[..., Any], threads: int, restore: bool) -> None:
+    def __init__(
+        self,
+        fn: Callable[..., Any],
+        threads: int | None,
+        restore: bool,
+        env: dict[str, str] | None = None,
+    ) -> None:
         self.__wrapped__ = fn
         self.threads = threads
         self.restore = restore
+        self.env = dict(env or {})
 
     def __call__(self, *args: Any) -> Any:
         import torch
 
         before = torch.get_num_threads()
-        if before != self.threads:
+        saved = {k: os.environ.get(k) for k in self.env}
+        os.environ.update(self.env)
+        if self.threads is not None and before != self.threads:
             torch.set_num_threads(self.threads)
         try:
             return self.__wrapped__(*args)
         finally:
-            if self.restore and torch.get_num_threads() != before:
-                torch.set_num_threads(before)
+            if self.restore:
+                if torch.get_num_threads() != before:
+                    torch.set_num_threads(before)
+                for k, v in saved.items():
+                    if v is None:
+                        os.environ.pop(k, None)
+                    else:
+                        os.environ[k] = v
 
 
 class LocalProcessPool(Executor):
@@ -333,7 +367,7 @@ def run_map(
     *iterables: Any,
     desc: str | None = None,
     progress: bool | None = None,
-    torch_threads: int | None = TASK_TORCH_THREADS,
+    torch_threads: int | None | str = "default",
 ) -> list[Any]:
     """Run ``fn`` over ``zip(*iterables)`` on ``executor`` and return the results in input order.
 
@@ -341,7 +375,8 @@ def run_map(
     tasks raise, the remaining ones are cancelled and the error of the first failing task *in
     input order* is raised, so the error does not depend on scheduling either. Each task runs
     with ``torch_threads`` torch intra-op threads on any executor (in this process the previous
-    setting is restored after each task).
+    setting is restored after each task), and with this process's device and thread
+    environment (:func:`anticipation.device.environment`).
 
     Args:
         executor: any ``concurrent.futures.Executor``; ``None`` runs in this process.
@@ -349,7 +384,8 @@ def run_map(
         *iterables: one iterable per positional argument of ``fn``, as for :func:`map`.
         desc: label of the progress bar; without it no bar is shown.
         progress: ``None`` shows the bar only on a terminal, ``False`` never, ``True`` always.
-        torch_threads: torch intra-op threads per task; ``None`` leaves the setting alone.
+        torch_threads: torch intra-op threads per task; ``"default"`` is :func:`task_threads`
+            (one, or ``--threads``); ``None`` leaves the setting alone.
 
     Returns:
         ``[fn(*args) for args in zip(*iterables)]``.
@@ -357,10 +393,24 @@ def run_map(
     arg_tuples = list(zip(*iterables, strict=False))
     if executor is None:
         executor = InProcessExecutor(check_pickle=False)
+    if torch_threads == "default":
+        torch_threads = task_threads()
     if torch_threads is not None:
-        if int(torch_threads) != torch_threads or torch_threads < 1:
-            raise ConfigError(f"torch_threads must be an integer >= 1; got {torch_threads!r}")
-        fn = _PinnedTask(fn, int(torch_threads), restore=isinstance(executor, InProcessExecutor))
+        if (
+            isinstance(torch_threads, (str, bool))
+            or int(torch_threads) != torch_threads
+            or torch_threads < 1
+        ):
+            raise ConfigError(
+                f"run_map: torch_threads {torch_threads!r}; allowed: an integer >= 1, "
+                "'default' or None"
+            )
+        torch_threads = int(torch_threads)
+    env = _device.environment()
+    if torch_threads is not None or env:
+        fn = _PinnedTask(
+            fn, torch_threads, restore=isinstance(executor, InProcessExecutor), env=env
+        )
     disable = True if desc is None else (None if progress is None else not progress)
     futures: list[Future] = []
     with tqdm(total=len(arg_tuples), desc=desc, disable=disable, leave=False) as bar:

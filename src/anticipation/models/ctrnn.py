@@ -40,6 +40,7 @@ import hashlib
 import os
 from numbers import Integral
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -47,6 +48,7 @@ from tqdm import tqdm
 
 from anticipation._estimator import Estimator, InstanceOf, Interval
 from anticipation._seeding import SeedLike, resolve_rng, spawn_seed
+from anticipation.device import resolve_device
 from anticipation.errors import ConfigError, DatasetError, ModelFileError
 from anticipation.models.io import load_model_dir, save_model_dir
 
@@ -157,14 +159,37 @@ class CTRNN(Estimator):
     # -- helpers ------------------------------------------------------------------------------
     @property
     def _inv_tau(self) -> torch.Tensor:
-        d = self.n_io_
+        d, dev = self.n_io_, self.device
         tau = torch.cat(
             [
-                torch.full((d,), float(self.tau_output), dtype=_DTYPE),
-                torch.full((self.n_context,), float(self.tau_context), dtype=_DTYPE),
+                torch.full((d,), float(self.tau_output), dtype=_DTYPE, device=dev),
+                torch.full((self.n_context,), float(self.tau_context), dtype=_DTYPE, device=dev),
             ]
         )
         return 1.0 / tau
+
+    _TENSORS = ("weights_", "bias_", "initial_context_", "first_samples_")
+
+    @property
+    def device(self) -> torch.device:
+        """The device the weights are on (during ``fit``: the training device; else the CPU)."""
+        w = getattr(self, "weights_", None)
+        if isinstance(w, torch.Tensor):
+            return w.device
+        return getattr(self, "_fit_device", torch.device("cpu"))
+
+    def to(self, device: Any) -> CTRNN:
+        """Move the fitted network to ``device`` (``"cpu"``, ``"cuda"``, ``"auto"``); returns self.
+
+        Raises:
+            ConfigError: an unknown device, or ``cuda`` without a GPU.
+        """
+        dev = resolve_device(device, where="CTRNN.to")
+        for name in self._TENSORS:
+            t = getattr(self, name, None)
+            if isinstance(t, torch.Tensor):
+                setattr(self, name, t.to(dev))
+        return self
 
     @staticmethod
     def _validate_sequences(sequences) -> list[np.ndarray]:
@@ -264,11 +289,14 @@ class CTRNN(Estimator):
         return err.sum() / (m.sum() * data.shape[2])
 
     # -- estimator API --------------------------------------------------------------------------
-    def fit(self, sequences) -> CTRNN:
+    def fit(self, sequences, *, device: Any = None) -> CTRNN:
         """Learn weights and one initial context state per sequence by BPTT.
 
         Args:
             sequences: list of S arrays ``(T_k, D)`` with values in [0, 1], ``T_k >= 2``.
+            device: where to train (``"cpu"``, ``"cuda"``, ``"auto"``, a ``torch.device``;
+                ``None``: :func:`~anticipation.device.default_device`). The network stays
+                there; off the CPU the epoch losses are read once, after the last epoch.
 
         Returns:
             ``self``.
@@ -278,6 +306,7 @@ class CTRNN(Estimator):
             DatasetError: empty list, inconsistent dimensions, values outside [0, 1].
         """
         self._validate_params()
+        dev = resolve_device(device, where="CTRNN.fit")
         seqs = self._validate_sequences(sequences)
         rng = resolve_rng(self.seed)
         gen = torch.Generator().manual_seed(spawn_seed(rng))
@@ -289,14 +318,21 @@ class CTRNN(Estimator):
         for k, s in enumerate(seqs):
             data[k, : len(s)] = torch.from_numpy(s)
             mask[k, : len(s)] = 1.0
+        data, mask = data.to(dev), mask.to(dev)
         self.n_io_ = d
+        for name in self._TENSORS:  # a refit starts from nothing, on ``dev``
+            self.__dict__.pop(name, None)
+        self._fit_device = dev
         bound = 1.0 / np.sqrt(d + c)
+        # drawn on the CPU and moved: the same initial state on every device
         weights = (
-            (torch.rand((n, d + c), generator=gen, dtype=_DTYPE) * 2 - 1) * bound
+            ((torch.rand((n, d + c), generator=gen, dtype=_DTYPE) * 2 - 1) * bound).to(dev)
         ).requires_grad_()
-        bias = ((torch.rand((n,), generator=gen, dtype=_DTYPE) * 2 - 1) * bound).requires_grad_()
+        bias = (
+            ((torch.rand((n,), generator=gen, dtype=_DTYPE) * 2 - 1) * bound).to(dev)
+        ).requires_grad_()
         c0 = (
-            torch.randn((s_count, c), generator=gen, dtype=_DTYPE) * self.init_context_std
+            (torch.randn((s_count, c), generator=gen, dtype=_DTYPE) * self.init_context_std).to(dev)
         ).requires_grad_()
         opt = torch.optim.Adam([weights, bias, c0], lr=self.learning_rate)
         losses = []
@@ -311,7 +347,9 @@ class CTRNN(Estimator):
             loss = self.sequence_loss(weights, bias, c0, data, mask)
             loss.backward()
             opt.step()
-            losses.append(float(loss.detach()))
+            losses.append(float(loss.detach()) if dev.type == "cpu" else loss.detach())
+        if dev.type != "cpu" and losses:
+            losses = torch.stack(losses).cpu().tolist()
         self.weights_ = weights.detach().clone()
         self.bias_ = bias.detach().clone()
         self.initial_context_ = c0.detach().clone()
@@ -350,7 +388,7 @@ class CTRNN(Estimator):
         self._check_is_fitted()
         arr = np.asarray(contexts)
         if arr.ndim == 1 and np.issubdtype(arr.dtype, np.integer):
-            idx = torch.as_tensor(arr, dtype=torch.long)
+            idx = torch.as_tensor(arr, dtype=torch.long).to(self.device)
             if idx.numel() and (idx.min() < 0 or idx.max() >= self.n_sequences_):
                 raise DatasetError(
                     f"CTRNN.generate: context index out of range [0, {self.n_sequences_ - 1}]: "
@@ -359,15 +397,15 @@ class CTRNN(Estimator):
             c0 = self.initial_context_[idx]
             first = self.first_samples_[idx]
         else:
-            c0 = torch.as_tensor(np.atleast_2d(arr), dtype=_DTYPE)
+            c0 = torch.as_tensor(np.atleast_2d(arr), dtype=_DTYPE).to(self.device)
             if x0 is None:
                 raise DatasetError("CTRNN.generate: 'x0' is required with context potentials")
             first = None
         if x0 is not None:
-            first = torch.as_tensor(np.atleast_2d(x0), dtype=_DTYPE)
+            first = torch.as_tensor(np.atleast_2d(x0), dtype=_DTYPE).to(self.device)
         with torch.no_grad():
             out, _ = self._rollout(self._initial_potentials(first, c0), int(n_steps))
-        return out.numpy()
+        return out.cpu().numpy()
 
     def recognize(
         self,
@@ -389,20 +427,21 @@ class CTRNN(Estimator):
             (B, C) fitted initial context potentials.
         """
         c0, _ = self._recognize(observations, mask, n_iter, learning_rate)
-        return c0.numpy()
+        return c0.cpu().numpy()
 
     def _recognize(self, observations, mask, n_iter, learning_rate):
         self._check_is_fitted()
-        obs = torch.as_tensor(np.asarray(observations, dtype=np.float64))
+        dev = self.device
+        obs = torch.as_tensor(np.asarray(observations, dtype=np.float64)).to(dev)
         if obs.ndim != 3 or obs.shape[2] != self.n_io_ or obs.shape[1] < 1:
             raise DatasetError(
                 f"CTRNN.recognize: 'observations' has shape {tuple(obs.shape)}; expected "
                 f"(B, K >= 1, {self.n_io_})"
             )
         m = (
-            torch.ones(obs.shape[:2], dtype=_DTYPE)
+            torch.ones(obs.shape[:2], dtype=_DTYPE, device=dev)
             if mask is None
-            else torch.as_tensor(np.asarray(mask), dtype=_DTYPE)
+            else torch.as_tensor(np.asarray(mask), dtype=_DTYPE).to(dev)
         )
         b, k, _ = obs.shape
         obs = obs.clamp(0.0, 1.0)
@@ -458,7 +497,7 @@ class CTRNN(Estimator):
             u0 = self._initial_potentials(obs[:, 0], c0)
             _, u = self._rollout(u0, k - 1, teacher=obs, ratio=self.closed_loop)
             out, _ = self._rollout(u, int(n_ahead))
-        return out[:, 1:].numpy()
+        return out[:, 1:].cpu().numpy()
 
     # -- persistence ----------------------------------------------------------------------------
     def save(self, path: str | os.PathLike) -> Path:
@@ -483,8 +522,11 @@ class CTRNN(Estimator):
         )
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> CTRNN:
-        """Read a model directory written by :meth:`save`.
+    def load(cls, path: str | os.PathLike, device: Any = None) -> CTRNN:
+        """Read a model directory written by :meth:`save` onto ``device``.
+
+        ``device``: ``"cpu"``, ``"cuda"``, ``"auto"``, a ``torch.device`` or ``None`` (the
+        default device, :func:`~anticipation.device.default_device`).
 
         Raises:
             ModelFileError: wrong kind, missing tensors, shapes that disagree.
@@ -519,4 +561,4 @@ class CTRNN(Estimator):
         net.loss_curve_ = tensors["loss_curve"].numpy()
         net.final_loss_ = float(manifest.get("extra", {}).get("final_loss", float("nan")))
         net.data_hash_ = manifest.get("data_hash")
-        return net
+        return net.to(resolve_device(device, where="CTRNN.load"))

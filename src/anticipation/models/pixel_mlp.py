@@ -33,6 +33,15 @@ biases as a 124th input column fed by a row of ones, and zeros (one padding hidd
 16 × 128 blocks than on 15 × 123 ones, and the hidden-bias gradient falls out of the weight
 GEMM. The padding never changes a result: padding inputs are always zero and the padding
 unit's output weight is held at zero, so their gradients vanish and RPROP never moves them.
+
+**Devices** (issue 17). ``fit(..., device=...)``, ``load(path, device=...)`` and :meth:`to` put
+the weights on a torch device (default :func:`anticipation.device.default_device`: the CPU
+unless ``--device`` or ``$ANTICIPATION_DEVICE`` says otherwise); every buffer is then created
+there and a training epoch makes no host round trip (the loss is summed on the device). On the
+CPU the chunked gathers above are kept as they are (same numbers as before devices existed); on
+a GPU one chunk holds every pixel, the shape a GPU runs best. ``predict`` returns its images on
+the device of the images it was given (NumPy: the CPU), so callers written for the CPU work
+unchanged. Model files are device-free: the same bytes whichever device trained the model.
 """
 
 from __future__ import annotations
@@ -48,6 +57,7 @@ import torch
 
 from anticipation._estimator import Estimator, InstanceOf, Interval, Options
 from anticipation._seeding import resolve_rng, spawn_seed
+from anticipation.device import resolve_device
 from anticipation.errors import ConfigError, DatasetError, ModelFileError
 from anticipation.models.io import load_model_dir, save_model_dir
 from anticipation.models.training import RPROP_VARIANTS, TrainingHistory, train_full_batch
@@ -112,10 +122,12 @@ def held_out_split(
     return np.flatnonzero(~mask), np.flatnonzero(mask)
 
 
-def _as_tensor(x: Any, name: str, shape_tail: tuple[int, ...]) -> torch.Tensor:
+def _as_tensor(
+    x: Any, name: str, shape_tail: tuple[int, ...], device: torch.device | None = None
+) -> torch.Tensor:
     t = torch.as_tensor(x)
-    if t.dtype != torch.float32:
-        t = t.to(torch.float32)
+    if t.dtype != torch.float32 or (device is not None and t.device != device):
+        t = t.to(device=device, dtype=torch.float32)
     if t.ndim == len(shape_tail):
         t = t.unsqueeze(0)
     if t.ndim != len(shape_tail) + 1 or tuple(t.shape[1:]) != shape_tail:
@@ -264,12 +276,37 @@ class PixelForwardModel(Estimator):
         """Inputs per perceptron: (2·radius + 1)² pixels + 2 wheel speeds (P1: 123)."""
         return (2 * self.radius + 1) ** 2 + 2
 
-    def _set_structure(self, active: np.ndarray) -> None:
+    def _set_structure(self, active: np.ndarray, device: torch.device | None = None) -> None:
+        dev = torch.device("cpu") if device is None else device
         self.active_ = np.asarray(active, dtype=bool).reshape(SIZE, SIZE)
-        self._pixels = torch.from_numpy(np.flatnonzero(self.active_.ravel()))
-        idx = neighbourhood_index(self.radius)[self._pixels.numpy()]
-        self._index = torch.from_numpy(np.ascontiguousarray(idx.ravel()))
+        pixels = np.flatnonzero(self.active_.ravel())
+        self._pixels = torch.from_numpy(pixels).to(dev)
+        idx = neighbourhood_index(self.radius)[pixels]
+        self._index = torch.from_numpy(np.ascontiguousarray(idx.ravel())).to(dev)
         self._packed_idx = None
+
+    @property
+    def device(self) -> torch.device:
+        """The device the weights are on (the CPU before ``fit``)."""
+        w = getattr(self, "weights_in_", None)
+        return w.device if isinstance(w, torch.Tensor) else torch.device("cpu")
+
+    def to(self, device: Any) -> PixelForwardModel:
+        """Move the fitted model to ``device`` (``"cpu"``, ``"cuda"``, ``"auto"``); returns self.
+
+        Raises:
+            ConfigError: an unknown device, or ``cuda`` without a GPU.
+        """
+        dev = resolve_device(device, where="PixelForwardModel.to")
+        if not hasattr(self, "weights_in_"):
+            return self
+        for name in ("weights_in_", "bias_in_", "weights_out_", "bias_out_", "_constant_flat"):
+            setattr(self, name, getattr(self, name).to(dev))
+        self._pixels = self._pixels.to(dev)
+        self._index = self._index.to(dev)
+        self._packed_idx = None
+        self.__dict__.pop("_derived_cache", None)
+        return self
 
     def _hyper(self) -> dict[str, Any]:
         params = self.get_params()
@@ -281,7 +318,7 @@ class PixelForwardModel(Estimator):
     def _input_matrix(self, images: torch.Tensor, commands: torch.Tensor) -> torch.Tensor:
         """Return A = [pixels; 0; v_L/s; v_R/s] of shape (1 603, B), contiguous."""
         b = images.shape[0]
-        a = torch.empty(N_PIXELS + 3, b, dtype=torch.float32)
+        a = torch.empty(N_PIXELS + 3, b, dtype=torch.float32, device=images.device)
         a[:N_PIXELS] = images.reshape(b, N_PIXELS).T
         a[N_PIXELS] = 0.0
         a[N_PIXELS + 1 :] = commands.T / float(self.speed_scale)
@@ -292,11 +329,15 @@ class PixelForwardModel(Estimator):
         n_in, n_p, b = self.n_inputs, self._pixels.numel(), a.shape[1]
         if b == 1:
             return self._forward_single(a)
-        out = torch.empty(n_p, b, dtype=torch.float32)
+        dev = a.device
+        out = torch.empty(n_p, b, dtype=torch.float32, device=dev)
         # Small batches: bigger chunks (fewer, larger matmuls); the gathered block stays at
-        # about 256 KB either way.
-        c = min(n_p, max(self.chunk_pixels, 65536 // (n_in * b)))
-        buf = torch.empty(min(c, n_p) * n_in * b, dtype=torch.float32)
+        # about 256 KB either way. A GPU has no such cache: it takes up to 64 MB per chunk.
+        if dev.type == "cpu":
+            c = min(n_p, max(self.chunk_pixels, 65536 // (n_in * b)))
+        else:
+            c = max(1, min(n_p, (1 << 24) // (n_in * b)))
+        buf = torch.empty(min(c, n_p) * n_in * b, dtype=torch.float32, device=dev)
         for p0 in range(0, n_p, c):
             p1 = min(p0 + c, n_p)
             k = p1 - p0
@@ -359,13 +400,15 @@ class PixelForwardModel(Estimator):
             float32 torch tensor [B, 40, 40] (the raw linear outputs; not clipped).
         """
         self._check_is_fitted()
-        x = _as_tensor(images, "images", (SIZE, SIZE))
-        m = _as_tensor(commands, "commands", (2,))
+        dev = self.device
+        back = images.device if isinstance(images, torch.Tensor) else torch.device("cpu")
+        x = _as_tensor(images, "images", (SIZE, SIZE), dev)
+        m = _as_tensor(commands, "commands", (2,), dev)
         if m.shape[0] != x.shape[0]:
             raise ConfigError(
                 f"PixelForwardModel.predict: {x.shape[0]} images but {m.shape[0]} commands"
             )
-        return self._compose(self._forward_active(self._input_matrix(x, m)))
+        return self._compose(self._forward_active(self._input_matrix(x, m))).to(back)
 
     @torch.no_grad()
     def predict_expand(self, image: Any, commands: Any) -> torch.Tensor:
@@ -383,21 +426,23 @@ class PixelForwardModel(Estimator):
             float32 tensor [K, 40, 40].
         """
         self._check_is_fitted()
-        x = _as_tensor(image, "image", (SIZE, SIZE))
+        dev = self.device
+        back = image.device if isinstance(image, torch.Tensor) else torch.device("cpu")
+        x = _as_tensor(image, "image", (SIZE, SIZE), dev)
         if x.shape[0] != 1:
             raise ConfigError(f"predict_expand takes one image; got {x.shape[0]}")
-        m = _as_tensor(commands, "commands", (2,)) / float(self.speed_scale)
+        m = _as_tensor(commands, "commands", (2,), dev) / float(self.speed_scale)
         n_p, h_n, k = self._pixels.numel(), self.n_hidden, m.shape[0]
-        a = self._input_matrix(x, torch.zeros(1, 2))
+        a = self._input_matrix(x, torch.zeros(1, 2, device=dev))
         base = self._forward_hidden_single(a)  # (P, H): the shared neighbourhood part + bias
         # One GEMM per chunk: z = [φ_L, φ_R, base] (c·H, 3) @ [v_L; v_R; 1] (3, K).
         w3 = torch.cat([self._motor_weights(), base[:, :, None]], dim=2).view(n_p * h_n, 3)
-        m3 = torch.cat([m.T, torch.ones(1, k)]).contiguous()
-        out = torch.empty(n_p, k, dtype=torch.float32)
+        m3 = torch.cat([m.T, torch.ones(1, k, device=dev)]).contiguous()
+        out = torch.empty(n_p, k, dtype=torch.float32, device=dev)
         # ~128 pixels per chunk at K = 1 024 (a 7.5 MB hidden block): fewer, larger calls;
         # the Python overhead of small chunks costs more than the cache misses of large ones.
         c = max(1, min(n_p, (1 << 21) // (h_n * k)))
-        zbuf = torch.empty(min(c, n_p) * h_n * k, dtype=torch.float32)
+        zbuf = torch.empty(min(c, n_p) * h_n * k, dtype=torch.float32, device=dev)
         for p0 in range(0, n_p, c):
             p1 = min(p0 + c, n_p)
             z = torch.mm(w3[p0 * h_n : p1 * h_n], m3, out=zbuf[: (p1 - p0) * h_n * k].view(-1, k))
@@ -408,7 +453,7 @@ class PixelForwardModel(Estimator):
                 z.view(p1 - p0, h_n, k),
                 out=out[p0:p1].view(p1 - p0, 1, k),
             )
-        return self._compose(out)
+        return self._compose(out).to(back)
 
     # ------------------------------------------------------------------ reference
     @torch.no_grad()
@@ -425,10 +470,12 @@ class PixelForwardModel(Estimator):
             float32 tensor [40, 40].
         """
         self._check_is_fitted()
-        x = torch.as_tensor(image, dtype=torch.float32).reshape(SIZE, SIZE)
-        v = torch.as_tensor(command, dtype=torch.float32).reshape(2) / float(self.speed_scale)
+        dev = self.device
+        x = torch.as_tensor(image, dtype=torch.float32).to(dev).reshape(SIZE, SIZE)
+        v = torch.as_tensor(command, dtype=torch.float32).to(dev).reshape(2)
+        v = v / float(self.speed_scale)
         r = self.radius
-        padded = torch.zeros(SIZE + 2 * r, SIZE + 2 * r)
+        padded = torch.zeros(SIZE + 2 * r, SIZE + 2 * r, device=dev)
         padded[r : r + SIZE, r : r + SIZE] = x
         out = self._constant_flat.clone().view(SIZE, SIZE)
         for k, p in enumerate(self._pixels.tolist()):
@@ -436,15 +483,16 @@ class PixelForwardModel(Estimator):
             inp = torch.cat([padded[i : i + 2 * r + 1, j : j + 2 * r + 1].reshape(-1), v])
             hidden = torch.sigmoid(self.weights_in_[k] @ inp + self.bias_in_[k])
             out[i, j] = self.bias_out_[k] + self.weights_out_[k] @ hidden
-        return out
+        return out.cpu()
 
     # ------------------------------------------------------------------ training
-    def _init_weights(self, n_p: int, rng: np.random.Generator) -> None:
+    def _init_weights(self, n_p: int, rng: np.random.Generator, device: torch.device) -> None:
+        # Drawn on the CPU and moved: the same initial weights on every device.
         gen = torch.Generator().manual_seed(spawn_seed(rng))
         r = float(self.init_range)
 
         def u(*shape: int) -> torch.Tensor:
-            return (torch.rand(*shape, generator=gen, dtype=torch.float32) * 2 - 1) * r
+            return ((torch.rand(*shape, generator=gen, dtype=torch.float32) * 2 - 1) * r).to(device)
 
         h, n_in = self.n_hidden, self.n_inputs
         self.weights_in_ = u(n_p, h, n_in)
@@ -461,10 +509,12 @@ class PixelForwardModel(Estimator):
         """Split patterns into tiles: (A (1 604, n) contiguous, targets (P, n)).
 
         ``A`` is :meth:`_input_matrix` plus a row of ones (the packed layout's bias input).
+        Built on the CPU and moved to the model's device once (not once per epoch).
         """
         tiles = []
         t = self.tile_patterns
-        pix = self._pixels.numpy()
+        dev = self.device
+        pix = self._pixels.cpu().numpy()
         flat = frames.reshape(frames.shape[0], N_PIXELS)
         for s in range(0, src.shape[0], t):
             sl = slice(s, s + t)
@@ -473,7 +523,7 @@ class PixelForwardModel(Estimator):
             )
             a = torch.cat([a, torch.ones(1, a.shape[1])])
             tgt = torch.from_numpy(np.ascontiguousarray(flat[dst[sl]][:, pix].T))
-            tiles.append((a, tgt))
+            tiles.append((a.to(dev), tgt.to(dev)))
         return tiles
 
     def _packed_shape(self) -> tuple[int, int]:
@@ -487,11 +537,11 @@ class PixelForwardModel(Estimator):
         """
         n_p, h, n_in = self._pixels.numel(), self.n_hidden, self.n_inputs
         hp, kp = self._packed_shape()
-        dt = self.weights_in_.dtype
-        w = torch.zeros(n_p, hp, kp, dtype=dt)
+        dt, dev = self.weights_in_.dtype, self.weights_in_.device
+        w = torch.zeros(n_p, hp, kp, dtype=dt, device=dev)
         w[:, :h, :n_in] = self.weights_in_
         w[:, :h, n_in] = self.bias_in_
-        beta = torch.zeros(n_p, hp, dtype=dt)
+        beta = torch.zeros(n_p, hp, dtype=dt, device=dev)
         beta[:, :h] = self.weights_out_
         return [w, beta, self.bias_out_.clone()]
 
@@ -516,7 +566,7 @@ class PixelForwardModel(Estimator):
     def _build_packed_index(self) -> torch.Tensor:
         n_p, n_in = self._pixels.numel(), self.n_inputs
         kp = self._packed_shape()[1]
-        idx = torch.full((n_p, kp), N_PIXELS, dtype=torch.int64)  # the zero row
+        idx = torch.full((n_p, kp), N_PIXELS, dtype=torch.int64, device=self._index.device)
         idx[:, :n_in] = self._index.view(n_p, n_in)
         idx[:, n_in] = N_PIXELS + 3  # the ones row of _make_tiles
         return idx.reshape(-1)
@@ -555,21 +605,26 @@ class PixelForwardModel(Estimator):
 
         Hand-written back-propagation through Eq. 1, over tiles of ``chunk_pixels`` pixels ×
         ``tile_patterns`` patterns with preallocated buffers (no autograd, and the
-        N × 1 600 × 123 input tensor is never materialised).
+        N × 1 600 × 123 input tensor is never materialised). On the CPU the chunks are
+        ``chunk_pixels`` pixels (cache-sized gathers) and the loss is summed on the host; on
+        another device one chunk takes up to 512 MB of gathered inputs and the loss is summed
+        there, read once at the end (no host round trip inside the epoch).
         """
         w_in, w_out, b_out = packed
         n_p, (h_n, n_in) = self._pixels.numel(), self._packed_shape()
         index = self._packed_index()
-        c = self.chunk_pixels
+        dt, dev = w_in.dtype, w_in.device
+        on_cpu = dev.type == "cpu"
+        max_n = max(a.shape[1] for a, _ in tiles)
+        c = self.chunk_pixels if on_cpu else max(1, min(n_p, (1 << 27) // (n_in * max_n)))
         g = [torch.zeros_like(p) for p in packed] if grad else []
         total = 0.0
-        max_n = max(a.shape[1] for a, _ in tiles)
+        total_dev = None if on_cpu else torch.zeros((), dtype=torch.float64, device=dev)
         cmax = min(c, n_p)
-        dt = w_in.dtype
-        xbuf = torch.empty(cmax * n_in * max_n, dtype=dt)
-        hbuf = torch.empty(cmax * h_n * max_n, dtype=dt)
-        dbuf = torch.empty(cmax * h_n * max_n, dtype=dt)
-        ybuf = torch.empty(cmax * max_n, dtype=dt)
+        xbuf = torch.empty(cmax * n_in * max_n, dtype=dt, device=dev)
+        hbuf = torch.empty(cmax * h_n * max_n, dtype=dt, device=dev)
+        dbuf = torch.empty(cmax * h_n * max_n, dtype=dt, device=dev)
+        ybuf = torch.empty(cmax * max_n, dtype=dt, device=dev)
         for p0 in range(0, n_p, c):
             p1 = min(p0 + c, n_p)
             k = p1 - p0
@@ -585,7 +640,11 @@ class PixelForwardModel(Estimator):
                 torch.baddbmm(b_out[p0:p1, None, None], w_out[p0:p1, None, :], hid, out=y)
                 err = y[:, 0, :]
                 err.sub_(tgt[p0:p1])
-                total += 0.5 * float(torch.dot(err.reshape(-1), err.reshape(-1)))
+                sq = torch.dot(err.reshape(-1), err.reshape(-1))
+                if total_dev is None:
+                    total += 0.5 * float(sq)
+                else:
+                    total_dev.add_(sq.double(), alpha=0.5)
                 if not grad:
                     continue
                 g[2][p0:p1] += err.sum(dim=1)
@@ -600,6 +659,8 @@ class PixelForwardModel(Estimator):
         if grad:
             g[0].mul_(w_out[:, :, None])  # dL/dW = β · Σ e h (1 − h) xᵀ; 0 for the padding unit
             g[1][:, self.n_hidden :] = 0.0  # the padding unit's β stays zero
+        if total_dev is not None:
+            total = float(total_dev)
         return total, g
 
     def fit(
@@ -609,6 +670,7 @@ class PixelForwardModel(Estimator):
         checkpoint_dir: str | os.PathLike | None = None,
         checkpoint_every: int = 50,
         callback: Callable[[int, TrainingHistory], None] | None = None,
+        device: Any = None,
     ) -> PixelForwardModel:
         """Train the per-pixel MLPs on a P1 exploration dataset with full-batch RPROP.
 
@@ -621,11 +683,14 @@ class PixelForwardModel(Estimator):
                 an uninterrupted fit.
             checkpoint_every: epochs between checkpoints.
             callback: ``callback(epoch, history)`` after every epoch (may raise to stop).
+            device: where to train (``"cpu"``, ``"cuda"``, ``"auto"`` or a ``torch.device``;
+                ``None``: :func:`~anticipation.device.default_device`). The model stays there.
 
         Returns:
             ``self``.
         """
         self._validate_params()
+        dev = resolve_device(device, where="PixelForwardModel.fit")
         frames, src, dst, cmd = _pattern_arrays(dataset)
         rng = resolve_rng(self.seed)
         self.data_hash_ = dataset_hash(frames, src, dst, cmd)
@@ -636,10 +701,11 @@ class PixelForwardModel(Estimator):
             train_idx, held_idx = held_out_split(seq, self.held_out, rng, "PixelForwardModel")
         targets = frames[dst[train_idx]].reshape(-1, N_PIXELS)
         std = targets.std(axis=0)
-        self._set_structure(std > self.skip_tol)
+        self._set_structure(std > self.skip_tol, dev)
         self.constant_ = targets.mean(axis=0).reshape(SIZE, SIZE).astype(np.float32)
-        self._constant_flat = torch.from_numpy(self.constant_.ravel().copy())
-        self._init_weights(self._pixels.numel(), rng)
+        self._constant_flat = torch.from_numpy(self.constant_.ravel().copy()).to(dev)
+        self.__dict__.pop("_derived_cache", None)
+        self._init_weights(self._pixels.numel(), rng, dev)
         tiles = self._make_tiles(frames, src[train_idx], dst[train_idx], cmd[train_idx])
         n_train = train_idx.size
         rprop = {
@@ -718,8 +784,11 @@ class PixelForwardModel(Estimator):
         )
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> PixelForwardModel:
-        """Read a model directory written by :meth:`save`.
+    def load(cls, path: str | os.PathLike, device: Any = None) -> PixelForwardModel:
+        """Read a model directory written by :meth:`save` onto ``device``.
+
+        ``device``: ``"cpu"``, ``"cuda"``, ``"auto"``, a ``torch.device`` or ``None`` (the
+        default device, :func:`~anticipation.device.default_device`).
 
         Raises:
             ModelFileError: wrong kind, corrupted or mismatched files (see ``models/io.py``),
@@ -751,13 +820,13 @@ class PixelForwardModel(Estimator):
                     f"{tuple(tensors[name].shape)}; the manifest's hyperparameters and 'active' "
                     f"imply {shape}"
                 )
-        model._set_structure(active)
+        dev = resolve_device(device, where="PixelForwardModel.load")
+        model._set_structure(active, dev)
         model.constant_ = tensors["constant"].numpy().astype(np.float32)
-        model._constant_flat = torch.from_numpy(model.constant_.ravel().copy())
-        model.weights_in_ = tensors["weights_in"].to(torch.float32).contiguous()
-        model.bias_in_ = tensors["bias_in"].to(torch.float32).contiguous()
-        model.weights_out_ = tensors["weights_out"].to(torch.float32).contiguous()
-        model.bias_out_ = tensors["bias_out"].to(torch.float32).contiguous()
+        model._constant_flat = torch.from_numpy(model.constant_.ravel().copy()).to(dev)
+        for name in ("weights_in", "bias_in", "weights_out", "bias_out"):
+            t = tensors[name].to(device=dev, dtype=torch.float32).contiguous()
+            setattr(model, name + "_", t)
         model.data_hash_ = manifest.get("data_hash")
         hist = manifest.get("extra", {}).get("history")
         if hist:

@@ -7,8 +7,9 @@ select kinds by their short names (:data:`FORWARD_MODEL_NAMES`).
 
 To add a forward model: give it ``predict(images [B, 40, 40], commands [B, 2]) -> [B, 40, 40]``
 (the :class:`~anticipation.simulate.rollout.ForwardModel` protocol), ``fit(dataset,
-checkpoint_dir=...)``, ``save(path)`` and a classmethod ``load(path)`` that checks its manifest
-``kind``; then add it to :data:`FORWARD_MODELS` and :data:`FORWARD_MODEL_NAMES`.
+checkpoint_dir=..., device=...)``, ``save(path)`` (device-free: tensors saved from the CPU) and
+a classmethod ``load(path, device=None)`` that checks its manifest ``kind``; then add it to
+:data:`FORWARD_MODELS` and :data:`FORWARD_MODEL_NAMES`.
 """
 
 from __future__ import annotations
@@ -48,8 +49,11 @@ def forward_model_class(name: str) -> type:
     return FORWARD_MODELS[kind]
 
 
-def load_forward_model(path: str | os.PathLike) -> Any:
+def load_forward_model(path: str | os.PathLike, device: Any = None) -> Any:
     """Load the forward model in directory ``path``, whichever registered kind it is.
+
+    ``device``: where its weights go (``"cpu"``, ``"cuda"``, ``"auto"``, a ``torch.device``;
+    ``None``: :func:`~anticipation.device.default_device`); the files are device-free.
 
     Raises:
         ModelFileError: no manifest, or a ``kind`` that is not a forward model (with the
@@ -61,4 +65,4 @@ def load_forward_model(path: str | os.PathLike) -> Any:
             f"{os.fspath(path)}/manifest.json: field 'kind' is {kind!r}, not a forward model; "
             f"allowed: {', '.join(sorted(FORWARD_MODELS))}"
         )
-    return FORWARD_MODELS[kind].load(path)
+    return FORWARD_MODELS[kind].load(path, device=device)

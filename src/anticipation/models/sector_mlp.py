@@ -36,6 +36,7 @@ from scipy.special import expit
 
 from anticipation._estimator import Estimator, InstanceOf, Interval, Options
 from anticipation._seeding import torch_generator
+from anticipation.device import resolve_device
 from anticipation.errors import ConfigError, DatasetError, ModelFileError
 from anticipation.models.io import load_model_dir, save_model_dir
 from anticipation.models.training import RPROP_VARIANTS, train_full_batch
@@ -203,12 +204,15 @@ class SectorForwardModel(Estimator):
         self.progress = progress
 
     # ------------------------------------------------------------------ fitting
-    def fit(self, data: Any) -> SectorForwardModel:
+    def fit(self, data: Any, *, device: Any = None) -> SectorForwardModel:
         """Train on the patterns ``(x_t, m_t) -> x_{t+1}`` of ``data``.
 
         Args:
             data: a sector dataset (``frames`` (F, 10) px, ``src``/``dst`` (N,), ``commands``
                 (N, 2) mm/s), or a tuple ``(sensors (N, 10), commands (N, 2), targets (N, 10))``.
+            device: where to train (``"cpu"``, ``"cuda"``, ``"auto"``, a ``torch.device``;
+                ``None``: :func:`~anticipation.device.default_device`). The network has 355
+                weights: a GPU gains nothing here, but the option keeps every model alike.
 
         Returns:
             ``self``, fitted.
@@ -223,20 +227,21 @@ class SectorForwardModel(Estimator):
                 "SectorForwardModel needs step_min <= step_init <= step_max; got "
                 f"{self.step_min}, {self.step_init}, {self.step_max}"
             )
+        dev = resolve_device(device, where="SectorForwardModel.fit")
         sensors, commands, targets, data_hash = _as_patterns(data)
         inputs = np.concatenate([sensors, commands], axis=1)
         in_mean, in_std = inputs.mean(0), inputs.std(0)
         out_mean, out_std = targets.mean(0), targets.std(0)
         in_std[in_std == 0] = 1.0
         out_std[out_std == 0] = 1.0
-        x = torch.as_tensor((inputs - in_mean) / in_std, dtype=_DTYPE)
-        y = torch.as_tensor((targets - out_mean) / out_std, dtype=_DTYPE)
+        x = torch.as_tensor((inputs - in_mean) / in_std, dtype=_DTYPE).to(dev)
+        y = torch.as_tensor((targets - out_mean) / out_std, dtype=_DTYPE).to(dev)
 
         gen = torch_generator(self.seed)
         r = float(self.init_range)
         n_in, n_h, n_out = N_SECTORS + N_MOTORS, self.n_hidden, N_SECTORS
-        params = [
-            torch.rand(shape, generator=gen, dtype=_DTYPE) * 2 * r - r
+        params = [  # drawn on the CPU: the same initial weights on every device
+            (torch.rand(shape, generator=gen, dtype=_DTYPE) * 2 * r - r).to(dev)
             for shape in ((n_h, n_in), (n_h,), (n_out, n_h), (n_out,))
         ]
 
@@ -265,16 +270,38 @@ class SectorForwardModel(Estimator):
         losses = np.asarray(history.train_loss, dtype=np.float64)
 
         self.w1_, self.b1_, self.w2_, self.b2_ = (p.detach().clone() for p in params)
-        self.in_mean_ = torch.as_tensor(in_mean, dtype=_DTYPE)
-        self.in_std_ = torch.as_tensor(in_std, dtype=_DTYPE)
-        self.out_mean_ = torch.as_tensor(out_mean, dtype=_DTYPE)
-        self.out_std_ = torch.as_tensor(out_std, dtype=_DTYPE)
+        self.in_mean_ = torch.as_tensor(in_mean, dtype=_DTYPE).to(dev)
+        self.in_std_ = torch.as_tensor(in_std, dtype=_DTYPE).to(dev)
+        self.out_mean_ = torch.as_tensor(out_mean, dtype=_DTYPE).to(dev)
+        self.out_std_ = torch.as_tensor(out_std, dtype=_DTYPE).to(dev)
         self.sensor_min_ = sensors.min(0)
         self.sensor_max_ = sensors.max(0)
         self.loss_curve_ = losses
         self.n_patterns_ = int(sensors.shape[0])
         self.data_hash_ = data_hash
         self._np = None
+        return self
+
+    # ------------------------------------------------------------------ devices
+    _WEIGHTS = ("w1_", "b1_", "w2_", "b2_", "in_mean_", "in_std_", "out_mean_", "out_std_")
+
+    @property
+    def device(self) -> torch.device:
+        """The device the weights are on (the CPU before ``fit``)."""
+        w = getattr(self, "w1_", None)
+        return w.device if isinstance(w, torch.Tensor) else torch.device("cpu")
+
+    def to(self, device: Any) -> SectorForwardModel:
+        """Move the fitted model to ``device`` (``"cpu"``, ``"cuda"``, ``"auto"``); returns self.
+
+        Raises:
+            ConfigError: an unknown device, or ``cuda`` without a GPU.
+        """
+        dev = resolve_device(device, where="SectorForwardModel.to")
+        for name in self._WEIGHTS:
+            t = getattr(self, name, None)
+            if isinstance(t, torch.Tensor):
+                setattr(self, name, t.to(dev))
         return self
 
     # ------------------------------------------------------------------ prediction
@@ -300,8 +327,9 @@ class SectorForwardModel(Estimator):
     def predict(self, sensors: Any, commands: Any) -> Any:
         """Predict the sector values 2 s after executing ``commands`` from ``sensors``.
 
-        Torch tensors are computed with torch (float64), anything else with NumPy (faster for
-        the small batches of the sequential planners); the result has the input's type.
+        Torch tensors are computed with torch (float64) on the model's device and returned on
+        the input's device; anything else with NumPy (faster for the small batches of the
+        sequential planners); the result has the input's type.
 
         Args:
             sensors: [B, 10] or [10], px (torch tensor or array-like).
@@ -314,7 +342,7 @@ class SectorForwardModel(Estimator):
         if getattr(self, "_np", None) is None:
             self._check_is_fitted()
             self._np = tuple(
-                t.numpy()
+                t.cpu().numpy()
                 for t in (
                     self.in_mean_,
                     self.in_std_,
@@ -338,8 +366,9 @@ class SectorForwardModel(Estimator):
                 f"{c.shape[0]}"
             )
         if isinstance(s, torch.Tensor):
+            dev = self.device
             with torch.no_grad():
-                out = self.forward(s, c.to(s.device))
+                out = self.forward(s.to(dev), c.to(dev)).to(s.device)
         else:
             in_mean, in_std, w1, b1, w2, b2, out_mean, out_std = self._np
             z = (np.concatenate([s, c], axis=-1) - in_mean) / in_std
@@ -351,12 +380,12 @@ class SectorForwardModel(Estimator):
         """Map raw inputs ([N, 10] px, [N, 2] mm/s) to the network's normalised inputs [N, 12]."""
         self._check_is_fitted()
         x = np.concatenate([np.asarray(sensors), np.asarray(commands)], axis=-1)
-        return (x - self.in_mean_.numpy()) / self.in_std_.numpy()
+        return (x - self.in_mean_.cpu().numpy()) / self.in_std_.cpu().numpy()
 
     def denormalise_inputs(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Undo :meth:`normalise_inputs`: ``[N, 12] -> (sensors [N, 10], commands [N, 2])``."""
         self._check_is_fitted()
-        x = np.asarray(z) * self.in_std_.numpy() + self.in_mean_.numpy()
+        x = np.asarray(z) * self.in_std_.cpu().numpy() + self.in_mean_.cpu().numpy()
         return x[..., :N_SECTORS], x[..., N_SECTORS:]
 
     # ------------------------------------------------------------------ files
@@ -398,8 +427,11 @@ class SectorForwardModel(Estimator):
         )
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> SectorForwardModel:
-        """Read a model directory written by :meth:`save`.
+    def load(cls, path: str | os.PathLike, device: Any = None) -> SectorForwardModel:
+        """Read a model directory written by :meth:`save` onto ``device``.
+
+        ``device``: ``"cpu"``, ``"cuda"``, ``"auto"``, a ``torch.device`` or ``None`` (the
+        default device, :func:`~anticipation.device.default_device`).
 
         Raises:
             ModelFileError: not a sector model, or tensors inconsistent with the manifest.
@@ -448,4 +480,4 @@ class SectorForwardModel(Estimator):
         model.n_patterns_ = int(manifest.get("extra", {}).get("n_patterns", 0))
         model.data_hash_ = manifest.get("data_hash")
         model._np = None
-        return model
+        return model.to(resolve_device(device, where="SectorForwardModel.load"))

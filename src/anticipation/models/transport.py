@@ -61,6 +61,7 @@ import torch
 
 from anticipation._estimator import Estimator, InstanceOf, Interval, Options
 from anticipation._seeding import resolve_rng
+from anticipation.device import resolve_device
 from anticipation.errors import ConfigError, ModelFileError
 from anticipation.models.io import load_model_dir, save_model_dir
 from anticipation.models.pixel_mlp import (
@@ -272,12 +273,13 @@ class TransportForwardModel(Estimator):
         """Window sources per pixel: (2·radius + 1)² (P1's 121)."""
         return (2 * self.radius + 1) ** 2
 
-    def _set_structure(self, active: np.ndarray) -> None:
+    def _set_structure(self, active: np.ndarray, device: torch.device | None = None) -> None:
+        dev = torch.device("cpu") if device is None else device
         self.active_ = np.asarray(active, dtype=bool).reshape(SIZE, SIZE)
         pixels = np.flatnonzero(self.active_.ravel())
-        self._pixels = torch.from_numpy(pixels)
+        self._pixels = torch.from_numpy(pixels).to(dev)
         idx = neighbourhood_index(self.radius)[pixels, : self.n_window]
-        self._index = torch.from_numpy(np.ascontiguousarray(idx))  # (P, K), N_PIXELS = zero
+        self._index = torch.from_numpy(np.ascontiguousarray(idx)).to(dev)  # (P, K)
         # Banded layout: output row i reads the input rows i − r .. i + r (zero-padded), so
         # the step is one (rows, b, (2r + 1)·40) x (rows, (2r + 1)·40, 40) batched GEMM. Each
         # (pixel, window source) lands at one entry of that (rows, (2r + 1)·40, 40) matrix;
@@ -288,8 +290,41 @@ class TransportForwardModel(Estimator):
         col = j[:, None] + dx[None, :] - r
         inside = (col >= 0) & (col < SIZE)
         pos = (i[:, None] * (n * SIZE) + dy[None, :] * SIZE + col) * SIZE + j[:, None]
-        self._band_src = torch.from_numpy(np.flatnonzero(inside.ravel()))
-        self._band_pos = torch.from_numpy(pos.ravel()[inside.ravel()])
+        self._band_src = torch.from_numpy(np.flatnonzero(inside.ravel())).to(dev)
+        self._band_pos = torch.from_numpy(pos.ravel()[inside.ravel()]).to(dev)
+        self.__dict__.pop("_band_cache", None)
+
+    @property
+    def device(self) -> torch.device:
+        """The device the fitted weights (or, before ``fit``, the structure) are on."""
+        for name in ("logits_", "_pixels"):
+            t = getattr(self, name, None)
+            if isinstance(t, torch.Tensor):
+                return t.device
+        return torch.device("cpu")
+
+    def to(self, device: Any) -> TransportForwardModel:
+        """Move the fitted model to ``device`` (``"cpu"``, ``"cuda"``, ``"auto"``); returns self.
+
+        Raises:
+            ConfigError: an unknown device, or ``cuda`` without a GPU.
+        """
+        dev = resolve_device(device, where="TransportForwardModel.to")
+        for name in (
+            "logits_",
+            "appearance_",
+            "reaction_",
+            "_constant_flat",
+            "_pixels",
+            "_index",
+            "_band_src",
+            "_band_pos",
+        ):
+            t = getattr(self, name, None)
+            if isinstance(t, torch.Tensor):
+                setattr(self, name, t.to(dev))
+        self.__dict__.pop("_band_cache", None)
+        return self
 
     def _hyper(self) -> dict[str, Any]:
         params = self.get_params()
@@ -404,8 +439,10 @@ class TransportForwardModel(Estimator):
             float32 torch tensor [B, 40, 40].
         """
         self._check_is_fitted()
-        x = _as_tensor(images, "images", (SIZE, SIZE))
-        m = _as_tensor(commands, "commands", (2,))
+        dev = self.device
+        back = images.device if isinstance(images, torch.Tensor) else torch.device("cpu")
+        x = _as_tensor(images, "images", (SIZE, SIZE), dev)
+        m = _as_tensor(commands, "commands", (2,), dev)
         if m.shape[0] != x.shape[0]:
             raise ConfigError(
                 f"TransportForwardModel.predict: {x.shape[0]} images but {m.shape[0]} commands"
@@ -415,7 +452,7 @@ class TransportForwardModel(Estimator):
         # tiles keep the gathered windows (b × P × 121 floats) in a few MB
         for s in range(0, flat.shape[0], 32):
             out[s : s + 32] = self._advance(flat[s : s + 32], m[s : s + 32])
-        return out.view(-1, SIZE, SIZE)
+        return out.view(-1, SIZE, SIZE).to(back)
 
     @torch.no_grad()
     def predict_expand(self, image: Any, commands: Any) -> torch.Tensor:
@@ -432,13 +469,15 @@ class TransportForwardModel(Estimator):
             float32 tensor [K, 40, 40].
         """
         self._check_is_fitted()
-        x = _as_tensor(image, "image", (SIZE, SIZE))
+        dev = self.device
+        back = image.device if isinstance(image, torch.Tensor) else torch.device("cpu")
+        x = _as_tensor(image, "image", (SIZE, SIZE), dev)
         if x.shape[0] != 1:
             raise ConfigError(f"predict_expand takes one image; got {x.shape[0]}")
-        m = _as_tensor(commands, "commands", (2,))
+        m = _as_tensor(commands, "commands", (2,), dev)
         flat = x.reshape(1, N_PIXELS)
         windows = torch.cat([flat, flat.new_zeros(1, 1)], dim=1)[0, self._index]  # (P, K)
-        out = torch.empty(m.shape[0], N_PIXELS)
+        out = torch.empty(m.shape[0], N_PIXELS, device=dev)
         k = self.n_window
         for s in range(0, m.shape[0], 64):  # 64 weight sets of P × S floats at a time
             w = self._weights(m[s : s + 64], self.logits_)
@@ -447,7 +486,7 @@ class TransportForwardModel(Estimator):
                 y = y + w[:, :, k] * self.appearance_
             out[s : s + 64] = self._constant_flat
             out[s : s + 64, self._pixels] = self._react(y, self.reaction_)
-        return out.view(-1, SIZE, SIZE)
+        return out.view(-1, SIZE, SIZE).to(back)
 
     def source_weights(self, command: Any) -> np.ndarray:
         """Per pixel, where its next value comes from under ``command`` (for figures).
@@ -457,11 +496,11 @@ class TransportForwardModel(Estimator):
             the appearance weight; zeros for inactive pixels.
         """
         self._check_is_fitted()
-        c = _as_tensor(command, "command", (2,))
+        c = _as_tensor(command, "command", (2,), self.device)
         with torch.no_grad():
-            w = self._weights(c, self.logits_)[0]
+            w = self._weights(c, self.logits_)[0].cpu()
         full = np.zeros((N_PIXELS, self.n_window + 1), np.float32)
-        full[self._pixels.numpy(), : w.shape[1]] = w.numpy()
+        full[self._pixels.cpu().numpy(), : w.shape[1]] = w.numpy()
         return full.reshape(SIZE, SIZE, -1)
 
     def flow(self, command: Any) -> np.ndarray:
@@ -481,13 +520,15 @@ class TransportForwardModel(Estimator):
     # ------------------------------------------------------------------ training
     def _init_params(self) -> list[torch.Tensor]:
         n_p, s = self._pixels.numel(), self.n_window + 1
-        logits = torch.zeros(n_p, s, N_FEATURES)
+        dev = self._pixels.device
+        logits = torch.zeros(n_p, s, N_FEATURES, device=dev)
         logits[:, self.n_window // 2, 0] = float(self.center_logit)
         logits[:, self.n_window, 0] = -float(self.center_logit)  # appearance starts unused
         # a_p starts at the pixel's mean target: what appears is what is usually there
         app_logit = torch.logit(torch.from_numpy(self.constant_.ravel()).clamp(0.02, 0.98))
+        app_logit = app_logit.to(dev)
         # ρ starts small (sigmoid(−4) ≈ 0.018): the fit decides how much reaction helps
-        react_logit = torch.full((n_p,), -4.0)
+        react_logit = torch.full((n_p,), -4.0, device=dev)
         return [logits, app_logit[self._pixels].clone(), react_logit]
 
     def _loss_and_grad(
@@ -509,16 +550,22 @@ class TransportForwardModel(Estimator):
 
         Returns:
             ``(one-step SSE, chain SSE, gradients of their weighted sum)``.
+
+        On the CPU the sums are read after each command; on another device they stay there
+        until the end of the epoch (no host round trip inside it).
         """
         logits, app_logit, react_logit = params
         for p in params:
             p.grad = None
         pix, t = self._pixels, self.tile_patterns
+        dev = logits.device
+        on_cpu = dev.type == "cpu"
         one = chain = 0.0
+        one_dev = chain_dev = None if on_cpu else torch.zeros((), dtype=torch.float64, device=dev)
         with torch.enable_grad():
             for command, (src, dst), group in groups:
                 # one command: its weights and band are built once and shared by its patterns
-                w = self._weights(torch.from_numpy(command[None]), logits)[0]
+                w = self._weights(torch.from_numpy(command[None]).to(dev), logits)[0]
                 band, app = self._band(w), torch.sigmoid(app_logit)
                 rho = self._rho(react_logit)
                 loss_one = loss_chain = w.new_zeros(())
@@ -538,12 +585,18 @@ class TransportForwardModel(Estimator):
                             e = act - frames[np.array([f[k] for f in part[:m]])][:, pix]
                             loss_chain = loss_chain + 0.5 * (e * e).sum()
                         cur = self._constant_flat.expand(m, N_PIXELS).index_copy(1, pix, act)
-                one += float(loss_one.detach())
-                chain += float(loss_chain.detach())
+                if on_cpu:
+                    one += float(loss_one.detach())
+                    chain += float(loss_chain.detach())
+                else:
+                    one_dev = one_dev + loss_one.detach().double()
+                    chain_dev = chain_dev + loss_chain.detach().double()
                 total = loss_one + self.chain_weight * loss_chain
                 if grad and total.requires_grad:
                     total.backward()
         grads = [p.grad if p.grad is not None else torch.zeros_like(p) for p in params]
+        if not on_cpu:
+            one, chain = float(one_dev), float(chain_dev)
         return one, chain, grads
 
     def fit(
@@ -553,6 +606,7 @@ class TransportForwardModel(Estimator):
         checkpoint_dir: str | os.PathLike | None = None,
         checkpoint_every: int = 25,
         callback: Callable[[int, TrainingHistory], None] | None = None,
+        device: Any = None,
     ) -> TransportForwardModel:
         """Fit Θ and a on a P1 exploration dataset with full-batch RPROP.
 
@@ -563,11 +617,14 @@ class TransportForwardModel(Estimator):
                 is resumed, bit-identical to an uninterrupted fit.
             checkpoint_every: epochs between checkpoints.
             callback: ``callback(epoch, history)`` after every epoch (may raise to stop).
+            device: where to train (``"cpu"``, ``"cuda"``, ``"auto"``, a ``torch.device``;
+                ``None``: :func:`~anticipation.device.default_device`). The model stays there.
 
         Returns:
             ``self``.
         """
         self._validate_params()
+        dev = resolve_device(device, where="TransportForwardModel.fit")
         frames, src, dst, cmd = _pattern_arrays(dataset)
         n = src.shape[0]
         seq = np.asarray(getattr(dataset, "sequence", np.arange(n)), dtype=np.int64)
@@ -578,10 +635,10 @@ class TransportForwardModel(Estimator):
         if self.held_out > 0:
             train_idx, held_idx = held_out_split(seq, self.held_out, rng, "TransportForwardModel")
         targets = frames[dst[train_idx]].reshape(-1, N_PIXELS)
-        self._set_structure(targets.std(axis=0) > self.skip_tol)
+        self._set_structure(targets.std(axis=0) > self.skip_tol, dev)
         self.constant_ = targets.mean(axis=0).reshape(SIZE, SIZE).astype(np.float32)
-        self._constant_flat = torch.from_numpy(self.constant_.ravel().copy())
-        flat = torch.from_numpy(np.ascontiguousarray(frames.reshape(-1, N_PIXELS)))
+        self._constant_flat = torch.from_numpy(self.constant_.ravel().copy()).to(dev)
+        flat = torch.from_numpy(np.ascontiguousarray(frames.reshape(-1, N_PIXELS))).to(dev)
         ts, td, tc = src[train_idx], dst[train_idx], np.ascontiguousarray(cmd[train_idx])
         chains = [
             (np.concatenate([[ts[c[0]]], td[c]])[: self.max_chain + 1], tc[c[0]])
@@ -680,8 +737,11 @@ class TransportForwardModel(Estimator):
         )
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> TransportForwardModel:
-        """Read a model directory written by :meth:`save`.
+    def load(cls, path: str | os.PathLike, device: Any = None) -> TransportForwardModel:
+        """Read a model directory written by :meth:`save` onto ``device``.
+
+        ``device``: ``"cpu"``, ``"cuda"``, ``"auto"``, a ``torch.device`` or ``None`` (the
+        default device, :func:`~anticipation.device.default_device`).
 
         Raises:
             ModelFileError: wrong kind, corrupted or mismatched files, non-finite weights, or
@@ -718,6 +778,7 @@ class TransportForwardModel(Estimator):
                 raise ModelFileError(
                     f"{Path(path) / 'weights.safetensors'}: tensor {name!r} holds NaN or Inf"
                 )
+        dev = resolve_device(device, where="TransportForwardModel.load")
         model._set_structure(active)
         model.constant_ = tensors["constant"].numpy().astype(np.float32)
         model._constant_flat = torch.from_numpy(model.constant_.ravel().copy())
@@ -733,4 +794,4 @@ class TransportForwardModel(Estimator):
         hist = manifest.get("extra", {}).get("history")
         if hist:
             model.history_ = TrainingHistory.from_json(hist)
-        return model
+        return model.to(dev)

@@ -45,6 +45,7 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
+from anticipation.device import device_of
 from anticipation.errors import ConfigError
 
 Sectors = Callable[[np.ndarray], np.ndarray]
@@ -201,9 +202,10 @@ class PlanResult:
         return np.array([v is not None for v in self.verdicts], dtype=bool)
 
 
-def _as_tensor(images: Any) -> torch.Tensor:
+def _as_tensor(images: Any, device: torch.device | str = "cpu") -> torch.Tensor:
+    """Images as a float32 tensor (B, H, W) on ``device`` (the CPU unless told otherwise)."""
     t = torch.as_tensor(np.asarray(images) if not isinstance(images, torch.Tensor) else images)
-    t = t.detach().to(dtype=torch.float32, device="cpu")
+    t = t.detach().to(dtype=torch.float32, device=device)
     if t.ndim != 3:
         raise ConfigError(f"images must have shape (B, H, W); got {tuple(t.shape)}.")
     return t
@@ -237,9 +239,13 @@ def run_rule_plan(
 
     Returns:
         A :class:`PlanResult`.
+
+    The mental images stay on the anticipator's device (:func:`anticipation.device.device_of`);
+    each step copies the running batch to the host once, for the NumPy sector reader.
     """
     _check_int("run_rule_plan", "max_steps", max_steps, 0)
-    current = _as_tensor(images).clone()
+    dev = device_of(anticipator)
+    current = _as_tensor(images, dev).clone()
     n = current.shape[0]
     verdicts: list[str | None] = [None] * n
     steps = np.zeros(n, dtype=np.int64)
@@ -252,8 +258,8 @@ def run_rule_plan(
         for t in range(max_steps + 1):
             if len(active) == 0:
                 break
-            batch = current[active]
-            batch_np = batch.numpy()
+            batch = current[torch.from_numpy(active).to(dev)]
+            batch_np = batch.cpu().numpy()
             sec = _check_sectors(sectors(batch_np))
             if len(sec) != len(active):
                 raise ConfigError(
@@ -273,8 +279,9 @@ def run_rule_plan(
             cmds = np.asarray(commands, dtype=np.float32)[go]
             for k, i in enumerate(moving):
                 cmd_hist[i].append(cmds[k])
-            nxt = anticipator.step(current[moving], torch.from_numpy(cmds))
-            current[moving] = _as_tensor(nxt)
+            mv = torch.from_numpy(moving).to(dev)
+            nxt = anticipator.step(current[mv], torch.from_numpy(cmds).to(dev))
+            current[mv] = _as_tensor(nxt, dev)
             steps[moving] += 1
             active = moving
             bar.update(1)

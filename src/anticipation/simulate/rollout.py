@@ -6,6 +6,11 @@ prediction. :class:`Anticipator` counts every image predicted in ``n_steps`` (P1
 number of prediction steps a judgment needed: one image predicted once is one step, so a batch
 of B images advanced once counts B steps).
 
+**Devices** (issue 17). The anticipator computes where its forward model's weights are
+(:func:`anticipation.device.device_of`): the images and commands are moved there once, a
+rollout stays there for all its steps (no host round trip between steps), and the result comes
+back on the device of the images given (NumPy: the CPU).
+
 Example::
 
     sim = Anticipator(PixelForwardModel.load("models/forward"), PatchDenoiser.load("models/den"))
@@ -19,6 +24,7 @@ from typing import Any, Protocol
 import numpy as np
 import torch
 
+from anticipation.device import device_of
 from anticipation.errors import ConfigError
 
 
@@ -34,7 +40,11 @@ class Denoiser(Protocol):
     """What :class:`Anticipator` needs of a denoiser."""
 
     def transform(self, images: Any) -> torch.Tensor:
-        """Images [B, 40, 40] -> denoised images [B, 40, 40]."""
+        """Images [B, 40, 40] -> denoised images [B, 40, 40].
+
+        A denoiser that takes ``prediction_noise`` (s², :class:`~anticipation.denoise.patches.
+        PatchDenoiser`) gets it from :class:`Anticipator` when one is set there.
+        """
         ...
 
 
@@ -49,6 +59,13 @@ def _images(x: Any) -> torch.Tensor:
     return t
 
 
+def _commands(commands: Any, device: torch.device) -> torch.Tensor:
+    """Commands as float32 on ``device`` (a tensor is moved, anything else read by NumPy)."""
+    if isinstance(commands, torch.Tensor):
+        return commands.detach().to(device=device, dtype=torch.float32)
+    return torch.as_tensor(np.asarray(commands, dtype=np.float32)).to(device)
+
+
 class Anticipator:
     """A chain of forward model and denoiser over a batch of hypothetical futures.
 
@@ -57,16 +74,52 @@ class Anticipator:
             (e.g. :class:`~anticipation.models.pixel_mlp.PixelForwardModel`).
         denoiser: a fitted denoiser with ``transform(images)`` (e.g.
             :class:`~anticipation.denoise.patches.PatchDenoiser`), or ``None`` for raw rollouts.
+        prediction_noise: s² passed to ``denoiser.transform(images, prediction_noise=s²)``
+            (``None``: the denoiser's own default, its ``prediction_noise`` attribute).
 
     Attributes:
         n_steps: images predicted so far (each image of a batch advanced once counts one);
             reset with :meth:`reset_count`.
     """
 
-    def __init__(self, forward: ForwardModel, denoiser: Denoiser | None = None) -> None:
+    def __init__(
+        self,
+        forward: ForwardModel,
+        denoiser: Denoiser | None = None,
+        prediction_noise: float | None = None,
+    ) -> None:
+        if prediction_noise is not None:
+            v = float(prediction_noise)
+            if not 0.0 <= v <= 1.0:
+                raise ConfigError(
+                    f"Anticipator: prediction_noise {prediction_noise!r}; allowed: a float in "
+                    "[0, 1] or None"
+                )
+            if denoiser is None:
+                raise ConfigError(
+                    "Anticipator: prediction_noise is given but there is no denoiser; give a "
+                    "denoiser or leave prediction_noise as None"
+                )
         self.forward = forward
         self.denoiser = denoiser
+        self.prediction_noise = prediction_noise
         self.n_steps = 0
+
+    @property
+    def device(self) -> torch.device:
+        """The device the chain computes on: the forward model's (the CPU if it has none)."""
+        return device_of(self.forward)
+
+    def _advance(self, x: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
+        """Forward model, then denoiser, on tensors already on :attr:`device`."""
+        y = self.forward.predict(x, c)
+        if self.denoiser is not None:
+            if self.prediction_noise is None:
+                y = self.denoiser.transform(y)
+            else:
+                y = self.denoiser.transform(y, prediction_noise=self.prediction_noise)
+        self.n_steps += x.shape[0]
+        return y
 
     def reset_count(self) -> None:
         """Set :attr:`n_steps` back to 0."""
@@ -81,10 +134,12 @@ class Anticipator:
             commands: [B, 2] (or [2], applied to all) wheel speeds (v_L, v_R) in mm/s.
 
         Returns:
-            float32 tensor [B, 40, 40]: forward prediction, denoised if a denoiser is set.
+            float32 tensor [B, 40, 40]: forward prediction, denoised if a denoiser is set, on
+            the device of ``images`` (NumPy: the CPU).
         """
         x = _images(images)
-        c = torch.as_tensor(np.asarray(commands, dtype=np.float32))
+        back, dev = x.device, self.device
+        c = _commands(commands, dev)
         if c.ndim == 1:
             c = c.expand(x.shape[0], 2)
         if c.shape != (x.shape[0], 2):
@@ -92,11 +147,7 @@ class Anticipator:
                 f"Anticipator.step: commands must be [B, 2] with B = {x.shape[0]}; got "
                 f"{tuple(c.shape)}"
             )
-        y = self.forward.predict(x, c)
-        if self.denoiser is not None:
-            y = self.denoiser.transform(y)
-        self.n_steps += x.shape[0]
-        return y
+        return self._advance(x.to(dev), c).to(back)
 
     @torch.no_grad()
     def rollout(self, image: Any, commands: Any, keep: bool = True) -> torch.Tensor:
@@ -108,10 +159,12 @@ class Anticipator:
             keep: return every image (otherwise only the start and the last).
 
         Returns:
-            float32 tensor [B, T + 1, 40, 40] (``keep``) or [B, 2, 40, 40]; index 0 is the start.
+            float32 tensor [B, T + 1, 40, 40] (``keep``) or [B, 2, 40, 40]; index 0 is the start;
+            on the device of ``image`` (NumPy: the CPU).
         """
         x = _images(image)
-        c = torch.as_tensor(np.asarray(commands, dtype=np.float32))
+        back, dev = x.device, self.device
+        c = _commands(commands, dev)
         if c.ndim == 2:
             c = c.unsqueeze(0).expand(x.shape[0], -1, -1)
         if c.ndim != 3 or c.shape[2] != 2:
@@ -124,12 +177,12 @@ class Anticipator:
             raise ConfigError(
                 f"Anticipator.rollout: {x.shape[0]} start images but commands for {c.shape[0]}"
             )
-        frames = [x.clone()]
-        cur = x
+        cur = x.to(dev)
+        frames = [cur.clone()]
         for t in range(c.shape[1]):
-            cur = self.step(cur, c[:, t])
+            cur = self._advance(cur, c[:, t])
             if keep:
                 frames.append(cur)
         if not keep:
             frames.append(cur)
-        return torch.stack(frames, dim=1)
+        return torch.stack(frames, dim=1).to(back)

@@ -50,6 +50,7 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
+from anticipation.device import device_of
 from anticipation.errors import ConfigError
 from anticipation.simulate.plans import (
     CONTINUE,
@@ -190,12 +191,13 @@ class RecursiveSearch:
         Returns:
             float32 ``(T + 1, 40, 40)``, the start image first.
         """
-        img = _as_tensor(np.asarray(image, dtype=np.float32)[None])
-        out = [img[0].numpy().copy()]
+        dev = device_of(anticipator)
+        img = _as_tensor(np.asarray(image, dtype=np.float32)[None], dev)
+        out = [img[0]]
         for cmd in np.asarray(commands, dtype=np.float32).reshape(-1, 2):
-            img = _as_tensor(anticipator.step(img, torch.from_numpy(cmd[None].copy())))
-            out.append(img[0].numpy().copy())
-        return np.stack(out)
+            img = _as_tensor(anticipator.step(img, torch.from_numpy(cmd[None].copy()).to(dev)), dev)
+            out.append(img[0])
+        return torch.stack(out).cpu().numpy()
 
     # -- public entry points -------------------------------------------------------------------
     def run(
@@ -252,16 +254,18 @@ class RecursiveSearch:
     def _step(self, anticipator: StepModel, images: torch.Tensor, cmds: torch.Tensor):
         parts = [
             _as_tensor(
-                anticipator.step(images[i : i + self.batch_size], cmds[i : i + self.batch_size])
+                anticipator.step(images[i : i + self.batch_size], cmds[i : i + self.batch_size]),
+                images.device,
             )
             for i in range(0, len(images), self.batch_size)
         ]
         return torch.cat(parts) if parts else images
 
     def _status(self, sectors: Sectors, images: torch.Tensor) -> np.ndarray:
+        """Stop codes of ``images`` (copied to the host once, for the NumPy sector reader)."""
         if len(images) == 0:
             return np.zeros(0, dtype=np.int8)
-        sec = _check_sectors(sectors(images.numpy()))
+        sec = _check_sectors(sectors(images.cpu().numpy()))
         if len(sec) != len(images):
             raise ConfigError(
                 f"the sector reader returned {len(sec)} rows for {len(images)} images."
@@ -277,14 +281,15 @@ class RecursiveSearch:
         stop_at_passage: bool,
         progress: bool | None,
     ) -> _Tree:
-        start = _as_tensor(images)
+        dev = device_of(anticipator)  # the images of a level stay there
+        start = _as_tensor(images, dev)
         n = len(start)
         root = self._status(sectors, start)
         nodes: list[dict[Path, tuple[int, int]]] = [{} for _ in range(n)]
         best: list[Path | None] = [() if s == PASSAGE else None for s in root]
         front_b = [b for b in range(n) if root[b] == CONTINUE and max_depth > 0]
         front_paths: list[Path] = [() for _ in front_b]
-        front_imgs = start[front_b]
+        front_imgs = start[torch.tensor(front_b, dtype=torch.long, device=dev)]
         bar = tqdm(
             total=max_depth, desc="recursive search", unit="level", disable=progress is False
         )
@@ -302,15 +307,15 @@ class RecursiveSearch:
                         cmds.append(self.command(len(p), c))
                 if not child_b:
                     break
-                imgs = front_imgs[torch.tensor(parent, dtype=torch.long)]
-                cmd_t = torch.tensor(cmds, dtype=torch.float32)
+                imgs = front_imgs[torch.tensor(parent, dtype=torch.long, device=dev)]
+                cmd_t = torch.tensor(cmds, dtype=torch.float32, device=dev)
                 status = np.full(len(child_b), CONTINUE, dtype=np.int8)
                 used = np.zeros(len(child_b), dtype=np.int64)
                 alive = np.arange(len(child_b))
                 for _ in range(self.steps_per_branch):
                     if len(alive) == 0:
                         break
-                    idx = torch.from_numpy(alive)
+                    idx = torch.from_numpy(alive).to(dev)
                     imgs[idx] = self._step(anticipator, imgs[idx], cmd_t[idx])
                     used[alive] += 1
                     status[alive] = self._status(sectors, imgs[idx])
@@ -328,7 +333,7 @@ class RecursiveSearch:
                 ]
                 front_b = [child_b[k] for k in keep]
                 front_paths = [child_p[k] for k in keep]
-                front_imgs = imgs[torch.tensor(keep, dtype=torch.long)]
+                front_imgs = imgs[torch.tensor(keep, dtype=torch.long, device=dev)]
                 bar.update(1)
         finally:
             bar.close()
@@ -336,17 +341,18 @@ class RecursiveSearch:
 
     # -- the literal depth-first recursion ------------------------------------------------------
     def _depth_first(self, anticipator: StepModel, images: Any, sectors: Sectors) -> _Tree:
-        start = _as_tensor(images)
+        dev = device_of(anticipator)
+        start = _as_tensor(images, dev)
         root = self._status(sectors, start)
         nodes: list[dict[Path, tuple[int, int]]] = [{} for _ in range(len(start))]
 
         def visit(b: int, image: torch.Tensor, path: Path) -> bool:
             for c in (0, 1):
                 cp = (*path, c)
-                cmd = torch.tensor([self.command(len(path), c)], dtype=torch.float32)
+                cmd = torch.tensor([self.command(len(path), c)], dtype=torch.float32, device=dev)
                 img, status, used = image, CONTINUE, 0
                 for _ in range(self.steps_per_branch):
-                    img = _as_tensor(anticipator.step(img, cmd))
+                    img = _as_tensor(anticipator.step(img, cmd), dev)
                     used += 1
                     status = int(self._status(sectors, img)[0])
                     if status != CONTINUE:

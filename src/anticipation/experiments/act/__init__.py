@@ -1,4 +1,12 @@
 """Acting on the papers' judgments in a closed loop (issue 16): passing, goals.
 
-``passage`` and ``goal`` are experiments; ``_outputs`` draws their figures.
+``passage`` (``act.pass``) and ``goal`` (``act.goal``) are experiments; ``_drives`` holds
+``act.pass``'s drives and its learned classifier, ``_outputs`` draws the closed-loop figures.
+
+The names below are what the command line needs (``anticipation drive``).
 """
+
+from anticipation.experiments.act._drives import LEARNED_THRESHOLD, fit_classifier
+from anticipation.experiments.act._outputs import side_by_side, trajectory_figure
+
+__all__ = ["LEARNED_THRESHOLD", "fit_classifier", "side_by_side", "trajectory_figure"]

@@ -68,7 +68,7 @@ def side_by_side(
 
 def trajectory_figure(scenes: list[Any], runs: list[dict[str, Any]], titles: list[str]) -> Any:
     """A matplotlib figure: one top view per run (bricks, path, start/end footprints, contacts)."""
-    from anticipation.experiments.p2._pipeline import pyplot
+    from anticipation.experiments.p2 import pyplot
     from anticipation.world.robot import robot_polygon
     from anticipation.world.scene import Pose, brick_polygons
 

@@ -13,7 +13,8 @@ Target (issue 16): final sector error <= 1 px in >= 80 % of the runs, 0 collisio
 
 from __future__ import annotations
 
-from typing import Any
+import dataclasses
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -30,13 +31,34 @@ from anticipation.experiments.p2 import _pipeline as P
 ID = "act.goal"
 REPLAN_EVERY = 1
 """Links executed per cycle (re-planning after every 2-s link)."""
-SIZES = {
-    "tiny": {"runs": 2, "max_links": 2, "max_steps": 2},
-    "quick": {"runs": 20, "max_links": 6, "max_steps": 10},
-    "paper": {"runs": 100, "max_links": 8, "max_steps": 12},
-}
 GOAL_RANGE_PX = (50.0, 65.0)
 WITHIN_PX, SHARE = 1.0, 0.8
+
+
+@dataclasses.dataclass(frozen=True)
+class GoalConfig(P.P2Config):
+    """act.goal's config: P2's shared sizes (the sector model) and the closed loop's sizes.
+
+    Attributes:
+        runs: goal runs per policy (each from the centre of the circle).
+        max_links: the longest chain a plan may grow to.
+        max_steps: links executed at most per run.
+        replan_every: links executed per cycle before re-planning.
+    """
+
+    runs: int = 20
+    max_links: int = 6
+    max_steps: int = 10
+    replan_every: int = REPLAN_EVERY
+
+    PER_SCALE: ClassVar[dict[str, dict[str, Any]]] = {
+        s: P.P2Config.PER_SCALE[s] | own
+        for s, own in {
+            "tiny": {"runs": 2, "max_links": 2, "max_steps": 2},
+            "quick": {"runs": 20, "max_links": 6, "max_steps": 10},
+            "paper": {"runs": 100, "max_links": 8, "max_steps": 12},
+        }.items()
+    }
 
 
 def goal_runs(job: dict[str, Any]) -> list[dict[str, Any]]:
@@ -88,48 +110,50 @@ def rows(summaries: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
-def run(ctx: RunContext) -> ExperimentResult:
-    """Run the experiment (see the module docstring)."""
-    from anticipation.experiments.act import _outputs as draw
-    from anticipation.experiments.p1 import _judgments as J
-
-    size = P.sizes(ctx) | SIZES[ctx.scale]
+def measure(ctx: RunContext, cfg: GoalConfig) -> dict[str, Any]:
+    """The goals, and every goal run with re-planning and open loop."""
     scene = P.circle_scene()
     cx, cy = P.circle_center(scene)
     rng = np.random.default_rng(ctx.seed_for(ID, "goals"))
     goals = [
         (int(rng.integers(0, 10)), float(rng.uniform(*GOAL_RANGE_PX)), int(rng.integers(2**31)))
-        for _ in range(size["runs"])
+        for _ in range(cfg.runs)
     ]
     base = {
-        "model_dir": str(P.model_dir(ctx)),
+        "model_dir": str(P.model_dir(ctx, cfg)),
         "scene": scene,
         "start": (cx, cy, scene.robot.heading),
         "goals": goals,
-        "max_links": size["max_links"],
-        "max_steps": size["max_steps"],
+        "max_links": cfg.max_links,
+        "max_steps": cfg.max_steps,
         "min_distance_px": P.too_close_px().tolist(),
     }
-    jobs = [base | {"replan_every": REPLAN_EVERY, "record": 0}, base | {"replan_every": None}]
+    jobs = [base | {"replan_every": cfg.replan_every, "record": 0}, base | {"replan_every": None}]
     closed, open_loop = ctx.map(goal_runs, jobs, desc=f"{ID} goal runs")
-    r_closed, r_open = rows(closed), rows(open_loop)
-    targets = [
-        Target(
-            "P2 goals from the centre of the circle, executed in the world with re-planning: "
-            f"final sector error <= {WITHIN_PX:g} px in >= {SHARE:.0%} of runs, 0 collisions",
-            {"within_1px_%": r_closed["within_1px_%"], "collisions": r_closed["collisions"]},
-            r_closed["within_1px_%"] >= 100 * SHARE and r_closed["collisions"] == 0,
-            caveat=f"{r_closed['runs']} runs at scale {ctx.scale}",
-        )
-    ]
     frames = closed[0].pop("frames", [])
     for s in closed[1:]:
         s.pop("frames", None)
-    figures = []
+    return {
+        "scene": scene,
+        "goals": goals,
+        "closed": closed,
+        "frames": frames,
+        "rows_closed": rows(closed),
+        "rows_open": rows(open_loop),
+    }
+
+
+def figures(ctx: RunContext, cfg: GoalConfig, measured: dict[str, Any]) -> list[Figure]:
+    """A GIF of the first goal run, and the top view of the first runs."""
+    from anticipation.experiments.act import _outputs as draw
+    from anticipation.experiments.p1 import _judgments as J
+
+    frames, goals, closed = measured["frames"], measured["goals"], measured["closed"]
+    out = []
     if frames:
         gif, rel = ctx.figure_path("act_goal_drive.gif")
         J.save_gif(gif, draw.side_by_side(frames, goal=(goals[0][0], goals[0][1])))
-        figures.append(
+        out.append(
             Figure(
                 rel,
                 "First goal run: the true camera view (left) beside the "
@@ -138,7 +162,7 @@ def run(ctx: RunContext) -> ExperimentResult:
             )
         )
     fig = draw.trajectory_figure(
-        [scene] * min(8, len(closed)),
+        [measured["scene"]] * min(8, len(closed)),
         closed[:8],
         [
             f"sector {s['sector']} -> {s['target']:.1f} px: {s['error_px']:.2f} px"
@@ -146,21 +170,43 @@ def run(ctx: RunContext) -> ExperimentResult:
         ],
     )
     rel_png = ctx.save_figure(fig, "act_goal_trajectories.png")
-    figures.append(Figure(rel_png, "Top view of the first goal runs with re-planning."))
+    out.append(Figure(rel_png, "Top view of the first goal runs with re-planning."))
+    return out
+
+
+def result(cfg: GoalConfig, measured: dict[str, Any], figures: list[Figure]) -> ExperimentResult:
+    """The target, the table and the result."""
+    r_closed, r_open = measured["rows_closed"], measured["rows_open"]
+    targets = [
+        Target(
+            "P2 goals from the centre of the circle, executed in the world with re-planning: "
+            f"final sector error <= {WITHIN_PX:g} px in >= {SHARE:.0%} of runs, 0 collisions",
+            {"within_1px_%": r_closed["within_1px_%"], "collisions": r_closed["collisions"]},
+            r_closed["within_1px_%"] >= 100 * SHARE and r_closed["collisions"] == 0,
+            caveat=f"{r_closed['runs']} runs at scale {cfg.scale}",
+        )
+    ]
     return ExperimentResult(
         id=ID,
         title="act.goal: P2's goal-directed movements with re-planning (issue 16)",
-        values={"closed_loop": r_closed, "open_loop": r_open, "replan_every": REPLAN_EVERY},
+        values={"closed_loop": r_closed, "open_loop": r_open, "replan_every": cfg.replan_every},
         targets=targets,
         figures=figures,
         tables={
             "goal runs": [
-                {"policy": f"re-planning, K = {REPLAN_EVERY}", **r_closed},
+                {"policy": f"re-planning, K = {cfg.replan_every}", **r_closed},
                 {"policy": "open loop (P2's protocol, reported)", **r_open},
             ]
         },
-        notes=P.scale_note(ctx) + " Optimiser: Powell (P2 §2.6).",
+        notes=P.scale_note(cfg) + " Optimiser: Powell (P2 §2.6).",
     )
+
+
+def run(ctx: RunContext) -> ExperimentResult:
+    """Run the experiment (see the module docstring): measure, draw, judge."""
+    cfg = GoalConfig.for_scale(ctx.scale)
+    measured = measure(ctx, cfg)
+    return result(cfg, measured, figures(ctx, cfg, measured))
 
 
 EXPERIMENT = register(

@@ -11,9 +11,8 @@ executed open loop (K = ∞, one plan from the first image) and P1 §5's learned
 contacts of the exploration data, replaces the three-sector rules).
 
 Choices made on the validation set-ups (``world.validation.validation_deadends``, seed 7101,
-2 per kind), quick models, 2026-12 (see docs/drive.md): K = 3 (K = 1 and 3 drove all 8
-passages and stopped at all 8 dead ends with both forward models and both denoisers; K = 5
-lost 2 passages with P1's Eq. 1, open loop 3); horizon 40 prediction steps per cycle.
+2 per kind), never on the 16 test set-ups: K = 3 commands per cycle and a horizon of 40
+prediction steps per cycle (what decided them: ``docs/results/act.md`` and docs/drive.md).
 
 Targets (issue 16), per training run: the passages all driven through and the dead ends all
 recognised, 0 collisions (the issue's "≥ 15 of 16" on 8 + 8 set-ups: 8 of 8 each).
@@ -21,10 +20,19 @@ recognised, 0 collisions (the issue's "≥ 15 of 16" on 8 + 8 set-ups: 8 of 8 ea
 
 from __future__ import annotations
 
-from typing import Any
+import dataclasses
+from typing import Any, ClassVar
 
 import numpy as np
 
+from anticipation.experiments.act._drives import (
+    LEARNED_THRESHOLD,
+    POLICIES,
+    drive_setups,
+    fit_classifier,
+    shipped_setups,
+    tally,
+)
 from anticipation.experiments.base import (
     Experiment,
     ExperimentResult,
@@ -33,96 +41,68 @@ from anticipation.experiments.base import (
     Target,
     register,
 )
+from anticipation.experiments.config import ExperimentConfig
 from anticipation.experiments.p1 import _judgments as J
 
 ID = "act.pass"
 REPLAN_EVERY = 3
 """K, chosen on the validation set-ups (module docstring)."""
-SIZES = {
-    "tiny": {"setups": (1, 3), "horizon": 4, "max_steps": 3, "learned_epochs": 30},
-    "quick": {"setups": None, "horizon": 40, "max_steps": 40, "learned_epochs": 200},
-    "paper": {"setups": None, "horizon": 40, "max_steps": 40, "learned_epochs": 200},
-}
-LEARNED_THRESHOLD = 0.5
-"""Contact risk below which a candidate command counts as safe (the learned policy)."""
-POLICIES = ("rules", "open_loop", "learned")
 
 
-def shipped_setups(numbers: tuple[int, ...] | None = None) -> list[Any]:
-    """The set-ups of P1 Fig. 11 in the paper's order (all 16, or the given 1-based numbers)."""
-    from anticipation.world.scene import load_scene, shipped_scene_paths
+@dataclasses.dataclass(frozen=True)
+class PassConfig(ExperimentConfig):
+    """act.pass's sizes and protocol.
 
-    paths = sorted(shipped_scene_paths("p1-deadend"), key=lambda p: J._natural_key(p.stem))
-    keep = range(1, len(paths) + 1) if numbers is None else numbers
-    return [load_scene(paths[k - 1]) for k in keep]
-
-
-def fit_classifier(dataset_path: str, epochs: int = 200, seed: int = 0) -> Any:
-    """P1 §5's learned contact classifier from an exploration dataset (``act.learned``)."""
-    from anticipation.act.learned import ContactClassifier, tactile_examples
-    from anticipation.explore.dataset import load_dataset
-
-    data = load_dataset(dataset_path, kind="retina")
-    return ContactClassifier(epochs=epochs, seed=seed).fit(*tactile_examples(data))
-
-
-def drive_setups(job: dict[str, Any]) -> dict[str, list[dict[str, Any]]]:
-    """One training run's drives of every set-up under each policy (an executor task).
-
-    Args:
-        job: ``run`` (a ``TrainingRun``), ``scenes``, ``seeds`` (world seed per scene),
-            ``classifier`` (or ``None``: no learned policy), ``horizon``, ``max_steps``,
-            ``replan_every``, ``policies``.
+    Attributes:
+        scale: the scale these sizes belong to.
+        setups: 1-based numbers of the set-ups driven (``None``: all 16).
+        horizon: prediction steps simulated per cycle.
+        max_steps: commands executed at most per drive.
+        learned_epochs: training epochs of the learned contact classifier.
+        replan_every: K, commands executed per cycle before re-planning.
+        learned_threshold: contact risk below which the learned policy counts a command safe.
     """
-    from anticipation.act.episodes import pass_episode
-    from anticipation.act.learned import LearnedAvoidancePlan
-    from anticipation.act.planners import AvoidancePlanner
-    from anticipation.sensing.retina import Retina
-    from anticipation.simulate.plans import AvoidancePlan, retina_sectors
 
-    anticipator = J.load_run(job["run"])
-    rules = AvoidancePlanner(anticipator, AvoidancePlan(), retina_sectors(Retina()), job["horizon"])
-    planners = {"rules": (rules, job["replan_every"]), "open_loop": (rules, None)}
-    if job.get("classifier") is not None:
-        plan = LearnedAvoidancePlan(job["classifier"], threshold=job["threshold"])
-        learned = AvoidancePlanner(anticipator, plan, plan.reader, job["horizon"])
-        planners["learned"] = (learned, job["replan_every"])
-    out: dict[str, list[dict[str, Any]]] = {}
-    for name in job["policies"]:
-        if name not in planners:
-            continue
-        planner, k = planners[name]
-        out[name] = []
-        for scene, seed in zip(job["scenes"], job["seeds"], strict=True):
-            summary, _, _ = pass_episode(
-                scene, planner, replan_every=k, max_steps=job["max_steps"], seed=seed
-            )
-            out[name].append(summary)
-    return out
+    scale: str = "quick"
+    setups: tuple[int, ...] | None = None
+    horizon: int = 40
+    max_steps: int = 40
+    learned_epochs: int = 200
+    replan_every: int = REPLAN_EVERY
+    learned_threshold: float = LEARNED_THRESHOLD
 
-
-def tally(summaries: list[dict[str, Any]]) -> dict[str, int]:
-    """Passages driven through, dead ends recognised, and collisions, of one policy's drives."""
-    passages = [s for s in summaries if s["label"] == "passage"]
-    dead = [s for s in summaries if s["label"] == "dead_end"]
-    return {
-        "passages": len(passages),
-        "passed": sum(s["success"] for s in passages),
-        "dead_ends": len(dead),
-        "recognised": sum(s["success"] for s in dead),
-        "collisions": sum(s["collisions"] for s in summaries),
+    PER_SCALE: ClassVar[dict[str, dict[str, Any]]] = {
+        "tiny": {
+            "scale": "tiny",
+            "setups": (1, 3),
+            "horizon": 4,
+            "max_steps": 3,
+            "learned_epochs": 30,
+        },
+        "quick": {
+            "scale": "quick",
+            "setups": None,
+            "horizon": 40,
+            "max_steps": 40,
+            "learned_epochs": 200,
+        },
+        "paper": {
+            "scale": "paper",
+            "setups": None,
+            "horizon": 40,
+            "max_steps": 40,
+            "learned_epochs": 200,
+        },
     }
 
 
-def run(ctx: RunContext) -> ExperimentResult:
-    """Run the experiment (see the module docstring)."""
-    from anticipation.experiments.act import _outputs as _act_outputs
+def measure(ctx: RunContext, cfg: PassConfig) -> dict[str, Any]:
+    """Every training run's drives of the set-ups under each policy, and their tallies."""
     from anticipation.experiments.p1 import _pipeline as pipe
 
-    size = SIZES[ctx.scale]
-    scenes = shipped_setups(size["setups"])
+    scenes = shipped_setups(cfg.setups)
     runs = J.training_runs(ctx)
-    clf = fit_classifier(str(pipe.p1_dataset(ctx)), size["learned_epochs"], ctx.seed_for(ID))
+    clf = fit_classifier(str(pipe.p1_dataset(ctx)), cfg.learned_epochs, ctx.seed_for(ID))
     seeds = [ctx.seed_for(ID, s.name) for s in scenes]
     jobs = [
         {
@@ -130,17 +110,23 @@ def run(ctx: RunContext) -> ExperimentResult:
             "scenes": scenes,
             "seeds": seeds,
             "classifier": clf,
-            "threshold": LEARNED_THRESHOLD,
-            "horizon": size["horizon"],
-            "max_steps": size["max_steps"],
-            "replan_every": REPLAN_EVERY,
+            "threshold": cfg.learned_threshold,
+            "horizon": cfg.horizon,
+            "max_steps": cfg.max_steps,
+            "replan_every": cfg.replan_every,
             "policies": POLICIES,
         }
         for r in runs
     ]
     outs = ctx.map(drive_setups, jobs, desc=f"{ID} drives")
     tallies = {r.label: {p: tally(o[p]) for p in o} for r, o in zip(runs, outs, strict=True)}
-    targets = _targets(tallies, len(runs), runs)
+    return {"scenes": scenes, "runs": runs, "classifier": clf, "outs": outs, "tallies": tallies}
+
+
+def result(cfg: PassConfig, measured: dict[str, Any], figures: list[Figure]) -> ExperimentResult:
+    """The two targets (every training run), the tables and the result."""
+    scenes, runs, outs = measured["scenes"], measured["runs"], measured["outs"]
+    tallies, clf = measured["tallies"], measured["classifier"]
     table = []
     for r, o in zip(runs, outs, strict=True):
         for k, scene in enumerate(scenes):
@@ -152,13 +138,12 @@ def run(ctx: RunContext) -> ExperimentResult:
     summary_rows = [
         {"run": label, "policy": p, **t} for label, per in tallies.items() for p, t in per.items()
     ]
-    figures = _figures(ctx, _act_outputs, scenes, runs[0], outs[0])
     return ExperimentResult(
         id=ID,
         title="act.pass: driving the 16 set-ups by mental simulation (closed loop, issue 16)",
         values={
-            "replan_every": REPLAN_EVERY,
-            "horizon": size["horizon"],
+            "replan_every": cfg.replan_every,
+            "horizon": cfg.horizon,
             "tallies": tallies,
             "classifier": {"examples": clf.n_examples_, "contacts": clf.n_contacts_},
             "plan_s_mean": {
@@ -166,24 +151,31 @@ def run(ctx: RunContext) -> ExperimentResult:
                 for r, o in zip(runs, outs, strict=True)
             },
         },
-        targets=targets,
+        targets=_targets(cfg, tallies, len(runs), runs),
         figures=figures,
         tables={"drives per policy and training run": summary_rows, "drives per set-up": table},
         notes=(
-            f"K = {REPLAN_EVERY} commands per cycle; open loop = one plan from the first image, "
-            "then forward blind. The open-loop and learned-policy rows are reported, not "
-            f"targets. Scale {ctx.scale}: {len(scenes)} set-up(s), {len(runs)} training run(s)."
+            f"K = {cfg.replan_every} commands per cycle; open loop = one plan from the first "
+            "image, then forward blind. The open-loop and learned-policy rows are reported, not "
+            f"targets. Scale {cfg.scale}: {len(scenes)} set-up(s), {len(runs)} training run(s)."
         ),
     )
 
 
-def _targets(tallies: dict, n_runs: int, runs: list) -> list[Target]:
+def run(ctx: RunContext) -> ExperimentResult:
+    """Run the experiment (see the module docstring): measure, draw, judge."""
+    cfg = PassConfig.for_scale(ctx.scale)
+    measured = measure(ctx, cfg)
+    return result(cfg, measured, figures(ctx, cfg, measured))
+
+
+def _targets(cfg: PassConfig, tallies: dict, n_runs: int, runs: list) -> list[Target]:
     rules = [t["rules"] for t in tallies.values()]
     caveat = "the 16 set-ups hold 8 passages and 8 dead ends: '15 of 16' is read as 8 of 8 each"
     return [
         Target(
-            f"passages of the 16 set-ups, pass with re-planning every K = {REPLAN_EVERY} (<= 5) "
-            "steps: >= 15 of 16 driven through, 0 collisions",
+            f"passages of the 16 set-ups, pass with re-planning every K = {cfg.replan_every} "
+            "(<= 5) steps: >= 15 of 16 driven through, 0 collisions",
             [{"passed": t["passed"], "of": t["passages"]} for t in rules],
             all(t["passed"] == t["passages"] for t in rules) and _clean(tallies, "rules"),
             caveat=f"{caveat}; every training run ({n_runs}). " + J.runs_caveat(runs),
@@ -201,7 +193,11 @@ def _clean(tallies: dict, policy: str) -> bool:
     return all(t[policy]["collisions"] == 0 for t in tallies.values())
 
 
-def _figures(ctx: RunContext, draw: Any, scenes: list, tr: Any, out: dict) -> list[Figure]:
+def figures(ctx: RunContext, cfg: PassConfig, measured: dict[str, Any]) -> list[Figure]:
+    """The top view of the first run's drives, and a GIF of the last set-up's drive."""
+    from anticipation.experiments.act import _outputs as draw
+
+    scenes, tr, out = measured["scenes"], measured["runs"][0], measured["outs"][0]
     from anticipation.act.episodes import pass_episode
     from anticipation.act.planners import AvoidancePlanner
     from anticipation.sensing.retina import Retina
@@ -219,16 +215,13 @@ def _figures(ctx: RunContext, draw: Any, scenes: list, tr: Any, out: dict) -> li
         "act_pass_trajectories.png",
     )
     k = len(scenes) - 1
-    size = SIZES[ctx.scale]
     retina = Retina()
-    planner = AvoidancePlanner(
-        J.load_run(tr), AvoidancePlan(), retina_sectors(retina), size["horizon"]
-    )
+    planner = AvoidancePlanner(J.load_run(tr), AvoidancePlan(), retina_sectors(retina), cfg.horizon)
     _, ep, _ = pass_episode(
         scenes[k],
         planner,
-        replan_every=REPLAN_EVERY,
-        max_steps=size["max_steps"],
+        replan_every=cfg.replan_every,
+        max_steps=cfg.max_steps,
         seed=ctx.seed_for(ID, scenes[k].name),
         record=True,
     )
@@ -237,7 +230,7 @@ def _figures(ctx: RunContext, draw: Any, scenes: list, tr: Any, out: dict) -> li
     return [
         Figure(
             rel_png,
-            f"Top view of the closed-loop drives (rules, K = {REPLAN_EVERY}, run "
+            f"Top view of the closed-loop drives (rules, K = {cfg.replan_every}, run "
             f"{tr.label}): green the start footprint, blue the path and final footprint, red "
             "crosses contacts.",
         ),
@@ -252,3 +245,5 @@ def _figures(ctx: RunContext, draw: Any, scenes: list, tr: Any, out: dict) -> li
 EXPERIMENT = register(
     Experiment(id=ID, paper="p1", title="act.pass: driving by mental simulation", run=run)
 )
+
+__all__ = ["LEARNED_THRESHOLD", "PassConfig", "fit_classifier", "shipped_setups", "tally"]

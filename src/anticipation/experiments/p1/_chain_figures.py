@@ -7,13 +7,15 @@ from typing import Any
 import numpy as np
 
 from anticipation.experiments.base import RunContext
-
-VALIDATION_PASSAGE = "validation-deadend-corridor-1"
-"""The validation set-up whose imagined avoidance run is shown beside the world's."""
+from anticipation.experiments.p1._drawings import annotate, save_gif
 
 
-def one_step_figure(ctx: RunContext, one: dict[str, Any]) -> str:
-    """Bar chart: share of true obstacles lost by one step, per exploration command."""
+def one_step_figure(ctx: RunContext, one: dict[str, Any], target: float) -> str:
+    """Bar chart: share of true obstacles lost by one step, per exploration command.
+
+    ``one``: :func:`~anticipation.experiments.p1._chain_measures.one_step`'s output; ``target``:
+    the most share allowed (a dashed line).
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -26,7 +28,7 @@ def one_step_figure(ctx: RunContext, one: dict[str, Any]) -> str:
     width = 0.8 / len(names)
     for i, name in enumerate(names):
         ax.bar(x + i * width, [100 * r[name] for r in rows], width, label=name)
-    ax.axhline(2.0, color="k", ls="--", lw=0.8, label="target 2 %")
+    ax.axhline(100 * target, color="k", ls="--", lw=0.8, label=f"target {100 * target:g} %")
     ax.set_xticks(x + 0.4 - width / 2)
     ax.set_xticklabels([f"{r['command'][0]:g},{r['command'][1]:g}" for r in rows], rotation=90)
     ax.set_ylabel("obstacles lost in one step (%)")
@@ -66,54 +68,18 @@ def full_turn_figure(ctx: RunContext, turn: dict[str, Any]) -> str:
     return ctx.save_figure(fig, "p1_chains_full_turn.png")
 
 
-def avoidance_beside_world(ctx: RunContext, sim: Any, max_steps: int = 60) -> dict[str, Any]:
-    """Simulate P1 §4.2's avoidance from a validation passage, then drive it in the world.
+def avoidance_gif(ctx: RunContext, run: dict[str, Any]) -> str:
+    """GIF of the imagined avoidance run (left) beside the world's images (right).
 
-    Returns:
-        ``{"gif": relative path, "values": {...}}``: the mental verdict and steps, and per step
-        the share of the world's obstacles the mental image lost.
+    ``run``: :func:`~anticipation.experiments.p1._chain_measures.avoidance_beside_world`'s
+    output. Returns the GIF's path relative to the output directory.
     """
-    from anticipation.experiments.p1._judgments import annotate, gif_bytes
-    from anticipation.experiments.p1.chains import lost_share
-    from anticipation.sensing.retina import Retina
-    from anticipation.simulate.plans import AvoidancePlan, retina_sectors
-    from anticipation.world.pioneer import PioneerWorld
-    from anticipation.world.validation import validation_deadends
-
-    scene = next(s for s in validation_deadends() if s.name == VALIDATION_PASSAGE)
-    world = PioneerWorld(scene, seed=ctx.seed_for("p1.chains", "avoidance"), speed_noise_mm_s=0.0)
-    retina = Retina(world.camera)
-    start = retina.process(world.observe())
-    sectors = retina_sectors(center=retina.robot_center)
-    res = AvoidancePlan(max_steps=max_steps).run(sim, start[None], sectors, keep=True)
-    mental, cmds = res.images[0], res.commands[0]
-    true = [start]
-    for c in cmds:
-        if world.step(*c).contact:
-            break
-        true.append(retina.process(world.observe()))
-    true = np.stack(true)
-    n = len(true)
-    lost = [lost_share(mental[t : t + 1], true[t : t + 1]) for t in range(n)]
+    mental, true, center = run["mental"], run["true"], run["center"]
     frames = [
-        np.concatenate(
-            [annotate(mental[t], retina.robot_center), annotate(true[t], retina.robot_center)],
-            axis=1,
-        )
-        for t in range(n)
+        np.concatenate([annotate(mental[t], center), annotate(true[t], center)], axis=1)
+        for t in range(len(true))
     ]
     frames.append(frames[-1])  # the verdict's frame held once more (a GIF of >= 2 frames)
     path, rel = ctx.figure_path("p1_chains_avoidance_vs_world.gif")
-    from anticipation._atomic import write_bytes_atomic
-
-    write_bytes_atomic(path, gif_bytes(frames))
-    return {
-        "gif": rel,
-        "values": {
-            "scene": scene.name,
-            "verdict": res.verdicts[0],
-            "steps": int(res.steps[0]),
-            "world_steps_without_contact": n - 1,
-            "lost_share_per_step": [a / max(b, 1) for a, b in lost],
-        },
-    }
+    save_gif(path, frames)
+    return rel

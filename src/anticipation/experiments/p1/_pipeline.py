@@ -1,49 +1,22 @@
 """P1's shared pipeline stages: exploration data, forward models, denoisers (P1 §3).
 
-Every P1 experiment gets its data and models from these functions; each stage is built once
-through ``ctx.artifact`` (cached by its parameters and the run's seed) and returns a *path*:
+Every P1 experiment gets its data and models from these functions (keep their signatures); each
+stage is built once through ``ctx.artifact`` (cached by its parameters and seed), returns a path:
 
-* :func:`p1_dataset` ``(ctx) -> Path`` of the P1 exploration dataset (HDF5, ``explore.collect``).
-* :func:`p1_split` ``(ctx) -> (train, held_out)`` Datasets: 10 % of the exploration *sequences*
-  are kept out of every model's training, for the one-step evidence (``p1.onestep``).
-* :func:`p1_forward` ``(ctx, run) -> Path`` of a ``PixelForwardModel`` directory (training run
-  ``run`` = 0, 1, ...; each run has its own seed).
-* :func:`p1_denoiser` ``(ctx, run, q=5) -> Path`` of a ``PatchDenoiser`` directory. The Neural
-  Gas initialisation of a run is computed once and shared by every q.
+* :func:`p1_dataset` ``(ctx) -> Path`` of the P1 exploration dataset (HDF5, ``explore.collect``);
+  :func:`p1_split` ``(ctx) -> (train, held_out)``: 10 % of its *sequences* kept out of training.
+* :func:`p1_forward` ``(ctx, run) -> Path`` of a forward-model directory (training run ``run``
+  = 0, 1, ..., each with its own seed); :func:`prediction_noise` its measured s².
+* :func:`p1_denoiser` ``(ctx, run, q=5) -> Path`` of a ``PatchDenoiser`` directory (the Neural
+  Gas initialisation of a run is shared by every q), given s² when loaded.
 
-:data:`RUNS` gives the training-run combinations per scale (P1 §4.1: the forward model trained
-twice and the mixture three times, 2 × 3 = 6 at paper scale). Sizes per scale are in
-:data:`FORWARD_SIZES` and :data:`DENOISER_SIZES`:
-
-* ``paper``: 9 443 patterns, 2 000 epochs of RPROP (rprop+, no early stopping), every frame
-  for the denoiser, Neural Gas t_max = 3 000·m — P1's and the thesis' recipe. Measured (seed
-  0, 1 thread, 2026-12-14): one forward-model run 96 min (8 498 training patterns), each
-  denoiser 1–4 min; one-step model/unchanged 0.199/0.218/0.136 (fwd/back/rotation). Forward
-  run 1: 1 h 40 min (1 thread, partly shared). The denoisers get each forward run's measured
-  prediction noise (:func:`prediction_noise`, 0.0119 for run 0). Judgments of the six
-  combinations (seed 0), with s² = 0 (P1's Algorithm 1 literally) in brackets: Fig. 7 q = 5
-  step-20 MSE 0.128 (0.197; unchanged 0.096), 38.8 % (47 %) of blobs vanished/merged; Fig. 10
-  slopes 11.00 / 10.99 (10.05 / 10.18) steps/m, r = 0.997; Fig. 13 all setups right in 0 (1) of
-  6 runs, errors 2, 1, 2, 2, 1, 2 (5, 1, 1, 3, 0, 2); Fig. 15 mean dead-end errors 4.2, 2.7,
-  1.2, 1.7, 1.5, 1.5, 1.2, 0.2 (3.7, 2.7, 1.0, 1.3, 2.0, 0, 0.2, 0) and passage errors 0, 0, 0,
-  0, 0.2, 0, 0, 1 (0.2, 0.2, 1.3, 0, 0, 4.5, 7.5, 8) for q = 0, 1, 2, 3, 5, 8, 12, 20; Fig. 16
-  best mean error 2.7 (3.0) at depths 9-12, 0.33 (1.0) at depth 4.
-* ``quick``: 4 000 patterns; 150 epochs with 10 % of the training sequences held out for early
-  stopping (the best held-out epoch is kept; a feasibility study saw held-out error flatten after
-  ~300 epochs on this amount of data, so this is a budget choice; at 150 epochs the held-out
-  error still falls slowly, 0.0109 -> 0.0107 over the last 10 epochs). Measured with seed 0:
-  200 epochs (+45 s) improved the one-step ratios (0.28/0.30/0.19 vs 0.30/0.32/0.21) but not
-  Fig. 7 (q = 5 step-20 MSE 0.160 vs 0.130) nor the dead-end judgments (Fig. 13 errors per run
-  2 and 6 vs 0 and 1); with two training runs those counts vary as much between runs as between
-  settings, so 150 stays as the cheaper one. The denoiser is trained on 1 500 of the
-  ~3 600 training frames (mean m = 7 units per tile; P1 had 63) with Neural Gas t_max = 300·m.
-  Measured (seed 0, both runs): every training frame (mean m = 17) cost +100 s on 2 cores, left
-  Fig. 7 unchanged (q = 5 step-20 MSE 0.137 vs 0.130, vanished 49 % vs 50 %) and made the
-  judgments worse (Fig. 13 errors per run 3 and 6 vs 0 and 1; Fig. 15 q = 5: 3 passage errors vs
-  0), so the subsample stays.
-* ``tiny``: seconds-long smoke sizes.
-
-These signatures are used by the P1 judgment experiments; keep them stable.
+:data:`RUNS` gives the training-run combinations per scale (P1 §4.1: 2 forward × 3 mixture
+trainings = 6 at paper scale); the sizes per scale are :data:`FORWARD_RECIPES` (per forward
+model) and :data:`DENOISER_SIZES`. ``paper`` is P1's and the thesis' recipe (9 443 patterns,
+2 000 epochs of RPROP without early stopping, every frame for the denoiser, Neural Gas t_max =
+3 000·m); ``quick`` a budget (4 000 patterns, 150 epochs with early stopping on 10 % held-out
+sequences, 1 500 denoiser frames, t_max = 300·m), each choice compared with the larger one and
+kept as the cheaper (measurements: ``docs/results/p1.md``); ``tiny`` seconds-long smoke sizes.
 """
 
 from __future__ import annotations
@@ -76,8 +49,7 @@ TRANSPORT_SIZES: dict[str, dict[str, Any]] = {
 """TransportForwardModel keyword arguments per scale (the rest are its defaults)."""
 
 MODEL_VERSIONS = {"transport": 2}
-"""Bumped when a forward model's algorithm changes, so that cached models are not reused
-(2: the per-pixel reaction)."""
+"""Bumped when a forward model's algorithm changes, so that cached models are not reused."""
 
 FORWARD_RECIPES: dict[str, dict[str, dict[str, Any]]] = {
     "p1": FORWARD_SIZES,

@@ -4,11 +4,13 @@ A turn on the spot rotates the omnidirectional image about its centre. The darkn
 between ``R_IN`` and ``R_OUT`` pixels from the centre, per 1° of azimuth and smoothed (Gaussian,
 σ = 2°), gives an angular profile; the rotation from image ``a`` to image ``b`` is
 the circular shift that best aligns the two profiles, refined to a fraction of a degree by a
-parabola through the correlation peak. Used by P1 Fig. 7 to measure how fast a mental turn
-turns compared with the world (evaluation only: it reads the simulated truth).
+parabola through the correlation peak. Used by P1 Fig. 7 and ``p1.chains`` to measure how fast
+a mental turn turns compared with the world (evaluation only: it reads the simulated truth).
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 
@@ -73,3 +75,46 @@ def lead_deg(pred: np.ndarray, truth: np.ndarray) -> np.ndarray:
             for t in range(pred.shape[1])
         ]
     )
+
+
+def turn_rates(
+    truth: np.ndarray, one_step: np.ndarray, rollouts: dict[str, np.ndarray]
+) -> dict[str, Any]:
+    """How fast the world, one forward step and the chained rollouts turn (degrees).
+
+    Args:
+        truth: the world's images (S, T + 1, 40, 40).
+        one_step: ``one_step[:, t + 1]`` predicted by one forward step from ``truth[:, t]``.
+        rollouts: chained rollouts by name (S, T + 1, 40, 40).
+
+    Returns:
+        ``per_step``: median over starts of the mean rotation per step (:func:`step_rotations`;
+        one forward step measured against the true image it came from); ``lead_at_step``: how
+        far each rollout has turned beyond the world at steps 5, 10, 15 and 20 (median over
+        starts, :func:`lead_deg`). A lead of about 20° at the ring's radius of ~15 px is ~5 px,
+        the matching gate: from there on, blobs that stay distinct still count as vanished.
+    """
+
+    def rate(frames: np.ndarray) -> float:
+        return float(np.median(step_rotations(frames).mean(axis=1)))
+
+    from_truth = np.array(
+        [
+            [rotation_deg(truth[i, t], one_step[i, t + 1]) for t in range(truth.shape[1] - 1)]
+            for i in range(truth.shape[0])
+        ]
+    )
+    checkpoints = [t for t in (5, 10, 15, 20) if t < truth.shape[1]]
+    return {
+        "per_step": {
+            "world": rate(truth),
+            "one forward step from the truth": float(np.median(from_truth.mean(axis=1))),
+            **{k: rate(v) for k, v in rollouts.items()},
+        },
+        "lead_at_step": {
+            k: dict(
+                zip(map(str, checkpoints), lead_deg(v, truth)[checkpoints].tolist(), strict=True)
+            )
+            for k, v in rollouts.items()
+        },
+    }

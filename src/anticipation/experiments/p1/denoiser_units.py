@@ -7,7 +7,7 @@ of that location that are not blank; "the average number of models in the mixtur
 n_I = 123 inputs: "for our parameters, these two complexity values were of the same order:
 n_T ⟨m⟩ q d ≈ 2·10⁶ and n_P n_H n_I ≈ 3·10⁶"; both steps took about 0.05 s (Athlon 1800+, C++).
 
-Protocol. Each q = 5 denoiser of this scale (``_p1_pipeline.p1_denoiser``, every denoiser
+Protocol. Each q = 5 denoiser of this scale (``_pipeline.p1_denoiser``, every denoiser
 training run) is loaded with :meth:`~anticipation.denoise.patches.PatchDenoiser.load`; its units
 per tile are the fitted mixtures' ``n_units`` (0 where a tile location had no non-blank training
 patch; P1's rule would give such a tile 1 unit). Reported per run: ⟨m⟩ over the 100 tiles (empty
@@ -22,6 +22,7 @@ Target (P1 states it): the two complexities are of the same order, here
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from typing import Any
 
@@ -30,14 +31,15 @@ import numpy as np
 from anticipation.experiments.base import (
     Experiment,
     ExperimentResult,
+    Figure,
     RunContext,
     Target,
     register,
 )
 from anticipation.experiments.p1 import _pipeline as pipe
+from anticipation.experiments.p1._config import P1Config
 
 ID = "p1.units"
-Q = 5
 PAPER = {
     "mean_units": 63.3,
     "n_T": 100,
@@ -53,6 +55,23 @@ PAPER = {
 """P1 §3.4's values."""
 SAME_ORDER = (0.1, 10.0)
 """The ratio range read as "of the same order"."""
+
+
+@dataclasses.dataclass(frozen=True)
+class UnitsConfig(P1Config):
+    """Protocol of ``p1.units`` (the same at every scale; the data's size is the pipeline's).
+
+    Attributes:
+        q: principal components of the denoisers counted (P1: 5).
+        same_order: the complexity ratio range read as "of the same order".
+        timing_repeats: timed calls per step (median reported, after one warm-up call).
+    """
+
+    q: int = 5
+    same_order: tuple[float, float] = SAME_ORDER
+    timing_repeats: int = 5
+
+    PER_SCALE = {"tiny": {}, "quick": {}, "paper": {}}
 
 
 def units_of(den: Any) -> dict[str, Any]:
@@ -88,29 +107,61 @@ def _seconds(fn: Any, repeats: int = 5) -> float:
     return float(np.median(times))
 
 
-def run(ctx: RunContext) -> ExperimentResult:
-    """Run the experiment (see the module docstring)."""
+def measure(ctx: RunContext, cfg: UnitsConfig) -> dict[str, Any]:
+    """Units of every q denoiser run, the forward model's sizes, one step of each timed.
+
+    Returns:
+        ``per_run`` (:func:`units_of` per denoiser run), ``mean_units`` (their mean), ``n_P``,
+        ``n_H``, ``n_I`` (forward run 0), the two complexities and their ratio, ``timing``
+        (seconds per step) and ``frames`` (training frames per denoiser).
+    """
     import torch
 
     from anticipation.denoise.patches import N_TILES, D, PatchDenoiser
     from anticipation.models.pixel_mlp import PixelForwardModel
 
+    q = cfg.q
     n_den = pipe.RUNS[ctx.scale][1]
-    runs = [units_of(PatchDenoiser.load(pipe.p1_denoiser(ctx, run=j, q=Q))) for j in range(n_den)]
+    runs = [units_of(PatchDenoiser.load(pipe.p1_denoiser(ctx, run=j, q=q))) for j in range(n_den)]
     mean_m = float(np.mean([r["mean_units"] for r in runs]))
     fwd = PixelForwardModel.load(pipe.p1_forward(ctx, run=0))
     n_p, n_h, n_i = int(np.asarray(fwd.active_).sum()), int(fwd.n_hidden), int(fwd.n_inputs)
-    den_cost = N_TILES * mean_m * Q * D
+    den_cost = N_TILES * mean_m * q * D
     fwd_cost = n_p * n_h * n_i
-    ratio = den_cost / fwd_cost
     frames = pipe.denoiser_frames(ctx, 0)
     image = torch.from_numpy(np.asarray(frames[:1], dtype=np.float32))
-    den0 = PatchDenoiser.load(pipe.p1_denoiser(ctx, run=0, q=Q))
-    prediction = fwd.predict(image, torch.tensor([[20.0, 20.0]]))
+    den0 = PatchDenoiser.load(pipe.p1_denoiser(ctx, run=0, q=q))
+    command = torch.tensor([[20.0, 20.0]])
+    prediction = fwd.predict(image, command)
     timing = {
-        "forward_s": _seconds(lambda: fwd.predict(image, torch.tensor([[20.0, 20.0]]))),
-        "denoise_s": _seconds(lambda: den0.transform(prediction)),
+        "forward_s": _seconds(lambda: fwd.predict(image, command), cfg.timing_repeats),
+        "denoise_s": _seconds(lambda: den0.transform(prediction), cfg.timing_repeats),
     }
+    return {
+        "per_run": runs,
+        "mean_units": mean_m,
+        "denoise_complexity": den_cost,
+        "forward_complexity": fwd_cost,
+        "complexity_ratio": den_cost / fwd_cost,
+        "n_P": n_p,
+        "n_H": n_h,
+        "n_I": n_i,
+        "timing": timing,
+        "frames": int(frames.shape[0]),
+        "frame_cap": pipe.DENOISER_SIZES[ctx.scale]["max_images"],
+    }
+
+
+def figures(ctx: RunContext, cfg: UnitsConfig, measured: dict[str, Any]) -> list[Figure]:
+    """None: the units and complexities are reported as tables."""
+    return []
+
+
+def result(cfg: UnitsConfig, measured: dict[str, Any], figures: list[Figure]) -> ExperimentResult:
+    """The target of the module docstring, the tables and the result."""
+    runs, mean_m, timing = measured["per_run"], measured["mean_units"], measured["timing"]
+    den_cost, fwd_cost = measured["denoise_complexity"], measured["forward_complexity"]
+    n_p, n_h, ratio = measured["n_P"], measured["n_H"], measured["complexity_ratio"]
     table = [
         {
             "denoiser run": j + 1,
@@ -128,47 +179,51 @@ def run(ctx: RunContext) -> ExperimentResult:
         {"quantity": "n_T ⟨m⟩ q d", "this run": den_cost, "paper": PAPER["denoise_complexity"]},
         {"quantity": "n_P n_H n_I", "this run": fwd_cost, "paper": PAPER["forward_complexity"]},
         {"quantity": "n_P (pixels predicted)", "this run": n_p, "paper": PAPER["n_P"]},
-        {"quantity": "n_H · n_I", "this run": n_h * n_i, "paper": PAPER["n_H"] * PAPER["n_I"]},
+        {
+            "quantity": "n_H · n_I",
+            "this run": n_h * measured["n_I"],
+            "paper": PAPER["n_H"] * PAPER["n_I"],
+        },
         {"quantity": "forward step (s)", "this run": timing["forward_s"], "paper": 0.05},
         {"quantity": "denoising step (s)", "this run": timing["denoise_s"], "paper": 0.05},
     ]
-    lo, hi = SAME_ORDER
+    lo, hi = cfg.same_order
+    values = {"q": cfg.q, "per_run": runs, "mean_units": mean_m}
+    values["mean_units_fitted"] = float(np.mean([r["mean_units_fitted"] for r in runs]))
+    keys = ("denoise_complexity", "forward_complexity", "complexity_ratio", "n_P", "n_H", "n_I")
+    values.update({k: measured[k] for k in keys}, timing=timing)
     return ExperimentResult(
         id=ID,
         title="P1 §3.4: mean mixture units ⟨m⟩ and the complexity of the two steps",
-        values={
-            "q": Q,
-            "per_run": runs,
-            "mean_units": mean_m,
-            "mean_units_fitted": float(np.mean([r["mean_units_fitted"] for r in runs])),
-            "denoise_complexity": den_cost,
-            "forward_complexity": fwd_cost,
-            "complexity_ratio": ratio,
-            "n_P": n_p,
-            "n_H": n_h,
-            "n_I": n_i,
-            "timing": timing,
-        },
+        values=values,
         paper=PAPER,
         targets=[
             Target(
                 f"n_T ⟨m⟩ q d and n_P n_H n_I of the same order: their ratio in "
-                f"[{lo:g}, {hi:g}] (q = {Q}, ⟨m⟩ over the 100 tiles, mean of the runs)",
+                f"[{lo:g}, {hi:g}] (q = {cfg.q}, ⟨m⟩ over the 100 tiles, mean of the runs)",
                 {"ratio": ratio, "mean_units": mean_m},
                 lo <= ratio <= hi,
                 paper={"ratio": PAPER["denoise_complexity"] / PAPER["forward_complexity"]},
             )
         ],
+        figures=figures,
         tables={"units per denoiser run": table, "complexity": complexity},
         notes=(
-            f"Scale {ctx.scale}: {n_den} q = {Q} denoiser run(s); "
-            f"training frames per denoiser: {frames.shape[0]} "
-            f"(pipeline cap {pipe.DENOISER_SIZES[ctx.scale]['max_images']}). ⟨m⟩ follows the "
+            f"Scale {cfg.scale}: {len(runs)} q = {cfg.q} denoiser run(s); "
+            f"training frames per denoiser: {measured['frames']} "
+            f"(pipeline cap {measured['frame_cap']}). ⟨m⟩ follows the "
             "amount of training data (m_k = N_k // 100 + 1), so it reaches P1's 63.3 only with "
             "P1's amount of data (paper scale). Timings are one step on one image on this "
             "machine (P1: C++ with BLAS on an Athlon 1800+) and are not a target."
         ),
     )
+
+
+def run(ctx: RunContext) -> ExperimentResult:
+    """Run the experiment (see the module docstring)."""
+    cfg = UnitsConfig.for_scale(ctx.scale)
+    measured = measure(ctx, cfg)
+    return result(cfg, measured, figures(ctx, cfg, measured))
 
 
 EXPERIMENT = register(

@@ -19,12 +19,14 @@ Also measured (no target), P1 §5: "In setup 2, for larger distances, one more p
 was required than expected", which P1 ascribes to the lying brick looking smaller. The two
 setups' distances interleave, so setup 1's mean steps are interpolated linearly at setup 2's
 distances; the difference of setup 2 from it is the extra steps, averaged over the far
-distances (≥ :data:`FAR_M`) and, for comparison, over the near ones.
+distances (≥ ``far_m``, :data:`~anticipation.experiments.p1._distance_fit.FAR_M`) and, for
+comparison, over the near ones (:func:`~anticipation.experiments.p1._distance_fit.extra_steps`).
 """
 
 from __future__ import annotations
 
-import re
+import dataclasses
+from typing import Any
 
 import numpy as np
 
@@ -37,139 +39,128 @@ from anticipation.experiments.base import (
     register,
 )
 from anticipation.experiments.p1 import _judgments as J
+from anticipation.experiments.p1._config import P1Config
+from anticipation.experiments.p1._distance_fit import (  # noqa: F401  (p1.fig10.r_squared, ...)
+    FAR_M,
+    column_stats,
+    extra_steps,
+    r_squared,
+    setup_of,
+)
 from anticipation.simulate.plans import DistancePlan
 
 ID = "p1.fig10"
-FIG9_DISTANCES_M = {1: 0.60, 2: 0.575}
-SLOPE_TOLERANCE = 0.15
-"""Allowed relative deviation of the fitted slope from the expected one (issue 14)."""
-MIN_R2 = 0.97
-"""Least coefficient of determination of the linear fit of mean steps on distance (issue 14)."""
-FAR_M = 0.60
-"""Distances (m) from which on P1 §5's "larger distances" are counted (the upper half of both
-setups' ranges, 20-85 cm and 22.5-82.5 cm)."""
-STEP_CAP = {"tiny": 15, "quick": 60, "paper": 60}
-"""Step cap per simulation (``DistancePlan.max_steps``): 60 steps are 6 m at 10 cm a step, far
-beyond the farthest test distance; tiny scale bounds the smoke test's time."""
-STRIP_FRAMES = 12
-"""Most frames per row of the Fig. 9 strip (longer simulations are shown subsampled)."""
 
 
-def setup_of(name: str) -> int:
-    """The setup number (1 or 2) in a distance scene's name, e.g. ``p1-distance-setup2-57.5cm``."""
-    m = re.search(r"setup(\d+)", name)
-    return int(m.group(1)) if m else 0
+@dataclasses.dataclass(frozen=True)
+class Fig10Config(P1Config):
+    """Sizes, protocol and target thresholds of P1 Figs. 9-10.
 
-
-def column_stats(steps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Mean, min and max of ``steps`` (runs, distances) over runs, ignoring ``nan`` (capped).
-
-    A column without any finite value gives ``nan`` for all three (without numpy's warnings).
+    Attributes:
+        step_cap: steps per simulation at most (``DistancePlan.max_steps``): 60 steps are 6 m at
+            10 cm a step, far beyond the farthest test distance; tiny scale (15) bounds the
+            smoke test's time.
+        slope_tolerance: allowed relative deviation of the fitted slope from the expected one.
+        min_r2: least coefficient of determination of the line of mean steps on distance.
+        far_m: distances (m) from which on P1 §5's "larger distances" are counted.
+        fig9_distances_m: ``(setup, distance)`` of the Fig. 9 strips.
+        strip_frames: most frames per row of the Fig. 9 strip (longer ones subsampled).
     """
-    finite = np.isfinite(steps)
-    count = finite.sum(axis=0)
-    mean = np.where(finite, steps, 0.0).sum(axis=0) / np.maximum(count, 1)
-    lo = np.where(finite, steps, np.inf).min(axis=0)
-    hi = np.where(finite, steps, -np.inf).max(axis=0)
-    none = count == 0
-    return (np.where(none, np.nan, mean), np.where(none, np.nan, lo), np.where(none, np.nan, hi))
+
+    step_cap: int = 60
+    slope_tolerance: float = 0.15
+    min_r2: float = 0.97
+    far_m: float = FAR_M
+    fig9_distances_m: tuple[tuple[int, float], ...] = ((1, 0.60), (2, 0.575))
+    strip_frames: int = 12
+
+    PER_SCALE = {"tiny": {"step_cap": 15}, "quick": {"step_cap": 60}, "paper": {"step_cap": 60}}
 
 
-def r_squared(x: np.ndarray, y: np.ndarray) -> float:
-    """R² of the least-squares line of ``y`` on ``x``.
-
-    ``nan`` for fewer than 3 points or a constant ``y`` (no line can be tested then).
-    """
-    if len(x) < 3 or np.std(y) == 0:
-        return float("nan")
-    slope, offset = np.polyfit(x, y, 1)
-    res = y - (offset + slope * x)
-    return float(1.0 - np.sum(res**2) / np.sum((y - y.mean()) ** 2))
-
-
-def extra_steps(
-    d1: np.ndarray, m1: np.ndarray, d2: np.ndarray, m2: np.ndarray, far_m: float = FAR_M
-) -> dict:
-    """Setup 2's mean steps minus setup 1's interpolated at setup 2's distances (P1 §5).
-
-    Args:
-        d1: setup 1's distances (m, increasing).
-        m1: setup 1's mean steps per distance (``nan``: every run capped).
-        d2: setup 2's distances (m).
-        m2: setup 2's mean steps per distance.
-        far_m: distances from which on "far" is counted.
+def measure(ctx: RunContext, cfg: Fig10Config) -> dict[str, Any]:
+    """Simulate the approach on every distance scene for every training run and fit the lines.
 
     Returns:
-        ``{"far": mean difference at d ≥ far_m, "near": at d < far_m, "per_distance":
-        [[d, difference], ...]}``; only setup-2 distances inside setup 1's range with finite
-        values on both sides count; a mean over nothing is ``nan``.
-
-    Example:
-        >>> d = np.array([0.2, 0.4, 0.6, 0.8])
-        >>> extra_steps(d, 10 * d, d[1:] - 0.1, 10 * (d[1:] - 0.1) + [0, 0, 1])["far"]
-        1.0
+        ``scenes``, ``runs``, ``outs`` (per run: verdicts, steps, images, sectors), ``steps``
+        (runs, scenes; ``nan`` where undecided), ``setups`` (per scene), ``expected`` (steps/m),
+        ``stop_px``, ``per_setup`` (setup -> distances, mean/min/max steps, fit, undecided) and
+        ``extra`` (:func:`extra_steps`, ``None`` unless both setups were measured).
     """
-    ok1 = np.isfinite(m1)
-    rows = []
-    if ok1.any():
-        lo, hi = d1[ok1].min(), d1[ok1].max()
-        rows = [
-            [float(d), float(m - np.interp(d, d1[ok1], m1[ok1]))]
-            for d, m in zip(d2, m2, strict=True)
-            if lo <= d <= hi and np.isfinite(m)
-        ]
-
-    def mean(sel: list) -> float:
-        return float(np.mean(sel)) if sel else float("nan")
-
-    return {
-        "far": mean([v for d, v in rows if d >= far_m]),
-        "near": mean([v for d, v in rows if d < far_m]),
-        "per_distance": rows,
-    }
-
-
-def run(ctx: RunContext) -> ExperimentResult:
-    """Run the experiment (see the module docstring)."""
     scenes = J.observe_group(ctx, "p1-distance")
     runs = J.training_runs(ctx)
-    caveat = J.runs_caveat(runs)
-    plan = DistancePlan(max_steps=STEP_CAP[ctx.scale])
-    n = len(runs)
+    plan = DistancePlan(max_steps=cfg.step_cap)
     outs = J.map_plan(ctx, plan, runs, scenes, keep=True, desc=f"{ID} approach")
     steps = np.array([o["steps"] for o in outs], dtype=np.float64)  # (runs, scenes)
     undecided = np.array([[v is None for v in o["verdicts"]] for o in outs])
     steps[undecided] = np.nan
-    expected = 1.0 / (plan.speed_mm_s / 1000.0 * 2.0)  # steps per metre
     setups = np.array([setup_of(nm) for nm in scenes.names])
-    values: dict = {"runs": [tr.label for tr in runs], "expected_slope_steps_per_m": expected}
-    targets, table = [], []
-    fit, curves = {}, {}
+    per_setup = {}
     for s in sorted(set(setups.tolist())):
         sel = np.flatnonzero(setups == s)
         order = sel[np.argsort(scenes.distances_m[sel])]
         d = scenes.distances_m[order]
-        st = steps[:, order]
-        mean, lo, hi = column_stats(st)
+        mean, lo, hi = column_stats(steps[:, order])
         ok = np.isfinite(mean)
         slope, offset = np.polyfit(d[ok], mean[ok], 1) if ok.sum() >= 2 else (np.nan, np.nan)
-        r2 = r_squared(d[ok], mean[ok])
+        per_setup[s] = {
+            "order": order,
+            "distance_m": d,
+            "mean": mean,
+            "lo": lo,
+            "hi": hi,
+            "fitted": int(ok.sum()),
+            "slope": slope,
+            "offset": offset,
+            "r2": r_squared(d[ok], mean[ok]),
+            "undecided": int(undecided[:, order].sum()),
+        }
+    extra = None
+    if 1 in per_setup and 2 in per_setup:
+        curves = [(per_setup[s]["distance_m"], per_setup[s]["mean"]) for s in (1, 2)]
+        extra = extra_steps(*curves[0], *curves[1], far_m=cfg.far_m)
+    return {
+        "scenes": scenes,
+        "runs": runs,
+        "outs": outs,
+        "steps": steps,
+        "setups": setups,
+        "expected": 1.0 / (plan.speed_mm_s / 1000.0 * 2.0),  # steps per metre
+        "stop_px": plan.stop_px,
+        "per_setup": per_setup,
+        "extra": extra,
+    }
+
+
+def figures(ctx: RunContext, cfg: Fig10Config, measured: dict[str, Any]) -> list[Figure]:
+    """P1 Fig. 10 (steps over distance) and the Fig. 9 strips and GIF."""
+    from anticipation.experiments.p1._distance_figures import draw
+
+    return draw(ctx, cfg.fig9_distances_m, cfg.strip_frames, measured)
+
+
+def result(cfg: Fig10Config, measured: dict[str, Any], figures: list[Figure]) -> ExperimentResult:
+    """The three targets per setup of the module docstring and the result."""
+    runs, expected, scenes = measured["runs"], measured["expected"], measured["scenes"]
+    n, caveat = len(runs), J.runs_caveat(runs)
+    values: dict = {"runs": [tr.label for tr in runs], "expected_slope_steps_per_m": expected}
+    targets, table = [], []
+    for s, m in measured["per_setup"].items():
+        d, mean, lo, hi = m["distance_m"], m["mean"], m["lo"], m["hi"]
+        slope, offset, r2 = m["slope"], m["offset"], m["r2"]
         spread = hi - lo  # nan where every run hit the step cap: not within one step
         within_one = bool(np.all(spread[:-1] <= 1)) if len(spread) > 1 else True
         largest = float(np.max(spread[:-1])) if len(spread) > 1 else 0.0
-        fit[s] = (slope, offset)
-        curves[s] = (d, mean)
         values[f"setup{s}"] = {
             "distance_m": d.tolist(),
             "steps_mean": mean.tolist(),
             "steps_min": lo.tolist(),
             "steps_max": hi.tolist(),
-            "undecided": int(undecided[:, order].sum()),
+            "undecided": m["undecided"],
             "slope_steps_per_m": float(slope),
             "offset_steps": float(offset),
             "r_squared": float(r2),
         }
-        for k, i in enumerate(order):
+        for k, i in enumerate(m["order"]):
             table.append(
                 {
                     "setup": s,
@@ -184,20 +175,21 @@ def run(ctx: RunContext) -> ExperimentResult:
         rel = abs(slope / expected - 1) if np.isfinite(slope) else np.inf
         targets += [
             Target(
-                f"setup {s}: the least-squares line of mean steps over distance has R² >= {MIN_R2}",
-                measured={"r_squared": round(float(r2), 4), "distances fitted": int(ok.sum())},
-                meets=bool(np.isfinite(r2) and r2 >= MIN_R2),
+                f"setup {s}: the least-squares line of mean steps over distance has "
+                f"R² >= {cfg.min_r2}",
+                measured={"r_squared": round(float(r2), 4), "distances fitted": m["fitted"]},
+                meets=bool(np.isfinite(r2) and r2 >= cfg.min_r2),
                 paper="proportional up to a constant offset",
                 caveat=caveat,
             ),
             Target(
-                f"setup {s}: that line's slope within ±{SLOPE_TOLERANCE:.0%} of the expected "
+                f"setup {s}: that line's slope within ±{cfg.slope_tolerance:.0%} of the expected "
                 f"{expected:g} steps/m",
                 measured={
                     "slope steps/m": round(float(slope), 3),
                     "deviation": round(float(rel), 4) if np.isfinite(rel) else None,
                 },
-                meets=bool(rel <= SLOPE_TOLERANCE),
+                meets=bool(rel <= cfg.slope_tolerance),
                 paper="close to the expected slope",
                 caveat=caveat,
             ),
@@ -215,17 +207,16 @@ def run(ctx: RunContext) -> ExperimentResult:
                 caveat=caveat,
             ),
         ]
-    if 1 in curves and 2 in curves:
-        values["setup2_extra_steps"] = extra_steps(*curves[1], *curves[2])
-    figures = _figures(ctx, scenes, setups, steps, fit, expected, runs, outs)
+    if measured["extra"] is not None:
+        values["setup2_extra_steps"] = measured["extra"]
     notes = (
-        f"{n} training-run combination(s) at scale {ctx.scale} (P1: six); with a single run "
+        f"{n} training-run combination(s) at scale {cfg.scale} (P1: six); with a single run "
         "the min/max target cannot be tested and is reported as not met. "
-        f"Stop: front sector <= {plan.stop_px:g} px; step cap {plan.max_steps} (a capped "
+        f"Stop: front sector <= {measured['stop_px']:g} px; step cap {cfg.step_cap} (a capped "
         "simulation is left out of the mean and counted in 'undecided'). "
         f"setup2_extra_steps: setup 2's mean steps minus setup 1's interpolated at the same "
-        f"distance, averaged over distances >= {FAR_M:g} m ('far') and below ('near'); P1 §5: "
-        "one more step than expected at larger distances."
+        f"distance, averaged over distances >= {cfg.far_m:g} m ('far') and below ('near'); "
+        "P1 §5: one more step than expected at larger distances."
     )
     return ExperimentResult(
         id=ID,
@@ -242,76 +233,11 @@ def run(ctx: RunContext) -> ExperimentResult:
     )
 
 
-def _figures(ctx, scenes, setups, steps, fit, expected, runs, outs) -> list[Figure]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(8, 3.2), sharey=True)
-    for ax, s in zip(axes, (1, 2), strict=True):
-        sel = np.flatnonzero(setups == s)
-        if len(sel) == 0:
-            continue
-        order = sel[np.argsort(scenes.distances_m[sel])]
-        d = scenes.distances_m[order] * 100
-        mean, lo, hi = column_stats(steps[:, order])
-        ax.errorbar(
-            d,
-            mean,
-            yerr=[mean - lo, hi - mean],
-            fmt="o",
-            ms=3,
-            capsize=2,
-            label=f"mean, min/max over {len(runs)} run(s)",
-        )
-        slope, offset = fit[s]
-        xs = np.array([d.min(), d.max()])
-        ax.plot(xs, offset + expected * xs / 100, ":", color="k", label="expected slope (50 mm/s)")
-        ax.set_title(f"setup {s}")
-        ax.set_xlabel("real distance (cm)")
-        ax.legend(fontsize=7)
-    axes[0].set_ylabel("prediction steps")
-    fig.tight_layout()
-    rel = ctx.save_figure(fig, "p1_fig10_distance.png", dpi=110)
-    figs = [
-        Figure(
-            rel,
-            "P1 Fig. 10: prediction steps to reach the obstacle versus its real distance; "
-            "P1 found the mean linear with nearly the expected slope (dotted, drawn through the "
-            "fitted offset) and one extra step for the far lying brick of setup 2. This run: "
-            + "; ".join(
-                f"setup {s}: slope {fit[s][0]:.1f} steps/m (expected {expected:g})" for s in fit
-            )
-            + ".",
-        )
-    ]
-    rows, titles, frames = [], [], None
-    for s, dist in FIG9_DISTANCES_M.items():
-        sel = np.flatnonzero(setups == s)
-        if len(sel) == 0:
-            continue
-        i = sel[np.argmin(np.abs(scenes.distances_m[sel] - dist))]
-        seq, sec = outs[0]["images"][i], outs[0]["sectors"][i]
-        row = [J.annotate(im, scenes.center, x) for im, x in zip(seq, sec, strict=True)]
-        rows.append([row[j] for j in J.pick_frames(len(row), STRIP_FRAMES)])
-        titles.append(f"setup {s}, {scenes.distances_m[i] * 100:g} cm")
-        frames = row if frames is None else frames
-    if rows:
-        strip, rel_strip = ctx.figure_path("p1_fig9_approach.png")
-        J.save_strip(strip, rows, titles)
-        gif, rel_gif = ctx.figure_path("p1_fig9_approach.gif")
-        J.save_gif(gif, frames)
-        figs += [
-            Figure(
-                rel_strip,
-                "P1 Fig. 9: mental images of the simulated approach (setup 1 at 60 cm, setup 2 "
-                f"at 57.5 cm; training run {runs[0].label}); the simulation stops when the "
-                "front sector's distance (red) reaches 7 px from the robot centre (green).",
-            ),
-            Figure(rel_gif, f"P1 Fig. 9 as an animation: {titles[0]}."),
-        ]
-    return figs
+def run(ctx: RunContext) -> ExperimentResult:
+    """Run the experiment (see the module docstring)."""
+    cfg = Fig10Config.for_scale(ctx.scale)
+    measured = measure(ctx, cfg)
+    return result(cfg, measured, figures(ctx, cfg, measured))
 
 
 EXPERIMENT = register(

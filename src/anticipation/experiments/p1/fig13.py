@@ -15,9 +15,11 @@ at quick scale, 1 of 1 at tiny scale). P1 reached 4 of 6, reported beside it.
 
 from __future__ import annotations
 
+import dataclasses
+from typing import Any
+
 import numpy as np
 
-from anticipation.errors import ExperimentError
 from anticipation.experiments.base import (
     Experiment,
     ExperimentResult,
@@ -27,43 +29,43 @@ from anticipation.experiments.base import (
     register,
 )
 from anticipation.experiments.p1 import _judgments as J
+from anticipation.experiments.p1._config import P1Config
+from anticipation.experiments.p1._deadends import AVOIDANCE_STEP_CAP, score
 from anticipation.simulate.plans import AvoidancePlan
 
 ID = "p1.fig13"
 PAPER_STEPS = {"mean": 265, "min": 228, "max": 293}
-ANIMATED_SETUP = 16
 RUNS_ALL_RIGHT = (5, 6)
 """Issue 14: all 16 setups right in at least 5 of 6 training runs."""
-STEP_CAP = {"tiny": 30, "quick": 200, "paper": 200}
-"""Step cap per simulation (``AvoidancePlan.max_steps``); P1 needed about 17 steps per setup.
-The tiny scale's untrained models rarely stop, so its cap only bounds the smoke test's time."""
 
 
-def runs_needed(n_runs: int) -> int:
+@dataclasses.dataclass(frozen=True)
+class Fig13Config(P1Config):
+    """Sizes and protocol of P1 Figs. 12-13.
+
+    Attributes:
+        step_cap: steps per simulation at most (``AvoidancePlan.max_steps``,
+            :data:`~anticipation.experiments.p1._deadends.AVOIDANCE_STEP_CAP`).
+        runs_all_right: ``(k, of)``: all setups right in at least k of ``of`` runs, scaled.
+        animated_setup: the setup (1-based) shown as Fig. 12's animation.
+    """
+
+    step_cap: int = AVOIDANCE_STEP_CAP["quick"]
+    runs_all_right: tuple[int, int] = RUNS_ALL_RIGHT
+    animated_setup: int = 16
+
+    PER_SCALE = {scale: {"step_cap": cap} for scale, cap in AVOIDANCE_STEP_CAP.items()}
+
+
+def runs_needed(n_runs: int, k_of: tuple[int, int] = RUNS_ALL_RIGHT) -> int:
     """Runs of ``n_runs`` that must classify all 16 setups: 5 of 6 scaled, ``ceil(5 n / 6)``.
 
     Example:
         >>> [runs_needed(n) for n in (1, 2, 3, 6, 12)]
         [1, 2, 3, 5, 10]
     """
-    k, of = RUNS_ALL_RIGHT
+    k, of = k_of
     return -(-k * n_runs // of)
-
-
-def score(verdicts: list[str | None], labels: list[str | None]) -> dict[str, list[int]]:
-    """Misclassified setups (1-based numbers) by true class; an undecided verdict is an error."""
-    out: dict[str, list[int]] = {"dead_end": [], "passage": [], "undecided": []}
-    for k, (v, lab) in enumerate(zip(verdicts, labels, strict=True)):
-        if lab not in ("dead_end", "passage"):
-            raise ExperimentError(
-                f"{ID}: setup {k + 1} has label {lab!r}; allowed: 'dead_end' or 'passage' "
-                "(the scene files of world/scenes/p1-deadend)."
-            )
-        if v is None:
-            out["undecided"].append(k + 1)
-        if v != lab:
-            out[lab].append(k + 1)
-    return out
 
 
 def indistinguishable_pairs(
@@ -83,23 +85,45 @@ def indistinguishable_pairs(
     return out
 
 
-def run(ctx: RunContext) -> ExperimentResult:
-    """Run the experiment (see the module docstring)."""
+def measure(ctx: RunContext, cfg: Fig13Config) -> dict[str, Any]:
+    """Simulate the avoidance on the 16 setups for every training run and score the verdicts.
+
+    Returns:
+        ``scenes``, ``runs``, ``outs`` (per run: verdicts, steps, images, sectors, commands),
+        ``steps`` (runs, setups), ``errors`` (:func:`score` per run), ``n_wrong`` per run.
+    """
     scenes = J.observe_group(ctx, "p1-deadend")
     runs = J.training_runs(ctx)
-    plan = AvoidancePlan(max_steps=STEP_CAP[ctx.scale])
-    n = len(runs)
+    plan = AvoidancePlan(max_steps=cfg.step_cap)
     outs = J.map_plan(ctx, plan, runs, scenes, keep=True, desc=f"{ID} avoidance")
+    errors = [score(o["verdicts"], scenes.labels) for o in outs]
+    return {
+        "scenes": scenes,
+        "runs": runs,
+        "outs": outs,
+        "steps": np.array([o["steps"] for o in outs], dtype=np.int64),  # (runs, setups)
+        "errors": errors,
+        "n_wrong": np.array([len(e["dead_end"]) + len(e["passage"]) for e in errors]),
+    }
+
+
+def figures(ctx: RunContext, cfg: Fig13Config, measured: dict[str, Any]) -> list[Figure]:
+    """Fig. 13's final mental images and Fig. 12's animation, of the best training run."""
+    from anticipation.experiments.p1._deadend_figures import avoidance_figures
+
+    best = int(np.argmin(measured["n_wrong"]))
+    run, out = measured["runs"][best], measured["outs"][best]
+    return avoidance_figures(ctx, measured["scenes"], run, out, cfg.animated_setup)
+
+
+def result(cfg: Fig13Config, measured: dict[str, Any], figures: list[Figure]) -> ExperimentResult:
+    """The target of the module docstring and the result."""
+    scenes, runs, outs = measured["scenes"], measured["runs"], measured["outs"]
+    steps, errors, n_wrong = measured["steps"], measured["errors"], measured["n_wrong"]
     verdicts = [o["verdicts"] for o in outs]
-    steps = np.array([o["steps"] for o in outs], dtype=np.int64)  # (runs, setups)
     totals = steps.sum(axis=1)
-    errors = [score(v, scenes.labels) for v in verdicts]
-    n_wrong = np.array([len(e["dead_end"]) + len(e["passage"]) for e in errors])
+    n = len(runs)
     all_right = int(np.sum(n_wrong == 0))
-
-    best = int(np.argmin(n_wrong))
-    figures = _figures(ctx, scenes, runs[best], outs[best], scenes.labels)
-
     table = []
     for s, name in enumerate(scenes.names):
         row = {"setup": s + 1, "scene": name, "label": scenes.labels[s]}
@@ -109,12 +133,12 @@ def run(ctx: RunContext) -> ExperimentResult:
         table.append(row)
 
     twins = indistinguishable_pairs(scenes.images, scenes.labels)
-    need = runs_needed(n)
+    need = runs_needed(n, cfg.runs_all_right)
+    k, of = cfg.runs_all_right
     targets = [
         Target(
             f"all 16 setups classified correctly in >= {need} of {n} training runs (issue 14: "
-            f">= {RUNS_ALL_RIGHT[0]} of {RUNS_ALL_RIGHT[1]} runs, scaled to this scale's {n} "
-            f"as ceil({RUNS_ALL_RIGHT[0]} n / {RUNS_ALL_RIGHT[1]}))",
+            f">= {k} of {of} runs, scaled to this scale's {n} as ceil({k} n / {of}))",
             measured={"runs all correct": all_right, "runs": n, "setups": len(scenes.names)},
             meets=all_right >= need and len(scenes.names) == 16,
             paper="4 of 6 runs",
@@ -138,10 +162,10 @@ def run(ctx: RunContext) -> ExperimentResult:
         "indistinguishable_pairs": twins,
     }
     notes = (
-        f"{n} training-run combination(s) at scale {ctx.scale} "
+        f"{n} training-run combination(s) at scale {cfg.scale} "
         f"(P1: 6 = 2 forward x 3 mixture trainings). Prediction steps are totals over all "
         "16 setups, as in P1 (265 ≈ 30x fewer than the recursive search's 8001). An undecided "
-        f"simulation (step cap {plan.max_steps}) counts as an error."
+        f"simulation (step cap {cfg.step_cap}) counts as an error."
     )
     if twins:
         notes += (
@@ -163,63 +187,11 @@ def run(ctx: RunContext) -> ExperimentResult:
     )
 
 
-def _figures(ctx, scenes, tr, out, labels) -> list[Figure]:
-    center = scenes.center
-    finals = [
-        J.annotate(seq[-1], center, sec[-1])
-        for seq, sec in zip(out["images"], out["sectors"], strict=True)
-    ]
-    n_ok = sum(v == lab for v, lab in zip(out["verdicts"], labels, strict=True))
-    titles = [
-        f"{k + 1}: {(v or 'undecided').replace('_', ' ')} ({'ok' if v == lab else 'wrong'})"
-        for k, (v, lab) in enumerate(zip(out["verdicts"], labels, strict=True))
-    ]
-    per_row = 4
-    rows = [finals[i : i + per_row] for i in range(0, len(finals), per_row)]
-    trows = [titles[i : i + per_row] for i in range(0, len(titles), per_row)]
-    png, rel_png = ctx.figure_path("p1_fig13_final_images.png")
-    J.save_strip(png, rows, [""] * len(rows), trows)
-    figs = [
-        Figure(
-            rel_png,
-            "P1 Fig. 13: final mental images of the simulated obstacle avoidance for the 16 "
-            f"setups; the paper's run classified all 16 correctly, this run ({tr.label}, the "
-            f"best of this scale's) {n_ok} of {len(finals)}. Green: robot centre; red: the "
-            "three frontal sector distances.",
-        )
-    ]
-    k = min(ANIMATED_SETUP, len(finals)) - 1
-    frames = [
-        J.annotate(im, center, s) for im, s in zip(out["images"][k], out["sectors"][k], strict=True)
-    ]
-    gif, rel_gif = ctx.figure_path("p1_fig12_avoidance.gif")
-    J.save_gif(gif, frames)
-    cmds = out["commands"][k]
-    shown = J.pick_frames(len(frames), 24)
-    labels = [
-        f"{j}: ({cmds[j][0]:g}, {cmds[j][1]:g})" if j < len(cmds) else f"{j}: stop" for j in shown
-    ]
-    strip, rel_strip = ctx.figure_path("p1_fig12_avoidance.png")
-    J.save_strip(
-        strip,
-        [[frames[j] for j in shown[i : i + 8]] for i in range(0, len(shown), 8)],
-        [""] * ((len(shown) + 7) // 8),
-        [labels[i : i + 8] for i in range(0, len(shown), 8)],
-    )
-    verdict = out["verdicts"][k] or "undecided"
-    figs += [
-        Figure(
-            rel_gif,
-            f"P1 Fig. 12: the simulated obstacle avoidance of setup {k + 1} as an animation "
-            f"(training run {tr.label}); verdict {verdict}, {len(frames) - 1} prediction steps.",
-        ),
-        Figure(
-            rel_strip,
-            f"P1 Fig. 12: the same simulation frame by frame, with the command chosen from each "
-            f"mental image (mm/s); setup {k + 1}, verdict {verdict}.",
-        ),
-    ]
-    return figs
+def run(ctx: RunContext) -> ExperimentResult:
+    """Run the experiment (see the module docstring)."""
+    cfg = Fig13Config.for_scale(ctx.scale)
+    measured = measure(ctx, cfg)
+    return result(cfg, measured, figures(ctx, cfg, measured))
 
 
 EXPERIMENT = register(

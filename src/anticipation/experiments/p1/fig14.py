@@ -6,20 +6,22 @@ appeared occasionally" (Fig. 15).
 
 Protocol. Random start poses (this module's seed) in the four *training arenas*, never the 16
 Fig. 11 set-ups: inside 80 % of the border's ellipse, 0.3-0.9 m clear of the bricks. From each,
-the world (no wheel-speed noise) renders ``STEPS`` intervals of the avoidance's left turn
-(−30, 30) mm/s (a sequence touching a brick is replaced by the next pose); from the first image
-only, each training run's anticipator simulates the same turn with the denoiser of each q in
-:data:`Q_PER_SCALE` (units chosen with the measured prediction noise, the pipeline's default).
+the world (no wheel-speed noise; :mod:`~anticipation.experiments.p1._truth`) renders ``steps``
+intervals of the avoidance's left turn (−30, 30) mm/s (a sequence touching a brick is replaced
+by the next pose); from the first image only, each training run's anticipator simulates the same
+turn with the denoiser of each q of the config's ``qs`` (units chosen with the measured
+prediction noise, the pipeline's default).
 
-Obstacles are ``p1_fig7``'s blobs (:func:`~anticipation.experiments.p1.fig7.blob_table`: pixels
-≥ 0.5, 8-connected, ≥ 2 px). A predicted blob at step t ≥ 1 has *emerged out of noise* when no
-obstacle pixel lies within ``GATE_PX`` (5 px) of its centroid, neither in the world's image at
+Obstacles are the blobs of :func:`anticipation.sensing.obstacles.blob_table` (pixels ≥ 0.5,
+8-connected, ≥ 2 px). A predicted blob at step t ≥ 1 has *emerged out of noise*
+(:func:`~anticipation.sensing.obstacles.count_emerged`) when no obstacle pixel lies within
+``GATE_PX`` (5 px) of its centroid, neither in the world's image at
 step t nor in the mental image at step t − 1. Blobs running ahead of the world's rotation keep a
 predecessor, a brick entering the view a few pixels off has true pixels nearby; neither counts
 (pixels, not centroids: a brick's centroid can lie over 5 px from its edge). Reported per q:
 emerged blobs per step (mean over starts and steps, min/max over training runs), those within
 ``NEAR_PX`` (20 px, the avoidance's "passage" distance) of the robot's centre, the *spurious*
-blobs per step of the one-to-one matching (:func:`~anticipation.experiments.p1.fig7.match_blobs`,
+blobs per step of the one-to-one matching (:func:`~anticipation.sensing.obstacles.match_blobs`,
 which also counts blobs moved past the gate), and predicted and true blobs per image.
 
 Target (P1 states only the pattern): the emerged-blob rate at the largest q measured is higher
@@ -28,6 +30,7 @@ than at every q in 1..5 measured.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -41,112 +44,82 @@ from anticipation.experiments.base import (
     register,
 )
 from anticipation.experiments.p1 import _judgments as J
-from anticipation.sensing.obstacles import THRESHOLD, blob_table, match_blobs
+from anticipation.experiments.p1._config import P1Config
+from anticipation.sensing.obstacles import blob_table, count_emerged
 
 ID = "p1.fig14"
-TURN = (-30.0, 30.0)
-"""The avoidance's left turn (P1 §4.2), mm/s."""
-STEPS = {"tiny": 8, "quick": 30, "paper": 30}
-"""Prediction steps per rollout (30 steps of the turn are about one full revolution)."""
-STARTS = {"tiny": 2, "quick": 16, "paper": 32}
-"""Start poses: emerging obstacles are rare ("occasionally", P1 §4.2), so twice p1.fig7's."""
-Q_PER_SCALE = {"tiny": [1, 5, 20], "quick": [1, 5, 20, 40], "paper": [1, 2, 3, 5, 8, 12, 20, 40]}
-DENOISER_RUNS = {"tiny": 1, "quick": 1, "paper": None}
-"""Denoiser trainings per q (``None``: all of the scale's, P1's six combinations at paper)."""
-GATE_PX = 5.0
 NEAR_PX = 20.0
 GOOD_RANGE = (1, 5)
 
 
-def true_turns(ctx: RunContext) -> tuple[np.ndarray, tuple[float, float]]:
-    """The world's images (S, T + 1, 40, 40) of the turn, and the retina's robot centre."""
-    from anticipation.sensing.retina import Retina
-    from anticipation.world.pioneer import PioneerWorld
-    from anticipation.world.scene import load_scene, shipped_scene_paths
-    from anticipation.world.validation import spin_start_poses
+@dataclasses.dataclass(frozen=True)
+class Fig14Config(P1Config):
+    """Sizes and protocol of P1 Fig. 14.
 
-    n, steps = STARTS[ctx.scale], STEPS[ctx.scale]
+    Attributes:
+        turn: the avoidance's left turn (P1 §4.2), mm/s.
+        steps: prediction steps per rollout (30 steps of the turn are about one revolution).
+        starts: start poses; emerging obstacles are rare ("occasionally", P1 §4.2), so twice
+            ``p1.fig7``'s.
+        qs: the denoisers' q values.
+        denoiser_runs: denoiser trainings per q (``None``: all of the scale's, P1's six
+            combinations at paper scale).
+        near_px: "near the robot": within this distance of its centre (the avoidance's
+            "passage" distance).
+        good_range: P1's good range of q.
+    """
+
+    turn: tuple[float, float] = (-30.0, 30.0)
+    steps: int = 30
+    starts: int = 16
+    qs: tuple[int, ...] = (1, 5, 20, 40)
+    denoiser_runs: int | None = 1
+    near_px: float = NEAR_PX
+    good_range: tuple[int, int] = GOOD_RANGE
+
+    PER_SCALE = {
+        "tiny": {"steps": 8, "starts": 2, "qs": (1, 5, 20)},
+        "quick": {},
+        "paper": {"starts": 32, "qs": (1, 2, 3, 5, 8, 12, 20, 40), "denoiser_runs": None},
+    }
+
+
+def true_turns(ctx: RunContext, cfg: Fig14Config) -> tuple[np.ndarray, tuple[float, float]]:
+    """The world's images (S, T + 1, 40, 40) of the turn, and the retina's robot centre."""
+    from anticipation.experiments.p1._truth import arena_rollouts
 
     def build(tmp):
         rng = np.random.default_rng(ctx.seed_for(ID, "starts"))
-        paths = shipped_scene_paths("p1-train")
-        seqs, centre = [], None
-        for i in range(n):
-            scene = load_scene(paths[i % len(paths)])
-            world = PioneerWorld(scene, seed=ctx.seed_for(ID, "world", i), speed_noise_mm_s=0.0)
-            retina = Retina(world.camera)
-            centre = retina.robot_center
-            for pose in spin_start_poses(scene, rng, 50):
-                world.reset(pose)
-                frames = [retina.process(world.observe())]
-                for _ in range(steps):
-                    if world.step(*TURN).contact:
-                        break
-                    frames.append(retina.process(world.observe()))
-                if len(frames) == steps + 1 and (np.asarray(frames[0]) >= 0.5).sum() > 4:
-                    seqs.append(np.stack(frames))
-                    break
-        np.savez(tmp / "truth.npz", truth=np.stack(seqs).astype(np.float32), centre=centre)
+        seeds = [ctx.seed_for(ID, "world", i) for i in range(cfg.starts)]
+        truth, centre = arena_rollouts(rng, seeds, [cfg.turn], cfg.steps)
+        np.savez(tmp / "truth.npz", truth=truth[:, 0], centre=centre)
 
-    art = ctx.artifact(f"{ID}-truth", {"n": n, "turn": TURN, "steps": steps, "v": 1}, build)
-    data = np.load(art / "truth.npz")
+    params = {"n": cfg.starts, "turn": cfg.turn, "steps": cfg.steps, "v": 1}
+    data = np.load(ctx.artifact(f"{ID}-truth", params, build) / "truth.npz")
     return data["truth"], (float(data["centre"][0]), float(data["centre"][1]))
 
 
-def _dark_near(image: np.ndarray, cents: np.ndarray) -> np.ndarray:
-    """For each centroid (K, 2): does ``image`` have an obstacle pixel within ``GATE_PX``?"""
-    from scipy import ndimage
-
-    dark = np.asarray(image) >= THRESHOLD
-    if not (len(cents) and dark.any()):
-        return np.zeros(len(cents), dtype=bool)
-    dist = ndimage.distance_transform_edt(~dark)  # to the nearest obstacle pixel
-    r, c = np.clip(np.rint(cents).astype(int), 0, np.array(dark.shape) - 1).T
-    return dist[r, c] <= GATE_PX
-
-
-def count_emerged(pred: np.ndarray, truth: np.ndarray, centre: tuple[float, float]) -> dict:
-    """Emerged and spurious blobs of rollouts ``pred`` against ``truth`` (both (S, T + 1, 40, 40)).
+def measure(ctx: RunContext, cfg: Fig14Config) -> dict[str, Any]:
+    """Roll the turn out for every q and training run and count the emerged blobs.
 
     Returns:
-        ``emerged`` (S, T) counts at steps 1..T, ``emerged_near`` (S, T) those within
-        ``NEAR_PX`` of ``centre``, ``spurious`` (S, T) of the one-to-one matching, ``blobs``
-        (S, T) all predicted blobs, and
-        ``events``: ``(start, step, row, col)`` of every emerged blob.
+        ``truth``, ``centre``, ``qs``, ``per_q`` (q -> one :func:`count_emerged` per run),
+        ``example`` (the emerged blob shown: ``(key, run label, rollout, event)`` or ``None``)
+        and ``summary`` (per count: mean/min/max over runs of the per-step mean, per q).
     """
-    s_n, t_n = pred.shape[0], pred.shape[1] - 1
-    out = {k: np.zeros((s_n, t_n)) for k in ("emerged", "emerged_near", "spurious", "blobs")}
-    events = []
-    for s in range(s_n):
-        for t in range(1, t_n + 1):
-            cents = blob_table(pred[s, t])[0]
-            true = blob_table(truth[s, t])[0]
-            new = ~_dark_near(truth[s, t], cents) & ~_dark_near(pred[s, t - 1], cents)
-            dist = np.linalg.norm(cents - np.asarray(centre), axis=1).reshape(-1)
-            out["emerged"][s, t - 1] = new.sum()
-            out["emerged_near"][s, t - 1] = (new & (dist <= NEAR_PX)).sum()
-            out["spurious"][s, t - 1] = match_blobs(cents, true)["spurious"]
-            out["blobs"][s, t - 1] = len(cents)
-            events += [(s, t, float(r), float(c)) for r, c in cents[new]]
-    out["events"] = events
-    return out
-
-
-def run(ctx: RunContext) -> ExperimentResult:
-    """Run the experiment (see the module docstring)."""
-    truth, centre = true_turns(ctx)
-    qs = Q_PER_SCALE[ctx.scale]
+    truth, centre = true_turns(ctx, cfg)
+    qs = list(cfg.qs)
     steps = truth.shape[1] - 1
-    cmds = np.tile(np.array(TURN, np.float32), (steps, 1))
+    cmds = np.tile(np.array(cfg.turn, np.float32), (steps, 1))
     per_q: dict[int, list[dict]] = {}
     example = None
     for q in qs:
         per_q[q] = []
-        for tr in J.training_runs(ctx, q=q, denoiser_runs=DENOISER_RUNS[ctx.scale]):
+        for tr in J.training_runs(ctx, q=q, denoiser_runs=cfg.denoiser_runs):
             pred = J.load_run(tr).rollout(truth[:, 0], cmds).numpy()
-            c = count_emerged(pred, truth, centre)
+            c = count_emerged(pred, truth, centre, cfg.near_px)
             per_q[q].append(c)
-            near = [e for e in c["events"] if np.hypot(*np.subtract(e[2:], centre)) <= NEAR_PX]
+            near = [e for e in c["events"] if np.hypot(*np.subtract(e[2:], centre)) <= cfg.near_px]
             key = (bool(near), q)  # prefer one near the robot, then the largest q
             if c["events"] and (example is None or key > example[0]):
                 example = (key, tr.label, pred, (near or c["events"])[0])
@@ -154,16 +127,42 @@ def run(ctx: RunContext) -> ExperimentResult:
         k: J.min_mean_max([[float(c[k].mean()) for c in per_q[q]] for q in qs], 1)
         for k in ("emerged", "emerged_near", "spurious", "blobs")
     }
+    return {
+        "truth": truth,
+        "centre": centre,
+        "qs": qs,
+        "per_q": per_q,
+        "example": example,
+        "summary": summary,
+    }
+
+
+def figures(ctx: RunContext, cfg: Fig14Config, measured: dict[str, Any]) -> list[Figure]:
+    """Emerged blobs per step versus q, and the mental images around one emerged blob."""
+    from anticipation.experiments.p1 import _emerging_figures as F
+
+    truth, centre = measured["truth"], measured["centre"]
+    return [
+        F.curves(ctx, measured["qs"], measured["summary"], cfg.near_px),
+        F.sequence(ctx, measured["example"], truth, centre, cfg.near_px),
+    ]
+
+
+def result(cfg: Fig14Config, measured: dict[str, Any], figures: list[Figure]) -> ExperimentResult:
+    """The target of the module docstring and the result."""
+    truth, qs, per_q, summary = (measured[k] for k in ("truth", "qs", "per_q", "summary"))
+    steps = truth.shape[1] - 1
     rate = dict(zip(qs, summary["emerged"]["mean"], strict=True))
     true_blobs = float(np.mean([len(blob_table(f)[0]) for f in truth[:, 1:].reshape(-1, 40, 40)]))
-    good = [q for q in qs if GOOD_RANGE[0] <= q <= GOOD_RANGE[1]]
+    lo, hi = cfg.good_range
+    good = [q for q in qs if lo <= q <= hi]
     top = max(qs)
     meets = bool(good) and top not in good and all(rate[top] > rate[q] for q in good)
     table = [
         {
             "q": q,
             "emerged blobs per step (mean)": summary["emerged"]["mean"][i],
-            f"emerged within {NEAR_PX:g} px per step": summary["emerged_near"]["mean"][i],
+            f"emerged within {cfg.near_px:g} px per step": summary["emerged_near"]["mean"][i],
             "spurious blobs per step (one-to-one)": summary["spurious"]["mean"][i],
             "emerged blobs in total": int(sum(len(c["events"]) for c in per_q[q])),
             "predicted / true blobs per image": f"{summary['blobs']['mean'][i]:.2f} / "
@@ -171,7 +170,6 @@ def run(ctx: RunContext) -> ExperimentResult:
         }
         for i, q in enumerate(qs)
     ]
-    figures = [_curves(ctx, qs, summary), _sequence(ctx, example, truth, centre)]
     return ExperimentResult(
         id=ID,
         title="P1 Fig. 14: obstacles emerging out of noise, per prediction step versus q",
@@ -187,7 +185,7 @@ def run(ctx: RunContext) -> ExperimentResult:
         targets=[
             Target(
                 f"emerged blobs per step at the largest q measured (q = {top}) higher than at "
-                f"every q in {GOOD_RANGE[0]}..{GOOD_RANGE[1]} measured",
+                f"every q in {lo}..{hi} measured",
                 {
                     "per step": {f"q={q}": rate[q] for q in qs},
                     "in total": {f"q={q}": sum(len(c["events"]) for c in per_q[q]) for q in qs},
@@ -199,54 +197,16 @@ def run(ctx: RunContext) -> ExperimentResult:
         figures=figures,
         tables={"emerging obstacles per q": table},
         notes=f"{truth.shape[0]} start poses in the training arenas (not the Fig. 11 set-ups), "
-        f"{steps} steps of the turn {TURN} mm/s each, {len(per_q[qs[0]])} training run(s) per q; "
-        f"scale {ctx.scale}. Definitions in the module docstring.",
+        f"{steps} steps of the turn {cfg.turn} mm/s each, {len(per_q[qs[0]])} training run(s) "
+        f"per q; scale {cfg.scale}. Definitions in the module docstring.",
     )
 
 
-def _curves(ctx: RunContext, qs: list[int], summary: dict) -> Figure:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(4.5, 3))
-    m = np.array(summary["emerged"]["mean"])
-    err = [m - np.array(summary["emerged"]["min"]), np.array(summary["emerged"]["max"]) - m]
-    ax.errorbar(qs, m, yerr=err, fmt="o-", ms=3, capsize=2, label="emerged")
-    ax.plot(qs, summary["emerged_near"]["mean"], "s--", ms=3, label=f"emerged ≤ {NEAR_PX:g} px")
-    ax.plot(qs, summary["spurious"]["mean"], "^:", ms=3, label="spurious (one-to-one)")
-    ax.set(xlabel="q (principal components)", ylabel="blobs per prediction step")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    return Figure(
-        ctx.save_figure(fig, "p1_fig14_emerging_vs_q.png"),
-        "Obstacles emerging out of noise in rollouts of a turn from training-arena poses: "
-        "emerged blobs per step versus q (mean over runs, bars min/max), those near the robot, "
-        "and all spurious blobs of the one-to-one matching. P1: too large a q lets new "
-        "obstacles appear.",
-    )
-
-
-def _sequence(ctx: RunContext, example: Any, truth: np.ndarray, centre: Any) -> Figure:
-    key, label, pred, (s, t, r, c) = example or ((False, None), "", truth, (0, 1, None, None))
-    q = key[1]
-    cols = list(range(max(t - 3, 0), min(t + 3, truth.shape[1] - 1) + 1))
-    rows = [[J.annotate(seq[s, k], centre) for k in cols] for seq in (pred, truth)]
-    if r is not None:  # a red ring around the emerged blob
-        a, rad = np.meshgrid(np.linspace(0, 2 * np.pi, 90), [2.8, 3.0, 3.2])
-        rr = np.clip(np.rint((r + 0.5 + rad * np.cos(a)) * 8).astype(int), 0, 319)
-        cc = np.clip(np.rint((c + 0.5 + rad * np.sin(a)) * 8).astype(int), 0, 319)
-        rows[0][cols.index(t)][rr, cc] = (220, 0, 0)
-    path, rel = ctx.figure_path("p1_fig14_sequence.png")
-    head = "no emerged blob" if example is None else f"{label} q = {q}"
-    J.save_strip(path, rows, [head, "world"], [[f"step {k}" for k in cols]] * 2)
-    return Figure(
-        rel,
-        "P1 Fig. 14 showed an obstacle emerging out of noise. Here: the mental images around the "
-        "first emerged blob (red ring) at the largest q where one occurred, one within "
-        f"{NEAR_PX:g} px of the robot if any (top); the world's images below.",
-    )
+def run(ctx: RunContext) -> ExperimentResult:
+    """Run the experiment (see the module docstring)."""
+    cfg = Fig14Config.for_scale(ctx.scale)
+    measured = measure(ctx, cfg)
+    return result(cfg, measured, figures(ctx, cfg, measured))
 
 
 EXPERIMENT = register(

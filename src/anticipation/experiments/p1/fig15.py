@@ -23,6 +23,7 @@ Each needs every q in 1..5 measured (so the grids of quick and paper scale conta
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 
@@ -35,31 +36,67 @@ from anticipation.experiments.base import (
     register,
 )
 from anticipation.experiments.p1 import _judgments as J
-from anticipation.experiments.p1.fig13 import STEP_CAP, score
+from anticipation.experiments.p1._config import P1Config
+from anticipation.experiments.p1._deadends import (
+    AVOIDANCE_STEP_CAP,
+    class_summary,
+    errors_per_q,
+)
 from anticipation.simulate.plans import AvoidancePlan
 
 ID = "p1.fig15"
-Q_PER_SCALE = {
-    "tiny": [0, 5],
-    "quick": [0, 1, 2, 3, 4, 5, 20],
-    "paper": [0, 1, 2, 3, 4, 5, 8, 12, 20],
-}
-"""The q values swept per scale (P1 shows the range 0 ... beyond 5; the exact grid is not
-given). The targets need every q in 1..5 and both ends; every q trains its own mixtures (the
-Neural Gas start is shared), so quick scale adds only q = 20 beyond them."""
-DENOISER_RUNS_PER_SCALE = {"tiny": 1, "quick": 1, "paper": None}
-"""Denoiser trainings per q (``None``: all of the scale's, i.e. P1's six combinations at paper
-scale); each q needs its own mixtures, so quick scale trains one per q."""
 GOOD_RANGE = (1, 5)
 MAX_MEAN_ERRORS = 1.0
 
 
-def run(ctx: RunContext) -> ExperimentResult:
-    """Run the experiment (see the module docstring)."""
+@dataclasses.dataclass(frozen=True)
+class Fig15Config(P1Config):
+    """Sizes, protocol and target thresholds of P1 Fig. 15.
+
+    Attributes:
+        qs: the q values swept (P1 shows the range 0 ... beyond 5; the exact grid is not
+            given). The targets need every q in 1..5 and both ends; every q trains its own
+            mixtures (the Neural Gas start is shared), so quick scale adds only q = 20 beyond
+            them.
+        denoiser_runs: denoiser trainings per q (``None``: all of the scale's, P1's six
+            combinations at paper scale); each q needs its own mixtures, so quick scale
+            trains one per q.
+        step_cap: steps per simulation at most, as in Fig. 13
+            (:data:`~anticipation.experiments.p1._deadends.AVOIDANCE_STEP_CAP`).
+        good_range: P1's good range of q.
+        max_mean_errors: most mean errors per class at every q of ``good_range``.
+    """
+
+    qs: tuple[int, ...] = (0, 1, 2, 3, 4, 5, 20)
+    denoiser_runs: int | None = 1
+    step_cap: int = AVOIDANCE_STEP_CAP["quick"]
+    good_range: tuple[int, int] = GOOD_RANGE
+    max_mean_errors: float = MAX_MEAN_ERRORS
+
+    PER_SCALE = {
+        "tiny": {"qs": (0, 5), "step_cap": AVOIDANCE_STEP_CAP["tiny"]},
+        "quick": {"step_cap": AVOIDANCE_STEP_CAP["quick"]},
+        "paper": {
+            "qs": (0, 1, 2, 3, 4, 5, 8, 12, 20),
+            "denoiser_runs": None,
+            "step_cap": AVOIDANCE_STEP_CAP["paper"],
+        },
+    }
+
+
+def measure(ctx: RunContext, cfg: Fig15Config) -> dict[str, Any]:
+    """Judge the 16 setups with the denoisers of every q, with s² and with s² = 0.
+
+    Returns:
+        ``qs``, ``tasks`` (``(q, training run)`` of the default sweep), ``err`` (its
+        :func:`~anticipation.experiments.p1._deadends.errors_per_q`), ``summary`` and
+        ``p1_literal`` (the mean/min/max errors per class and q of the default and the s² = 0
+        sweep).
+    """
     scenes = J.observe_group(ctx, "p1-deadend")
-    qs = Q_PER_SCALE[ctx.scale]
-    plan = AvoidancePlan(max_steps=STEP_CAP[ctx.scale])
-    cut = DENOISER_RUNS_PER_SCALE[ctx.scale]
+    qs = list(cfg.qs)
+    plan = AvoidancePlan(max_steps=cfg.step_cap)
+    cut = cfg.denoiser_runs
     tasks = [(q, tr) for q in qs for tr in J.training_runs(ctx, q=q, denoiser_runs=cut)]
     n = len(tasks)
     literal = [
@@ -68,9 +105,31 @@ def run(ctx: RunContext) -> ExperimentResult:
     ]
     runs = [tr for _, tr in tasks + literal]
     outs = J.map_plan(ctx, plan, runs, scenes, keep=False, desc=f"{ID} q sweep")
-    err = _errors(qs, tasks, outs[:n], scenes.labels)
-    values = {"q": qs, "runs_per_q": n // len(qs), **_summary(qs, err)}
-    values["p1_literal"] = _summary(qs, _errors(qs, literal, outs[n:], scenes.labels))
+    err = errors_per_q(qs, tasks, outs[:n], scenes.labels)
+    literal_err = errors_per_q(qs, literal, outs[n:], scenes.labels)
+    return {
+        "qs": qs,
+        "tasks": tasks,
+        "err": err,
+        "summary": class_summary(qs, err),
+        "p1_literal": class_summary(qs, literal_err),
+    }
+
+
+def figures(ctx: RunContext, cfg: Fig15Config, measured: dict[str, Any]) -> list[Figure]:
+    """Errors versus q per class, with the s² = 0 sweep dashed."""
+    from anticipation.experiments.p1._deadend_figures import q_sweep_figure
+
+    values = {**measured["summary"], "p1_literal": measured["p1_literal"]}
+    return [q_sweep_figure(ctx, measured["qs"], values)]
+
+
+def result(cfg: Fig15Config, measured: dict[str, Any], figures: list[Figure]) -> ExperimentResult:
+    """The three targets of the module docstring and the result."""
+    qs, tasks, err = measured["qs"], measured["tasks"], measured["err"]
+    n = len(tasks)
+    values = {"q": qs, "runs_per_q": n // len(qs), **measured["summary"]}
+    values["p1_literal"] = measured["p1_literal"]
     table = []
     lit = values["p1_literal"]
     for i, q in enumerate(qs):
@@ -88,12 +147,11 @@ def run(ctx: RunContext) -> ExperimentResult:
                 f"{lit['passage']['mean'][i]:.2f}",
             }
         )
-    targets = _targets(qs, values)
+    targets = q_targets(qs, values, cfg.good_range, cfg.max_mean_errors)
     for target in targets:  # the runs of one q: what every q's errors rest on
         target.caveat = J.runs_caveat([tr for q, tr in tasks if q == qs[0]])
-    figures = [_figure(ctx, qs, values)]
     notes = (
-        f"q values {qs} at scale {ctx.scale} with {n // len(qs)} training run(s) each (P1: six "
+        f"q values {qs} at scale {cfg.scale} with {n // len(qs)} training run(s) each (P1: six "
         "runs; the paper's q grid is not stated). Errors out of 8 dead ends and 8 passages; "
         "an undecided simulation counts as an error."
     )
@@ -113,9 +171,28 @@ def run(ctx: RunContext) -> ExperimentResult:
     )
 
 
-def _targets(qs: list[int], values: dict) -> list[Target]:
-    """The three targets of the module docstring from the per-q mean errors in ``values``."""
-    lo, hi = GOOD_RANGE
+def run(ctx: RunContext) -> ExperimentResult:
+    """Run the experiment (see the module docstring)."""
+    cfg = Fig15Config.for_scale(ctx.scale)
+    measured = measure(ctx, cfg)
+    return result(cfg, measured, figures(ctx, cfg, measured))
+
+
+def q_targets(
+    qs: list[int],
+    values: dict,
+    good_range: tuple[int, int] = GOOD_RANGE,
+    max_mean_errors: float = MAX_MEAN_ERRORS,
+) -> list[Target]:
+    """The three targets of the module docstring from the per-q mean errors in ``values``.
+
+    Args:
+        qs: the q values swept.
+        values: ``{"dead_end"|"passage": {"mean": [per q]}}``.
+        good_range: P1's good q range, every q of which must be swept.
+        max_mean_errors: most mean errors per class at every q of ``good_range``.
+    """
+    lo, hi = good_range
     good = [i for i, q in enumerate(qs) if lo <= q <= hi]
     complete = sorted(qs[i] for i in good) == list(range(lo, hi + 1))
     missing = sorted(set(range(lo, hi + 1)) - set(qs))
@@ -130,10 +207,10 @@ def _targets(qs: list[int], values: dict) -> list[Target]:
     note = {"q not measured": missing} if missing else {}
     return [
         Target(
-            f"mean errors <= {MAX_MEAN_ERRORS:g} among the dead ends and among the passages "
+            f"mean errors <= {max_mean_errors:g} among the dead ends and among the passages "
             f"for {every}",
             measured={"worst mean errors": worst, **note},
-            meets=complete and worst <= MAX_MEAN_ERRORS,
+            meets=complete and worst <= max_mean_errors,
             paper="good classification for q = 1..5",
         ),
         Target(
@@ -153,66 +230,6 @@ def _targets(qs: list[int], values: dict) -> list[Target]:
             basis="paper",
         ),
     ]
-
-
-def _errors(qs: list[int], tasks: list, outs: list, labels: list) -> dict:
-    """Per q: the dead-end and passage errors and the steps of each training run."""
-    err = {q: {"dead_end": [], "passage": [], "steps": []} for q in qs}
-    for (q, _), o in zip(tasks, outs, strict=True):
-        e = score(o["verdicts"], labels)
-        err[q]["dead_end"].append(len(e["dead_end"]))
-        err[q]["passage"].append(len(e["passage"]))
-        err[q]["steps"].append(int(np.sum(o["steps"])))
-    return err
-
-
-def _summary(qs: list[int], err: dict) -> dict:
-    """``{"dead_end"|"passage": {"mean"|"min"|"max": [per q]}}`` over the training runs."""
-    out = {}
-    for cls in ("dead_end", "passage"):
-        out[cls] = {k: [] for k in ("mean", "min", "max")}
-        for q in qs:
-            v = np.array(err[q][cls], dtype=np.float64)
-            out[cls]["mean"].append(float(v.mean()))
-            out[cls]["min"].append(float(v.min()))
-            out[cls]["max"].append(float(v.max()))
-    return out
-
-
-def _figure(ctx, qs, values) -> Figure:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(7, 2.8), sharey=True)
-    for ax, cls, title in zip(
-        axes, ("dead_end", "passage"), ("dead ends", "passages"), strict=True
-    ):
-        m = np.array(values[cls]["mean"])
-        ax.errorbar(
-            qs,
-            m,
-            yerr=[m - np.array(values[cls]["min"]), np.array(values[cls]["max"]) - m],
-            fmt="o-",
-            ms=3,
-            capsize=2,
-            label="measured prediction noise s²",
-        )
-        ax.plot(qs, values["p1_literal"][cls]["mean"], "s--", ms=3, label="s² = 0 (P1 literally)")
-        ax.set_title(title)
-        ax.set_xlabel("q (principal components)")
-    axes[0].set_ylabel("classification errors (of 8)")
-    axes[1].legend(fontsize=7)
-    fig.tight_layout()
-    rel = ctx.save_figure(fig, "p1_fig15_errors_vs_q.png", dpi=110)
-    return Figure(
-        rel,
-        "P1 Fig. 15: classification errors over the dead ends (left) and passages (right) versus "
-        "q; mean over training runs, bars min/max; dashed: the same with P1's unit choice "
-        "taken literally (s² = 0). P1: good for q = 1..5, dead ends lost at q = 0, passages "
-        "lost at large q.",
-    )
 
 
 EXPERIMENT = register(

@@ -21,7 +21,8 @@ search equals the depth-first one is a property of the code, tested in
 
 from __future__ import annotations
 
-import numpy as np
+import dataclasses
+from typing import Any
 
 from anticipation.experiments.base import (
     Experiment,
@@ -32,39 +33,67 @@ from anticipation.experiments.base import (
     register,
 )
 from anticipation.experiments.p1 import _judgments as J
-from anticipation.experiments.p1.fig13 import score
+from anticipation.experiments.p1._config import P1Config
+from anticipation.experiments.p1._deadends import order_comparison, search_errors
 from anticipation.simulate.search import RecursiveSearch
 
 ID = "p1.fig16"
-DEPTHS_PER_SCALE = {
-    "tiny": [1, 2, 3],
-    "quick": [2, 4, 6, 9],
-    "paper": [2, 4, 6, 8, 9, 10, 11, 12, 13, 14],
-}
-"""Maximum depths swept per scale (P1 Fig. 16's grid is not given; 9-12 is its good range)."""
-RUNS_PER_SCALE = {"tiny": 1, "quick": 1, "paper": None}
-"""Training runs searched (the first ones; ``None``: all, P1's six at paper scale). The search
-is the costly judgment: with a model whose mental images rarely meet a stop condition the tree
-is nearly full (16 x 1 022 branches x 2 steps at depth 9, about 2.5 min on 2 busy cores at
-the ~5 ms per batched image-step measured here), so quick scale searches one run."""
-FIG17_DEPTH = 10
-FIG17_SETUP = 16
-COMPARE = {"tiny": (2, 2), "quick": (4, 4), "paper": (10, 16)}
-"""(maximum depth, number of setups) at which the literal depth-first search, one image per
-forward call, is timed against the batched level-order one (it is the slow one)."""
 PAPER_STEPS = {"mean": 8001, "min": 6236, "max": 10446}
 GOOD_DEPTHS = (9, 12)
 
 
-def run(ctx: RunContext) -> ExperimentResult:
-    """Run the experiment (see the module docstring)."""
+@dataclasses.dataclass(frozen=True)
+class Fig16Config(P1Config):
+    """Sizes and protocol of P1 Figs. 16-17.
+
+    Attributes:
+        depths: maximum depths swept (P1 Fig. 16's grid is not given; 9-12 is its good range).
+        runs: training runs searched (the first ones; ``None``: all, P1's six at paper
+            scale). The search is the costly judgment (a nearly full tree is 16 x 1 022
+            branches x 2 steps at depth 9), so quick scale searches one run.
+        fig17_depth: the depth shown as Fig. 17 (the deepest swept if absent).
+        fig17_setup: the setup (1-based) of Fig. 17.
+        compare_depth, compare_setups: maximum depth and number of setups at which the literal
+            depth-first search (one image per forward call, the slow one) is timed against
+            the batched level-order one.
+        good_depths: P1's good depth range (first, last).
+    """
+
+    depths: tuple[int, ...] = (2, 4, 6, 9)
+    runs: int | None = 1
+    fig17_depth: int = 10
+    fig17_setup: int = 16
+    compare_depth: int = 4
+    compare_setups: int = 4
+    good_depths: tuple[int, int] = GOOD_DEPTHS
+
+    PER_SCALE = {
+        "tiny": {"depths": (1, 2, 3), "compare_depth": 2, "compare_setups": 2},
+        "quick": {},
+        "paper": {
+            "depths": (2, 4, 6, 8, 9, 10, 11, 12, 13, 14),
+            "runs": None,
+            "compare_depth": 10,
+            "compare_setups": 16,
+        },
+    }
+
+
+def measure(ctx: RunContext, cfg: Fig16Config) -> dict[str, Any]:
+    """Search the 16 setups for every training run and depth; time depth-first against level.
+
+    Returns:
+        ``scenes``, ``runs``, ``depths``, ``shown_depth`` and ``replay`` (Fig. 17's depth and
+        setup index), ``outs`` (``J.run_search_task`` per run), ``errors``, ``steps``,
+        ``computed`` (``_deadends.search_errors``), ``timing`` (``J.run_depth_first_task``).
+    """
     scenes = J.observe_group(ctx, "p1-deadend")
-    runs = J.training_runs(ctx)[: RUNS_PER_SCALE[ctx.scale]]
-    depths = DEPTHS_PER_SCALE[ctx.scale]
-    shown_depth = FIG17_DEPTH if FIG17_DEPTH in depths else depths[-1]
+    runs = J.training_runs(ctx)[: cfg.runs]
+    depths = list(cfg.depths)
+    shown_depth = cfg.fig17_depth if cfg.fig17_depth in depths else depths[-1]
     search = RecursiveSearch(max_depth=shown_depth)
     n = len(runs)
-    replay = min(FIG17_SETUP, len(scenes.names)) - 1
+    replay = min(cfg.fig17_setup, len(scenes.names)) - 1
     outs = ctx.map(
         J.run_search_task,
         runs,
@@ -75,28 +104,48 @@ def run(ctx: RunContext) -> ExperimentResult:
         [replay] + [None] * (n - 1),
         desc=f"{ID} search sweep",
     )
-    errors = np.zeros((n, len(depths)))
-    steps = np.zeros((n, len(depths)), dtype=np.int64)
-    computed = np.zeros(n, dtype=np.int64)
-    for r, o in enumerate(outs):
-        for k, d in enumerate(depths):
-            res = o["depths"][d]
-            e = score(res["verdicts"], scenes.labels)
-            errors[r, k] = len(e["dead_end"]) + len(e["passage"])
-            steps[r, k] = int(np.sum(res["steps"]))
-        computed[r] = int(np.sum(o["depths"][depths[-1]]["computed_steps"]))
-    compare, n_compare = COMPARE[ctx.scale]
+    errors, steps, computed = search_errors(outs, depths, scenes.labels)
     timing = J.run_depth_first_task(
-        runs[0], RecursiveSearch(max_depth=compare), scenes.images[:n_compare], scenes.center
+        runs[0],
+        RecursiveSearch(max_depth=cfg.compare_depth),
+        scenes.images[: cfg.compare_setups],
+        scenes.center,
     )
-    same = timing["depth_first"]["verdicts"] == timing["level"]["verdicts"] and np.array_equal(
-        timing["depth_first"]["steps"], timing["level"]["steps"]
-    )
+    return {
+        "scenes": scenes,
+        "runs": runs,
+        "depths": depths,
+        "shown_depth": shown_depth,
+        "replay": replay,
+        "outs": outs,
+        "errors": errors,
+        "steps": steps,
+        "computed": computed,
+        "timing": timing,
+    }
 
-    err_stats = J.min_mean_max(errors)
+
+def figures(ctx: RunContext, cfg: Fig16Config, measured: dict[str, Any]) -> list[Figure]:
+    """Fig. 16 (errors and steps versus depth) and, when replayed, Fig. 17's search path."""
+    from anticipation.experiments.p1._deadend_figures import depth_figure, search_figures
+
+    err_stats, step_stats = J.min_mean_max(measured["errors"]), J.min_mean_max(measured["steps"])
+    out = [depth_figure(ctx, measured["depths"], err_stats, step_stats)]
+    first, k, depth = measured["outs"][0], measured["replay"], measured["shown_depth"]
+    if "replay" in first:
+        out += search_figures(ctx, measured["scenes"], first, measured["runs"][0], k, depth)
+    return out
+
+
+def result(cfg: Fig16Config, measured: dict[str, Any], figures: list[Figure]) -> ExperimentResult:
+    """The two targets of the module docstring and the result."""
+    scenes, runs, depths, outs = (measured[k] for k in ("scenes", "runs", "depths", "outs"))
+    steps, computed, timing = measured["steps"], measured["computed"], measured["timing"]
+    shown_depth, n = measured["shown_depth"], len(runs)
+    err_stats = J.min_mean_max(measured["errors"])
     step_stats = J.min_mean_max(steps)
     k10 = depths.index(shown_depth)
-    targets = depth_targets(depths, err_stats["mean"])
+    targets = depth_targets(depths, err_stats["mean"], cfg.good_depths)
     for target in targets:
         target.caveat = J.runs_caveat(runs)
     values = {
@@ -112,22 +161,12 @@ def run(ctx: RunContext) -> ExperimentResult:
         f"steps_total_depth{shown_depth}_per_run": steps[:, k10].tolist(),
         "computed_steps_sweep": computed.tolist(),
         "wall_s_sweep_per_run": [round(float(o["wall_s"]), 3) for o in outs],
-        "depth_first_vs_level": {
-            "depth": compare,
-            "setups": min(n_compare, len(scenes.names)),
-            "steps_depth_first": int(np.sum(timing["depth_first"]["steps"])),
-            "steps_level": int(np.sum(timing["level"]["steps"])),
-            "computed_level": int(np.sum(timing["level"]["computed_steps"])),
-            "wall_s_depth_first": round(float(timing["depth_first"]["wall_s"]), 3),
-            "wall_s_level": round(float(timing["level"]["wall_s"]), 3),
-            "same_verdicts_and_counts": bool(same),
-        },
+        "depth_first_vs_level": order_comparison(
+            timing, cfg.compare_depth, min(cfg.compare_setups, len(scenes.names))
+        ),
     }
-    figures = [_plot(ctx, depths, err_stats, step_stats)]
-    if "replay" in outs[0]:
-        figures += _fig17(ctx, scenes, outs[0], runs[0], replay, shown_depth)
     notes = (
-        f"Depths {depths} and {n} training run(s) at scale {ctx.scale} (P1: six runs; its "
+        f"Depths {depths} and {n} training run(s) at scale {cfg.scale} (P1: six runs; its "
         "depth grid is not stated). Steps are depth-first counts (P1's), totals over the 16 "
         f"setups; the whole tree to depth {depths[-1]} was expanded once per run "
         f"({computed.tolist()} prediction steps computed) and every smaller depth read from it."
@@ -154,9 +193,21 @@ def run(ctx: RunContext) -> ExperimentResult:
     )
 
 
-def depth_targets(depths: list[int], mean_errors: list[float]) -> list[Target]:
-    """The two targets of the module docstring from the mean error at each swept depth."""
-    lo, hi = GOOD_DEPTHS
+def run(ctx: RunContext) -> ExperimentResult:
+    """Run the experiment (see the module docstring)."""
+    cfg = Fig16Config.for_scale(ctx.scale)
+    measured = measure(ctx, cfg)
+    return result(cfg, measured, figures(ctx, cfg, measured))
+
+
+def depth_targets(
+    depths: list[int], mean_errors: list[float], good_depths: tuple[int, int] = GOOD_DEPTHS
+) -> list[Target]:
+    """The two targets of the module docstring from the mean error at each swept depth.
+
+    ``good_depths``: P1's good range (first, last), every depth of which must be swept.
+    """
+    lo, hi = good_depths
     inside = {d: e for d, e in zip(depths, mean_errors, strict=True) if lo <= d <= hi}
     below = {d: e for d, e in zip(depths, mean_errors, strict=True) if d < lo}
     above = {d: e for d, e in zip(depths, mean_errors, strict=True) if d > hi}
@@ -186,75 +237,6 @@ def depth_targets(depths: list[int], mean_errors: list[float]) -> list[Target]:
             meets=complete and higher,
             paper="the error increased outside 9-12",
         ),
-    ]
-
-
-def _plot(ctx, depths, err_stats, step_stats) -> Figure:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (a, b) = plt.subplots(1, 2, figsize=(7.5, 2.8))
-    m = np.array(err_stats["mean"])
-    a.errorbar(
-        depths,
-        m,
-        yerr=[m - np.array(err_stats["min"]), np.array(err_stats["max"]) - m],
-        fmt="o-",
-        ms=3,
-        capsize=2,
-    )
-    a.axhline(1.0, ls=":", color="k", lw=0.8)
-    a.set_xlabel("maximum search depth")
-    a.set_ylabel("errors over 16 setups")
-    s = np.array(step_stats["mean"])
-    b.errorbar(
-        depths,
-        s,
-        yerr=[s - np.array(step_stats["min"]), np.array(step_stats["max"]) - s],
-        fmt="o-",
-        ms=3,
-        capsize=2,
-    )
-    b.set_yscale("log")
-    b.set_xlabel("maximum search depth")
-    b.set_ylabel("prediction steps, 16 setups")
-    fig.tight_layout()
-    rel = ctx.save_figure(fig, "p1_fig16_errors_vs_depth.png", dpi=110)
-    return Figure(
-        rel,
-        "P1 Fig. 16: classification errors over the 16 setups versus the maximum search depth "
-        "(left; mean over training runs, bars min/max; P1: < 1.0 for depths 9-12) and the "
-        "depth-first prediction steps (right; P1: 8001 at depth 10).",
-    )
-
-
-def _fig17(ctx, scenes, out, tr, k, depth) -> list[Figure]:
-    rep = out["replay"]
-    frames = [
-        J.annotate(im, scenes.center, s)
-        for im, s in zip(rep["images"], rep["sectors"], strict=True)
-    ]
-    verdict = out["depths"][depth]["verdicts"][k]
-    gif, rel_gif = ctx.figure_path("p1_fig17_search.gif")
-    J.save_gif(gif, frames)
-    png, rel_png = ctx.figure_path("p1_fig17_search.png")
-    shown = J.pick_frames(len(frames), 30)
-    J.save_strip(
-        png,
-        [[frames[j] for j in shown[i : i + 10]] for i in range(0, len(shown), 10)],
-        [""] * ((len(shown) + 9) // 10),
-        [[f"step {j}" for j in shown[i : i + 10]] for i in range(0, len(shown), 10)],
-    )
-    what = "the path that found the exit" if verdict == "passage" else "the deepest path tried"
-    return [
-        Figure(
-            rel_gif,
-            f"P1 Fig. 17: recursive search at maximum depth {depth}, setup {k + 1} (training run "
-            f"{tr.label}): {what}; verdict {verdict.replace('_', ' ')}.",
-        ),
-        Figure(rel_png, f"P1 Fig. 17 frame by frame ({len(frames) - 1} prediction steps)."),
     ]
 
 

@@ -15,25 +15,44 @@ targets: these numbers decide choices, they are not a reproduction result.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from anticipation.experiments.base import (
     Experiment,
     ExperimentResult,
+    Figure,
     RunContext,
     register,
     stable_hash,
 )
 from anticipation.experiments.p1 import _judgments as J
+from anticipation.experiments.p1._config import P1Config
+from anticipation.experiments.p1._scenes import SceneImages
 from anticipation.simulate.plans import AvoidancePlan, DistancePlan
 
 ID = "p1.validation"
-STEP_CAP = {"tiny": 20, "quick": 200, "paper": 200}
 
 
-def observe_scenes(ctx: RunContext, group: str, scenes: list) -> J.SceneImages:
+@dataclasses.dataclass(frozen=True)
+class ValidationConfig(P1Config):
+    """Sizes of ``p1.validation``.
+
+    Attributes:
+        step_cap: steps per simulated obstacle avoidance at most (tiny 20, else 200).
+        distance_step_cap: steps per simulated approach at most.
+    """
+
+    step_cap: int = 200
+    distance_step_cap: int = 60
+
+    PER_SCALE = {"tiny": {"step_cap": 20}, "quick": {}, "paper": {}}
+
+
+def observe_scenes(ctx: RunContext, group: str, scenes: list) -> SceneImages:
     """Render and process validation ``scenes`` (cached by their contents)."""
     from anticipation.world.scene import scene_to_dict
 
@@ -55,7 +74,7 @@ def observe_scenes(ctx: RunContext, group: str, scenes: list) -> J.SceneImages:
     contents = stable_hash([scene_to_dict(s) for s in scenes])
     art = ctx.artifact("p1-validation-images", {"group": group, "contents": contents}, build)
     data = np.load(art / "scenes.npz")
-    return J.SceneImages(
+    return SceneImages(
         names=[s.name for s in scenes],
         images=data["images"],
         labels=[s.label for s in scenes],
@@ -64,14 +83,21 @@ def observe_scenes(ctx: RunContext, group: str, scenes: list) -> J.SceneImages:
     )
 
 
-def run(ctx: RunContext) -> ExperimentResult:
-    """Run the experiment (see the module docstring)."""
+def measure(ctx: RunContext, cfg: ValidationConfig) -> dict[str, Any]:
+    """Judge the validation dead ends and distances with every training run.
+
+    Returns:
+        ``runs``; ``dead`` (the observed dead-end scenes), ``outs`` (their avoidance per run)
+        and ``wrong`` (misclassified set-ups per run, 1-based); ``steps`` (runs, distance
+        scenes; ``nan`` where undecided) and ``mean`` (over runs) of the approach; the line's
+        ``slope``, ``offset`` and ``r2``.
+    """
     from anticipation.world.validation import validation_deadends, validation_distances
 
     runs = J.training_runs(ctx)
     dead = observe_scenes(ctx, "deadends", validation_deadends())
     outs = J.map_plan(
-        ctx, AvoidancePlan(max_steps=STEP_CAP[ctx.scale]), runs, dead, False, f"{ID} avoidance"
+        ctx, AvoidancePlan(max_steps=cfg.step_cap), runs, dead, False, f"{ID} avoidance"
     )
     wrong = [
         [
@@ -82,7 +108,8 @@ def run(ctx: RunContext) -> ExperimentResult:
         for o in outs
     ]
     dist = observe_scenes(ctx, "distances", validation_distances())
-    douts = J.map_plan(ctx, DistancePlan(max_steps=60), runs, dist, False, f"{ID} approach")
+    plan = DistancePlan(max_steps=cfg.distance_step_cap)
+    douts = J.map_plan(ctx, plan, runs, dist, False, f"{ID} approach")
     steps = np.array([o["steps"] for o in douts], dtype=np.float64)
     steps[np.array([[v is None for v in o["verdicts"]] for o in douts])] = np.nan
     finite = np.isfinite(steps)
@@ -96,16 +123,40 @@ def run(ctx: RunContext) -> ExperimentResult:
         slope, offset = np.polyfit(d[ok], mean[ok], 1)
         resid = np.sum((mean[ok] - (slope * d[ok] + offset)) ** 2)
         r2 = 1 - resid / max(float(np.sum((mean[ok] - mean[ok].mean()) ** 2)), 1e-12)
+    return {
+        "runs": runs,
+        "dead": dead,
+        "outs": outs,
+        "wrong": wrong,
+        "steps": steps,
+        "mean": mean,
+        "slope": slope,
+        "offset": offset,
+        "r2": r2,
+    }
+
+
+def figures(ctx: RunContext, cfg: ValidationConfig, measured: dict[str, Any]) -> list[Figure]:
+    """None: the validation numbers decide choices, they are not shown as figures."""
+    return []
+
+
+def result(
+    cfg: ValidationConfig, measured: dict[str, Any], figures: list[Figure]
+) -> ExperimentResult:
+    """The values and the table of verdicts (no targets)."""
+    runs, dead, outs, wrong = (measured[k] for k in ("runs", "dead", "outs", "wrong"))
+    steps = measured["steps"]
     values = {
         "runs": [r.label for r in runs],
         "deadend_errors_per_run": [len(w) for w in wrong],
         "deadend_misclassified": {r.label: w for r, w in zip(runs, wrong, strict=True)},
         "deadend_runs_all_correct": int(sum(len(w) == 0 for w in wrong)),
         "deadend_steps_total_per_run": [int(np.sum(o["steps"])) for o in outs],
-        "distance_slope_steps_per_m": float(slope),
-        "distance_r_squared": float(r2),
+        "distance_slope_steps_per_m": float(measured["slope"]),
+        "distance_r_squared": float(measured["r2"]),
         "distance_undecided": int(np.sum(~np.isfinite(steps))),
-        "distance_steps_mean": mean.tolist(),
+        "distance_steps_mean": measured["mean"].tolist(),
     }
     table = [
         {"setup": k + 1, "scene": name, "label": lab}
@@ -116,6 +167,7 @@ def run(ctx: RunContext) -> ExperimentResult:
         id=ID,
         title="P1 judgments on validation scenes (the tuning set; no targets)",
         values=values,
+        figures=figures,
         tables={"validation dead ends and passages": table},
         notes=(
             "Validation scenes (world/validation.py), not P1's test set-ups: choices of sizes "
@@ -123,6 +175,13 @@ def run(ctx: RunContext) -> ExperimentResult:
             "configuration in p1.fig10, p1.fig13, p1.fig15 and p1.fig16."
         ),
     )
+
+
+def run(ctx: RunContext) -> ExperimentResult:
+    """Run the experiment (see the module docstring)."""
+    cfg = ValidationConfig.for_scale(ctx.scale)
+    measured = measure(ctx, cfg)
+    return result(cfg, measured, figures(ctx, cfg, measured))
 
 
 EXPERIMENT = register(

@@ -11,6 +11,9 @@ with R² ≥ 0.9.
 
 from __future__ import annotations
 
+import dataclasses
+from typing import Any
+
 import numpy as np
 
 from anticipation.experiments.base import (
@@ -22,7 +25,6 @@ from anticipation.experiments.base import (
     register,
 )
 from anticipation.experiments.p2 import _pipeline as P
-from anticipation.simulate.chain import Chain
 
 ID = "p2.fig10"
 PAPER_BOUND_PX2 = 2.4
@@ -31,14 +33,9 @@ MIN_R2 = 0.9
 """R² of the linear fit over n = 2 … 6 required for "roughly linear"."""
 
 
-def chain_errors(model, series) -> list[np.ndarray]:
-    """Squared error per sector after each link, one array [L, 10] per series (px²)."""
-    chain = Chain(model)
-    out = []
-    for frames, commands in series:
-        pred = chain.rollout(frames[0], commands)[0]
-        out.append((pred[1:] - frames[1:]) ** 2)
-    return out
+@dataclasses.dataclass(frozen=True)
+class Fig10Config(P.P2Config):
+    """Fig. 10's config: P2's shared sizes (the sector model's epochs)."""
 
 
 def mse_by_length(errors: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -55,16 +52,29 @@ def mse_by_length(errors: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.
     return np.array(ns), np.array(mse), np.array(sem)
 
 
-def run(ctx: RunContext) -> ExperimentResult:
-    """Run the experiment (see the module docstring)."""
-    model = P.model(ctx)
+def measure(ctx: RunContext, cfg: Fig10Config) -> dict[str, Any]:
+    """The chain's error per length over the p2-test series, its fit over 2 … 6, σ²."""
+    model = P.model(ctx, cfg)
     series = P.series_of(P.load(ctx, "p2-test"))
-    ns, mse, sem = mse_by_length(chain_errors(model, series))
+    ns, mse, sem = mse_by_length(P.chain_errors(model, series))
     sel = (ns >= 2) & (ns <= 6)
-    slope, intercept, r2 = P.linear_fit(ns[sel], mse[sel])
     sigma2 = float(mse[0])
-    theory = ns * sigma2
+    return {
+        "n_series": len(series),
+        "ns": ns,
+        "mse": mse,
+        "sem": sem,
+        "fit": P.linear_fit(ns[sel], mse[sel]),
+        "sigma2": sigma2,
+        "theory": ns * sigma2,
+    }
 
+
+def figures(ctx: RunContext, cfg: Fig10Config, measured: dict[str, Any]) -> list[Figure]:
+    """The errors, the fit over 2 … 6, the appendix's line and the paper's bound."""
+    ns, mse, sem, theory = measured["ns"], measured["mse"], measured["sem"], measured["theory"]
+    slope, intercept, r2 = measured["fit"]
+    sel = (ns >= 2) & (ns <= 6)
     plt = P.pyplot()
     fig, ax = plt.subplots(figsize=(5, 3.6))
     ax.errorbar(ns, mse, yerr=sem, fmt="o", capsize=3, label="chain of MLPs (this run)")
@@ -73,11 +83,24 @@ def run(ctx: RunContext) -> ExperimentResult:
     ax.axhline(PAPER_BOUND_PX2, color="grey", lw=0.8, ls="--", label="paper's bound 2.4 px²")
     ax.set_xlabel("chain length n (links)")
     ax.set_ylabel("mean squared error per sector (px²)")
-    ax.set_title(f"P2 Fig. 10 ({ctx.scale} scale, {len(series)} series)")
+    ax.set_title(f"P2 Fig. 10 ({cfg.scale} scale, {measured['n_series']} series)")
     ax.legend(fontsize=7)
     fig.tight_layout()
     rel = ctx.save_figure(fig, "p2_fig10.png", dpi=120)
+    return [
+        Figure(
+            rel,
+            "P2 Fig. 10: the paper's error stays below 2.4 px² and grows linearly from n = 2 "
+            "to 6, more slowly than the appendix's n·σ²; this run's errors (± standard "
+            "error over series), its fit over 2–6 and the appendix's line.",
+        )
+    ]
 
+
+def result(cfg: Fig10Config, measured: dict[str, Any], figures: list[Figure]) -> ExperimentResult:
+    """The bound and linearity targets, and the result."""
+    ns, mse, sigma2 = measured["ns"], measured["mse"], measured["sigma2"]
+    slope, intercept, r2 = measured["fit"]
     upto7 = mse[ns <= 7]
     targets = [
         Target(
@@ -98,29 +121,29 @@ def run(ctx: RunContext) -> ExperimentResult:
         id=ID,
         title="P2 Fig. 10: mean squared error per sector vs chain length",
         values={
-            "n_series": len(series),
+            "n_series": measured["n_series"],
             "chain_length": ns.tolist(),
             "mse_per_sector_px2": mse.tolist(),
-            "sem_px2": sem.tolist(),
+            "sem_px2": measured["sem"].tolist(),
             "fit_2_6": {"slope": slope, "intercept": intercept, "r2": r2},
             "one_link_sigma2_px2": sigma2,
-            "appendix_prediction_px2": theory.tolist(),
+            "appendix_prediction_px2": measured["theory"].tolist(),
             "slope_over_sigma2": slope / sigma2 if sigma2 > 0 else None,
         },
         paper={"n_series": 138, "max_mse_per_sector_px2": "< 2.4", "slope": "below σ²"},
         targets=targets,
-        figures=[
-            Figure(
-                rel,
-                "P2 Fig. 10: the paper's error stays below 2.4 px² and grows linearly from n = 2 "
-                "to 6, more slowly than the appendix's n·σ²; this run's errors (± standard "
-                "error over series), its fit over 2–6 and the appendix's line.",
-            )
-        ],
-        notes=P.scale_note(ctx)
+        figures=figures,
+        notes=P.scale_note(cfg)
         + " Each series is simulated from its first kept image with its own commands (as the "
         "robot commanded them).",
     )
+
+
+def run(ctx: RunContext) -> ExperimentResult:
+    """Run the experiment (see the module docstring): measure, draw, judge."""
+    cfg = Fig10Config.for_scale(ctx.scale)
+    measured = measure(ctx, cfg)
+    return result(cfg, measured, figures(ctx, cfg, measured))
 
 
 EXPERIMENT = register(

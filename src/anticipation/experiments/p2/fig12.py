@@ -26,6 +26,7 @@ start value (P2's *closer*, as in Table 1).
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -47,15 +48,27 @@ STRAIGHT_DEG = 15.0
 BACK_RIGHT_DEG = (-162.0, -90.0)
 """Bearings of a backward-rightward displacement: right of sector 5 (straight back, ±18°)."""
 INTERVAL_S = 2.0
+"""Duration of one link (s)."""
 
 
-def movement(ctx: RunContext, name: str) -> dict[str, Any]:
+@dataclasses.dataclass(frozen=True)
+class Fig12Config(P.P2Config):
+    """Fig. 12's config: P2's shared sizes (Table 1's planner sizes) and the link duration.
+
+    Attributes:
+        interval_s: duration of one executed link, default P2's 2 s.
+    """
+
+    interval_s: float = INTERVAL_S
+
+
+def movement(ctx: RunContext, name: str, cfg: Fig12Config | None = None) -> dict[str, Any]:
     """Plan example ``name`` from the circle's middle and execute it in the world."""
     from anticipation.sensing.sectors import SectorSensor
     from anticipation.simulate.goal import FastAnnealing, plan_goal
     from anticipation.world.scene import Pose
 
-    size = P.sizes(ctx)
+    cfg = Fig12Config.for_scale(ctx.scale) if cfg is None else cfg
     sector, goal = EXAMPLES[name]
     scene = P.circle_scene()
     world = P.world(scene, seed=ctx.seed_for(ID, "world", name))
@@ -63,18 +76,18 @@ def movement(ctx: RunContext, name: str) -> dict[str, Any]:
     start = world.reset(Pose(*P.circle_center(scene), scene.robot.heading))
     observed = [np.asarray(sensor.process(world.observe()), dtype=np.float64)]
     plan = plan_goal(
-        P.model(ctx),
+        P.model(ctx, cfg),
         observed[0],
         sector,
         goal,
-        FastAnnealing(max_iter=size["anneal_max_iter"]),
+        FastAnnealing(max_iter=cfg.anneal_max_iter),
         seed=ctx.seed_for(ID, "plan", name),
-        max_links=size["goal_max_links"],
+        max_links=cfg.goal_max_links,
         min_distance_px=P.too_close_px(),
     )
     path, contact = [(start.x, start.y, start.heading)], False
     for vl, vr in plan.commands:
-        contact = bool(world.step(float(vl), float(vr), INTERVAL_S).contact) or contact
+        contact = bool(world.step(float(vl), float(vr), cfg.interval_s).contact) or contact
         path.append((world.pose.x, world.pose.y, world.pose.heading))
         observed.append(np.asarray(sensor.process(world.observe()), dtype=np.float64))
     xy = np.array(path)
@@ -102,9 +115,16 @@ def movement(ctx: RunContext, name: str) -> dict[str, Any]:
     }
 
 
-def run(ctx: RunContext) -> ExperimentResult:
-    """Run the experiment (see the module docstring)."""
-    ex = {name: movement(ctx, name) for name in EXAMPLES}
+def measure(ctx: RunContext, cfg: Fig12Config) -> dict[str, dict[str, Any]]:
+    """Both examples, planned and executed (:func:`movement`)."""
+    return {name: movement(ctx, name, cfg) for name in EXAMPLES}
+
+
+def result(
+    cfg: Fig12Config, measured: dict[str, dict[str, Any]], figures: list[Figure]
+) -> ExperimentResult:
+    """The two movement targets, the table and the result."""
+    ex = measured
     a, b = ex["A"], ex["B"]
     keys = ("forward_m", "left_m", "bearing_deg", "heading_change_deg", "initial_px", "final_px")
     keys += ("closer",)
@@ -148,15 +168,17 @@ def run(ctx: RunContext) -> ExperimentResult:
         values={name: {k: v for k, v in e.items() if k != "path"} for name, e in ex.items()},
         paper={"A": "backward in a rightward curve", "B": "straight toward the obstacles"},
         targets=targets,
-        figures=[_figure(ctx, ex)],
+        figures=figures,
         tables={"examples": table},
-        notes=P.scale_note(ctx)
+        notes=P.scale_note(cfg)
         + " Both examples start in the middle of the circle; simulated annealing plans, the "
         "world executes (2 s per link, with its wheel-speed noise).",
     )
 
 
-def _figure(ctx: RunContext, ex: dict[str, dict[str, Any]]) -> Figure:
+def figures(ctx: RunContext, cfg: Fig12Config, measured: dict[str, Any]) -> list[Figure]:
+    """Left, the executed paths; right, the goal sector per link, predicted and measured."""
+    ex = measured
     plt = P.pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(11, 3.6))
     P.draw_circle(axes[0], P.circle_scene())
@@ -180,13 +202,21 @@ def _figure(ctx: RunContext, ex: dict[str, dict[str, Any]]) -> Figure:
     axes[0].legend(fontsize=7)
     axes[0].set_title("executed paths (arrows: heading at start and end)", fontsize=9)
     fig.tight_layout()
-    return Figure(
+    figure = Figure(
         ctx.save_figure(fig, "p2_fig12_examples.png", dpi=120),
         "P2 Fig. 12: A, the back-right sector brought to a low value (P2: backward in a "
         "rightward curve); B, the front sector (P2: straight toward the obstacles). Left: the "
         "executed paths from the middle of the circle; right: the goal sector per link, "
         "predicted by the chain and measured in the world.",
     )
+    return [figure]
+
+
+def run(ctx: RunContext) -> ExperimentResult:
+    """Run the experiment (see the module docstring): measure, draw, judge."""
+    cfg = Fig12Config.for_scale(ctx.scale)
+    measured = measure(ctx, cfg)
+    return result(cfg, measured, figures(ctx, cfg, measured))
 
 
 EXPERIMENT = register(

@@ -20,6 +20,7 @@ Pioneer's kinematics (``world.robot.arc``, effective wheel separation ``W_EFF``)
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -41,6 +42,21 @@ RADIUS_M = 0.30
 PAPER_MAX_CENTER_DIST_M = 0.10
 POSES_PER_JOB = 8
 """Poses observed per :meth:`RunContext.map` task (each task builds one world and sensor)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Fig13Config(P.P2Config):
+    """Fig. 13's config: P2's shared sizes and the pose protocol.
+
+    ``rotation_positions`` random poses and ``center_headings`` headings at the exact centre.
+
+    Attributes:
+        radius_m: largest distance of the random positions from the centre.
+        poses_per_job: poses observed per executor task.
+    """
+
+    radius_m: float = RADIUS_M
+    poses_per_job: int = POSES_PER_JOB
 
 
 def world_rotation_deg() -> float:
@@ -95,44 +111,58 @@ def observe_poses(job: dict[str, Any]) -> np.ndarray:
     return np.stack(out)
 
 
-def poses(ctx: RunContext, center: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+def poses(
+    ctx: RunContext, center: tuple[float, float], cfg: Fig13Config | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """``(random poses [R, 3], centre poses [H, 3])`` as (x m, y m, heading rad)."""
-    size = P.sizes(ctx)
+    cfg = Fig13Config.for_scale(ctx.scale) if cfg is None else cfg
     rng = np.random.default_rng([ctx.seed, 13])
-    n = size["rotation_positions"]
-    r = RADIUS_M * rng.uniform(0, 1, n) ** 2
+    n = cfg.rotation_positions
+    r = cfg.radius_m * rng.uniform(0, 1, n) ** 2
     phi = rng.uniform(0, 2 * np.pi, n)
     heading = rng.uniform(-np.pi, np.pi, n)
     rand = np.stack([center[0] + r * np.cos(phi), center[1] + r * np.sin(phi), heading], 1)
-    h = size["center_headings"]
+    h = cfg.center_headings
     hs = np.arange(h) * 2 * np.pi / h
     cen = np.stack([np.full(h, center[0]), np.full(h, center[1]), hs], 1)
     return rand, cen
 
 
-def run(ctx: RunContext) -> ExperimentResult:
-    """Run the experiment (see the module docstring)."""
-    model = P.model(ctx)
+def measure(ctx: RunContext, cfg: Fig13Config) -> dict[str, Any]:
+    """The verdicts, variances and distances of the random and exact-centre poses."""
+    model = P.model(ctx, cfg)
     scene = P.circle_scene()
     center = P.circle_center(scene)
-    rand, cen = poses(ctx, center)
+    rand, cen = poses(ctx, center, cfg)
     all_poses = np.concatenate([rand, cen])
-    chunks = np.array_split(np.arange(len(all_poses)), max(1, len(all_poses) // POSES_PER_JOB))
+    chunks = np.array_split(np.arange(len(all_poses)), max(1, len(all_poses) // cfg.poses_per_job))
     jobs = [
         {"scene": scene, "seed": ctx.seed * 1000 + i, "poses": all_poses[idx].tolist()}
         for i, idx in enumerate(chunks)
     ]
     sensors = np.concatenate(ctx.map(observe_poses, jobs, desc=f"{ID} observe"))
     j = judge_center(model, sensors, front_sector=P.FRONT_SECTOR)
-    dist = np.hypot(all_poses[:, 0] - center[0], all_poses[:, 1] - center[1])
-    is_c = np.asarray(j.is_center, bool)
-    n_rand = len(rand)
-    rc, rd = is_c[:n_rand], dist[:n_rand]  # the random poses only
-    max_in = float(rd[rc].max()) if rc.any() else None
-    min_out = float(rd[~rc].min()) if (~rc).any() else None
-    beyond = int(np.sum(rc & (rd > PAPER_MAX_CENTER_DIST_M)))
-    centre_ok = is_c[n_rand:]
+    return {
+        "scene": scene,
+        "center": center,
+        "rand": rand,
+        "judgment": j,
+        "dist": np.hypot(all_poses[:, 0] - center[0], all_poses[:, 1] - center[1]),
+        "is_center": np.asarray(j.is_center, bool),
+        "rotation_deg": world_rotation_deg(),
+    }
 
+
+def figures(ctx: RunContext, cfg: Fig13Config, measured: dict[str, Any]) -> list[Figure]:
+    """The random poses (circled when judged centre) and some imagined frontal values."""
+    scene, center, rand, j = (
+        measured["scene"],
+        measured["center"],
+        measured["rand"],
+        measured["judgment"],
+    )
+    dist, is_c = measured["dist"], measured["is_center"]
+    n_rand = len(rand)
     plt = P.pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.8))
     ax = axes[0]
@@ -157,7 +187,25 @@ def run(ctx: RunContext) -> ExperimentResult:
     ax.legend(fontsize=6, ncol=2)
     fig.tight_layout()
     rel = ctx.save_figure(fig, "p2_fig13.png", dpi=120)
+    return [
+        Figure(
+            rel,
+            "P2 Fig. 13: the paper's positions classified as centre lie within 10 cm of it; "
+            "this run's random poses (arrows: heading; circles: classified centre) and the "
+            "imagined frontal values of some of them and of the exact centre.",
+        )
+    ]
 
+
+def result(cfg: Fig13Config, measured: dict[str, Any], figures: list[Figure]) -> ExperimentResult:
+    """The random-pose and exact-centre targets, and the result."""
+    j, dist, is_c = measured["judgment"], measured["dist"], measured["is_center"]
+    n_rand = len(measured["rand"])
+    rc, rd = is_c[:n_rand], dist[:n_rand]  # the random poses only
+    max_in = float(rd[rc].max()) if rc.any() else None
+    min_out = float(rd[~rc].min()) if (~rc).any() else None
+    beyond = int(np.sum(rc & (rd > PAPER_MAX_CENTER_DIST_M)))
+    centre_ok = is_c[n_rand:]
     targets = [
         random_pose_target(rd, rc),
         Target(
@@ -178,7 +226,7 @@ def run(ctx: RunContext) -> ExperimentResult:
             "max_dist_classified_center_m": max_in,
             "min_dist_not_classified_m": min_out,
             "center_headings_classified_center": int(centre_ok.sum()),
-            "rotation_deg_five_steps_world": world_rotation_deg(),
+            "rotation_deg_five_steps_world": measured["rotation_deg"],
             "variance_px2": j.variance.tolist(),
             "distance_m": dist.tolist(),
             "center_heading_variance_px2": j.variance[n_rand:].tolist(),
@@ -189,20 +237,20 @@ def run(ctx: RunContext) -> ExperimentResult:
             "rotation_deg_five_steps_world": 72.0,
         },
         targets=targets,
-        figures=[
-            Figure(
-                rel,
-                "P2 Fig. 13: the paper's positions classified as centre lie within 10 cm of it; "
-                "this run's random poses (arrows: heading; circles: classified centre) and the "
-                "imagined frontal values of some of them and of the exact centre.",
-            )
-        ],
-        notes=P.scale_note(ctx)
-        + f" Random positions at radius {RADIUS_M} m × U² from the centre (mean of the brick "
+        figures=figures,
+        notes=P.scale_note(cfg)
+        + f" Random positions at radius {cfg.radius_m} m × U² from the centre (mean of the brick "
         "centres); the distance statistics are over the random poses only, the exact-centre "
         "poses (distance 0) are counted apart. P2 §2.7's five imagined 2 s turns at 40 mm/s "
-        f"turn the simulated robot by {world_rotation_deg():.1f}° (P2: 72°).",
+        f"turn the simulated robot by {measured['rotation_deg']:.1f}° (P2: 72°).",
     )
+
+
+def run(ctx: RunContext) -> ExperimentResult:
+    """Run the experiment (see the module docstring): measure, draw, judge."""
+    cfg = Fig13Config.for_scale(ctx.scale)
+    measured = measure(ctx, cfg)
+    return result(cfg, measured, figures(ctx, cfg, measured))
 
 
 EXPERIMENT = register(

@@ -22,6 +22,9 @@ every pair's count within a factor of two of the mean count.
 
 from __future__ import annotations
 
+import dataclasses
+from typing import Any
+
 import numpy as np
 
 from anticipation.experiments.base import (
@@ -88,27 +91,56 @@ def shape_of(counts: np.ndarray) -> dict[str, float]:
     }
 
 
-def run(ctx: RunContext) -> ExperimentResult:
-    """Run the experiment (see the module docstring)."""
+@dataclasses.dataclass(frozen=True)
+class Fig4Config(P.P2Config):
+    """Fig. 4's config: P2's shared sizes (Fig. 4 counts the p2-train dataset's commands)."""
+
+
+def measure(ctx: RunContext, cfg: Fig4Config) -> dict[str, Any]:
+    """The 7 × 7 counts of the p2-train commands, their shape, intervals and images."""
     ds = P.load(ctx, "p2-train")
     counts = velocity_counts(ds.commands)
-    shape = shape_of(counts)
-    n_int, n_img = int(ds.n_patterns), int(ds.n_frames)
-    even = (
-        shape["min"] >= shape["mean"] / EVEN_FACTOR and shape["max"] <= shape["mean"] * EVEN_FACTOR
-    )
+    return {
+        "counts": counts,
+        "shape": shape_of(counts),
+        "intervals": int(ds.n_patterns),
+        "images": int(ds.n_frames),
+    }
+
+
+def figures(ctx: RunContext, cfg: Fig4Config, measured: dict[str, Any]) -> list[Figure]:
+    """The counts as grey levels (P2's scale, white = 200, at paper scale)."""
+    counts = measured["counts"]
     plt = P.pyplot()
     fig, ax = plt.subplots(figsize=(4.4, 3.8))
-    vmax = max(PAPER["grey_scale_max"], int(counts.max())) if ctx.scale == "paper" else None
+    vmax = max(PAPER["grey_scale_max"], int(counts.max())) if cfg.scale == "paper" else None
     im = ax.imshow(counts, cmap="gray", vmin=0, vmax=vmax, origin="lower")
     ax.set_xticks(range(7), [f"{v:g}" for v in SPEEDS])
     ax.set_yticks(range(7), [f"{v:g}" for v in SPEEDS])
     ax.set_xlabel("v_R (mm/s)")
     ax.set_ylabel("v_L (mm/s)")
-    ax.set_title(f"P2 Fig. 4 ({ctx.scale} scale, {n_int} intervals)", fontsize=9)
+    ax.set_title(f"P2 Fig. 4 ({cfg.scale} scale, {measured['intervals']} intervals)", fontsize=9)
     fig.colorbar(im, ax=ax, label="intervals")
     fig.tight_layout()
     rel = ctx.save_figure(fig, "p2_fig4_velocities.png", dpi=120)
+    return [
+        Figure(
+            rel,
+            "P2 Fig. 4: intervals per commanded pair (v_L, v_R) of the training exploration, "
+            "black = 0 (P2: white = 200, 5 466 intervals, roughly even, a slight dominance "
+            "of straight movements, a lack at (0, 20) from the robot sticking in slow "
+            "turns, which the simulation does not model).",
+        )
+    ]
+
+
+def result(cfg: Fig4Config, measured: dict[str, Any], figures: list[Figure]) -> ExperimentResult:
+    """The two targets, the count table and the result."""
+    counts, shape = measured["counts"], measured["shape"]
+    n_int, n_img = measured["intervals"], measured["images"]
+    even = (
+        shape["min"] >= shape["mean"] / EVEN_FACTOR and shape["max"] <= shape["mean"] * EVEN_FACTOR
+    )
     table = [
         {
             "v_L (mm/s)": f"{SPEEDS[i]:g}",
@@ -137,22 +169,21 @@ def run(ctx: RunContext) -> ExperimentResult:
                 paper="roughly evenly distributed",
             ),
         ],
-        figures=[
-            Figure(
-                rel,
-                "P2 Fig. 4: intervals per commanded pair (v_L, v_R) of the training exploration, "
-                "black = 0 (P2: white = 200, 5 466 intervals, roughly even, a slight dominance "
-                "of straight movements, a lack at (0, 20) from the robot sticking in slow "
-                "turns, which the simulation does not model).",
-            )
-        ],
+        figures=figures,
         tables={"intervals per velocity pair": table},
-        notes=P.scale_note(ctx)
+        notes=P.scale_note(cfg)
         + f" {n_int} intervals and {n_img} images (P2: 5 466 and 6 808). Straight pairs over "
         f"the others: {shape['straight_over_others']:.2f} (P2: a slight dominance); slow turns "
         f"(0, ±20), (±20, 0) over the mean: {shape['slow_turns_over_mean']:.2f} (P2: a lack, "
         "from the chain between the wheels, not simulated).",
     )
+
+
+def run(ctx: RunContext) -> ExperimentResult:
+    """Run the experiment (see the module docstring): measure, draw, judge."""
+    cfg = Fig4Config.for_scale(ctx.scale)
+    measured = measure(ctx, cfg)
+    return result(cfg, measured, figures(ctx, cfg, measured))
 
 
 EXPERIMENT = register(

@@ -10,6 +10,7 @@ figure but no numbers; this experiment has no target.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -24,6 +25,11 @@ from anticipation.experiments.base import (
 from anticipation.experiments.p2 import _pipeline as P
 
 ID = "p2.fig9"
+
+
+@dataclasses.dataclass(frozen=True)
+class Fig9Config(P.P2Config):
+    """Fig. 9's config: P2's shared sizes (Fig. 9 reads the p2-test dataset only)."""
 
 
 def wander(series: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
@@ -69,36 +75,51 @@ def plot(ks: np.ndarray, msd: np.ndarray, fit: tuple[float, float, float], title
     return fig
 
 
-def run(ctx: RunContext) -> ExperimentResult:
-    """Run the experiment (see the module docstring)."""
+def measure(ctx: RunContext, cfg: Fig9Config) -> dict[str, Any]:
+    """The mean squared distance from the start per interval, and its fit over 1 … 6."""
     series = P.series_of(P.load(ctx, "p2-test"))
     ks, msd = wander(series)
     sel = (ks >= 1) & (ks <= 6)
-    slope, intercept, r2 = P.linear_fit(ks[sel], msd[sel])
+    return {"n_series": len(series), "ks": ks, "msd": msd, "fit": P.linear_fit(ks[sel], msd[sel])}
 
-    fig = plot(
-        ks, msd, (slope, intercept, r2), f"P2 Fig. 9 ({ctx.scale} scale, {len(series)} series)"
-    )
+
+def figures(ctx: RunContext, cfg: Fig9Config, measured: dict[str, Any]) -> list[Figure]:
+    """The curve and its linear fit (:func:`plot`)."""
+    title = f"P2 Fig. 9 ({cfg.scale} scale, {measured['n_series']} series)"
+    fig = plot(measured["ks"], measured["msd"], measured["fit"], title)
     rel = ctx.save_figure(fig, "p2_fig9.png", dpi=120)
+    return [
+        Figure(
+            rel,
+            "P2 Fig. 9: the paper's curve grows faster than linearly and roughly linearly "
+            "from interval 1 to 6 (dashed); this run's curve and its linear fit over 1–6.",
+        )
+    ]
+
+
+def result(cfg: Fig9Config, measured: dict[str, Any], figures: list[Figure]) -> ExperimentResult:
+    """The result (no target: P2 gives the figure only)."""
+    slope, intercept, r2 = measured["fit"]
     return ExperimentResult(
         id=ID,
         title="P2 Fig. 9: mean squared distance of the sector values from the series' start",
         values={
-            "n_series": len(series),
-            "interval": ks.tolist(),
-            "mean_squared_distance_px2": msd.tolist(),
+            "n_series": measured["n_series"],
+            "interval": measured["ks"].tolist(),
+            "mean_squared_distance_px2": measured["msd"].tolist(),
             "fit_1_6": {"slope": slope, "intercept": intercept, "r2": r2},
         },
         paper={"n_series": 138, "shape": "faster than linear; roughly linear from 1 to 6"},
-        figures=[
-            Figure(
-                rel,
-                "P2 Fig. 9: the paper's curve grows faster than linearly and roughly linearly "
-                "from interval 1 to 6 (dashed); this run's curve and its linear fit over 1–6.",
-            )
-        ],
-        notes=P.scale_note(ctx) + " Distances are per sector (the sum over the 10 sectors / 10).",
+        figures=figures,
+        notes=P.scale_note(cfg) + " Distances are per sector (the sum over the 10 sectors / 10).",
     )
+
+
+def run(ctx: RunContext) -> ExperimentResult:
+    """Run the experiment (see the module docstring): measure, draw, report."""
+    cfg = Fig9Config.for_scale(ctx.scale)
+    measured = measure(ctx, cfg)
+    return result(cfg, measured, figures(ctx, cfg, measured))
 
 
 EXPERIMENT = register(

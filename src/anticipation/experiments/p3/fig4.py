@@ -14,10 +14,11 @@ selector keeps moving only while some basic action lowers ``V``; with ``a_s = a_
 is the predicted error after the action's visual change over ``M1 = 4`` samples, so the head
 stops as soon as the error is at most about half of that change per axis
 (:func:`step_bound`, from the trained self-motion predictor). A residual below that bound says
-the loop converged, not that it is precise: with about 0.03-0.035 per axis, the median of a
-loop that settles lies below 4 % almost by construction. Target that can fail (issue 14): the
-same median residual < 0.04 after jumps of sizes never taught nor used by the protocol
-(``_p3_pipeline.UNTAUGHT_JUMP_DEG``: 28-30° in azimuth, seen from the neck; half the 60.9°
+the loop converged, not that it is precise: when the bound per axis (reported as
+``residual_bound_by_step_size``) is near 4 %, the median of a loop that settles lies below 4 %
+almost by construction (measured bounds: ``docs/results/p3.md``). Target that can fail (issue
+14): the same median residual < 0.04 after jumps of sizes never taught nor used by the protocol
+(``_jumps.UNTAUGHT_JUMP_DEG``: 28-30° in azimuth, seen from the neck; half the 60.9°
 field of view is 30.45°, so the cup lands near the image's edge; a basic action turns the head
 by 8°), where the head must compose a long saccade and settle before the next jump; a cup lost
 or a head still moving counts against it (a residual where the cup is not seen counts as
@@ -25,6 +26,9 @@ infinite).
 """
 
 from __future__ import annotations
+
+import dataclasses
+from typing import Any
 
 import numpy as np
 
@@ -41,6 +45,14 @@ from anticipation.experiments.p3 import _pipeline as P
 ID = "p3.fig4"
 TARGET = 0.04
 MIN_JUMPS = 20
+
+
+@dataclasses.dataclass(frozen=True)
+class Fig4Config(P.P3Config):
+    """Fig. 4's config: P3's shared sizes (the models, ``jump_trials`` and ``jumps_per_trial``).
+
+    The jump protocol itself is ``_jumps``'s (:data:`~anticipation.experiments.p3._jumps.JUMP_DEG`).
+    """
 
 
 def step_bound(m: P.P3Models) -> list[float]:
@@ -60,19 +72,28 @@ def _median(residuals: np.ndarray) -> float:
     return float(np.median(np.where(np.isfinite(residuals), residuals, np.inf)))
 
 
-def run(ctx: RunContext) -> ExperimentResult:
-    """Run the experiment (see the module docstring)."""
-    m = P.models(ctx)
-    runs = P.tracking_runs(ctx)
+def measure(ctx: RunContext, cfg: Fig4Config) -> dict[str, Any]:
+    """The residuals after every saccade, taught and untaught jumps, and the step bound."""
+    m = P.models(ctx, cfg)
+    runs = P.tracking_runs(ctx, cfg)
     residuals = np.concatenate([r["residuals"] for r in runs])
-    finite = np.where(np.isfinite(residuals), residuals, np.inf)
-    median = _median(residuals)
     untaught = np.concatenate(
-        [np.asarray(r["residuals"], dtype=float) for r in P.untaught_jump_runs(ctx)]
+        [np.asarray(r["residuals"], dtype=float) for r in P.untaught_jump_runs(ctx, cfg)]
     )
-    median_untaught = _median(untaught)
-    bound = step_bound(m)
-    r0 = runs[0]
+    return {
+        "runs": runs,
+        "residuals": residuals,
+        "median": _median(residuals),
+        "untaught": untaught,
+        "median_untaught": _median(untaught),
+        "bound": step_bound(m),
+        "training": P.training_summary(m),
+    }
+
+
+def figures(ctx: RunContext, cfg: Fig4Config, measured: dict[str, Any]) -> list[Figure]:
+    """Trial 1's visual error and joints, and the histogram of all residuals."""
+    r0, residuals, median = measured["runs"][0], measured["residuals"], measured["median"]
     t = np.arange(len(r0["e_obs"]))
     plt = P.pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(7, 6.5), sharex=False)
@@ -82,7 +103,7 @@ def run(ctx: RunContext) -> ExperimentResult:
         ax.axvline(k, color="grey", lw=0.5, ls=":")
     ax.axhline(TARGET, color="r", lw=0.8, ls="--", label="4 %")
     ax.set_ylabel("$e_v$ (normalised)")
-    ax.set_title(f"P3 Fig. 4(a): visual error while tracking jumps (trial 1, {ctx.scale})")
+    ax.set_title(f"P3 Fig. 4(a): visual error while tracking jumps (trial 1, {cfg.scale})")
     ax.legend(fontsize=7)
     ax = axes[1]
     ax.plot(t, r0["joints"][:, 0], label="yaw (normalised)")
@@ -100,6 +121,23 @@ def run(ctx: RunContext) -> ExperimentResult:
     ax.legend(fontsize=7)
     fig.tight_layout()
     rel = ctx.save_figure(fig, "p3_fig4.png", dpi=110)
+    return [
+        Figure(
+            rel,
+            "Paper: large peaks of the visual error at each fast movement of the cup, each "
+            "compensated by a saccade, remaining error below 4-5 %. This run: observed "
+            "visual error and joint trajectories of trial 1 (dotted: the jumps), and the "
+            "residual error after every saccade of all trials.",
+        )
+    ]
+
+
+def result(cfg: Fig4Config, measured: dict[str, Any], figures: list[Figure]) -> ExperimentResult:
+    """The two residual targets and the result."""
+    runs, residuals, median = measured["runs"], measured["residuals"], measured["median"]
+    untaught, median_untaught = measured["untaught"], measured["median_untaught"]
+    bound = measured["bound"]
+    finite = np.where(np.isfinite(residuals), residuals, np.inf)
     lo, hi = P.UNTAUGHT_JUMP_DEG
     targets = [
         Target(
@@ -136,26 +174,25 @@ def run(ctx: RunContext) -> ExperimentResult:
             "median_residual_untaught_jumps": median_untaught,
             "residuals_untaught_jumps": untaught.tolist(),
             "peak_errors": [float(np.nanmax(r["e_obs"])) for r in runs],
-            "training": P.training_summary(m),
+            "training": measured["training"],
         },
         paper={"residual_after_saccade": "< 4-5 %"},
         targets=targets,
-        figures=[
-            Figure(
-                rel,
-                "Paper: large peaks of the visual error at each fast movement of the cup, each "
-                "compensated by a saccade, remaining error below 4-5 %. This run: observed "
-                "visual error and joint trajectories of trial 1 (dotted: the jumps), and the "
-                "residual error after every saccade of all trials.",
-            )
-        ],
-        notes=P.scale_note(ctx)
+        figures=figures,
+        notes=P.scale_note(cfg)
         + f" {len(runs)} trial(s) of {len(runs[0]['residuals'])} jumps each. By construction "
         "the residual is bounded by the step size: half the visual change of one basic action "
         "over M1 = 4 samples (the selector prefers idle once no basic action reduces V), "
         f"{bound[0]:.3f} in x and {bound[1]:.3f} in y here; the second target uses jumps of "
         f"{lo:g}-{hi:g}° that neither the teaching nor the first target used.",
     )
+
+
+def run(ctx: RunContext) -> ExperimentResult:
+    """Run the experiment (see the module docstring): measure, draw, judge."""
+    cfg = Fig4Config.for_scale(ctx.scale)
+    measured = measure(ctx, cfg)
+    return result(cfg, measured, figures(ctx, cfg, measured))
 
 
 EXPERIMENT = register(

@@ -6,7 +6,7 @@ Paper: "The object of interest (green cup) was moved behind another object (a pi
 ``v_f^(pred)`` [...] and generates the motor commands to follow it"; traditional systems "stop
 moving entirely". Here, per trial: the head tracks a cup that crosses sideways at constant
 speed behind a 12 cm wide sheet. Five runs of the same crossing (same noise,
-``_p3_pipeline.OCCLUSION_MODES``): P3 with the predicted feature (self-motion compensated,
+``_scenarios.OCCLUSION_MODES``): P3 with the predicted feature (self-motion compensated,
 :class:`~anticipation.simulate.selector.FeatureSource`), the literal variant (window fed as
 observed), and three baselines: the head stops while the cup is lost (P3's "traditional
 systems"), the last observation held, and constant-velocity extrapolation of the observed
@@ -16,6 +16,9 @@ P3's prediction than with each baseline in most trials (one target per baseline)
 """
 
 from __future__ import annotations
+
+import dataclasses
+from typing import Any
 
 import numpy as np
 
@@ -39,6 +42,11 @@ BASELINES = {
 }
 
 
+@dataclasses.dataclass(frozen=True)
+class Fig7Config(P.P3Config):
+    """P3's shared sizes; Fig. 7 runs ``occlusion_trials`` crossings of the Fig. 7 set-up."""
+
+
 def beats(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Per trial, whether errors ``a`` beat ``b``: smaller, or ``b`` never saw the cup again.
 
@@ -52,18 +60,28 @@ def beats(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.isfinite(a) & (~np.isfinite(b) | (a < b))
 
 
-def run(ctx: RunContext) -> ExperimentResult:
-    """Run the experiment (see the module docstring)."""
-    m = P.models(ctx)
-    n = P.sizes(ctx.scale)["occlusion_trials"]
-    seeds = [int(s) for s in resolve_rng(ctx.seed + 7).integers(0, 2**31, size=n)]
+def measure(ctx: RunContext, cfg: Fig7Config) -> dict[str, Any]:
+    """The crossings under every mode, their reappearance errors and the wins of P3."""
+    m = P.models(ctx, cfg)
+    seeds = [
+        int(s) for s in resolve_rng(ctx.seed + 7).integers(0, 2**31, size=cfg.occlusion_trials)
+    ]
     trials = ctx.map(P.occlusion_trial, [(m.directory, s) for s in seeds])
     err = {mode: np.array([tr[mode]["reappear_error"] for tr in trials]) for mode in MODES}
     valid = np.array([tr["stop"]["loss_length"] > 0 for tr in trials])
-    n_valid = int(valid.sum())
-    wins = {b: int(np.sum(beats(err["predict"], err[b]) & valid)) for b in BASELINES}
-    wins_literal = int(np.sum(beats(err["literal"], err["stop"]) & valid))
-    tr = trials[0]
+    return {
+        "first_trial": trials[0],
+        "err": err,
+        "n_valid": int(valid.sum()),
+        "wins": {b: int(np.sum(beats(err["predict"], err[b]) & valid)) for b in BASELINES},
+        "wins_literal": int(np.sum(beats(err["literal"], err["stop"]) & valid)),
+        "loss_lengths": [tr["predict"]["loss_length"] for tr in trials],
+    }
+
+
+def figures(ctx: RunContext, cfg: Fig7Config, measured: dict[str, Any]) -> list[Figure]:
+    """Trial 1: the observed and predicted feature with P3, and the stopping baseline."""
+    tr = measured["first_trial"]
     plt = P.pyplot()
     fig, ax = plt.subplots(figsize=(7, 3.8))
     for mode, colour, label in (
@@ -84,10 +102,24 @@ def run(ctx: RunContext) -> ExperimentResult:
     ax.set_xlabel("time step (1/7 s)")
     ax.set_ylabel("x (normalised image)")
     ax.set_ylim(-1.1, 1.1)
-    ax.set_title(f"P3 Fig. 7: occlusion (trial 1, {ctx.scale}; dotted: true cup position)")
+    ax.set_title(f"P3 Fig. 7: occlusion (trial 1, {cfg.scale}; dotted: true cup position)")
     ax.legend(fontsize=7)
     fig.tight_layout()
     rel = ctx.save_figure(fig, "p3_fig7.png", dpi=110)
+    return [
+        Figure(
+            rel,
+            "Paper: while the cup is behind the paper (v_f^(obs) = -1) the head follows the "
+            "predicted feature (magenta). This run: trial 1, P3 with the predicted feature "
+            "and the baseline that stops while the cup is lost.",
+        )
+    ]
+
+
+def result(cfg: Fig7Config, measured: dict[str, Any], figures: list[Figure]) -> ExperimentResult:
+    """One target per baseline, and the result."""
+    wins, wins_literal, n_valid = measured["wins"], measured["wins_literal"], measured["n_valid"]
+    err = measured["err"]
     targets = [
         Target(
             f"visual error at reappearance smaller with P3's predicted feature than with {what} "
@@ -110,23 +142,23 @@ def run(ctx: RunContext) -> ExperimentResult:
             "wins_literal_vs_stop": f"{wins_literal} of {n_valid}",
             "median_reappear_error": {mode: float(np.nanmedian(err[mode])) for mode in MODES},
             "reappear_error": {mode: err[mode].tolist() for mode in MODES},
-            "loss_length_steps": [tr["predict"]["loss_length"] for tr in trials],
+            "loss_length_steps": measured["loss_lengths"],
         },
         paper={"behaviour": "the head keeps following the hidden cup"},
         targets=targets,
-        figures=[
-            Figure(
-                rel,
-                "Paper: while the cup is behind the paper (v_f^(obs) = -1) the head follows the "
-                "predicted feature (magenta). This run: trial 1, P3 with the predicted feature "
-                "and the baseline that stops while the cup is lost.",
-            )
-        ],
-        notes=P.scale_note(ctx)
+        figures=figures,
+        notes=P.scale_note(cfg)
         + f" Wins of P3 (self-motion compensated) against stopping {wins['stop']}, holding "
         f"the last observation {wins['hold']}, constant velocity {wins['velocity']}, of "
         f"{n_valid}; the literal variant against stopping {wins_literal} of {n_valid}.",
     )
+
+
+def run(ctx: RunContext) -> ExperimentResult:
+    """Run the experiment (see the module docstring): measure, draw, judge."""
+    cfg = Fig7Config.for_scale(ctx.scale)
+    measured = measure(ctx, cfg)
+    return result(cfg, measured, figures(ctx, cfg, measured))
 
 
 EXPERIMENT = register(Experiment(id=ID, paper="p3", title="P3 Fig. 7: occlusion handling", run=run))

@@ -1,0 +1,82 @@
+"""act.pass's drives: the shipped set-ups, P1 §5's learned classifier, one task per run.
+
+:func:`drive_setups` is an executor task: one training run's drives of every set-up under each
+policy (the rules re-planning every K commands, the same plan open loop, the learned policy).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from anticipation.experiments.p1 import _judgments as J
+
+LEARNED_THRESHOLD = 0.5
+"""Contact risk below which a candidate command counts as safe (the learned policy)."""
+POLICIES = ("rules", "open_loop", "learned")
+"""The policies driven: P1's rules (re-planning), the same open loop, the learned policy."""
+
+
+def shipped_setups(numbers: tuple[int, ...] | None = None) -> list[Any]:
+    """The set-ups of P1 Fig. 11 in the paper's order (all 16, or the given 1-based numbers)."""
+    from anticipation.world.scene import load_scene, shipped_scene_paths
+
+    paths = sorted(shipped_scene_paths("p1-deadend"), key=lambda p: J._natural_key(p.stem))
+    keep = range(1, len(paths) + 1) if numbers is None else numbers
+    return [load_scene(paths[k - 1]) for k in keep]
+
+
+def fit_classifier(dataset_path: str, epochs: int = 200, seed: int = 0) -> Any:
+    """P1 §5's learned contact classifier from an exploration dataset (``act.learned``)."""
+    from anticipation.act.learned import ContactClassifier, tactile_examples
+    from anticipation.explore.dataset import load_dataset
+
+    data = load_dataset(dataset_path, kind="retina")
+    return ContactClassifier(epochs=epochs, seed=seed).fit(*tactile_examples(data))
+
+
+def drive_setups(job: dict[str, Any]) -> dict[str, list[dict[str, Any]]]:
+    """One training run's drives of every set-up under each policy (an executor task).
+
+    Args:
+        job: ``run`` (a ``TrainingRun``), ``scenes``, ``seeds`` (world seed per scene),
+            ``classifier`` (or ``None``: no learned policy), ``horizon``, ``max_steps``,
+            ``replan_every``, ``policies``.
+    """
+    from anticipation.act.episodes import pass_episode
+    from anticipation.act.learned import LearnedAvoidancePlan
+    from anticipation.act.planners import AvoidancePlanner
+    from anticipation.sensing.retina import Retina
+    from anticipation.simulate.plans import AvoidancePlan, retina_sectors
+
+    anticipator = J.load_run(job["run"])
+    rules = AvoidancePlanner(anticipator, AvoidancePlan(), retina_sectors(Retina()), job["horizon"])
+    planners = {"rules": (rules, job["replan_every"]), "open_loop": (rules, None)}
+    if job.get("classifier") is not None:
+        plan = LearnedAvoidancePlan(job["classifier"], threshold=job["threshold"])
+        learned = AvoidancePlanner(anticipator, plan, plan.reader, job["horizon"])
+        planners["learned"] = (learned, job["replan_every"])
+    out: dict[str, list[dict[str, Any]]] = {}
+    for name in job["policies"]:
+        if name not in planners:
+            continue
+        planner, k = planners[name]
+        out[name] = []
+        for scene, seed in zip(job["scenes"], job["seeds"], strict=True):
+            summary, _, _ = pass_episode(
+                scene, planner, replan_every=k, max_steps=job["max_steps"], seed=seed
+            )
+            out[name].append(summary)
+    return out
+
+
+def tally(summaries: list[dict[str, Any]]) -> dict[str, int]:
+    """Passages driven through, dead ends recognised, and collisions, of one policy's drives."""
+    passages = [s for s in summaries if s["label"] == "passage"]
+    dead = [s for s in summaries if s["label"] == "dead_end"]
+    return {
+        "passages": len(passages),
+        "passed": sum(s["success"] for s in passages),
+        "dead_ends": len(dead),
+        "recognised": sum(s["success"] for s in dead),
+        "collisions": sum(s["collisions"] for s in summaries),
+    }
