@@ -60,7 +60,7 @@ def make_forward(rng: np.random.Generator) -> PixelForwardModel:
     m._set_structure(np.ones((40, 40), dtype=bool))
     m.constant_ = np.zeros((40, 40), np.float32)
     m._constant_flat = torch.zeros(1600)
-    m._init_weights(1600, rng)
+    m._init_weights(1600, rng, torch.device("cpu"))
     return m
 
 

@@ -20,8 +20,8 @@ import torch
 
 from anticipation.explore.protocols import PioneerFactory, make_protocol
 from anticipation.sensing.retina import Retina
-from anticipation.sensing.sectors import SectorSensor, p2_camera
-from anticipation.world.omnicam import OmniCamera
+from anticipation.sensing.sectors import SectorSensor
+from anticipation.world.omnicam import OmniCamera, p2_camera
 from anticipation.world.scene import load_shipped
 
 PAPER = {"p1": 9443, "p2-train": 5466, "p2-test": 966}

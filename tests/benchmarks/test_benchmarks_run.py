@@ -50,3 +50,8 @@ def test_fixed_size_benchmarks_run(script):
 def test_bench_transport_reports_every_ratio():
     out = _run("bench_transport.py", "--threads", "1", "--patterns", "40")
     assert out.count("ratio") == 4 and "implied training" in out, out
+
+
+def test_bench_threads_reports_each_load_and_thread_count():
+    out = _run("bench_threads.py", "--patterns", "32", "--batch", "16", "--reps", "1")
+    assert "idle" in out and "busy" in out and "ratio" in out, out

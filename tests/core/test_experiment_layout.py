@@ -5,7 +5,8 @@
   imports another figure module: what two figures share lives in the paper's private modules
   or in the library;
 - the CLI imports only public names of the library: no private module (``_pipeline``) and no
-  private name (``_helper``) from outside ``anticipation.cli``.
+  private name (``_helper``) from outside ``anticipation.cli``. The package's own
+  infrastructure (:data:`INTERNALS`: atomic files, seeding) serves every layer and is exempt.
 """
 
 from __future__ import annotations
@@ -19,6 +20,12 @@ SRC = Path(__file__).resolve().parents[2] / "src" / "anticipation"
 EXPERIMENTS = SRC / "experiments"
 MAX_LINES = 250
 FIGURE_PACKAGES = ("p1", "p2", "p3", "act")
+WRAPPERS = {"anticipation.experiments.p1.variants"}
+"""Modules that register twins of other figure modules (``p1.fig13.transport``): they import
+the modules they wrap, so that a change to one reruns its twin too (the code fingerprint
+follows imports). They draw no figure of their own."""
+INTERNALS = {"anticipation._atomic", "anticipation._seeding"}
+"""Package-wide infrastructure, private to the package but not to any layer."""
 
 
 def _imported(path: Path) -> set[tuple[str, str]]:
@@ -53,6 +60,8 @@ def test_figure_modules_never_import_each_other():
     figures = _figure_modules()
     bad = []
     for name, path in figures.items():
+        if name in WRAPPERS:
+            continue
         for module, imported in _imported(path):
             target = f"{module}.{imported}" if f"{module}.{imported}" in figures else module
             if target in figures and target != name:
@@ -64,9 +73,10 @@ def test_the_cli_imports_only_public_library_names():
     bad = []
     for path in sorted((SRC / "cli").glob("*.py")):
         for module, name in _imported(path):
-            if module.startswith("anticipation.cli"):
+            if module.startswith("anticipation.cli") or module in INTERNALS:
                 continue
             parts = module.split(".")
-            if any(p.startswith("_") for p in parts) or name.startswith("_"):
+            private_name = name.startswith("_") and not name.startswith("__")
+            if any(p.startswith("_") for p in parts) or private_name:
                 bad.append(f"{path.name}: from {module} import {name}")
     assert bad == []

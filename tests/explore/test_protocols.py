@@ -419,7 +419,7 @@ def test_collect_writes_metadata(tmp_path):
     m = ds.metadata
     assert m["protocol"] == "p2-test" and m["seed"] == 0 and m["params"]["scale"] == "tiny"
     assert m["scenes"] == ["p2-circle"] and m["paper_section"] == "P2 §2.3"
-    # P2's camera (sensing.sectors.p2_camera), not P1's default
+    # P2's camera (world.omnicam.p2_camera), not P1's default
     assert m["camera"]["focal_px"] == 210.0 and m["camera"]["height_m"] == 0.7
     assert "threshold" in m["sensor"]
     assert set(PROTOCOLS) == {"p1", "p2-train", "p2-test"}

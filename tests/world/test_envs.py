@@ -125,7 +125,7 @@ def test_scene_by_shipped_name_and_by_path(tmp_path):
 
 
 def test_sector_observations_use_p2s_camera_by_default():
-    from anticipation.sensing.sectors import p2_camera
+    from anticipation.world.omnicam import p2_camera
 
     assert OmniRobotEnv(observation="sectors").camera.params() == p2_camera().params()
     assert OmniRobotEnv(observation="retina").camera.params() == OmniCamera().params()

@@ -105,7 +105,8 @@ def goal_episode(
         ``(summary, episode, robot)``; ``summary`` adds ``sector``, ``target``, ``initial``,
         ``final`` (observed px) and ``error_px`` = ``|final - target|``.
     """
-    from anticipation.sensing.sectors import SectorSensor, p2_camera
+    from anticipation.sensing.sectors import SectorSensor
+    from anticipation.world.omnicam import p2_camera
     from anticipation.world.pioneer import PioneerWorld
 
     camera = p2_camera() if camera is None else camera

@@ -33,14 +33,14 @@ def episode_figure(
     shaded in every panel, and steps where the cup was not seen are shaded in the error panel.
 
     Args:
-        log: the episode log of ``experiments._p3_pipeline.run_episode``.
+        log: the episode log of :func:`anticipation.experiments.p3.run_episode`.
         scenario: ``jumps``, ``occlusion`` or ``switch``.
         mode: the action-selection mode the episode ran with.
         schedule: the task signal per step (``None``: tracking throughout).
     """
-    from anticipation.experiments.p3 import _pipeline as P
+    from anticipation.experiments.p3 import pyplot
 
-    plt = P.pyplot()
+    plt = pyplot()
     e_obs = np.asarray(log["e_obs"], dtype=float)
     n = e_obs.size
     t = np.arange(n)

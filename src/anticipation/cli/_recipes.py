@@ -2,8 +2,8 @@
 
 ``train forward|denoiser|sector|ctrnn --scale tiny|quick|paper`` (default ``quick``, as for
 ``collect`` and ``reproduce``) takes its sizes from the same recipes the reproduction uses
-(``experiments/p1/_pipeline.py``, ``_p2_pipeline.py``, ``_p3_pipeline.py``, imported only when a
-command runs); an explicit option (``--epochs``, ``--max-images``, ...) overrides the recipe.
+(``anticipation.experiments.p1``, ``p2``, ``p3``, imported only when a command runs); an
+explicit option (``--epochs``, ``--max-images``, ...) overrides the recipe.
 
 Before training, a command prints its expected time: an *estimate*, the epoch count times the
 cost per epoch measured at a stated reference, scaled by the amount of data. Machines differ,
@@ -71,29 +71,29 @@ def epoch_estimate(model: str, epochs: int, amount: float) -> tuple[float, str]:
 
 
 def forward_recipe(model: str, scale: str) -> dict[str, Any]:
-    """The forward model keyword arguments of ``scale`` (``_p1_pipeline.FORWARD_RECIPES``)."""
-    from anticipation.experiments.p1._pipeline import FORWARD_RECIPES
+    """The forward model keyword arguments of ``scale`` (``experiments.p1.FORWARD_RECIPES``)."""
+    from anticipation.experiments.p1 import FORWARD_RECIPES
 
     return dict(FORWARD_RECIPES[model][scale])
 
 
 def denoiser_recipe(scale: str) -> dict[str, Any]:
     """``max_images``, ``t_max_per_unit`` and ``n_iter`` of ``scale`` (``DENOISER_SIZES``)."""
-    from anticipation.experiments.p1._pipeline import DENOISER_SIZES
+    from anticipation.experiments.p1 import DENOISER_SIZES
 
     return dict(DENOISER_SIZES[scale])
 
 
 def sector_epochs(scale: str) -> int:
-    """The sector model's RPROP epochs of ``scale`` (``_p2_pipeline.SIZES``)."""
-    from anticipation.experiments.p2._pipeline import SIZES
+    """The sector model's RPROP epochs of ``scale`` (``anticipation.experiments.p2.SIZES``)."""
+    from anticipation.experiments.p2 import SIZES
 
     return int(SIZES[scale]["epochs"])
 
 
 def ctrnn_recipe(kind: str, scale: str) -> dict[str, int]:
     """``epochs`` and recording size (``n``) of a CTRNN of ``kind`` at ``scale`` (P3 sizes)."""
-    from anticipation.experiments.p3._pipeline import sizes
+    from anticipation.experiments.p3 import sizes
 
     sz = sizes(scale)
     if kind == "self-motion":

@@ -65,9 +65,9 @@ def _drive(args: argparse.Namespace) -> int:
     import numpy as np
 
     from anticipation._atomic import atomic_dir
-    from anticipation.experiments.act import _outputs as draw
-    from anticipation.experiments.p1 import _judgments as J
-    from anticipation.experiments.p2._pipeline import pyplot
+    from anticipation.experiments.act import side_by_side, trajectory_figure
+    from anticipation.experiments.p1 import save_gif
+    from anticipation.experiments.p2 import pyplot
     from anticipation.world.scene import load_scene
 
     scene = load_scene(args.scene)  # torch threads: --threads (main applied it; default 1)
@@ -87,14 +87,14 @@ def _drive(args: argparse.Namespace) -> int:
             speed_noise_mm_s=noise,
             record=True,
         )
-        frames = draw.side_by_side(ep.frames, center=Retina().robot_center)
+        frames = side_by_side(ep.frames, center=Retina().robot_center)
     elif args.task == "goal":
         if args.sector is None or args.target is None:
             raise ConfigError("--task goal needs --sector K and --target PX")
         from anticipation.act.episodes import goal_episode
         from anticipation.act.planners import GoalPlanner
         from anticipation.cli.p2 import sector_model_dir
-        from anticipation.experiments.p2._pipeline import too_close_px
+        from anticipation.experiments.p2 import too_close_px
         from anticipation.models.sector_mlp import SectorForwardModel
         from anticipation.simulate.goal import make_optimizer
 
@@ -118,7 +118,7 @@ def _drive(args: argparse.Namespace) -> int:
             speed_noise_mm_s=noise,
             record=True,
         )
-        frames = draw.side_by_side(ep.frames, goal=(args.sector, args.target))
+        frames = side_by_side(ep.frames, goal=(args.sector, args.target))
     else:
         from anticipation.act.loop import explore
         from anticipation.act.robot import SimulatedRobot
@@ -134,7 +134,7 @@ def _drive(args: argparse.Namespace) -> int:
             args.max_steps,
             keep_camera=True,
         )
-        frames = draw.side_by_side(
+        frames = side_by_side(
             [(c, im, None) for c, im in zip(data.pop("camera"), data["images"], strict=True)],
             center=retina.robot_center,
         )
@@ -156,8 +156,8 @@ def _drive(args: argparse.Namespace) -> int:
         seed=args.seed,
     )
     with atomic_dir(out) as tmp:
-        J.save_gif(tmp / "drive.gif", frames, 0.5)
-        fig = draw.trajectory_figure([scene], [summary], [f"{scene.name}: {summary['outcome']}"])
+        save_gif(tmp / "drive.gif", frames, 0.5)
+        fig = trajectory_figure([scene], [summary], [f"{scene.name}: {summary['outcome']}"])
         fig.savefig(tmp / "trajectory.png", dpi=110)
         pyplot().close(fig)
         if args.task == "explore":

@@ -28,7 +28,7 @@ import sys
 from pathlib import Path
 
 from anticipation.cli import _checks as C
-from anticipation.explore._bag_read import TYPESTORES  # numpy only: --help stays light
+from anticipation.explore import TYPESTORES  # numpy only: --help stays light
 from anticipation.scales import SCALES
 
 PROTOCOL_NAMES = ("p1", "p2-train", "p2-test")

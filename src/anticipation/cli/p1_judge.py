@@ -103,7 +103,7 @@ def save_sequence(
     path = Path(path)
     images = np.asarray(images, dtype=np.float32)
     if path.suffix.lower() == ".gif":
-        from anticipation.experiments.p1._judgments import annotate, gif_bytes
+        from anticipation.experiments.p1 import annotate, gif_bytes
 
         frames = [annotate(im, center, sec) for im, sec in zip(images, sectors, strict=True)]
         write_bytes_atomic(path, gif_bytes(frames, 0.3))

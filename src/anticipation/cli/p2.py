@@ -52,10 +52,11 @@ def sector_model_dir(path: str | Path) -> Path:
 def observe_sectors(scene_path: str | Path, seed: int) -> tuple[Any, np.ndarray]:
     """Load a scene and take one image at the robot's pose: ``(scene, sectors (10,) px)``.
 
-    The image is P2's camera's (:func:`~anticipation.sensing.sectors.p2_camera`), the camera
+    The image is P2's camera's (:func:`~anticipation.world.omnicam.p2_camera`), the camera
     the sector models are trained with.
     """
-    from anticipation.sensing.sectors import SectorSensor, p2_camera
+    from anticipation.sensing.sectors import SectorSensor
+    from anticipation.world.omnicam import p2_camera
     from anticipation.world.pioneer import PioneerWorld
     from anticipation.world.scene import load_scene
 
@@ -76,7 +77,7 @@ def _train(args: argparse.Namespace) -> int:
 
     C.check_epochs(args.epochs)
     out = C.check_out(args.out, "dir", args.force)
-    from anticipation.experiments.p2._pipeline import seen_patterns
+    from anticipation.experiments.p2 import seen_patterns
 
     epochs = args.epochs if args.epochs is not None else R.sector_epochs(args.scale)
 

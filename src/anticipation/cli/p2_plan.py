@@ -30,7 +30,7 @@ def _plan(args: argparse.Namespace) -> int:
         if args.speed_noise is not None
         else make_optimizer(args.method)
     )
-    from anticipation.experiments.p2._pipeline import too_close_px
+    from anticipation.experiments.p2 import too_close_px
 
     model = SectorForwardModel.load(sector_model_dir(args.models))
     scene, start = observe_sectors(args.scene, args.seed)

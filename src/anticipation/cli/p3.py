@@ -10,7 +10,7 @@ anticipation p3 track --models DIR --out DIR [--scenario jumps|occlusion|switch]
 ```
 
 ``--scale`` (default ``quick``) takes the epochs and recording sizes of the reproduction's P3
-recipe (``experiments/p3/_pipeline.py``); the expected training time is printed first.
+recipe (``anticipation.experiments.p3.sizes``); the expected training time is printed first.
 
 ``train ctrnn`` fits one CTRNN (P3 §II-B) on a recording (``--data``) or records one first in
 the simulated head world (``--recording``). ``p3 track`` runs the predictive action selector in
@@ -33,13 +33,13 @@ from anticipation.cli import _recipes as R
 from anticipation.errors import ConfigError, ModelFileError
 from anticipation.scales import SCALES
 
-# closed-loop ratio used for each recording kind (see experiments/p3/_pipeline.py)
+# closed-loop ratio used for each recording kind (see anticipation.experiments.p3)
 _CLOSED_LOOP = {"self-motion": 1.0, "object": 0.0}
 KINDS = ("self-motion", "object")
 
 
 def _record(kind: str, seed: int, scale: str):
-    from anticipation.experiments.p3._pipeline import SM_STEP_DEG
+    from anticipation.experiments.p3 import SM_STEP_DEG
     from anticipation.explore.head_recording import record_object_motion, record_self_motion
 
     n = R.ctrnn_recipe(kind, scale)["n"]
@@ -98,8 +98,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
 def _cmd_track(args: argparse.Namespace) -> int:
     from anticipation._atomic import atomic_path
     from anticipation._seeding import resolve_rng
-    from anticipation.experiments.p3 import _pipeline as P
-    from anticipation.models.ctrnn import CTRNN
+    from anticipation.experiments import p3 as P
 
     out = C.check_out(args.out, "dir", args.force)
     mdir = Path(args.models)
@@ -110,7 +109,7 @@ def _cmd_track(args: argparse.Namespace) -> int:
                 f"ctrnn --recording {sub.replace('_', '-').replace('feature', 'object')} --out "
                 f"{mdir / sub}'"
             )
-    m = P.P3Models(CTRNN.load(mdir / "self_motion"), CTRNN.load(mdir / "feature"), mdir)
+    m = P.P3Models.load(mdir)
     rng = resolve_rng(args.seed)
     mode = "stop" if args.mode == "stop" else "predict"
     compensate = args.mode == "predict"

@@ -164,7 +164,7 @@ def _show(args: argparse.Namespace) -> int:
     C.check_out(out, "file", force=True)
     camera = None
     if args.camera == "p2":
-        from anticipation.sensing.sectors import p2_camera
+        from anticipation.world.omnicam import p2_camera
 
         camera = p2_camera()
     path = show_figure(scene, out, seed=args.seed, camera=camera)

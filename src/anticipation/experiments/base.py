@@ -7,11 +7,10 @@ cache with its integrity checks). What it returns is described here: plain JSON-
 (:class:`ExperimentResult`), the targets the issues state (:class:`Target`) and figure files
 (:class:`Figure`).
 
-Every name of :mod:`~anticipation.experiments.context` is re-exported here, so experiment code
-imports its whole contract from this one module (``from anticipation.experiments.base import
-RunContext, Target, ...``). The names imported as ``X as X`` (``os``, ``Path``, ``atomic_dir``,
-``_relative_paths``, ...) are what this module exposed when it still held the cache code; they
-stay reachable here for code written against it.
+Every public name of :mod:`~anticipation.experiments.context` is re-exported here, so
+experiment code imports its whole contract from this one module (``from
+anticipation.experiments.base import RunContext, Target, ...``); so is the private
+``_relative_paths``, which tests of the cache keys import from here.
 
 The reproduce command (``experiments/driver/``) owns the loop over experiments, the timing,
 ``results.json`` and the report; experiment modules only fill in ``run``.
@@ -19,22 +18,10 @@ The reproduce command (``experiments/driver/``) owns the loop over experiments, 
 
 from __future__ import annotations
 
-import hashlib as hashlib
-import json as json
-import math as math
-import os as os
-import shutil as shutil
-import warnings as warnings
 from collections.abc import Callable
-from concurrent.futures import Executor as Executor
 from dataclasses import dataclass, field
-from pathlib import Path as Path
 from typing import Any
 
-from anticipation._atomic import atomic_dir as atomic_dir
-from anticipation._atomic import atomic_path as atomic_path
-from anticipation._atomic import file_lock as file_lock
-from anticipation.experiments.context import _VERIFIED as _VERIFIED
 from anticipation.experiments.context import (
     COMPLETE,
     CacheWarning,
@@ -48,10 +35,7 @@ from anticipation.experiments.context import (
     derive_seed,
     stable_hash,
 )
-from anticipation.experiments.context import _file_digests as _file_digests
 from anticipation.experiments.context import _relative_paths as _relative_paths
-from anticipation.experiments.context import _remove_tree as _remove_tree
-from anticipation.experiments.context import _sha256 as _sha256
 
 __all__ = [
     # the records and the registry (defined here)

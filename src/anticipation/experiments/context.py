@@ -8,6 +8,12 @@ a damaged cache is noticed (:func:`artifact_problem`), reported (:class:`CacheWa
 rebuilt instead of silently reused. Seeds derive from the run's seed and a task's key
 (:func:`derive_seed`), never from the order of execution, so every executor gives the same numbers.
 
+The pieces live in private modules, and their public names are importable from here: the option
+checks (:func:`config_error`, :func:`check_scale`, ...) in ``experiments/_checks.py``, the keys
+and seeds (:func:`stable_hash`, :func:`derive_seed`) in ``experiments/_keys.py``, and the
+integrity of cached artifacts (:func:`artifact_problem`, :data:`COMPLETE`, :class:`CacheWarning`)
+in ``experiments/_cache_integrity.py``.
+
 The records an experiment returns (targets, figures, results) and the registry are in
 :mod:`anticipation.experiments.base`, which re-exports everything here; this module imports
 nothing from it, so the two never form an import cycle.
@@ -15,12 +21,8 @@ nothing from it, so the two never form an import cycle.
 
 from __future__ import annotations
 
-import hashlib
 import json
-import math
-import numbers
 import os
-import shutil
 import warnings
 from collections.abc import Callable
 from concurrent.futures import Executor
@@ -30,8 +32,15 @@ from typing import Any
 
 from anticipation import __version__
 from anticipation._atomic import atomic_dir, atomic_path, file_lock
-from anticipation.errors import ConfigError
-from anticipation.scales import SCALES
+from anticipation.experiments._cache_integrity import (
+    COMPLETE,
+    CacheWarning,
+    _file_digests,
+    _remove_tree,
+    artifact_problem,
+)
+from anticipation.experiments._checks import check_flag, check_scale, check_seed, config_error
+from anticipation.experiments._keys import _clean, _relative_paths, derive_seed, stable_hash
 
 __all__ = [
     "COMPLETE",
@@ -45,95 +54,6 @@ __all__ = [
     "derive_seed",
     "stable_hash",
 ]
-
-# ------------------------------------------------------------------------ validation
-
-
-def config_error(where: str, field: str, value: Any, allowed: str) -> ConfigError:
-    """The :class:`ConfigError` for a bad option, in the library's one message form.
-
-    The form is ``<where>: <field> <value!r>; allowed: <range>``, as in
-    :meth:`anticipation.experiments.config.ExperimentConfig.for_scale`, so that every message
-    names the place, the field, the bad value and what is allowed.
-
-    Example:
-        >>> str(config_error("reproduce", "seed", -1, "an integer >= 0"))
-        'reproduce: seed -1; allowed: an integer >= 0'
-    """
-    return ConfigError(f"{where}: {field} {value!r}; allowed: {allowed}")
-
-
-def check_scale(where: str, scale: Any) -> str:
-    """Return ``scale`` if it is one of :data:`anticipation.scales.SCALES`, else raise."""
-    if not isinstance(scale, str) or scale not in SCALES:
-        raise config_error(where, "scale", scale, f"one of {SCALES}")
-    return scale
-
-
-def check_seed(where: str, seed: Any) -> int:
-    """Return ``seed`` as an ``int`` if it is an integer >= 0 (numpy integers too), else raise.
-
-    ``bool`` is refused: ``True`` as a seed is a mistake, not the seed 1.
-    """
-    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
-        raise config_error(where, "seed", seed, "an integer >= 0")
-    return int(seed)
-
-
-def check_flag(where: str, field: str, value: Any, *, optional: bool = False) -> bool | None:
-    """Return ``value`` if it is a ``bool`` (or ``None`` when ``optional``), else raise."""
-    if isinstance(value, bool) or (optional and value is None):
-        return value
-    raise config_error(where, field, value, "None, True or False" if optional else "True or False")
-
-
-# -------------------------------------------------------------------------- keys, seeds
-
-
-def _clean(value: Any) -> Any:
-    """Make ``value`` strict-JSON: numpy scalars to Python, NaN/inf to ``None``."""
-    try:
-        import numpy as np
-
-        if isinstance(value, np.generic):
-            value = value.item()
-        elif isinstance(value, np.ndarray):
-            value = value.tolist()
-    except ImportError:  # pragma: no cover
-        pass
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {str(k): _clean(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_clean(v) for v in value]
-    return value
-
-
-def stable_hash(obj: Any) -> str:
-    """A short content hash of a JSON-able object (sorted keys), for cache keys."""
-    blob = json.dumps(_clean(obj), sort_keys=True, separators=(",", ":"), default=str)
-    return hashlib.sha256(blob.encode()).hexdigest()[:16]
-
-
-def derive_seed(seed: int, *key: Any) -> int:
-    """A 63-bit seed for one task of a sweep, derived from the run's seed and the task's key.
-
-    The seed depends only on ``seed`` and ``key`` (JSON-able parts such as ``"p2.fig10"``, a
-    training-run index, a q value), never on the order in which tasks are created or executed,
-    so a sweep gives the same numbers on any executor.
-
-    Example:
-        >>> derive_seed(0, "p2.table1", "anneal", 3) == derive_seed(0, "p2.table1", "anneal", 3)
-        True
-    """
-    blob = json.dumps(
-        {"seed": int(seed), "key": _clean(list(key))},
-        sort_keys=True,
-        separators=(",", ":"),
-        default=str,
-    )
-    return int.from_bytes(hashlib.sha256(blob.encode()).digest()[:8], "big") >> 1
 
 
 # --------------------------------------------------------------------------- the context
@@ -306,118 +226,3 @@ class RunContext:
         from anticipation.experiments.sweep import run_map
 
         return run_map(self.executor, fn, *iterables, desc=desc, progress=self.progress)
-
-
-def _relative_paths(value: Any, root: Path) -> Any:
-    """Replace paths inside ``root`` by ``"cache:<relative path>"`` (for location-free keys).
-
-    Both sides are resolved (``Path.resolve``: absolute, symbolic links followed) before they
-    are compared. Candidates are ``Path`` objects, absolute path strings, and relative strings
-    that name an existing file or directory inside ``root`` (relative strings that name nothing
-    there, such as ``"p1"``, stay as they are).
-    """
-    if isinstance(value, dict):
-        return {k: _relative_paths(v, root) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_relative_paths(v, root) for v in value]
-    if isinstance(value, Path) or (isinstance(value, str) and value):
-        path = Path(value)
-        try:
-            if isinstance(value, str) and not path.is_absolute() and not path.exists():
-                return value
-        except (OSError, ValueError):
-            return value
-        try:
-            return "cache:" + path.resolve().relative_to(root.resolve()).as_posix()
-        except (ValueError, OSError, RuntimeError):
-            return str(value) if isinstance(value, Path) else value
-    return value
-
-
-# -------------------------------------------------------------------- cache integrity
-
-COMPLETE = ".complete"
-"""The marker file of a finished artifact: stage, params and every file's size and SHA-256."""
-
-
-class CacheWarning(UserWarning):
-    """A cached artifact failed its check and is being rebuilt (the run goes on)."""
-
-
-_VERIFIED: dict[str, tuple] = {}
-"""Artifact directory -> stat signature of its files when their digests were last checked in
-this process (a file whose size, mtime and inode are unchanged is not hashed again)."""
-
-
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
-def _file_digests(root: Path) -> dict[str, dict[str, Any]]:
-    """``{relative path: {"size", "sha256"}}`` of every regular file under ``root``."""
-    out: dict[str, dict[str, Any]] = {}
-    for path in sorted(p for p in root.rglob("*") if p.is_file() and not p.is_symlink()):
-        rel = path.relative_to(root).as_posix()
-        if rel != COMPLETE:
-            out[rel] = {"size": path.stat().st_size, "sha256": _sha256(path)}
-    return out
-
-
-def artifact_problem(final: Path) -> str | None:
-    """What is wrong with the cached artifact ``final``, or ``None`` when it can be reused.
-
-    ``"missing"`` when it was never built; otherwise a description for the warning (no marker,
-    an unreadable marker, a missing, resized or changed file). Markers written before digests
-    were recorded (no ``"files"`` field) are trusted as they are.
-    """
-    marker = final / COMPLETE
-    if not os.path.lexists(final):
-        return "missing"
-    if not marker.is_file():
-        return f"no {COMPLETE} marker (an unfinished or foreign directory)"
-    try:
-        record = json.loads(marker.read_text("utf-8"))
-    except (OSError, ValueError) as exc:
-        return f"{COMPLETE} is unreadable ({type(exc).__name__})"
-    files = record.get("files") if isinstance(record, dict) else None
-    if files is None:
-        return None if isinstance(record, dict) else f"{COMPLETE} is not a JSON object"
-    if not isinstance(files, dict):
-        return f"{COMPLETE}: field 'files' is not an object"
-    try:
-        signature = tuple(
-            (rel, st.st_size, st.st_mtime_ns, st.st_ino)
-            for rel in sorted(files)
-            for st in [(final / rel).stat()]
-        )
-    except OSError:
-        missing = [rel for rel in sorted(files) if not (final / rel).is_file()]
-        return f"file {missing[0] if missing else '?'} is missing or unreadable"
-    key = str(final.resolve())
-    if _VERIFIED.get(key) == signature:
-        return None
-    for rel, size, _, _ in signature:
-        entry = files[rel] if isinstance(files[rel], dict) else {}
-        if size != entry.get("size"):
-            return f"file {rel} has {size} bytes, {entry.get('size')} were recorded"
-        try:
-            digest = _sha256(final / rel)
-        except OSError as exc:
-            return f"file {rel} is unreadable ({exc.strerror or exc})"
-        if digest != entry.get("sha256"):
-            return f"file {rel} fails its checksum (its content changed since it was built)"
-    _VERIFIED[key] = signature
-    return None
-
-
-def _remove_tree(path: Path) -> None:
-    """Remove a damaged artifact (a directory, or whatever stands under its name)."""
-    if path.is_dir() and not path.is_symlink():
-        shutil.rmtree(path)
-    else:
-        path.unlink()
-    _VERIFIED.pop(str(path.resolve()), None)

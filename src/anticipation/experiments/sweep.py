@@ -22,6 +22,10 @@ order. Every task also runs with the same number of torch intra-op threads
 it runs: torch's parallel reductions round differently with different thread counts, and a
 training run of thousands of epochs turns a last-bit difference into a visibly different model.
 
+The executors and :func:`open_executor` live in ``experiments/_executors.py``, the Dask
+connection and :func:`scheduler_address` in ``experiments/_dask.py``; their public names are
+importable from here.
+
 The device and thread choice of the command (:func:`anticipation.device.configure`: the
 environment variables ``ANTICIPATION_DEVICE`` and ``ANTICIPATION_THREADS``) travels with every
 task: local ``spawn`` workers inherit the environment, and each task also carries the entries
@@ -37,20 +41,24 @@ Example:
 
 from __future__ import annotations
 
-import contextlib
 import os
-import pickle
-import re
 import threading
-from collections.abc import Callable, Iterator
-from concurrent.futures import Executor, Future, ProcessPoolExecutor
-from concurrent.futures.process import BrokenProcessPool
+from collections.abc import Callable
+from concurrent.futures import Executor, Future
 from typing import Any
 
 from tqdm.auto import tqdm
 
 from anticipation import device as _device
 from anticipation.errors import ConfigError
+from anticipation.experiments._dask import scheduler_address as scheduler_address
+from anticipation.experiments._executors import (
+    InProcessExecutor,
+    LocalProcessPool,
+    describe_executor,
+    open_executor,
+    usable_cpus,
+)
 
 __all__ = [
     "TASK_TORCH_THREADS",
@@ -68,11 +76,6 @@ TASK_TORCH_THREADS = 1
 """Torch intra-op threads of every task :func:`run_map` runs (in-process, pool or Dask)."""
 
 
-def usable_cpus() -> int:
-    """Number of CPU cores this process may run on (the affinity mask where there is one)."""
-    return _device.usable_cpus()
-
-
 def task_threads() -> int:
     """Torch threads of every task: ``$ANTICIPATION_THREADS`` if set, else one.
 
@@ -82,61 +85,6 @@ def task_threads() -> int:
     if os.environ.get(_device.THREADS_ENV, "").strip():
         return _device.default_threads()
     return TASK_TORCH_THREADS
-
-
-class InProcessExecutor(Executor):
-    """An executor that runs every task immediately in the calling process.
-
-    It is what ``--workers 1`` (or 0) gives: no processes, no threads, tracebacks point straight
-    into the task. With ``check_pickle=True`` (the default) each task's function and arguments
-    are pickled first (the result is discarded), so a lambda, a closure or an unpicklable
-    argument fails here with the same error a process pool or a Dask cluster would give.
-
-    Args:
-        check_pickle: pickle ``fn``, ``args`` and ``kwargs`` before running the task.
-    """
-
-    def __init__(self, check_pickle: bool = True) -> None:
-        self.check_pickle = check_pickle
-        self._shutdown = False
-        self._lock = threading.Lock()
-
-    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future:
-        """Run ``fn(*args, **kwargs)`` now; return a finished future with its result or error."""
-        with self._lock:
-            if self._shutdown:
-                raise RuntimeError("cannot schedule new futures after shutdown")
-        future: Future = Future()
-        if self.check_pickle:
-            try:
-                pickle.dumps((fn, args, kwargs), protocol=pickle.HIGHEST_PROTOCOL)
-            except (pickle.PicklingError, TypeError, AttributeError) as exc:
-                task = getattr(fn, "__wrapped__", fn)
-                raise ConfigError(
-                    f"task {getattr(task, '__qualname__', task)!r} cannot be sent to another "
-                    f"process ({type(exc).__name__}: {exc}); executor tasks must be "
-                    "module-level functions with picklable arguments"
-                ) from exc
-        future.set_running_or_notify_cancel()
-        try:
-            future.set_result(fn(*args, **kwargs))
-        except Exception as exc:  # the future carries it, as on any executor
-            future.set_exception(exc)
-        return future
-
-    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
-        """Refuse further tasks (nothing is ever pending)."""
-        with self._lock:
-            self._shutdown = True
-
-
-def _init_worker(threads: int) -> None:
-    """Process-pool initializer: limit each worker's threads to its share of the cores."""
-    for name in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
-        os.environ[name] = str(threads)
-    import torch
-
-    torch.set_num_threads(threads)
 
 
 class _PinnedTask:
@@ -184,181 +132,6 @@ class _PinnedTask:
                         os.environ.pop(k, None)
                     else:
                         os.environ[k] = v
-
-
-class LocalProcessPool(Executor):
-    """A pool of ``workers`` local ``spawn`` processes that survives a crashed worker.
-
-    A :class:`~concurrent.futures.ProcessPoolExecutor` whose worker dies (killed for memory, a
-    segfault in native code) is broken for good; the tasks that were in it fail with
-    ``BrokenProcessPool``. This pool then starts a fresh one at the next ``submit``, so that one
-    experiment's crash does not fail every experiment after it. Each worker limits its BLAS and
-    torch threads to ``cpu_count // workers``.
-
-    Args:
-        workers: number of processes (≥ 2).
-    """
-
-    def __init__(self, workers: int) -> None:
-        self.workers = int(workers)
-        self._lock = threading.Lock()
-        self._pool = self._new_pool()
-
-    def _new_pool(self) -> ProcessPoolExecutor:
-        import multiprocessing
-
-        return ProcessPoolExecutor(
-            max_workers=self.workers,
-            mp_context=multiprocessing.get_context("spawn"),
-            initializer=_init_worker,
-            initargs=(max(1, usable_cpus() // self.workers),),
-        )
-
-    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future:
-        """Submit ``fn(*args, **kwargs)`` to a worker process (restarting a broken pool)."""
-        with self._lock:
-            try:
-                return self._pool.submit(fn, *args, **kwargs)
-            except BrokenProcessPool:
-                self._pool.shutdown(wait=False, cancel_futures=True)
-                self._pool = self._new_pool()
-                return self._pool.submit(fn, *args, **kwargs)
-
-    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
-        """Shut the worker processes down (see ``ProcessPoolExecutor.shutdown``)."""
-        with self._lock:
-            self._pool.shutdown(wait=wait, cancel_futures=cancel_futures)
-
-
-_HOST_PORT = re.compile(r"(?:\[[0-9A-Fa-f:.]+\]|[^\s/:\[\]]+):(\d{1,5})")
-
-
-def scheduler_address(address: str) -> str:
-    """A Dask scheduler address as Dask reads it: ``HOST:PORT`` means ``tcp://HOST:PORT``.
-
-    Dask's ``Client("10.0.0.5:8786")`` takes the default protocol (tcp); so does
-    ``--scheduler``. An address with a protocol (``tcp://``, ``tls://``, ...) is kept as given.
-
-    Args:
-        address: ``HOST:PORT``, ``[IPv6]:PORT`` or ``PROTOCOL://...``.
-
-    Returns:
-        The address with its protocol.
-
-    Raises:
-        ConfigError: no port, a port outside 1..65535, or not an address.
-    """
-    text = address.strip() if isinstance(address, str) else address
-    if isinstance(text, str) and "://" in text and not text.endswith(("://", ":")):
-        return text
-    match = _HOST_PORT.fullmatch(text) if isinstance(text, str) else None
-    if match is None or not 1 <= int(match.group(1)) <= 65535:
-        raise ConfigError(
-            f"--scheduler must be a Dask scheduler address HOST:PORT or tcp://HOST:PORT (port "
-            f"1-65535); got {address!r}"
-        )
-    return f"tcp://{text}"
-
-
-@contextlib.contextmanager
-def open_executor(
-    workers: int | None = None,
-    scheduler: str | None = None,
-    *,
-    check_pickle: bool = True,
-    connect_timeout: float = 20.0,
-) -> Iterator[Executor]:
-    """Open the executor of a run and shut it down (cancelling pending tasks) on exit.
-
-    Args:
-        workers: number of local worker processes; ``None`` means one per usable core
-            (:func:`usable_cpus`); 0 or 1 runs tasks in this process.
-        scheduler: address of a Dask scheduler, ``tcp://HOST:PORT`` or ``HOST:PORT``
-            (:func:`scheduler_address`); excludes ``workers``.
-        check_pickle: for the in-process executor, see :class:`InProcessExecutor`.
-        connect_timeout: seconds to wait for the Dask scheduler to answer.
-
-    Yields:
-        The executor. On Ctrl-C (or any error) pending tasks are cancelled before the
-        exception propagates.
-
-    Raises:
-        ConfigError: ``workers`` negative, both options given, or a malformed address.
-    """
-    if scheduler is not None and workers not in (None, 0, 1):
-        raise ConfigError(
-            f"--workers {workers} and --scheduler {scheduler!r} exclude each other; "
-            "give one of them"
-        )
-    if scheduler is not None:
-        with _dask_executor(scheduler, connect_timeout) as executor:
-            yield executor
-        return
-    if workers is None:
-        workers = usable_cpus()
-    if int(workers) != workers or workers < 0:
-        raise ConfigError(f"--workers must be an integer >= 0; got {workers!r}")
-    workers = int(workers)
-    if workers <= 1:
-        executor: Executor = InProcessExecutor(check_pickle=check_pickle)
-    else:
-        executor = LocalProcessPool(workers)
-    try:
-        yield executor
-    except BaseException:
-        executor.shutdown(wait=True, cancel_futures=True)
-        raise
-    executor.shutdown(wait=True)
-
-
-@contextlib.contextmanager
-def _dask_executor(address: str, connect_timeout: float) -> Iterator[Executor]:
-    """Connect to the Dask scheduler at ``address`` and yield its ``concurrent.futures`` view."""
-    address = scheduler_address(address)  # HOST:PORT means tcp://HOST:PORT, as in Dask
-    try:
-        import distributed
-    except ImportError as exc:  # pragma: no cover - optional dependency
-        raise ConfigError(
-            "--scheduler needs the Dask extra: pip install 'anticipation[cluster]'"
-        ) from exc
-    try:
-        client = distributed.Client(address, timeout=connect_timeout, set_as_default=False)
-    except OSError as exc:
-        raise ConfigError(
-            f"cannot reach the Dask scheduler at --scheduler {address!r} ({exc}); start one "
-            "with `dask scheduler` and workers with `dask worker ADDRESS`"
-        ) from exc
-    try:
-        # pure=False: every task runs, even two with equal arguments (seeds make them equal
-        # only on purpose, and the result must not depend on Dask's deduplication).
-        executor = client.get_executor(pure=False)
-        try:
-            yield executor
-        except BaseException:
-            executor.shutdown(wait=False)
-            raise
-        executor.shutdown(wait=True)
-    finally:
-        client.close()
-
-
-def describe_executor(executor: Executor | None) -> str:
-    """One line naming the executor, for ``results.json`` and the report."""
-    if executor is None or isinstance(executor, InProcessExecutor):
-        return "in-process"
-    if isinstance(executor, LocalProcessPool):
-        return f"local process pool, {executor.workers} workers"
-    if isinstance(executor, ProcessPoolExecutor):
-        return f"local process pool, {executor._max_workers} workers"
-    client = getattr(executor, "_client", None)
-    if client is not None:
-        address = getattr(client.scheduler, "address", "?")
-        try:
-            n = len(client.scheduler_info(n_workers=-1).get("workers", {}))
-        except Exception:  # description only
-            n = "?"
-        return f"dask cluster at {address}, {n} workers"
-    return type(executor).__name__
 
 
 def run_map(

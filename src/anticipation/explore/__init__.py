@@ -25,6 +25,7 @@ __all__, __getattr__, __dir__ = lazy_exports(
         "save_recording": "head_recording",
         "load_recording": "head_recording",
         "import_bag": "rosbag",
+        "TYPESTORES": "_bag_read",
         "summary_figure": "summary",
     },
 )

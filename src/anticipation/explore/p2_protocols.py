@@ -20,7 +20,7 @@ from anticipation.explore._protocol_base import (
     _split,
 )
 from anticipation.explore.rules import movement_class, p2_velocity_set, sector_nearest
-from anticipation.sensing.sectors import p2_camera
+from anticipation.world.omnicam import p2_camera
 
 
 # ============================================================================ P2 shared
@@ -29,7 +29,7 @@ class _P2Protocol(_Protocol):
     """What P2's two explorations share.
 
     The too-close thresholds, the discard threshold and P2's camera
-    (:func:`~anticipation.sensing.sectors.p2_camera`) unless one is passed. The thresholds are
+    (:func:`~anticipation.world.omnicam.p2_camera`) unless one is passed. The thresholds are
     explained in :class:`P2TrainExploration`.
     """
 
@@ -70,7 +70,7 @@ class P2TrainExploration(_P2Protocol):
     recorded, and the bumper forbids moving toward it until a free move, as in
     :class:`P1Exploration`.
 
-    The camera is P2's (:func:`~anticipation.sensing.sectors.p2_camera`) unless one is passed.
+    The camera is P2's (:func:`~anticipation.world.omnicam.p2_camera`) unless one is passed.
     Thresholds, measured with it (noise off, the robot driven straight at one brick of the
     circle): a brick ahead reads 50 px at 0.3 m from the bumper, 43 px at 0.2 m, 39 px at
     0.15 m and 35 px at 0.1 m; beside the robot (sectors 2, 3) 44.5-46 px at 0.3 m, 38-40 px at
@@ -98,7 +98,7 @@ class P2TrainExploration(_P2Protocol):
         balance: favour rarer velocity pairs, default True.
         balance_power: exponent of the balancing weight, default 3.
         speed_noise_mm_s, keep_rgb, start_margin_m, scale: as for :class:`P1Exploration`.
-        camera: default P2's (:func:`~anticipation.sensing.sectors.p2_camera`).
+        camera: default P2's (:func:`~anticipation.world.omnicam.p2_camera`).
         chunk_patterns: patterns per checkpoint chunk.
         sensor: a :class:`~anticipation.sensing.sectors.SectorSensor`.
     """

@@ -60,7 +60,6 @@ __all__ = [
     "SectorSensor",
     "N_SECTORS",
     "P2_CAMERA_PARAMS",
-    "p2_camera",
     "p2_geometry",
     "p2_sensor",
 ]
@@ -70,16 +69,6 @@ N_SECTORS = 10
 
 SECTOR_DEG = 360.0 / N_SECTORS
 """Angular width of one sector (deg): 36."""
-
-
-def p2_camera(**overrides: Any) -> Any:
-    """P2's simulated camera (moved to :func:`anticipation.world.omnicam.p2_camera`).
-
-    Kept until the last callers import it from the world; perception uses :func:`p2_geometry`.
-    """
-    from anticipation.world.omnicam import p2_camera as world_p2_camera
-
-    return world_p2_camera(**overrides)
 
 
 def p2_geometry(**overrides: Any) -> OmniGeometry:

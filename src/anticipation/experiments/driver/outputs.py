@@ -3,7 +3,8 @@
 :func:`results_document` assembles the document (format:
 :mod:`~anticipation.experiments.driver.schema`, ``docs/results-json.md``) from the entries of
 the experiments; :func:`write_outputs` writes it and then the reports, in the order that keeps
-``results.json`` and the reports describing the same run when a write fails.
+``results.json`` and the reports describing the same run when a write fails;
+:class:`ReproduceOutcome` is what a run hands back (the document and the paths written).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import json
 import platform
 import sys
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -27,6 +29,7 @@ from anticipation.experiments.sweep import usable_cpus
 __all__ = [
     "REPORT_FILES",
     "RESULTS_FILE",
+    "ReproduceOutcome",
     "logger",
     "machine_info",
     "results_document",
@@ -37,6 +40,31 @@ __all__ = [
 
 RESULTS_FILE = "results.json"
 REPORT_FILES = ("report.html", "report.md")
+
+
+@dataclass
+class ReproduceOutcome:
+    """What :func:`~anticipation.experiments.driver.reproduce.reproduce` produced.
+
+    Attributes:
+        results: the ``results.json`` document.
+        results_path: ``OUT/results.json``.
+        report_html: ``OUT/report.html``.
+        report_md: ``OUT/report.md``.
+        failed: ids of the experiments that raised, plus ``"import:MODULE"`` for experiment
+            modules that could not be imported.
+    """
+
+    results: dict[str, Any]
+    results_path: Path
+    report_html: Path
+    report_md: Path
+    failed: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        """True when every selected experiment ran (targets may still be missed)."""
+        return not self.failed
 
 
 def results_document(

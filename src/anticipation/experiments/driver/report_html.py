@@ -2,39 +2,32 @@
 
 Figures are relative links to ``figures/`` beside the page (GIFs of mental simulations animate
 in any browser). The content and its order are the report's (:mod:`~anticipation.experiments.
-driver.report`); this module only writes them as HTML.
+driver.report`); this module only writes them as HTML: the page (header, overview, summary,
+the papers' sections, timings), each experiment's article
+(:mod:`~anticipation.experiments.driver.report_html_entry`) and the markup pieces both use
+(:mod:`~anticipation.experiments.driver.report_html_markup`).
 """
 
 from __future__ import annotations
 
-import html
-from collections.abc import Mapping, Sequence
-from pathlib import Path
+from collections.abc import Mapping
 from typing import Any
-from urllib.parse import quote
 
 from anticipation.experiments.driver.report_format import (
-    MAX_CELL,
     PAPER_TITLES,
-    UNCLIPPED,
-    column_header,
     derived_rows,
-    duration,
     entries_of,
-    format_value,
-    is_number,
     module_paper,
     papers_of,
     run_lines,
-    table_columns,
-    values_rows,
 )
+from anticipation.experiments.driver.report_html_entry import html_entry
+from anticipation.experiments.driver.report_html_markup import badge, cell, esc, html_table
 from anticipation.experiments.driver.report_targets import (
     TargetRow,
     basis_label,
     entry_status,
     overview,
-    target_text,
 )
 
 __all__ = ["render_html"]
@@ -59,33 +52,6 @@ nav a { margin-right: 1.2em; }
 """
 
 
-def _esc(text: Any) -> str:
-    return html.escape(str(text), quote=True)
-
-
-def _cell(value: Any, max_len: int = UNCLIPPED) -> str:
-    cls = ' class="num"' if is_number(value) else ""
-    return f"<td{cls}>{_esc(format_value(value, max_len))}</td>"
-
-
-def _html_table(header: Sequence[str] | None, rows: Sequence[Sequence[str]]) -> str:
-    body = "".join("<tr>" + "".join(row) + "</tr>" for row in rows)
-    if header is None:
-        return f"<table><tbody>{body}</tbody></table>"
-    head = "".join(f"<th>{_esc(h)}</th>" for h in header)
-    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
-
-
-def _badge(target: Mapping[str, Any]) -> str:
-    badge = (
-        '<span class="met">MET</span>'
-        if target["meets_target"]
-        else '<span class="missed">MISSED</span>'
-    )
-    caveat = target.get("caveat") or ""
-    return badge + (f' <span class="caveat">{_esc(caveat)}</span>' if caveat else "")
-
-
 def _html_overview(results: Mapping[str, Any]) -> str:
     """The targets at a glance: missed (with their values), then met, each qualified."""
     missed, met = overview(results)
@@ -93,12 +59,12 @@ def _html_overview(results: Mapping[str, Any]) -> str:
     def rows(items: list[TargetRow]) -> list[list[str]]:
         return [
             [
-                f'<td><a href="#{_esc(r.experiment)}"><code>{_esc(r.experiment)}</code></a></td>',
-                f"<td>{_esc(r.target['target'])}</td>",
-                f"<td>{_esc(basis_label(r.target))}</td>",
-                _cell(r.target["paper"]),
-                _cell(r.target["measured"]),
-                f"<td>{_badge(r.target)}</td>",
+                f'<td><a href="#{esc(r.experiment)}"><code>{esc(r.experiment)}</code></a></td>',
+                f"<td>{esc(r.target['target'])}</td>",
+                f"<td>{esc(basis_label(r.target))}</td>",
+                cell(r.target["paper"]),
+                cell(r.target["measured"]),
+                f"<td>{badge(r.target)}</td>",
             ]
             for r in items
         ]
@@ -106,89 +72,11 @@ def _html_overview(results: Mapping[str, Any]) -> str:
     header = ["experiment", "target", "threshold", "paper", "measured", ""]
     out = ['<section id="targets"><h2>Reproduction targets</h2>']
     out.append(f"<h3>Missed ({len(missed)})</h3>")
-    out.append(_html_table(header, rows(missed)) if missed else "<p>None.</p>")
+    out.append(html_table(header, rows(missed)) if missed else "<p>None.</p>")
     out.append(f"<h3>Met ({len(met)})</h3>")
-    out.append(_html_table(header, rows(met)) if met else "<p>None.</p>")
+    out.append(html_table(header, rows(met)) if met else "<p>None.</p>")
     out.append("</section>")
     return "\n".join(out)
-
-
-def _html_entry(exp_id: str, entry: Mapping[str, Any], scale: str) -> str:
-    parts = [
-        f'<article id="{_esc(exp_id)}"><h3>{_esc(entry["title"])} <code>{_esc(exp_id)}</code></h3>'
-    ]
-    if entry["status"] == "failed":
-        parts.append(
-            f'<div class="failed"><strong>FAILED</strong> after {duration(entry["seconds"])}: '
-            f"<code>{_esc(entry['error'])}</code><details><summary>traceback</summary>"
-            f"<pre>{_esc(entry['traceback'])}</pre></details></div>"
-        )
-    else:
-        how = (
-            f'<span class="cached">reused from the cache (computed in '
-            f"{duration(entry['computed_seconds'])})</span>"
-            if entry["cached"]
-            else f"computed in {duration(entry['seconds'])}"
-        )
-        parts.append(f"<p>Status: ok, {how}.</p>")
-    if entry["targets"]:
-        rows = [
-            [
-                f"<td>{_esc(target_text(t))}</td>",
-                f"<td>{_esc(basis_label(t))}</td>",
-                _cell(t["paper"]),
-                _cell(t["measured"]),
-                f"<td>{_badge(t)}</td>",
-            ]
-            for t in entry["targets"]
-        ]
-        parts.append(
-            "<h4>Targets</h4>" + _html_table(["target", "threshold", "paper", "measured", ""], rows)
-        )
-    for number, figure in enumerate(entry["figures"], 1):
-        src = quote(Path(figure["path"]).as_posix())
-        parts.append(
-            f'<figure><img src="{_esc(src)}" alt="{_esc(exp_id)}, figure {number}">'
-            f"<figcaption><strong>{_esc(exp_id)}, figure {number}.</strong> "
-            f'{_esc(figure["caption"])} <span class="scale">[{_esc(scale)} scale]</span>'
-            "</figcaption></figure>"
-        )
-    paper = entry.get("paper") or {}
-    for name, rows in (entry.get("tables") or {}).items():
-        paper_rows = paper.get(name) if isinstance(paper.get(name), list) else None
-        columns, merged = table_columns(rows, paper_rows)
-        body = [[_cell(row.get(c)) for c in columns] for row in merged]
-        header = [column_header(c, columns) for c in columns]
-        parts.append(f"<h4>Table: {_esc(name)}</h4>" + _html_table(header, body))
-    values = values_rows(entry)
-    if values:
-        rows = [
-            [f"<td><code>{_esc(k)}</code></td>", _cell(p, MAX_CELL), _cell(v, MAX_CELL)]
-            for k, p, v in values
-        ]
-        parts.append(
-            f"<details><summary>all measured values ({len(rows)})</summary>"
-            + _html_table(["quantity", "paper", "this run"], rows)
-            + "</details>"
-        )
-    if entry.get("notes"):
-        parts.append(f"<h4>Notes</h4><p>{_esc(entry['notes'])}</p>")
-    if entry["stages"]:
-        rows = [
-            [
-                f"<td><code>{_esc(s['stage'])}</code></td>",
-                f"<td>{'reused' if s['cached'] else 'built'}</td>",
-                _cell(round(s["seconds"], 2)),
-            ]
-            for s in entry["stages"]
-        ]
-        parts.append(
-            "<details><summary>stages</summary>"
-            + _html_table(["stage", "", "seconds"], rows)
-            + "</details>"
-        )
-    parts.append("</article>")
-    return "\n".join(parts)
 
 
 def render_html(results: Mapping[str, Any]) -> str:
@@ -202,75 +90,75 @@ def render_html(results: Mapping[str, Any]) -> str:
         "<!DOCTYPE html>",
         '<html lang="en"><head><meta charset="utf-8">',
         '<meta name="viewport" content="width=device-width, initial-scale=1">',
-        f"<title>anticipation: reproduction at the {_esc(scale)} scale</title>",
+        f"<title>anticipation: reproduction at the {esc(scale)} scale</title>",
         f"<style>{_CSS}</style></head><body>",
         "<h1>Perception by mental simulation: reproduction report</h1>",
         "<p>Every experiment of the three papers, run in the simulated worlds from exploration "
         "to judgment; each measured number stands beside the paper's. Machine-readable: "
         '<a href="results.json">results.json</a>.</p>',
-        _html_table(
+        html_table(
             None,
-            [[f"<th>{_esc(k)}</th>", f"<td>{_esc(v)}</td>"] for k, v in run_lines(results)],
+            [[f"<th>{esc(k)}</th>", f"<td>{esc(v)}</td>"] for k, v in run_lines(results)],
         ),
     ]
     if papers:
         out.append(
             "<nav>"
-            + "".join(f'<a href="#{p}">{_esc(PAPER_TITLES[p].split(" — ")[0])}</a>' for p in papers)
+            + "".join(f'<a href="#{p}">{esc(PAPER_TITLES[p].split(" — ")[0])}</a>' for p in papers)
             + '<a href="#timings">timings</a></nav>'
         )
     out.append(_html_overview(results))
     rows = [
         [
-            f'<td><a href="#{_esc(i)}"><code>{_esc(i)}</code></a></td>',
-            f"<td>{_esc(e['title'])}</td>",
-            f"<td>{_esc(entry_status(e))}</td>",
-            _cell(round(e["seconds"], 1)),
+            f'<td><a href="#{esc(i)}"><code>{esc(i)}</code></a></td>',
+            f"<td>{esc(e['title'])}</td>",
+            f"<td>{esc(entry_status(e))}</td>",
+            cell(round(e["seconds"], 1)),
         ]
         for i, e in results["experiments"].items()
     ]
     if rows:
         out.append(
-            "<h2>Summary</h2>" + _html_table(["id", "experiment", "targets", "seconds"], rows)
+            "<h2>Summary</h2>" + html_table(["id", "experiment", "targets", "seconds"], rows)
         )
     for paper in papers:
-        out.append(f'<section class="paper" id="{paper}"><h2>{_esc(PAPER_TITLES[paper])}</h2>')
+        out.append(f'<section class="paper" id="{paper}"><h2>{esc(PAPER_TITLES[paper])}</h2>')
         for error in results["import_errors"]:
             if module_paper(error["module"]) == paper:
                 out.append(
                     f'<div class="failed"><strong>FAILED to import</strong> '
-                    f"<code>{_esc(error['module'])}</code>: <code>{_esc(error['error'])}</code>"
-                    f"<details><summary>traceback</summary><pre>{_esc(error['traceback'])}"
+                    f"<code>{esc(error['module'])}</code>: <code>{esc(error['error'])}</code>"
+                    f"<details><summary>traceback</summary><pre>{esc(error['traceback'])}"
                     "</pre></details></div>"
                 )
         for exp_id, entry in entries_of(results, paper):
-            out.append(_html_entry(exp_id, entry, scale))
+            out.append(html_entry(exp_id, entry, scale))
         derived = derived_rows(results) if paper == "p1" else []
         if derived:
-            rows = [[f"<td>{_esc(k)}</td>", _cell(p), _cell(v)] for k, p, v in derived]
+            rows = [[f"<td>{esc(k)}</td>", cell(p), cell(v)] for k, p, v in derived]
             out.append(
                 "<article><h3>Across experiments</h3>"
-                + _html_table(["quantity", "paper", "this run"], rows)
+                + html_table(["quantity", "paper", "this run"], rows)
                 + "</article>"
             )
         out.append("</section>")
     seconds = results["seconds"]
-    rows = [["<td>discover experiments</td>", _cell(seconds["discover"])]]
+    rows = [["<td>discover experiments</td>", cell(seconds["discover"])]]
     rows += [
-        [f"<td>stage <code>{_esc(k)}</code></td>", _cell(v)] for k, v in seconds["stages"].items()
+        [f"<td>stage <code>{esc(k)}</code></td>", cell(v)] for k, v in seconds["stages"].items()
     ]
     rows += [
-        [f"<td>experiment <code>{_esc(k)}</code></td>", _cell(v)]
+        [f"<td>experiment <code>{esc(k)}</code></td>", cell(v)]
         for k, v in seconds["experiments"].items()
     ]
     rows += [
-        ["<td>report</td>", _cell(seconds["report"])],
-        ["<th>total</th>", _cell(seconds["total"])],
+        ["<td>report</td>", cell(seconds["report"])],
+        ["<th>total</th>", cell(seconds["total"])],
     ]
     out.append(
         '<section id="timings"><h2>Timings</h2><p>Wall time in seconds. A stage\'s time excludes '
         "the stages built inside it; an experiment's time includes its stages.</p>"
-        + _html_table(["", "seconds"], rows)
+        + html_table(["", "seconds"], rows)
         + "</section>"
     )
     out.append("</body></html>")

@@ -26,7 +26,7 @@ stops the run; every file is written atomically, so nothing half-written is left
 the next run continues from the last completed stage.
 
 The names of the modules this one is built from (``select_experiments``, ``code_fingerprint``,
-``machine_info``, ``RESULTS_FILE``, ...) are importable from here too.
+``machine_info``, ``RESULTS_FILE``, ``ReproduceOutcome``, ...) are importable from here too.
 """
 
 from __future__ import annotations
@@ -38,7 +38,6 @@ import time
 import traceback
 from collections.abc import Iterable, Mapping
 from concurrent.futures import Executor
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -51,6 +50,7 @@ from anticipation.experiments.driver.fingerprint import code_fingerprint
 from anticipation.experiments.driver.outputs import (
     REPORT_FILES,
     RESULTS_FILE,
+    ReproduceOutcome,
     logger,
     machine_info,
     results_document,
@@ -85,31 +85,6 @@ __all__ = [
 
 _WHERE = "reproduce"
 """The ``<where>`` of this module's :class:`~anticipation.errors.ConfigError` messages."""
-
-
-@dataclass
-class ReproduceOutcome:
-    """What :func:`reproduce` produced.
-
-    Attributes:
-        results: the ``results.json`` document.
-        results_path: ``OUT/results.json``.
-        report_html: ``OUT/report.html``.
-        report_md: ``OUT/report.md``.
-        failed: ids of the experiments that raised, plus ``"import:MODULE"`` for experiment
-            modules that could not be imported.
-    """
-
-    results: dict[str, Any]
-    results_path: Path
-    report_html: Path
-    report_md: Path
-    failed: list[str] = field(default_factory=list)
-
-    @property
-    def ok(self) -> bool:
-        """True when every selected experiment ran (targets may still be missed)."""
-        return not self.failed
 
 
 def discover(only_papers: Iterable[str] = PAPERS) -> tuple[dict[str, Experiment], list[dict]]:

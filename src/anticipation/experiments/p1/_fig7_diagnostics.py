@@ -46,13 +46,19 @@ P1_LITERAL = "q=5, s²=0"
 
 
 def diagnose(
-    fwd: Any, den5: Any, truth: np.ndarray, sims: dict[str, np.ndarray], cmds: np.ndarray
+    fwd: Any,
+    den5: Any,
+    s2: float,
+    truth: np.ndarray,
+    sims: dict[str, np.ndarray],
+    cmds: np.ndarray,
 ) -> dict[str, Any]:
     """The diagnostics of the module docstring for one set of rollouts.
 
     Args:
         fwd: the forward model of the rollouts.
-        den5: their q = 5 denoiser (with the prediction noise the rollout used).
+        den5: their q = 5 denoiser.
+        s2: the prediction noise the q = 5 rollout denoised with.
         truth: the world's images (S, T + 1, 40, 40).
         sims: the rollouts by name (S, T + 1, 40, 40); needs ``raw``, ``q=1``, ``q=5`` and
             ``q=5, s²=0``.
@@ -73,9 +79,11 @@ def diagnose(
 
     per_step_floor = {
         "forward step from the truth": one_step_vanished,
-        "forward step + q=5 denoiser from the truth": vanish_rate_of(den5.transform(one)),
+        "forward step + q=5 denoiser from the truth": vanish_rate_of(
+            den5.transform(one, prediction_noise=s2)
+        ),
         "q=5 denoiser on the true image": vanish_rate_of(
-            den5.transform(torch.from_numpy(truth[:, 1:].reshape(-1, *shape)))
+            den5.transform(torch.from_numpy(truth[:, 1:].reshape(-1, *shape)), prediction_noise=s2)
         ),
     }
     by_size = {

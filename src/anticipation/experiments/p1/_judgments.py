@@ -102,10 +102,11 @@ def load_run(run: TrainingRun) -> Any:
     from anticipation.simulate.rollout import Anticipator
 
     forward = load_forward_model(run.forward)
-    denoiser = None if run.denoiser is None else PatchDenoiser.load(run.denoiser)
-    if denoiser is not None:
-        denoiser.prediction_noise = run.prediction_noise
-    return Anticipator(forward, denoiser)
+    if run.denoiser is None:
+        return Anticipator(forward)
+    return Anticipator(
+        forward, PatchDenoiser.load(run.denoiser), prediction_noise=run.prediction_noise
+    )
 
 
 def run_plan_task(

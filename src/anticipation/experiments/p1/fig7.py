@@ -138,18 +138,16 @@ def measure(ctx: RunContext, cfg: Fig7Config) -> dict[str, Any]:
     sims: dict[str, np.ndarray] = {"raw": Anticipator(fwd).rollout(start, cmds).numpy()}
     for q in cfg.qs:
         den = PatchDenoiser.load(pipe.p1_denoiser(ctx, run=0, q=q))
-        den.prediction_noise = s2
-        sims[f"q={q}"] = Anticipator(fwd, den).rollout(start, cmds).numpy()
+        sims[f"q={q}"] = Anticipator(fwd, den, prediction_noise=s2).rollout(start, cmds).numpy()
         if q == 5:  # P1's Algorithm 1 literally: line 6 as if the prediction were clean
-            den.prediction_noise = 0.0
-            sims[P1_LITERAL] = Anticipator(fwd, den).rollout(start, cmds).numpy()
-            den.prediction_noise = s2
+            literal = Anticipator(fwd, den, prediction_noise=0.0)
+            sims[P1_LITERAL] = literal.rollout(start, cmds).numpy()
             den5 = den  # for the per-step diagnostics below
     sims["unchanged"] = np.repeat(start[:, None], steps + 1, axis=1)
     pixel = {k: ((v - truth) ** 2).mean(axis=(0, 2, 3)).tolist() for k, v in sims.items()}
     obstacle = {k: obstacle_curve(v, truth) for k, v in sims.items()}
     q5 = "q=5"
-    diagnostics = diagnose(fwd, den5, truth, sims, cmds)
+    diagnostics = diagnose(fwd, den5, s2, truth, sims, cmds)
     return {
         "truth": truth,
         "sims": sims,

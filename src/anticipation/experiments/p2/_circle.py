@@ -40,8 +40,8 @@ def too_close_px() -> np.ndarray:
 
 
 def camera() -> Any:
-    """P2's camera (:func:`~anticipation.sensing.sectors.p2_camera`), as the protocols use it."""
-    from anticipation.sensing.sectors import p2_camera
+    """P2's camera (:func:`~anticipation.world.omnicam.p2_camera`), as the protocols use it."""
+    from anticipation.world.omnicam import p2_camera
 
     return p2_camera()
 

@@ -6,7 +6,7 @@ image; draw a goal sector uniformly among the 10 and a goal value uniformly in [
 with :func:`~anticipation.simulate.goal.plan_goal` (chain grown from one link until the predicted
 value is within 0.5 px, all speeds starting at zero); execute the planned commands in the
 simulated world (:class:`~anticipation.world.pioneer.PioneerWorld` with P2's camera,
-:func:`~anticipation.sensing.sectors.p2_camera`; 2 s per link, with its speed noise); take the
+:func:`~anticipation.world.omnicam.p2_camera`; 2 s per link, with its speed noise); take the
 final image and compare its goal-sector value with the goal. The goals of sequence ``j`` are the
 same for every optimiser (the robot's path, and so its start images, differ).
 
@@ -49,7 +49,6 @@ from anticipation.experiments.base import (
     ExperimentResult,
     Figure,
     RunContext,
-    Target,
     register,
 )
 from anticipation.experiments.p2 import _pipeline as P
@@ -59,8 +58,6 @@ from anticipation.experiments.p2._goal_runs import (
     measured_speed_noise,
 )
 from anticipation.experiments.p2._table1_outputs import (
-    LABELS,
-    better_of_sa_powell,
     table1_figure,
     tables,
 )
@@ -68,11 +65,11 @@ from anticipation.experiments.p2._table1_rows import (
     NEAR_GOAL_PX,
     PAPER,
     ROWS,
-    _at_least_as_good,
     near_goal_failures,
     standard_errors,
     summarise,
 )
+from anticipation.experiments.p2._table1_targets import targets_of
 
 ID = "p2.table1"
 
@@ -142,41 +139,6 @@ def figures(ctx: RunContext, cfg: Table1Config, measured: dict[str, Any]) -> lis
     return [
         table1_figure(ctx, cfg.scale, measured["scene"], measured["by_method"], measured["rows"])
     ]
-
-
-def targets_of(rows: dict[str, dict], pooled: dict[str, dict], n_seeds: int) -> list[Target]:
-    """Table 1's targets from the first seed's ``rows`` and the ``pooled`` rows, per method."""
-    targets = []
-    for m in ("anneal", "powell"):
-        ok = _at_least_as_good(rows[m], PAPER[m])
-        targets.append(
-            Target(
-                f"Table 1, {LABELS[m]}: every row at least as good as the paper's",
-                {k: rows[m][k] for k, _, _ in ROWS} | {"rows_met": ok},
-                all(ok.values()),
-                paper={k: PAPER[m][k] for k, _, _ in ROWS},
-                basis="paper",
-            )
-        )
-    better = better_of_sa_powell(pooled)
-    ok_cem = _at_least_as_good(pooled["cem"], better)
-    n_pooled = pooled["cem"]["n_runs"]
-    targets.append(
-        Target(
-            "Table 1, CEM: every row at least as good as the better of SA and Powell, all three "
-            f"on the same {n_pooled} goals per method ({n_seeds} goal "
-            f"seed{'s' if n_seeds > 1 else ''}, pooled)",
-            {k: pooled["cem"][k] for k, _, _ in ROWS}
-            | {"better_of_sa_powell": {k: better[k] for k, _, _ in ROWS}, "rows_met": ok_cem},
-            all(ok_cem.values()),
-            paper=None,
-        )
-    )
-    collisions = sum(pooled[m]["collisions"] for m in METHODS)
-    targets.append(
-        Target("no collisions (all methods)", collisions, collisions == 0, paper=0, basis="paper")
-    )
-    return targets
 
 
 def result(cfg: Table1Config, measured: dict[str, Any], figures: list[Figure]) -> ExperimentResult:
