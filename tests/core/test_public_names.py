@@ -10,12 +10,18 @@ import sys
 import pytest
 
 PACKAGES = [
+    "anticipation.models",
+    "anticipation.denoise",
+    "anticipation.simulate",
     "anticipation.sensing",
     "anticipation.world",
     "anticipation.explore",
     "anticipation.act",
 ]
 A_SUBMODULE = {
+    "anticipation.models": "pixel_mlp",
+    "anticipation.denoise": "patches",
+    "anticipation.simulate": "rollout",
     "anticipation.sensing": "retina",
     "anticipation.world": "scene",
     "anticipation.explore": "dataset",
