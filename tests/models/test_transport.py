@@ -154,18 +154,28 @@ def _total_loss(m: TransportForwardModel, params, data) -> tuple[float, list[tor
         ]
         frames.sort(key=lambda f: -len(f))
         groups.append((c.astype(np.float32), (src[mine], dst[mine]), frames))
-    one, chain, grads = m._loss_and_grad(params, flat, groups)
-    return one + m.chain_weight * chain, grads
+    one, chain, mass, grads = m._loss_and_grad(params, flat, groups)
+    return one + m.chain_weight * chain + m.mass_weight * mass, grads
 
 
-def test_chain_loss_gradient_matches_finite_differences(data):
-    m = TransportForwardModel(radius=1, chain_weight=0.7, max_chain=4, progress=False)
+@pytest.mark.parametrize(("kernel", "mass_weight"), [("free", 0.0), ("gaussian", 0.3)])
+def test_chain_loss_gradient_matches_finite_differences(data, kernel, mass_weight):
+    m = TransportForwardModel(
+        radius=1,
+        chain_weight=0.7,
+        max_chain=4,
+        kernel=kernel,
+        mass_weight=mass_weight,
+        progress=False,
+    )
     m._set_structure(np.ones((40, 40), bool))
     m.constant_ = np.zeros((40, 40), np.float32)
     m._constant_flat = torch.zeros(1600)
     g = torch.Generator().manual_seed(1)
     params = [
-        torch.randn(1600, m.n_window + 1, 6, generator=g, dtype=torch.float64),
+        torch.randn(
+            1600, 4 if kernel == "gaussian" else m.n_window + 1, 6, generator=g, dtype=torch.float64
+        ),
         torch.randn(1600, generator=g, dtype=torch.float64),
         torch.randn(1600, generator=g, dtype=torch.float64),
     ]

@@ -47,6 +47,35 @@ What follows from the form, and why it was chosen:
 
 Pixels whose training target never varies beyond sensor noise (``skip_tol``) predict their
 training mean, as in :class:`~anticipation.models.pixel_mlp.PixelForwardModel`.
+
+Kernels. With ``kernel="free"`` (the default) each of the 121 × 6 logits of a pixel is its own
+parameter. ``kernel="gaussian"`` constrains them to Θ_{p,o,f} = α_{p,f} o_row + β_{p,f} o_col +
+γ_{p,f} |o|²: each pixel's window weights are a Gaussian whose centre and width are functions
+of φ(v), a motor-conditioned flow sampled by a Gaussian kernel (18 instead of 726 window
+parameters per pixel). The saved logits have the free form either way, so every loader and
+the inference code are the same.
+
+Mass budget. The weights say where each pixel's content *comes from*; summed over the outputs
+they also say how much of each source pixel's content *goes on*: its mass budget
+Σ_p w_{p→j} (:meth:`TransportForwardModel.mass_budget`). A rotation on the spot passes every
+pixel on exactly once (budget 1). ``mass_weight`` > 0 adds the penalty (budget − 1)² per
+active source pixel and command to the training loss.
+
+What the validation scenes said (2026-12-17, quick models, 6 spin starts in the validation
+arenas with 33 obstacles, 36 steps of (25, −25), the 16 validation dead ends; ``p1.chains``
+reports the budget): the fitted free kernel's budgets are far from 1 (10th-90th percentile
+0.25-1.58 under (25, −25) at quick scale, 0.25-1.48 at paper scale). A tenth of the source
+pixels pass on less than a quarter of their content, another tenth copy theirs into one and a
+half pixels or more: there obstacles are lost in a step, and over a chain the blobs drift
+together into round spots. None of the following raised the share of obstacles back after the
+full turn or lowered the validation dead-end errors, so the defaults stay: the Gaussian kernel
+(budgets 0.21-1.39; it leans on the appearance source instead, mean weight 0.14 against 0.02,
+which fades every obstacle geometrically over a chain); the mass penalty at weight 0.1
+(budgets 0.58-1.11, but 97 % of the obstacles gone by step 10); at inference, sharper softmax
+weights (temperature 1.5-2), ρ = 1 everywhere, Sinkhorn balancing of the budgets (1-30
+iterations), or no appearance source. The per-step loss looks like a sampling problem of
+chained resampling (narrow kernels skip or duplicate sources, wide ones diffuse) more than one
+of the kernel's parameterisation.
 """
 
 from __future__ import annotations
@@ -76,6 +105,8 @@ from anticipation.models.pixel_mlp import (
 from anticipation.models.training import RPROP_VARIANTS, TrainingHistory, train_full_batch
 
 KIND = "transport"
+KERNELS = ("free", "gaussian")
+"""How the window logits are parameterised (:class:`TransportForwardModel`, ``kernel``)."""
 N_FEATURES = 6
 _BAND_CACHE = 16
 """Commands whose weights and band :meth:`TransportForwardModel._cached_band` keeps (~3.6 MB
@@ -166,10 +197,19 @@ class TransportForwardModel(Estimator):
         speed_scale: wheel speeds (mm/s) are divided by this in φ(v) (60: P1's largest).
         center_logit: initial logit of the pixel's own source (the model starts as "image
             unchanged"; an uninformed pixel stays put instead of spreading).
+        kernel: ``"free"``: every window logit Θ_{p,o,f} is its own parameter;
+            ``"gaussian"``: Θ_{p,o,f} = α_{p,f} o_row + β_{p,f} o_col + γ_{p,f} |o|², so that
+            each pixel's weights are a Gaussian over its window whose centre and width move
+            with the command (module docstring, "Kernels").
         appearance: include the appearance source ∗ (``False``: pure transport).
         reaction: learn the per-pixel reaction ρ (``False``: ρ = 0).
         chain_weight: weight of the open-loop chain loss against the one-step loss (0: one
             step only).
+        mass_weight: weight of the *mass budget* penalty: per command and active source
+            pixel j, (Σ_p w_{p→j} − 1)², the total weight pixel j sends to the next image, once
+            per one-step pattern (0: none). A rotation sends every pixel's content somewhere
+            exactly once; a source that feeds no output drops its obstacle, one that feeds two
+            doubles it (module docstring, "Mass budget").
         max_chain: longest open-loop chain trained (steps; exploration sequences have ≤ 4
             moving intervals).
         epochs: full-batch RPROP epochs.
@@ -200,9 +240,11 @@ class TransportForwardModel(Estimator):
         "radius": [Interval(int, 1, 19)],
         "speed_scale": [Interval(float, 0, None, closed="neither")],
         "center_logit": [Interval(float, 0, 20)],
+        "kernel": [Options(KERNELS)],
         "appearance": [InstanceOf((bool,))],
         "reaction": [InstanceOf((bool,))],
         "chain_weight": [Interval(float, 0, None)],
+        "mass_weight": [Interval(float, 0, None)],
         "max_chain": [Interval(int, 1, 50)],
         "epochs": [Interval(int, 0, None)],
         "variant": [Options(RPROP_VARIANTS)],
@@ -226,9 +268,11 @@ class TransportForwardModel(Estimator):
         radius: int = 5,
         speed_scale: float = 60.0,
         center_logit: float = 6.0,
+        kernel: str = "free",
         appearance: bool = True,
         reaction: bool = True,
         chain_weight: float = 1.0,
+        mass_weight: float = 0.0,
         max_chain: int = 4,
         epochs: int = 200,
         variant: str = "rprop+",
@@ -248,9 +292,11 @@ class TransportForwardModel(Estimator):
         self.radius = radius
         self.speed_scale = speed_scale
         self.center_logit = center_logit
+        self.kernel = kernel
         self.appearance = appearance
         self.reaction = reaction
         self.chain_weight = chain_weight
+        self.mass_weight = mass_weight
         self.max_chain = max_chain
         self.epochs = epochs
         self.variant = variant
@@ -379,6 +425,31 @@ class TransportForwardModel(Estimator):
         if self.appearance:
             y = y + w[:, :, k] * appearance
         return y
+
+    def _mass_budget(self, w: torch.Tensor) -> torch.Tensor:
+        """Per active source pixel, the total window weight it sends under one command [P].
+
+        ``w`` is the command's weights [P, S]. A pixel whose budget is below 1 loses part of
+        its content in the step, one above 1 copies it into more pixels than it covers.
+        """
+        k = self.n_window
+        sent = w.new_zeros(N_PIXELS + 1).index_add(0, self._index.reshape(-1), w[:, :k].reshape(-1))
+        return sent[self._pixels]
+
+    def mass_budget(self, command: Any) -> np.ndarray:
+        """The learned mass budget of every pixel under ``command`` (NaN where inactive).
+
+        Returns:
+            float32 (40, 40): Σ_p w_{p→j}, the total weight each source pixel j sends to the
+            next image (1 everywhere for a lossless rotation; module docstring).
+        """
+        self._check_is_fitted()
+        c = _as_tensor(command, "command", (2,), self.device)
+        with torch.no_grad():
+            budget = self._mass_budget(self._weights(c, self.logits_)[0]).cpu().numpy()
+        full = np.full(N_PIXELS, np.nan, np.float32)
+        full[self._pixels.cpu().numpy()] = budget
+        return full.reshape(SIZE, SIZE)
 
     @staticmethod
     def _react(y: torch.Tensor, rho: torch.Tensor) -> torch.Tensor:
@@ -518,12 +589,40 @@ class TransportForwardModel(Estimator):
         return np.stack([(w * dr).sum(2) / tot, (w * dc).sum(2) / tot], axis=2)
 
     # ------------------------------------------------------------------ training
+    def _window_basis(self) -> torch.Tensor:
+        """(K, 3) per window offset o: (o_row, o_col, |o|²), the ``gaussian`` kernel's basis."""
+        r = self.radius
+        dy, dx = np.divmod(np.arange(self.n_window), 2 * r + 1)
+        o = np.stack([dy - r, dx - r], axis=1).astype(np.float32)
+        basis = np.concatenate([o, (o**2).sum(1, keepdims=True)], axis=1)
+        return torch.from_numpy(basis).to(self._pixels.device)
+
+    def _logits_of(self, kern: torch.Tensor) -> torch.Tensor:
+        """Θ [P, S, 6] from the first training parameter (itself for ``free`` kernels).
+
+        A ``gaussian`` parameter is [P, 4, 6]: per pixel and motor feature the coefficients of
+        (o_row, o_col, |o|²) over the window, then the appearance logit. With γ < 0 the window
+        weights are exp(−|o − μ|² / 2σ²) / Z, centre μ = −(α, β) / 2γ and σ² = −1 / 2γ, all
+        functions of φ(v) (|μ|² is the same for every source and cancels in the softmax).
+        """
+        if self.kernel == "free":
+            return kern
+        window = torch.einsum("kc,pcf->pkf", self._window_basis().to(kern.dtype), kern[:, :3])
+        return torch.cat([window, kern[:, 3:4]], dim=1)
+
     def _init_params(self) -> list[torch.Tensor]:
         n_p, s = self._pixels.numel(), self.n_window + 1
         dev = self._pixels.device
-        logits = torch.zeros(n_p, s, N_FEATURES, device=dev)
-        logits[:, self.n_window // 2, 0] = float(self.center_logit)
-        logits[:, self.n_window, 0] = -float(self.center_logit)  # appearance starts unused
+        if self.kernel == "gaussian":
+            # the same start as the free kernel: own source ahead of its neighbours by
+            # center_logit, the appearance source that far behind the own source
+            logits = torch.zeros(n_p, 4, N_FEATURES, device=dev)
+            logits[:, 2, 0] = -float(self.center_logit)
+            logits[:, 3, 0] = -float(self.center_logit)
+        else:
+            logits = torch.zeros(n_p, s, N_FEATURES, device=dev)
+            logits[:, self.n_window // 2, 0] = float(self.center_logit)
+            logits[:, self.n_window, 0] = -float(self.center_logit)  # appearance starts unused
         # a_p starts at the pixel's mean target: what appears is what is usually there
         app_logit = torch.logit(torch.from_numpy(self.constant_.ravel()).clamp(0.02, 0.98))
         app_logit = app_logit.to(dev)
@@ -542,31 +641,39 @@ class TransportForwardModel(Estimator):
         """Sum of squared errors of the one-step pairs and of the open-loop chains.
 
         Args:
-            params: [Θ, appearance logits, reaction logits] (leaf tensors).
+            params: [Θ (or the ``gaussian`` kernel's coefficients), appearance logits,
+                reaction logits] (leaf tensors).
             frames: flat frames [F, 1 600].
             groups: per distinct command ``(command (2,), (src, dst) of its one-step
                 patterns, its chains' frame indices f_0..f_n, longest first)``.
             grad: also back-propagate (otherwise only the losses are computed).
 
         Returns:
-            ``(one-step SSE, chain SSE, gradients of their weighted sum)``.
+            ``(one-step SSE, chain SSE, mass-budget penalty, gradients of their weighted
+            sum)``; the penalty is 0 without ``mass_weight``.
 
         On the CPU the sums are read after each command; on another device they stay there
         until the end of the epoch (no host round trip inside it).
         """
-        logits, app_logit, react_logit = params
+        kern, app_logit, react_logit = params
         for p in params:
             p.grad = None
         pix, t = self._pixels, self.tile_patterns
-        dev = logits.device
+        dev = kern.device
         on_cpu = dev.type == "cpu"
-        one = chain = 0.0
-        one_dev = chain_dev = None if on_cpu else torch.zeros((), dtype=torch.float64, device=dev)
+        one = chain = mass = 0.0
+        zero = None if on_cpu else torch.zeros((), dtype=torch.float64, device=dev)
+        one_dev = chain_dev = mass_dev = zero
         with torch.enable_grad():
             for command, (src, dst), group in groups:
+                logits = self._logits_of(kern)  # per command: its graph is freed with the step
                 # one command: its weights and band are built once and shared by its patterns
                 w = self._weights(torch.from_numpy(command[None]).to(dev), logits)[0]
                 band, app = self._band(w), torch.sigmoid(app_logit)
+                loss_mass = w.new_zeros(())
+                if self.mass_weight > 0:
+                    e = self._mass_budget(w) - 1
+                    loss_mass = 0.5 * src.size * (e * e).sum()
                 rho = self._rho(react_logit)
                 loss_one = loss_chain = w.new_zeros(())
                 for s in range(0, src.size, t):
@@ -588,16 +695,18 @@ class TransportForwardModel(Estimator):
                 if on_cpu:
                     one += float(loss_one.detach())
                     chain += float(loss_chain.detach())
+                    mass += float(loss_mass.detach())
                 else:
                     one_dev = one_dev + loss_one.detach().double()
                     chain_dev = chain_dev + loss_chain.detach().double()
-                total = loss_one + self.chain_weight * loss_chain
+                    mass_dev = mass_dev + loss_mass.detach().double()
+                total = loss_one + self.chain_weight * loss_chain + self.mass_weight * loss_mass
                 if grad and total.requires_grad:
                     total.backward()
         grads = [p.grad if p.grad is not None else torch.zeros_like(p) for p in params]
         if not on_cpu:
-            one, chain = float(one_dev), float(chain_dev)
-        return one, chain, grads
+            one, chain, mass = float(one_dev), float(chain_dev), float(mass_dev)
+        return one, chain, mass, grads
 
     def fit(
         self,
@@ -659,8 +768,9 @@ class TransportForwardModel(Estimator):
         norm = float(train_idx.size + self.chain_weight * n_chain_targets) * n_p
 
         def train_step() -> tuple[float, list[torch.Tensor]]:
-            one, chain, grads = self._loss_and_grad(params, flat, groups)
-            return 2.0 * (one + self.chain_weight * chain) / norm, grads
+            one, chain, mass, grads = self._loss_and_grad(params, flat, groups)
+            total = one + self.chain_weight * chain + self.mass_weight * mass
+            return 2.0 * total / norm, grads
 
         def held_loss() -> float:
             self._take(params)
@@ -711,7 +821,7 @@ class TransportForwardModel(Estimator):
 
     def _take(self, params: list[torch.Tensor]) -> None:
         """Set the fitted state from the training parameters (detached copies)."""
-        self.logits_ = params[0].detach().clone()
+        self.logits_ = self._logits_of(params[0].detach()).clone()
         self.appearance_ = torch.sigmoid(params[1].detach()).clone()
         self.reaction_ = self._rho(params[2].detach()).clone()
 

@@ -68,6 +68,33 @@ def full_turn_figure(ctx: RunContext, turn: dict[str, Any]) -> str:
     return ctx.save_figure(fig, "p1_chains_full_turn.png")
 
 
+def mass_budget_figure(ctx: RunContext, mass: dict[str, Any]) -> str:
+    """The (25, −25) mass-budget map and the budget percentiles of every spin command."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (left, right) = plt.subplots(1, 2, figsize=(8.5, 3.6))
+    im = left.imshow(mass["map"], cmap="RdBu_r", vmin=0, vmax=2)
+    fig.colorbar(im, ax=left, fraction=0.046, label="weight sent")
+    cmd = mass["map_command"]
+    left.set_title(f"mass budget, ({cmd[0]:g}, {cmd[1]:g}) mm/s", fontsize=8)
+    left.set_xticks([])
+    left.set_yticks([])
+    spin = [r for r in mass["rows"] if r["command"][0] == -r["command"][1]]
+    x = np.arange(len(spin))
+    for key, style in (("p10", "v"), ("median", "o"), ("p90", "^")):
+        right.plot(x, [r[key] for r in spin], style, label=key)
+    right.axhline(1.0, color="k", lw=0.6)
+    right.set_xticks(x, [f"{r['command'][0]:g}" for r in spin], fontsize=7)
+    right.set_xlabel("spin command v_L (mm/s; v_R = -v_L)")
+    right.set_ylabel("mass budget")
+    right.legend(fontsize=7)
+    fig.tight_layout()
+    return ctx.save_figure(fig, "p1_chains_mass_budget.png")
+
+
 def avoidance_gif(ctx: RunContext, run: dict[str, Any]) -> str:
     """GIF of the imagined avoidance run (left) beside the world's images (right).
 

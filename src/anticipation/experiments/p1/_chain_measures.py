@@ -175,3 +175,51 @@ def avoidance_beside_world(ctx: RunContext, sim: Any, max_steps: int = 60) -> di
         "true": true,
         "center": retina.robot_center,
     }
+
+
+MASS_BAND = (0.5, 1.5)
+"""A source pixel whose mass budget lies outside this band loses (or doubles) at least half of
+its content in one step (:func:`mass_budgets`)."""
+
+
+def mass_budgets(forward: Any) -> dict[str, Any] | None:
+    """Per exploration command, how evenly a transport model's step passes content on.
+
+    The *mass budget* of a source pixel is the total weight it sends to the next image
+    (:meth:`~anticipation.models.transport.TransportForwardModel.mass_budget`): 1 everywhere
+    for a lossless rotation on the spot; below 1 the pixel's content fades, above 1 it is
+    copied into more pixels than it covers. A diagnostic of *why* obstacles are lost per step
+    (no target). ``None`` for forward models without transport weights (Eq. 1).
+
+    Returns:
+        ``rows`` (per command: percentiles 10/50/90 and the share of active pixels outside
+        :data:`MASS_BAND`), ``outside_spin`` (that share pooled over the spin commands),
+        ``map_command`` and ``map`` (the (40, 40) budget of the (25, −25) turn, for the figure).
+    """
+    if not hasattr(forward, "mass_budget"):
+        return None
+    rows, spin_out = [], []
+    lo, hi = MASS_BAND
+    for cmd in exploration_commands():
+        b = forward.mass_budget(cmd)
+        b = b[np.isfinite(b)]
+        out = float(np.mean((b < lo) | (b > hi)))
+        p10, p50, p90 = np.percentile(b, [10, 50, 90])
+        rows.append(
+            {
+                "command": [float(cmd[0]), float(cmd[1])],
+                "p10": round(float(p10), 3),
+                "median": round(float(p50), 3),
+                "p90": round(float(p90), 3),
+                "outside_band": round(out, 4),
+            }
+        )
+        if cmd[0] == -cmd[1]:
+            spin_out.append(out)
+    turn = np.array([25.0, -25.0], np.float32)
+    return {
+        "rows": rows,
+        "outside_spin": float(np.mean(spin_out)),
+        "map_command": turn.tolist(),
+        "map": forward.mass_budget(turn),
+    }

@@ -96,6 +96,7 @@ def measure(ctx: RunContext, cfg: ChainsConfig) -> dict[str, Any]:
         "turn_rates": M.turn_rates(ctx, cfg.starts, cfg.spin_steps, chain),
         "full_turn": M.full_turn(ctx, cfg.starts, cfg.full_turn, cfg.full_turn_steps, chain),
         "avoidance_beside_world": M.avoidance_beside_world(ctx, chain, cfg.avoidance_steps),
+        "mass_budget": M.mass_budgets(raw.forward),
     }
 
 
@@ -103,7 +104,7 @@ def figures(ctx: RunContext, cfg: ChainsConfig, measured: dict[str, Any]) -> lis
     """One-step losses per command, the full turn beside the world, the avoidance GIF."""
     from anticipation.experiments.p1 import _chain_figures as figs
 
-    return [
+    out = [
         Figure(
             figs.one_step_figure(ctx, measured["one_step_lost"], cfg.lost_target),
             "One forward step from the true images under "
@@ -122,11 +123,22 @@ def figures(ctx: RunContext, cfg: ChainsConfig, measured: dict[str, Any]) -> lis
             "passage) beside the world's true images under the same commands.",
         ),
     ]
+    if measured["mass_budget"] is not None:
+        out.append(
+            Figure(
+                figs.mass_budget_figure(ctx, measured["mass_budget"]),
+                "The transport model's mass budget under (25, -25) mm/s: the total weight "
+                "each source pixel sends to the next image (1 = its content passed on once); "
+                "right: its distribution per spin command.",
+            )
+        )
+    return out
 
 
 def result(cfg: ChainsConfig, measured: dict[str, Any], figures: list[Figure]) -> ExperimentResult:
     """The three targets of the module docstring and the result."""
     one, rates, turn = measured["one_step_lost"], measured["turn_rates"], measured["full_turn"]
+    mass = measured["mass_budget"]
     worst_one = one["worst"]["forward model"]
     targets = [
         Target(
@@ -160,13 +172,17 @@ def result(cfg: ChainsConfig, measured: dict[str, Any], figures: list[Figure]) -
             "turn_rates": rates,
             "full_turn": {k: v for k, v in turn.items() if k not in ("mental", "truth")},
             "avoidance_beside_world": measured["avoidance_beside_world"]["values"],
+            "mass_budget_outside_band_spin": (
+                None if mass is None else round(mass["outside_spin"], 4)
+            ),
         },
         targets=targets,
         figures=figures,
         tables={
             "one step lost share per command": one["rows"],
             "mental turn rate per spin command": rates["rows"],
-        },
+        }
+        | ({} if mass is None else {"mass budget per command": mass["rows"]}),
     )
 
 
