@@ -117,3 +117,14 @@ def test_chains_diagnostic_reads_the_budget_of_transport_models_only(data):
 def test_unknown_kernel_refused(data):
     with pytest.raises(Exception, match="kernel"):
         TransportForwardModel(kernel="box", epochs=1, progress=False).fit(data)
+
+
+def test_training_runs_with_other_seeds_differ_and_zero_noise_does_not(data):
+    """Independent training runs differ by their seed (P1's runs differ by their start)."""
+    kw = {"epochs": 3, "progress": False}
+    a = TransportForwardModel(seed=1, **kw).fit(data)
+    b = TransportForwardModel(seed=2, **kw).fit(data)
+    assert not torch.equal(a.logits_, b.logits_)
+    c = TransportForwardModel(seed=1, init_noise=0.0, **kw).fit(data)
+    d = TransportForwardModel(seed=2, init_noise=0.0, **kw).fit(data)
+    assert torch.equal(c.logits_, d.logits_)

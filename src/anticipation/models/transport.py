@@ -197,6 +197,10 @@ class TransportForwardModel(Estimator):
         speed_scale: wheel speeds (mm/s) are divided by this in φ(v) (60: P1's largest).
         center_logit: initial logit of the pixel's own source (the model starts as "image
             unchanged"; an uninformed pixel stays put instead of spreading).
+        init_noise: standard deviation of the Gaussian noise added to every initial logit,
+            drawn from ``seed``, so that training runs with different seeds start, and end,
+            in different places, as Eq. 1's random initial weights make its runs differ (0:
+            the start is fixed and, with ``held_out`` 0, every seed fits the same model).
         kernel: ``"free"``: every window logit Θ_{p,o,f} is its own parameter;
             ``"gaussian"``: Θ_{p,o,f} = α_{p,f} o_row + β_{p,f} o_col + γ_{p,f} |o|², so that
             each pixel's weights are a Gaussian over its window whose centre and width move
@@ -240,6 +244,7 @@ class TransportForwardModel(Estimator):
         "radius": [Interval(int, 1, 19)],
         "speed_scale": [Interval(float, 0, None, closed="neither")],
         "center_logit": [Interval(float, 0, 20)],
+        "init_noise": [Interval(float, 0, 10)],
         "kernel": [Options(KERNELS)],
         "appearance": [InstanceOf((bool,))],
         "reaction": [InstanceOf((bool,))],
@@ -268,6 +273,7 @@ class TransportForwardModel(Estimator):
         radius: int = 5,
         speed_scale: float = 60.0,
         center_logit: float = 6.0,
+        init_noise: float = 0.1,
         kernel: str = "free",
         appearance: bool = True,
         reaction: bool = True,
@@ -292,6 +298,7 @@ class TransportForwardModel(Estimator):
         self.radius = radius
         self.speed_scale = speed_scale
         self.center_logit = center_logit
+        self.init_noise = init_noise
         self.kernel = kernel
         self.appearance = appearance
         self.reaction = reaction
@@ -610,7 +617,7 @@ class TransportForwardModel(Estimator):
         window = torch.einsum("kc,pcf->pkf", self._window_basis().to(kern.dtype), kern[:, :3])
         return torch.cat([window, kern[:, 3:4]], dim=1)
 
-    def _init_params(self) -> list[torch.Tensor]:
+    def _init_params(self, rng: np.random.Generator) -> list[torch.Tensor]:
         n_p, s = self._pixels.numel(), self.n_window + 1
         dev = self._pixels.device
         if self.kernel == "gaussian":
@@ -623,6 +630,10 @@ class TransportForwardModel(Estimator):
             logits = torch.zeros(n_p, s, N_FEATURES, device=dev)
             logits[:, self.n_window // 2, 0] = float(self.center_logit)
             logits[:, self.n_window, 0] = -float(self.center_logit)  # appearance starts unused
+        if self.init_noise > 0:
+            g = torch.Generator().manual_seed(int(rng.integers(2**63 - 1)))
+            noise = torch.randn(logits.shape, generator=g) * float(self.init_noise)
+            logits = logits + noise.to(dev)
         # a_p starts at the pixel's mean target: what appears is what is usually there
         app_logit = torch.logit(torch.from_numpy(self.constant_.ravel()).clamp(0.02, 0.98))
         app_logit = app_logit.to(dev)
@@ -762,7 +773,7 @@ class TransportForwardModel(Estimator):
             groups.append((command.astype(np.float32), (ts[mine], td[mine]), frames_of))
         n_chain_targets = sum(len(f) - 2 for f, _ in chains)
         n_p = self._pixels.numel()
-        params = self._init_params()
+        params = self._init_params(rng)
         for p in params:
             p.requires_grad_(True)
         norm = float(train_idx.size + self.chain_weight * n_chain_targets) * n_p
