@@ -154,18 +154,22 @@ def _total_loss(m: TransportForwardModel, params, data) -> tuple[float, list[tor
         ]
         frames.sort(key=lambda f: -len(f))
         groups.append((c.astype(np.float32), (src[mine], dst[mine]), frames))
-    one, chain, mass, grads = m._loss_and_grad(params, flat, groups)
-    return one + m.chain_weight * chain + m.mass_weight * mass, grads
+    one, chain, penalty, grads = m._loss_and_grad(params, flat, groups)
+    return one + m.chain_weight * chain + penalty, grads
 
 
-@pytest.mark.parametrize(("kernel", "mass_weight"), [("free", 0.0), ("gaussian", 0.3)])
-def test_chain_loss_gradient_matches_finite_differences(data, kernel, mass_weight):
+@pytest.mark.parametrize(
+    ("kernel", "mass_weight", "smooth_weight"),
+    [("free", 0.0, 0.0), ("gaussian", 0.3, 0.0), ("free", 0.2, 1e-4)],
+)
+def test_chain_loss_gradient_matches_finite_differences(data, kernel, mass_weight, smooth_weight):
     m = TransportForwardModel(
         radius=1,
         chain_weight=0.7,
         max_chain=4,
         kernel=kernel,
         mass_weight=mass_weight,
+        smooth_weight=smooth_weight,
         progress=False,
     )
     m._set_structure(np.ones((40, 40), bool))

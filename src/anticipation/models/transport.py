@@ -71,7 +71,8 @@ together into round spots. None of the following raised the share of obstacles b
 full turn or lowered the validation dead-end errors, so the defaults stay: the Gaussian kernel
 (budgets 0.21-1.39; it leans on the appearance source instead, mean weight 0.14 against 0.02,
 which fades every obstacle geometrically over a chain); the mass penalty at weight 0.1
-(budgets 0.58-1.11, but 97 % of the obstacles gone by step 10); at inference, sharper softmax
+(budgets 0.58-1.11, but 97 % of the obstacles gone by step 10); the smoothness penalty at
+weights 1e-5 and 1e-4 (budgets 0.43-1.32 and 0.49-1.22); at inference, sharper softmax
 weights (temperature 1.5-2), ρ = 1 everywhere, Sinkhorn balancing of the budgets (1-30
 iterations), or no appearance source. The per-step loss looks like a sampling problem of
 chained resampling (narrow kernels skip or duplicate sources, wide ones diffuse) more than one
@@ -214,6 +215,10 @@ class TransportForwardModel(Estimator):
             per one-step pattern (0: none). A rotation sends every pixel's content somewhere
             exactly once; a source that feeds no output drops its obstacle, one that feeds two
             doubles it (module docstring, "Mass budget").
+        smooth_weight: weight of the smoothness penalty ½ Σ (Θ_p − Θ_q)² over pairs of active
+            4-neighbours p, q (every logit, or every ``gaussian`` coefficient), once per
+            one-step pattern (0: none): neighbouring pixels then weigh their windows alike, so
+            that the mass budget stays near 1 where the flow is smooth (module docstring).
         max_chain: longest open-loop chain trained (steps; exploration sequences have ≤ 4
             moving intervals).
         epochs: full-batch RPROP epochs.
@@ -250,6 +255,7 @@ class TransportForwardModel(Estimator):
         "reaction": [InstanceOf((bool,))],
         "chain_weight": [Interval(float, 0, None)],
         "mass_weight": [Interval(float, 0, None)],
+        "smooth_weight": [Interval(float, 0, None)],
         "max_chain": [Interval(int, 1, 50)],
         "epochs": [Interval(int, 0, None)],
         "variant": [Options(RPROP_VARIANTS)],
@@ -279,6 +285,7 @@ class TransportForwardModel(Estimator):
         reaction: bool = True,
         chain_weight: float = 1.0,
         mass_weight: float = 0.0,
+        smooth_weight: float = 0.0,
         max_chain: int = 4,
         epochs: int = 200,
         variant: str = "rprop+",
@@ -304,6 +311,7 @@ class TransportForwardModel(Estimator):
         self.reaction = reaction
         self.chain_weight = chain_weight
         self.mass_weight = mass_weight
+        self.smooth_weight = smooth_weight
         self.max_chain = max_chain
         self.epochs = epochs
         self.variant = variant
@@ -346,6 +354,7 @@ class TransportForwardModel(Estimator):
         self._band_src = torch.from_numpy(np.flatnonzero(inside.ravel())).to(dev)
         self._band_pos = torch.from_numpy(pos.ravel()[inside.ravel()]).to(dev)
         self.__dict__.pop("_band_cache", None)
+        self.__dict__.pop("_pairs", None)
 
     @property
     def device(self) -> torch.device:
@@ -432,6 +441,20 @@ class TransportForwardModel(Estimator):
         if self.appearance:
             y = y + w[:, :, k] * appearance
         return y
+
+    def _neighbour_pairs(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """Indices (into the active pixels) of every pair of active right/down neighbours."""
+        if "_pairs" not in self.__dict__:
+            pos = np.full(N_PIXELS, -1)
+            pix = self._pixels.cpu().numpy()
+            pos[pix] = np.arange(pix.size)
+            grid = pos.reshape(SIZE, SIZE)
+            a = np.concatenate([grid[:, :-1].ravel(), grid[:-1].ravel()])
+            b = np.concatenate([grid[:, 1:].ravel(), grid[1:].ravel()])
+            keep = (a >= 0) & (b >= 0)
+            dev = self._pixels.device
+            self._pairs = (torch.from_numpy(a[keep]).to(dev), torch.from_numpy(b[keep]).to(dev))
+        return self._pairs
 
     def _mass_budget(self, w: torch.Tensor) -> torch.Tensor:
         """Per active source pixel, the total window weight it sends under one command [P].
@@ -660,8 +683,9 @@ class TransportForwardModel(Estimator):
             grad: also back-propagate (otherwise only the losses are computed).
 
         Returns:
-            ``(one-step SSE, chain SSE, mass-budget penalty, gradients of their weighted
-            sum)``; the penalty is 0 without ``mass_weight``.
+            ``(one-step SSE, chain SSE, penalties, gradients of one-step SSE + chain_weight ·
+            chain SSE + penalties)``; the penalties (mass budget and smoothness, each times
+            its weight) are 0 without ``mass_weight`` and ``smooth_weight``.
 
         On the CPU the sums are read after each command; on another device they stay there
         until the end of the epoch (no host round trip inside it).
@@ -672,10 +696,19 @@ class TransportForwardModel(Estimator):
         pix, t = self._pixels, self.tile_patterns
         dev = kern.device
         on_cpu = dev.type == "cpu"
-        one = chain = mass = 0.0
+        one = chain = penalty = 0.0
         zero = None if on_cpu else torch.zeros((), dtype=torch.float64, device=dev)
-        one_dev = chain_dev = mass_dev = zero
+        one_dev = chain_dev = penalty_dev = zero
         with torch.enable_grad():
+            if self.smooth_weight > 0:
+                a, b = self._neighbour_pairs()
+                d = kern[a] - kern[b]
+                n_patterns = sum(src.size for _, (src, _dst), _g in groups)
+                loss_smooth = 0.5 * n_patterns * (d * d).sum()
+                smooth = self.smooth_weight * loss_smooth
+                if grad:
+                    smooth.backward()
+                penalty = float(smooth.detach())
             for command, (src, dst), group in groups:
                 logits = self._logits_of(kern)  # per command: its graph is freed with the step
                 # one command: its weights and band are built once and shared by its patterns
@@ -706,18 +739,18 @@ class TransportForwardModel(Estimator):
                 if on_cpu:
                     one += float(loss_one.detach())
                     chain += float(loss_chain.detach())
-                    mass += float(loss_mass.detach())
+                    penalty += self.mass_weight * float(loss_mass.detach())
                 else:
                     one_dev = one_dev + loss_one.detach().double()
                     chain_dev = chain_dev + loss_chain.detach().double()
-                    mass_dev = mass_dev + loss_mass.detach().double()
+                    penalty_dev = penalty_dev + self.mass_weight * loss_mass.detach().double()
                 total = loss_one + self.chain_weight * loss_chain + self.mass_weight * loss_mass
                 if grad and total.requires_grad:
                     total.backward()
         grads = [p.grad if p.grad is not None else torch.zeros_like(p) for p in params]
         if not on_cpu:
-            one, chain, mass = float(one_dev), float(chain_dev), float(mass_dev)
-        return one, chain, mass, grads
+            one, chain, penalty = float(one_dev), float(chain_dev), penalty + float(penalty_dev)
+        return one, chain, penalty, grads
 
     def fit(
         self,
@@ -779,8 +812,8 @@ class TransportForwardModel(Estimator):
         norm = float(train_idx.size + self.chain_weight * n_chain_targets) * n_p
 
         def train_step() -> tuple[float, list[torch.Tensor]]:
-            one, chain, mass, grads = self._loss_and_grad(params, flat, groups)
-            total = one + self.chain_weight * chain + self.mass_weight * mass
+            one, chain, penalty, grads = self._loss_and_grad(params, flat, groups)
+            total = one + self.chain_weight * chain + penalty
             return 2.0 * total / norm, grads
 
         def held_loss() -> float:
