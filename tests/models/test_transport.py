@@ -28,7 +28,7 @@ def model(data):
 
 
 def _random_model(seed: int = 0, radius: int = 5) -> TransportForwardModel:
-    m = TransportForwardModel(radius=radius)
+    m = TransportForwardModel(radius=radius, appearance=True)
     active = np.ones((40, 40), bool)
     active[:2] = False
     active[20, 7] = False
@@ -62,8 +62,12 @@ def _reference_step(m: TransportForwardModel, image: np.ndarray, command) -> np.
     return out
 
 
-def test_prediction_is_the_formula_pixel_by_pixel():
+@pytest.mark.parametrize("appearance", [True, False])
+def test_prediction_is_the_formula_pixel_by_pixel(appearance):
     m = _random_model(radius=2)
+    m.appearance = appearance
+    if not appearance:  # no appearance source: its logit is never read, its value never used
+        m.logits_[:, -1] = -1e4
     img = np.random.default_rng(0).random((40, 40)).astype(np.float32)
     for cmd in ((20.0, -20.0), (0.0, 0.0), (-40.0, 60.0)):
         got = m.predict(img, cmd).numpy()[0]

@@ -8,8 +8,11 @@ neighbourhood, as in action-conditioned video prediction (Finn, Goodfellow & Lev
     y_p = Σ_{o ∈ N(p)} w_{p,o}(v) · x_{p+o}  +  w_{p,∗}(v) · a_p
     w_{p,·}(v) = softmax_o( Σ_f Θ_{p,o,f} φ_f(v) )
 
-over P1's 11 × 11 window N(p) (zeros outside the image, as for Eq. 1), plus one *appearance*
-source ∗ with a learned value a_p ∈ [0, 1] for what enters the view. A per-pixel *reaction*
+over P1's 11 × 11 window N(p) (zeros outside the image, as for Eq. 1), optionally plus one
+*appearance* source ∗ with a learned value a_p ∈ [0, 1] for what enters the view (off by
+default: it fades content along a chain; see the validation results at the end). By default
+each pixel's window logits are a Gaussian over the window whose centre and width move with
+the command ("Kernels" below). A per-pixel *reaction*
 then pushes grey values away from 1/2, towards "free" or "obstacle"::
 
     y'_p = y_p + ρ_p · y_p (1 − y_p) (2 y_p − 1),      ρ_p ∈ [0, 1]
@@ -48,8 +51,8 @@ What follows from the form, and why it was chosen:
 Pixels whose training target never varies beyond sensor noise (``skip_tol``) predict their
 training mean, as in :class:`~anticipation.models.pixel_mlp.PixelForwardModel`.
 
-Kernels. With ``kernel="free"`` (the default) each of the 121 × 6 logits of a pixel is its own
-parameter. ``kernel="gaussian"`` constrains them to Θ_{p,o,f} = α_{p,f} o_row + β_{p,f} o_col +
+Kernels. With ``kernel="free"`` each of the 121 × 6 logits of a pixel is its own parameter.
+``kernel="gaussian"`` (the default) constrains them to Θ_{p,o,f} = α_{p,f} o_row + β_{p,f} o_col +
 γ_{p,f} |o|²: each pixel's window weights are a Gaussian whose centre and width are functions
 of φ(v), a motor-conditioned flow sampled by a Gaussian kernel (18 instead of 726 window
 parameters per pixel). The saved logits have the free form either way, so every loader and
@@ -61,22 +64,21 @@ they also say how much of each source pixel's content *goes on*: its mass budget
 pixel on exactly once (budget 1). ``mass_weight`` > 0 adds the penalty (budget − 1)² per
 active source pixel and command to the training loss.
 
-What the validation scenes said (2026-12-17, quick models, 6 spin starts in the validation
-arenas with 33 obstacles, 36 steps of (25, −25), the 16 validation dead ends; ``p1.chains``
-reports the budget): the fitted free kernel's budgets are far from 1 (10th-90th percentile
-0.25-1.58 under (25, −25) at quick scale, 0.25-1.48 at paper scale). A tenth of the source
-pixels pass on less than a quarter of their content, another tenth copy theirs into one and a
-half pixels or more: there obstacles are lost in a step, and over a chain the blobs drift
-together into round spots. None of the following raised the share of obstacles back after the
-full turn or lowered the validation dead-end errors, so the defaults stay: the Gaussian kernel
-(budgets 0.21-1.39; it leans on the appearance source instead, mean weight 0.14 against 0.02,
-which fades every obstacle geometrically over a chain); the mass penalty at weight 0.1
-(budgets 0.58-1.11, but 97 % of the obstacles gone by step 10); the smoothness penalty at
-weights 1e-5 and 1e-4 (budgets 0.43-1.32 and 0.49-1.22); at inference, sharper softmax
-weights (temperature 1.5-2), ρ = 1 everywhere, Sinkhorn balancing of the budgets (1-30
-iterations), or no appearance source. The per-step loss looks like a sampling problem of
-chained resampling (narrow kernels skip or duplicate sources, wide ones diffuse) more than one
-of the kernel's parameterisation.
+What the validation scenes said (2026-12-17, quick models; one step from the true images
+under the 38 exploration commands at 16 training-arena starts, ~2 000 obstacles; 6 spin starts
+in the validation arenas with 33 obstacles, 36 steps of (25, −25); the 16 validation dead
+ends; ``docs/results/p1.md`` has every number). The free kernel with an appearance source (the
+default before) loses 10.7-10.9 % of the obstacles in one step pooled over the commands, 58-65 %
+by step 20 of the turn with the q = 5 denoiser, and misjudges 1 validation dead end. Its
+mass budgets are far from 1 (10th-90th percentile 0.25-1.58 under (25, −25)): some source
+pixels are dropped in a step, others copied into two or three, and over a chain the blobs
+drift together into round spots. The Gaussian kernel *without* appearance source (the
+defaults now) loses 5.9 % in one step, 52 % by step 20, and misjudges none; each change alone
+did not help (the Gaussian kernel with the appearance source leans on it, mean weight 0.14,
+which fades every obstacle geometrically along a chain; the free kernel without it loses 10.3 %
+in one step). Not better either: the mass penalty (weights 0.02 and 0.1), the smoothness
+penalty (1e-5, 1e-4), a chain weight of 3, and at inference sharper softmax weights
+(temperature 1.5-2), ρ = 1 everywhere or Sinkhorn balancing of the budgets (1-30 iterations).
 """
 
 from __future__ import annotations
@@ -280,8 +282,8 @@ class TransportForwardModel(Estimator):
         speed_scale: float = 60.0,
         center_logit: float = 6.0,
         init_noise: float = 0.1,
-        kernel: str = "free",
-        appearance: bool = True,
+        kernel: str = "gaussian",
+        appearance: bool = False,
         reaction: bool = True,
         chain_weight: float = 1.0,
         mass_weight: float = 0.0,

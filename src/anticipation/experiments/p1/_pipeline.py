@@ -48,7 +48,7 @@ TRANSPORT_SIZES: dict[str, dict[str, Any]] = {
 }
 """TransportForwardModel keyword arguments per scale (the rest are its defaults)."""
 
-MODEL_VERSIONS = {"transport": 3}
+MODEL_VERSIONS = {"transport": 4}
 """Bumped when a forward model's algorithm changes, so that cached models are not reused."""
 
 FORWARD_RECIPES: dict[str, dict[str, dict[str, Any]]] = {
