@@ -228,8 +228,12 @@ def test_training_learns_the_motion(data):
     assert np.abs(flow[m.active_]).mean() > 0.2
 
 
-def test_same_seed_same_model_and_resume_is_bit_identical(data, tmp_path):
-    kw = {"epochs": 6, "progress": False, "seed": 5, "held_out": 0.2, "eval_every": 2}
+@pytest.mark.parametrize(
+    "extra",
+    [{}, {"kernel": "free", "appearance": True}, {"mass_weight": 0.05, "smooth_weight": 1e-4}],
+)
+def test_same_seed_same_model_and_resume_is_bit_identical(data, tmp_path, extra):
+    kw = {"epochs": 6, "progress": False, "seed": 5, "held_out": 0.2, "eval_every": 2} | extra
     a = TransportForwardModel(**kw).fit(data)
     b = TransportForwardModel(**kw).fit(data)
     assert torch.equal(a.logits_, b.logits_)

@@ -76,7 +76,7 @@ def test_mass_budget_counts_where_every_source_sends_its_weight():
     np.testing.assert_allclose(m.mass_budget(cmd), 1.0, atol=1e-5)
 
 
-def test_gaussian_kernel_trains_saves_and_resumes(data, tmp_path):
+def test_gaussian_kernel_with_penalties_trains_and_round_trips(data, tmp_path):
     kw = {"kernel": "gaussian", "mass_weight": 0.05, "epochs": 6, "progress": False, "seed": 2}
     a = TransportForwardModel(**kw).fit(data)
     assert a.history_.train_loss[-1] < a.history_.train_loss[0]
@@ -84,21 +84,6 @@ def test_gaussian_kernel_trains_saves_and_resumes(data, tmp_path):
     assert back.get_params() == a.get_params()
     x, c = data.frames[:3], data.commands[:3]
     torch.testing.assert_close(back.predict(x, c), a.predict(x, c), rtol=0, atol=1e-6)
-
-    class Stop(Exception):
-        pass
-
-    def stop_at_2(epoch, history):
-        if epoch == 2:
-            raise Stop
-
-    with pytest.raises(Stop):
-        TransportForwardModel(**kw).fit(
-            data, checkpoint_dir=tmp_path / "ck", checkpoint_every=1, callback=stop_at_2
-        )
-    b = TransportForwardModel(**kw).fit(data, checkpoint_dir=tmp_path / "ck")
-    assert torch.equal(a.logits_, b.logits_)
-    assert a.history_.train_loss == b.history_.train_loss
 
 
 def test_chains_diagnostic_reads_the_budget_of_transport_models_only(data):
