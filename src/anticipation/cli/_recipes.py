@@ -29,7 +29,7 @@ COSTS: dict[str, tuple[float, float, float, str]] = {
         8498,
         "2.9 s per RPROP epoch on 8 498 patterns and 0.6 s on 240, 1 thread, shared machine",
     ),
-    "transport": (0.0, 1.88, 9440, "1.88 s per epoch on 9 440 patterns, 1 thread"),
+    "transport": (0.0, 2.24, 9440, "2.24 s per epoch on 9 440 patterns, 2 threads"),
     "sector": (0.0, 4.0 / 3000, 2000, "3 000 epochs in 4 s on 2 000 patterns"),
     "ctrnn-self-motion": (0.0, 0.0185, 5, "18.5 ms per epoch on 5 sequences, 1 thread"),
     "ctrnn-object": (0.0, 0.030, 46, "30 ms per epoch on 46 sequences, 1 thread"),
