@@ -388,6 +388,7 @@ class TransportForwardModel(Estimator):
             if isinstance(t, torch.Tensor):
                 setattr(self, name, t.to(dev))
         self.__dict__.pop("_band_cache", None)
+        self.__dict__.pop("_pairs", None)  # rebuilt on the new device when next needed
         return self
 
     def _hyper(self) -> dict[str, Any]:
