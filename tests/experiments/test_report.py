@@ -266,9 +266,13 @@ def test_p1_search_to_avoidance_step_ratio_is_derived_when_both_ran(results):
     md, page = render_markdown(doc), render_html(doc)
     assert "### Across experiments" in md and "| 28 |" in md
     assert "<h3>Across experiments</h3>" in page
-    # absent when either is missing, failed, or lacks depth 10 (other ids are ignored)
+    # a twin pair gets its own row, named by its model; a twin alone pairs with nothing
+    twins = {**doc["experiments"], "p1.fig16.transport": search, "p1.fig13.transport": avoid}
+    rows = derived_rows({**results, "experiments": twins})
+    assert [r[0].endswith("[transport model]") for r in rows] == [False, True]
     extra = {"p1.fig13.transport": avoid, "p1.fig16": search}
     assert derived_rows({**results, "experiments": extra}) == []
+    # absent when either is missing, failed, or lacks depth 10
     failed = {"p1.fig16": search, "p1.fig13": entry({}, status="failed")}
     assert derived_rows({**results, "experiments": failed}) == []
     no_depth10 = {"p1.fig16": entry({"steps_total_depth9_per_run": [1]}), "p1.fig13": avoid}

@@ -107,7 +107,7 @@ PINNED = {
     ("fig15", "step_cap"): {"tiny": 30, "quick": 200, "paper": 200},
     ("fig16", "depths"): {
         "tiny": (1, 2, 3),
-        "quick": (2, 4, 6, 9),
+        "quick": (2, 4, 6, 8, 9, 10, 11, 12, 13, 14),
         "paper": (2, 4, 6, 8, 9, 10, 11, 12, 13, 14),
     },
     ("fig16", "runs"): {"tiny": 1, "quick": 1, "paper": None},

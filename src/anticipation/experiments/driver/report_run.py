@@ -95,25 +95,30 @@ def derived_rows(results: Mapping[str, Any]) -> list[tuple[str, Any, Any]]:
     P1 §5: "the number of forward prediction steps [of the recursive search] was on average
     about 30 times higher than for obstacle avoidance" (8001 at depth 10 against 265, both
     totals over the 16 set-ups). Computed from ``p1.fig16``'s steps per training run at depth
-    10 and ``p1.fig13``'s per-run totals (the mean over the runs both searched); absent when
-    either did not run, failed, or lacks those values (e.g. depth 10 not swept at this scale).
+    10 and ``p1.fig13``'s per-run totals (the mean over the runs both searched), once for Eq. 1
+    and once for each forward-model twin (``p1.fig16.transport`` with ``p1.fig13.transport``);
+    a pair is absent when either did not run, failed, or lacks those values.
     """
     exps = results.get("experiments") or {}
-    search, avoid = exps.get("p1.fig16"), exps.get("p1.fig13")
-    if not (search and avoid and search["status"] == avoid["status"] == "ok"):
-        return []
-    s_runs = (search.get("values") or {}).get("steps_total_depth10_per_run")
-    a_runs = ((avoid.get("values") or {}).get("steps_total") or {}).get("per_run")
-    if not (isinstance(s_runs, list) and isinstance(a_runs, list) and s_runs and a_runs):
-        return []
-    n = min(len(s_runs), len(a_runs))
-    s_mean, a_mean = sum(s_runs[:n]) / n, sum(a_runs[:n]) / n
-    ratio = s_mean / a_mean if a_mean > 0 else None
-    return [
-        (
-            "P1 §5: prediction steps of the recursive search (depth 10) / of the obstacle "
-            f"avoidance, 16 set-ups, mean over {n} training run(s)",
-            "about 30 (8001 / 265)",
-            ratio,
+    rows = []
+    for suffix in ("", *sorted({k[len("p1.fig16") :] for k in exps if k.startswith("p1.fig16.")})):
+        search, avoid = exps.get(f"p1.fig16{suffix}"), exps.get(f"p1.fig13{suffix}")
+        if not (search and avoid and search["status"] == avoid["status"] == "ok"):
+            continue
+        s_runs = (search.get("values") or {}).get("steps_total_depth10_per_run")
+        a_runs = ((avoid.get("values") or {}).get("steps_total") or {}).get("per_run")
+        if not (isinstance(s_runs, list) and isinstance(a_runs, list) and s_runs and a_runs):
+            continue
+        n = min(len(s_runs), len(a_runs))
+        s_mean, a_mean = sum(s_runs[:n]) / n, sum(a_runs[:n]) / n
+        ratio = s_mean / a_mean if a_mean > 0 else None
+        model = f" [{suffix[1:]} model]" if suffix else ""
+        rows.append(
+            (
+                "P1 §5: prediction steps of the recursive search (depth 10) / of the obstacle "
+                f"avoidance, 16 set-ups, mean over {n} training run(s){model}",
+                "about 30 (8001 / 265)",
+                ratio,
+            )
         )
-    ]
+    return rows

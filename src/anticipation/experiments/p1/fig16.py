@@ -14,7 +14,9 @@ level-order search against the literal depth-first one, and the movement found f
 Targets (issue 14): (1) the mean error over the 16 setups is < 1 at every maximum depth 9, 10,
 11 and 12; (2) outside that range it is higher: at every depth swept below 9 and above 12 (at
 least one of each) the mean error exceeds the highest one at depths 9-12. Both need depths 9-12
-swept, which only paper scale affords (the tree doubles with each depth). That the batched
+swept and depths on either side: quick scale sweeps the same depth grid as paper scale (one
+training run; its search to depth 14 took 19 s with Eq. 1 and 4 s with the transport model
+on the quick models, one thread, 2026-12-17), tiny scale a smaller one. That the batched
 search equals the depth-first one is a property of the code, tested in
 ``tests/simulate/test_search.py``; here it is only reported (``depth_first_vs_level``).
 """
@@ -59,7 +61,7 @@ class Fig16Config(P1Config):
         good_depths: P1's good depth range (first, last).
     """
 
-    depths: tuple[int, ...] = (2, 4, 6, 9)
+    depths: tuple[int, ...] = (2, 4, 6, 8, 9, 10, 11, 12, 13, 14)
     runs: int | None = 1
     fig17_depth: int = 10
     fig17_setup: int = 16
@@ -71,7 +73,6 @@ class Fig16Config(P1Config):
         "tiny": {"depths": (1, 2, 3), "compare_depth": 2, "compare_setups": 2},
         "quick": {},
         "paper": {
-            "depths": (2, 4, 6, 8, 9, 10, 11, 12, 13, 14),
             "runs": None,
             "compare_depth": 10,
             "compare_setups": 16,
