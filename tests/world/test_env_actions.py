@@ -1,5 +1,8 @@
 """Env actions: NaN/Inf refused with a ValueError, finite out-of-range actions clipped (Box rule).
 
+Start positions (``reset(options={"joints": ...})``) are not actions: out-of-range ones are
+refused, naming the option, the value and the range (issue 18).
+
 Before issue 20 a NaN action to ``NaoHead-v0`` was accepted and left the joints NaN for the rest
 of the episode. Both envs now follow one rule: a finite action outside the action space is
 clipped to it, as Gymnasium's continuous-control envs do; a non-finite or misshapen action is
@@ -9,6 +12,8 @@ left as it was.
 
 from __future__ import annotations
 
+import re
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -16,7 +21,7 @@ import pytest
 import anticipation.envs  # noqa: F401  (registers the ids)
 from anticipation.envs import OmniRobotEnv
 from anticipation.errors import ConfigError
-from anticipation.world.head import CupMotion, home_cup_position
+from anticipation.world.head import JOINT_HIGH, JOINT_LOW, CupMotion, home_cup_position
 from anticipation.world.head_env import NaoHeadEnv
 
 BAD = [
@@ -71,8 +76,48 @@ def test_head_refuses_a_non_finite_start_position():
     env = NaoHeadEnv(max_steps=5)
     with pytest.raises(ConfigError, match="reset: option 'joints' = "):
         env.reset(seed=0, options={"joints": [np.nan, 0.5]})
-    _, info = env.reset(seed=0, options={"joints": [2.0, -1.0]})  # clipped, like actions
-    assert np.isfinite(info["joints_rad"]).all()
+
+
+@pytest.mark.parametrize(
+    "joints, named",
+    [
+        ([2.0, 0.5], r"yaw 2 outside"),
+        ([0.5, -0.1], r"pitch -0.1 outside"),
+        ([2.0, -1.0], r"yaw 2 and pitch -1 outside"),
+        ([1.0 + 1e-6, 0.5], r"yaw 1 outside"),  # just above the range: not rounded in
+    ],
+)
+def test_head_refuses_a_start_position_outside_the_joint_range(joints, named):
+    # issue 18: refused with a clear error, not clipped as an action is
+    env = NaoHeadEnv(max_steps=5)
+    with pytest.raises(ConfigError) as err:
+        env.reset(seed=0, options={"joints": joints})
+    msg = str(err.value)
+    assert msg.startswith("NaoHeadEnv.reset: option 'joints' = [")
+    assert re.search(named + r" \[0, 1\]", msg), msg
+    assert "yaw -119.5° … 119.5°, pitch -38.5° … 29.5°" in msg
+    assert "clipped" not in msg
+
+
+def test_head_start_positions_on_the_range_are_taken_and_a_refused_one_changes_nothing():
+    env = NaoHeadEnv(max_steps=5)
+    _, info = env.reset(seed=0, options={"joints": [0.0, 1.0]})
+    np.testing.assert_allclose(info["joints_rad"], [JOINT_LOW[0], JOINT_HIGH[1]])
+    env.step(np.array([0.6, 0.5], np.float32))
+    world, q = env.world, env.world.q.copy()
+    with pytest.raises(ConfigError, match="outside"):
+        env.reset(seed=1, options={"joints": [0.5, 1.5]})
+    assert env.world is world
+    np.testing.assert_array_equal(env.world.q, q)
+    obs, *_ = env.step(np.array([0.6, 0.5], np.float32))  # the episode goes on
+    assert np.isfinite(obs["joints"]).all()
+
+
+def test_head_out_of_range_start_through_gym_make_is_a_value_error():
+    env = gym.make("NaoHead-v0")
+    with pytest.raises(ValueError, match="option 'joints'.*outside"):
+        env.reset(seed=0, options={"joints": [0.5, -3.0]})
+    env.close()
 
 
 @pytest.fixture(scope="module")

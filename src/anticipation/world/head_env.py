@@ -18,7 +18,9 @@ from anticipation.errors import ConfigError
 from anticipation.world.head import (
     DT_S,
     HOME_JOINTS_RAD,
+    PITCH_LIMITS_RAD,
     SAMPLE_RATE_HZ,
+    YAW_LIMITS_RAD,
     CupMotion,
     HeadCamera,
     HeadServo,
@@ -61,20 +63,33 @@ def random_motion(
     return CupMotion(np.array(times), np.array(pos))
 
 
-def _joints(value: Any, what: str) -> np.ndarray:
-    """``value`` as 2 finite normalised joint positions, clipped to [0, 1]; else ConfigError."""
+def _joints(value: Any, what: str, *, clip: bool = True) -> np.ndarray:
+    """``value`` as 2 finite normalised joint positions; else ConfigError.
+
+    With ``clip`` (actions, Gymnasium's ``Box`` rule) values outside [0, 1] are clipped to it;
+    without (a start position) they are refused, naming the joint, its value and the range.
+    """
     try:
         p = np.asarray(value, dtype=float).reshape(-1)
     except (TypeError, ValueError):
         p = None
+    allowed = "2 finite numbers (yaw, pitch), normalised to [0, 1]"
     if p is None or p.shape != (2,) or not np.isfinite(p).all():
         text = repr(value)
         text = text if len(text) <= 80 else text[:77] + "..."
+        rule = " (values outside are clipped)" if clip else ""
+        raise ConfigError(f"NaoHeadEnv.{what} = {text}; allowed: {allowed}{rule}")
+    if clip:
+        return np.clip(p, 0.0, 1.0)
+    bad = [f"{name} {v:g}" for name, v in zip(("yaw", "pitch"), p, strict=True) if not 0 <= v <= 1]
+    if bad:
+        yaw, pitch = (np.degrees(lim) for lim in (YAW_LIMITS_RAD, PITCH_LIMITS_RAD))
         raise ConfigError(
-            f"NaoHeadEnv.{what} = {text}; allowed: 2 finite numbers (yaw, pitch), normalised to "
-            "[0, 1] (values outside are clipped)"
+            f"NaoHeadEnv.{what} = [{p[0]:g}, {p[1]:g}]: {' and '.join(bad)} outside [0, 1]; "
+            f"allowed: {allowed} (0 … 1 is yaw {yaw[0]:g}° … {yaw[1]:g}°, pitch "
+            f"{pitch[0]:g}° … {pitch[1]:g}°)"
         )
-    return np.clip(p, 0.0, 1.0)
+    return p
 
 
 class NaoHeadEnv(gym.Env):
@@ -128,7 +143,10 @@ class NaoHeadEnv(gym.Env):
     ``render_scale`` (0.25), ``image_noise`` (0.01), ``fraction_max_speed`` (0.15),
     ``sheet`` (a :class:`~anticipation.world.head.Sheet` or ``None``).
     ``reset(options=...)`` accepts ``"motion"`` (a :class:`CupMotion`), ``"sheet"``
-    (a :class:`Sheet` or ``None``) and ``"joints"`` (normalised start position).
+    (a :class:`Sheet` or ``None``) and ``"joints"`` (the normalised start position: 2 finite
+    numbers in [0, 1]; unlike an action, a start position outside the joint range is refused
+    with :class:`~anticipation.errors.ConfigError` naming the joint, its value and the range,
+    as is a NaN, infinite or misshapen one).
 
     ## Info
     ``t`` (s), ``cup`` (3,) m, ``cup_image`` (2,) true normalised projection, ``joints_rad``,
@@ -188,8 +206,11 @@ class NaoHeadEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Start an episode (see the class docstring for ``options``)."""
-        super().reset(seed=seed)
         options = options or {}
+        start = options.get("joints")
+        if start is not None:  # checked first: a refused start leaves the env as it was
+            start = denormalise_joints(_joints(start, "reset: option 'joints'", clip=False))
+        super().reset(seed=seed)
         motion = options.get("motion")
         self._random_motion = motion is None
         if motion is None:
@@ -204,11 +225,7 @@ class NaoHeadEnv(gym.Env):
             image_noise=self._image_noise,
             seed=self.np_random,
         )
-        start = options.get("joints")
-        if start is None:
-            self._world.reset(HOME_JOINTS_RAD)
-        else:
-            self._world.reset(denormalise_joints(_joints(start, "reset: option 'joints'")))
+        self._world.reset(HOME_JOINTS_RAD if start is None else start)
         self._steps = 0
         return self._obs(), self._info()
 
