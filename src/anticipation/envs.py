@@ -88,11 +88,11 @@ class OmniRobotEnv(gym.Env):
     """The Pioneer 2-AT with an omnidirectional camera among red bricks (P1, P2).
 
     ## Description
-    The robot of P1 §3.1 and P2 §2.1 stands in a scene of bricks (DESIGN.md's scene files).
-    Each step runs one 2 s interval at the commanded wheel speeds (plus the robot's speed
-    noise, P1 §5), stops at a contact with a brick or the border, and takes a picture with the
-    catadioptric camera (:class:`~anticipation.world.omnicam.OmniCamera`). There is no task:
-    the env serves random exploration and the execution of planned movements.
+    The robot of P1 §3.1 and P2 §2.1 stands in a scene of bricks (a YAML scene file,
+    ``docs/scenes.md``). Each step runs one 2 s interval at the commanded wheel speeds (plus
+    the robot's speed noise, P1 §5), stops at a contact with a brick or the border, and takes a
+    picture with the catadioptric camera (:class:`~anticipation.world.omnicam.OmniCamera`).
+    There is no task: the env serves random exploration and the execution of planned movements.
 
     ## Action Space
     ``Box(-max_speed, max_speed, (2,), float32)``: the wheel speeds ``(vL, vR)`` in mm/s

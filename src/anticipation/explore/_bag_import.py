@@ -23,7 +23,12 @@ from anticipation.explore import _bag_read as R
 from anticipation.explore._bag_read import IMAGE_TYPES
 
 W_EFF = 0.588
-"""Effective skid-steer wheel separation of the Pioneer 2-AT (m); see papers/README.md."""
+"""Effective skid-steer wheel separation of the Pioneer 2-AT (m).
+
+P1 and P2 do not give it: it is the robot firmware's ``DiffConvFactor`` 0.0034 in ARIA/P2OS's
+robot parameter file ``params/p2at.p``, i.e. ω = (v_R − v_L) / 0.588 m (larger than the track
+width: the four wheels skid). ``--w-eff`` sets another robot's (``docs/real-robot.md``, "Speeds").
+"""
 INTERVAL_S = 2.0
 """The protocols' interval between two images (s), P1 §3.1, P2 §2.2."""
 CMD_TIMEOUT_S = 0.5

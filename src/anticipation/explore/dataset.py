@@ -39,7 +39,8 @@ Files written before the root copies became native types (JSON text) load the sa
 reads the ``metadata`` attribute only.
 
 Ground-truth poses are only for scoring and bookkeeping: models and mental simulation never
-read them (DESIGN.md), which the group name and the ``evaluation_only`` attribute make explicit.
+read them (``docs/datasets.md``: mental simulation sees only observations and motor commands),
+which the group name and the ``evaluation_only`` attribute make explicit.
 
 Files are written atomically (:mod:`anticipation._atomic`); :func:`load_dataset` validates every
 field and raises :class:`~anticipation.errors.DatasetError` naming the file, the field, the bad
