@@ -5,9 +5,10 @@ A robot learns forward models from its own random exploration and then, standing
 whether obstacles form a dead end or a passage, whether it stands in the centre of a circle,
 which motor sequence reaches a goal, how to keep tracking a hidden object.
 
-The layers (DESIGN.md) are ``world`` → ``sensing`` → ``explore`` → ``models``/``denoise`` →
-``simulate`` → ``experiments``; a lower layer never imports a higher one, and mental simulation
-sees only observations and motor commands.
+The layers (docs/INTERFACES.md; the import-linter contract in pyproject.toml) are ``world`` →
+``sensing`` → ``explore`` → ``models``/``denoise`` → ``simulate`` → ``experiments``; a lower
+layer never imports a higher one, and mental simulation sees only observations and motor
+commands.
 """
 
 from __future__ import annotations

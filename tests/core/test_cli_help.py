@@ -6,6 +6,7 @@ import argparse
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 from anticipation.cli import build_parser
 
@@ -82,3 +83,33 @@ def test_python_dash_m_runs_the_command():
         [sys.executable, "-m", "anticipation.cli", "--version"], capture_output=True, text=True
     )
     assert out.returncode == 0 and out.stdout.startswith("anticipation ")
+
+
+ROOT = Path(__file__).resolve().parents[2]
+OUTSIDE = ("../shared", "DESIGN.md", "papers/README.md")
+"""Paths a clone does not contain: the project's working notes outside the repository."""
+
+
+def test_no_help_text_or_document_points_outside_the_repository():
+    texts = {
+        " ".join(("anticipation", *path)): p.format_help() for path, p in _parsers(build_parser())
+    }
+    texts["README.md"] = (ROOT / "README.md").read_text("utf-8")
+    for doc in sorted((ROOT / "docs").glob("*.md")):
+        texts[f"docs/{doc.name}"] = doc.read_text("utf-8")
+    assert len(texts) > 25
+    found = sorted(
+        f"{where}: {bad}" for where, text in texts.items() for bad in OUTSIDE if bad in text
+    )
+    assert found == []
+
+
+def test_no_source_docstring_cites_a_file_outside_the_repository():
+    files = [*sorted((ROOT / "src" / "anticipation").rglob("*.py")), ROOT / "pyproject.toml"]
+    found = [
+        f"{f.relative_to(ROOT)}: {bad}"
+        for f in files
+        for bad in OUTSIDE
+        if bad in f.read_text("utf-8")
+    ]
+    assert found == []

@@ -1,11 +1,11 @@
 """The ``anticipation`` command.
 
-Each area of the library owns one module here that adds its commands (DESIGN.md, "Command
-line"): ``world`` (show), ``explore`` (collect, import-bag), ``p1`` (train forward|denoiser),
-``p1_judge`` (judge distance|dead-end), ``p2`` (train sector, judge center), ``p2_plan`` (plan
-goal), ``p3`` (train ctrnn, p3), ``reproduce``. Every module has ``register(commands, train,
-judge)``; handlers are set with ``parser.set_defaults(handler=fn)`` and get the parsed
-``argparse.Namespace``.
+Each area of the library owns one module here that adds its commands (the README's "The other
+commands" shows them in use): ``world`` (show), ``explore`` (collect, import-bag), ``p1`` (train
+forward|denoiser), ``p1_judge`` (judge distance|dead-end), ``p2`` (train sector, judge center),
+``p2_plan`` (plan goal), ``p3`` (train ctrnn, p3), ``reproduce``. Every module has
+``register(commands, train, judge)``; handlers are set with ``parser.set_defaults(handler=fn)``
+and get the parsed ``argparse.Namespace``.
 
 Building the parser imports nothing heavy (no torch, h5py, models or experiments): the
 registration modules import those inside their handlers, so ``--help`` answers at once.

@@ -1,7 +1,7 @@
 """Commands of the ``world`` area: ``anticipation show SCENE.yaml [--out PNG]``.
 
 ``show`` renders what the robot sees in a scene and what its sensing makes of it, beside a top
-view of the scene (DESIGN.md, "Command line"):
+view of the scene (the README's "The other commands"):
 
 1. the omnidirectional RGB image (mirror reversed, forward up) with P2's 10 sectors and each
    sector's distance to the nearest obstacle drawn as an arc (P2 §2.4);

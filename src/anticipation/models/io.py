@@ -1,4 +1,4 @@
-"""Model directories: ``*.safetensors`` weights plus a ``manifest.json`` (DESIGN.md).
+"""Model directories: ``*.safetensors`` weights plus a ``manifest.json`` (docs/INTERFACES.md).
 
 Nothing is unpickled. Loading checks the manifest's format version, model kind and schema
 (:mod:`anticipation.models._manifest`, ``weights_sha256`` mandatory) before reading tensors, then

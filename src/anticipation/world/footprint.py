@@ -3,7 +3,8 @@
 Apart from :mod:`anticipation.world.robot` (kinematics and contact) so that
 :mod:`anticipation.world.scene` can check that the robot's start pose fits the arena without
 importing the robot module, which imports the scene (an import cycle before this module).
-Dimensions from ARIA's robot parameter file ``params/p2at.p`` (see ``papers/README.md``).
+Dimensions from ARIA's robot parameter file ``params/p2at.p`` (RobotLength 626, RobotWidth 505
+mm; see :mod:`anticipation.world.robot`).
 """
 
 from __future__ import annotations

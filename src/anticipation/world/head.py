@@ -12,7 +12,7 @@ Frames and conventions
     ``R = Rz(yaw) @ Ry(pitch)``. Positive yaw turns the head to the left, positive pitch tilts it
     down (NAO's sign convention; ``Ry(pitch)`` maps the x axis to ``(cos p, 0, -sin p)``).
 
-Joints (NAO H25 data sheet, papers/README.md)
+Joints (NAO H25 data sheet)
     HeadYaw in [-119.5°, +119.5°], HeadPitch in [-38.5°, +29.5°]. P3 feeds the network joint
     positions normalised to [0, 1] (P3 §II-A): ``p = (q - q_min) / (q_max - q_min)``. The
     yaw-dependent pitch limits of the real robot (its anti-collision table) are not modelled.

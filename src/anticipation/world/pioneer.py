@@ -76,7 +76,7 @@ class PioneerWorld:
     def pose(self) -> Pose:
         """The robot's true pose. Ground truth for evaluation only.
 
-        Nothing that learns or mentally simulates may read it (DESIGN.md: models see
+        Nothing that learns or mentally simulates may read it (docs/INTERFACES.md: models see
         observations and motor commands only); experiments use it to score judgments.
         """
         return self._pose

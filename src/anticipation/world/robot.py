@@ -1,6 +1,6 @@
 """The Pioneer 2-AT: skid-steer kinematics, speed noise and exact contact with bricks and border.
 
-Kinematics (P1 §3.1, P2 §2.1; constants from ARIA/P2OS, see ``papers/README.md``): the wheel
+Kinematics (P1 §3.1, P2 §2.1; constants from ARIA/P2OS): the wheel
 speeds ``vL, vR`` (mm/s) give the forward speed ``v = (vL + vR) / 2`` and the turn rate
 ``omega = (vR - vL) / W_EFF`` about the rotation axis, which lies at the centre of the
 0.626 x 0.505 m footprint (bumpers included): ARIA's robot parameter file ``params/p2at.p``

@@ -1,9 +1,9 @@
 """Scenes: what the Pioneer world contains (bricks, an optional oval border, the robot's pose).
 
-World frame (DESIGN.md): x forward at heading 0, y left, z up; metres; angles in radians in code
-and degrees in files.
+World frame (docs/scenes.md): x forward at heading 0, y left, z up; metres; angles in radians in
+code and degrees in files.
 
-The YAML format (DESIGN.md, "Scene files")::
+The YAML format (docs/scenes.md, "Format")::
 
     name: dead-end-a                 # free text (required)
     description: P1 Fig. 11, ...     # free text (optional)
