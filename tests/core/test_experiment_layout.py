@@ -20,10 +20,10 @@ SRC = Path(__file__).resolve().parents[2] / "src" / "anticipation"
 EXPERIMENTS = SRC / "experiments"
 MAX_LINES = 250
 FIGURE_PACKAGES = ("p1", "p2", "p3", "act")
-WRAPPERS = {"anticipation.experiments.p1.variants"}
-"""Modules that register twins of other figure modules (``p1.fig13.transport``): they import
-the modules they wrap, so that a change to one reruns its twin too (the code fingerprint
-follows imports). They draw no figure of their own."""
+WRAPPERS = {"anticipation.experiments.p1.variants", "anticipation.experiments.act.variants"}
+"""Modules that register twins of other figure modules (``p1.fig13.transport``,
+``act.pass.transport``): they import the modules they wrap, so that a change to one reruns its
+twin too (the code fingerprint follows imports). They draw no figure of their own."""
 INTERNALS = {"anticipation._atomic", "anticipation._seeding"}
 """Package-wide infrastructure, private to the package but not to any layer."""
 
