@@ -463,7 +463,8 @@ def load_in_browser(url: str) -> tuple[list[dict], list[str]]:
 
 needs_chromium = pytest.mark.skipif(
     not CHROMIUM.is_file(),
-    reason="/usr/bin/chromium is not installed (Debian: apt-get install chromium)",
+    reason="/usr/bin/chromium is not installed (Debian: apt-get install --no-install-recommends "
+    "chromium, as the README's test command does)",
 )
 
 
