@@ -25,6 +25,11 @@ def shipped_setups(numbers: tuple[int, ...] | None = None) -> list[Any]:
     return [load_scene(paths[k - 1]) for k in keep]
 
 
+def setup_name(scene: Any) -> str:
+    """A shipped set-up's name without the scene set's prefix (``11-sparse-corridor``)."""
+    return scene.name.split("p1-deadend-", 1)[-1]
+
+
 def fit_classifier(dataset_path: str, epochs: int = 200, seed: int = 0) -> Any:
     """P1 §5's learned contact classifier from an exploration dataset (``act.learned``)."""
     from anticipation.act.learned import ContactClassifier, tactile_examples

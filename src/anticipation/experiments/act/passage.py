@@ -30,6 +30,7 @@ from anticipation.experiments.act._drives import (
     POLICIES,
     drive_setups,
     fit_classifier,
+    setup_name,
     shipped_setups,
     tally,
 )
@@ -130,7 +131,7 @@ def result(cfg: PassConfig, measured: dict[str, Any], figures: list[Figure]) -> 
     table = []
     for r, o in zip(runs, outs, strict=True):
         for k, scene in enumerate(scenes):
-            row = {"run": r.label, "setup": scene.name.rsplit("-", 2)[-2], "label": scene.label}
+            row = {"run": r.label, "setup": setup_name(scene), "label": scene.label}
             for p in o:
                 s = o[p][k]
                 row[p] = f"{'ok' if s['success'] else 'FAIL'} ({s['outcome']}, {s['steps']} steps)"
@@ -208,7 +209,7 @@ def figures(ctx: RunContext, cfg: PassConfig, measured: dict[str, Any]) -> list[
             scenes,
             out["rules"],
             [
-                f"{s.name[12:]}: {'ok' if r['success'] else 'FAIL'}"
+                f"{setup_name(s)}: {'ok' if r['success'] else 'FAIL'}"
                 for s, r in zip(scenes, out["rules"], strict=True)
             ],
         ),
