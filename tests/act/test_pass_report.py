@@ -1,8 +1,10 @@
-"""act.pass's report: the set-ups carry their own names."""
+"""act.pass's report: the targets state what they check, the set-ups carry their own names."""
 
 from __future__ import annotations
 
 from types import SimpleNamespace
+
+import pytest
 
 from anticipation.experiments.act._drives import setup_name, shipped_setups, tally
 from anticipation.experiments.act.passage import PassConfig, result
@@ -48,3 +50,23 @@ def test_the_table_labels_each_setup_by_its_scene_name():
         "15-arc-exit",
         "16-arc-exit",
     }
+
+
+@pytest.mark.parametrize(
+    ("failing", "bumped", "met"),
+    [
+        (set(), set(), [True, True]),
+        ({"15-arc-exit"}, set(), [False, True]),  # 7 of 8 passages in one run: missed
+        ({"13-horseshoe"}, set(), [True, False]),  # 7 of 8 dead ends in one run: missed
+        (set(), {"01-u"}, [False, False]),  # one collision in any rules drive misses both
+    ],
+)
+def test_the_targets_say_all_8_in_every_run_and_check_just_that(failing, bumped, met):
+    res = result(PassConfig(), _measured(failing, bumped), [])
+    passages, dead_ends = res.targets
+    assert "every training run (2): all 8 passages driven through" in passages.description
+    assert "all 8 dead ends recognised and stopped in front" in dead_ends.description
+    for t in res.targets:
+        assert "0 collisions in any rules drive" in t.description
+        assert "issue 16: >= 15 of 16" in t.description
+    assert [passages.meets, dead_ends.meets] == met

@@ -172,26 +172,26 @@ def run(ctx: RunContext) -> ExperimentResult:
 
 def _targets(cfg: PassConfig, tallies: dict, n_runs: int, runs: list) -> list[Target]:
     rules = [t["rules"] for t in tallies.values()]
-    caveat = "the 16 set-ups hold 8 passages and 8 dead ends: '15 of 16' is read as 8 of 8 each"
+    n_pass, n_dead = rules[0]["passages"], rules[0]["dead_ends"]
+    clean = all(t["collisions"] == 0 for t in rules)
+    every = f"in every training run ({n_runs}):"
+    tail = "0 collisions in any rules drive (issue 16: >= 15 of 16; 8 passages + 8 dead ends)"
     return [
         Target(
-            f"passages of the 16 set-ups, pass with re-planning every K = {cfg.replan_every} "
-            "(<= 5) steps: >= 15 of 16 driven through, 0 collisions",
+            f"passages, pass with re-planning every K = {cfg.replan_every} (<= 5) steps, "
+            f"{every} all {n_pass} passages driven through, {tail}",
             [{"passed": t["passed"], "of": t["passages"]} for t in rules],
-            all(t["passed"] == t["passages"] for t in rules) and _clean(tallies, "rules"),
-            caveat=f"{caveat}; every training run ({n_runs}). " + J.runs_caveat(runs),
+            all(t["passed"] == t["passages"] for t in rules) and clean,
+            caveat=J.runs_caveat(runs),
         ),
         Target(
-            "dead ends, pass: >= 15 of 16 recognised and stopped in front, 0 collisions",
+            f"dead ends, pass, {every} all {n_dead} dead ends recognised and stopped in front, "
+            f"{tail}",
             [{"recognised": t["recognised"], "of": t["dead_ends"]} for t in rules],
-            all(t["recognised"] == t["dead_ends"] for t in rules) and _clean(tallies, "rules"),
-            caveat=f"{caveat}; every training run ({n_runs}).",
+            all(t["recognised"] == t["dead_ends"] for t in rules) and clean,
+            caveat=J.runs_caveat(runs),
         ),
     ]
-
-
-def _clean(tallies: dict, policy: str) -> bool:
-    return all(t[policy]["collisions"] == 0 for t in tallies.values())
 
 
 def figures(ctx: RunContext, cfg: PassConfig, measured: dict[str, Any]) -> list[Figure]:
