@@ -14,7 +14,7 @@ from anticipation.act.learned import (
     tactile_examples,
 )
 from anticipation.cli import main
-from anticipation.errors import NotFittedError
+from anticipation.errors import ConfigError, NotFittedError
 from anticipation.world.scene import shipped_scene_paths
 
 
@@ -99,3 +99,56 @@ def test_learned_plan_turns_away_from_risk_and_stops_when_nothing_is_safe():
     cmds, status = plan.decide(np.array([[0.1, 0.2, 0.3], [0.1, 0.9, 0.3], [0.8, 0.9, 0.7]]))
     assert cmds[0].tolist() == [60, 60] and cmds[1].tolist() == [20, 50]
     assert status.tolist() == [0, 0, 1] and plan.reader(x[:2]).shape == (2, 3)
+
+
+def test_recording_examples_label_the_views_before_a_bump():
+    from anticipation.act.learned import recording_examples
+
+    images = np.arange(9, dtype=np.float32)[:, None, None] * np.ones((1, 40, 40), np.float32)
+    fwd, turn, still = [60.0, 60.0], [20.0, 50.0], [0.0, 0.0]
+    commands = np.array([fwd, fwd, fwd, turn, still, fwd, fwd, fwd], np.float32)
+    bumped = np.array([0, 0, 1, 1, 0, 0, 0, 0], bool)
+    x, c, y = recording_examples(images, commands, bumped, horizon=2)
+    # forward held over steps 0-2, bump at 2: view 0 (3 commands before) free, views 1, 2 hit;
+    # the turn bumps at once (view 3 hit); the still command is skipped; forward over 5-7
+    # without a bump: views 5, 6 free (held 2 more), view 7 dropped (the recording ended)
+    assert x[:, 0, 0].tolist() == [0, 1, 2, 3, 5, 6]
+    assert y.tolist() == [0, 1, 1, 1, 0, 0] and c[3].tolist() == turn
+    with pytest.raises(ConfigError, match=r"expected images \(S \+ 1, 40, 40\)"):
+        recording_examples(images[:3], commands, bumped)
+
+
+def test_load_recording_names_the_file_and_what_it_expects(tmp_path):
+    from anticipation.act.learned import load_recording
+
+    bad = tmp_path / "other.npz"
+    np.savez(bad, frames=np.zeros(3))
+    with pytest.raises(ConfigError, match=r"other\.npz: not a `drive --task explore` recording"):
+        load_recording(bad)
+    with pytest.raises(ConfigError, match="cannot read it"):
+        load_recording(tmp_path / "missing.npz")
+
+
+def test_drive_learned_policy_learns_from_the_explore_recording(models, tmp_path, capsys):
+    ex = tmp_path / "ex"
+    wall = next(p for p in shipped_scene_paths("p1-distance") if p.stem == "setup1-20cm")
+    args = ["drive", str(wall), "--task", "explore", "--max-steps", "6", "--out", str(ex)]
+    assert main([*args, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["collisions"] > 0  # the bumpers fired
+    out = tmp_path / "learned"
+    args = ["drive", _scene("03-corridor"), "--models", str(models), "--task", "pass"]
+    args += ["--max-steps", "2", "--horizon", "3", "--out", str(out), "--policy", "learned"]
+    assert main([*args, "--exploration", str(ex / "tactile.npz")]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["policy"] == "learned" and summary["label"] == "passage"
+    clf = summary["classifier"]
+    assert clf["exploration"].endswith("tactile.npz") and 0 < clf["contacts"] < clf["examples"]
+    assert summary["outcome"] in ("stopped", "terminated", "bumped", "max_steps")
+    assert 1 <= len(summary["verdicts"]) and len(summary["path"]) == summary["steps"] + 1
+    assert (out / "drive.gif").stat().st_size > 0 and (out / "trajectory.png").is_file()
+    capsys.readouterr()
+    assert main([*args, "--force", "--exploration", str(ex / "summary.json")]) == 2
+    err = capsys.readouterr().err
+    assert "summary.json" in err and "tactile.npz of `drive --task explore`" in err
+    assert main([*args, "--force"]) == 2
+    assert "--exploration DATA" in capsys.readouterr().err

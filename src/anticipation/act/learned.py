@@ -5,7 +5,9 @@ P1 §5: "The mapping from a mental image onto the velocity commands may be learn
 Tactile sensors could detect these collisions." Here the random exploration of P1 §3.1 is that
 experience: its dataset records every interval that ended at a bumper contact (``metadata
 ["contacts"]``: sequence, interval, command). :func:`tactile_examples` turns it into examples
-*(retina image, command held, contact within* ``horizon`` *intervals)*, and
+*(retina image, command held, contact within* ``horizon`` *intervals)*; so does
+:func:`recording_examples` for the robot's own exploration through the act loop
+(``anticipation drive --task explore`` writes it as ``tactile.npz``, :func:`load_recording`).
 :class:`ContactClassifier` (a small MLP) learns ``P(contact | image, command)``.
 
 :class:`LearnedAvoidancePlan` replaces the three-sector rules of P1 §4.2: on every mental image
@@ -77,6 +79,87 @@ def tactile_examples(dataset: Any, horizon: int = 2) -> tuple[np.ndarray, np.nda
     if not ys:
         raise ConfigError("tactile_examples: the dataset has no moving sequences to learn from")
     return np.stack(xs), np.asarray(cs, np.float32), np.asarray(ys, np.float32)
+
+
+RECORDING_KEYS = ("images", "commands", "bumped")
+"""The arrays of a ``drive --task explore`` recording (``tactile.npz``; ``act.loop.explore``)."""
+
+
+def recording_examples(
+    images: Any, commands: Any, bumped: Any, horizon: int = 2
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`tactile_examples` from a recording of :func:`act.loop.explore` (``tactile.npz``).
+
+    ``images[t]`` is the view before command ``commands[t]`` (2 s), ``bumped[t]`` whether the
+    bumpers fired during it. A command is held from step ``a`` to step ``e`` (consecutive
+    equal commands, ended by a bump); image ``t`` of it is labelled as in
+    :func:`tactile_examples`: positive when the bump comes within ``horizon`` commands
+    (``e - t < horizon``), negative when it comes later or when the robot held the command
+    without contact for ``horizon`` more commands, dropped otherwise. Zero commands are skipped.
+
+    Args:
+        images: ``(S + 1, 40, 40)`` retina images.
+        commands: ``(S, 2)`` mm/s.
+        bumped: ``(S,)`` bool.
+        horizon: intervals ahead a contact counts (default 2, as for the P1 dataset).
+
+    Raises:
+        ConfigError: arrays of the wrong shapes, or no moving command to learn from.
+    """
+    imgs = np.asarray(images, dtype=np.float32)
+    cmds = np.asarray(commands, dtype=np.float32)
+    hit = np.asarray(bumped, dtype=bool)
+    s = len(cmds)
+    if cmds.ndim != 2 or cmds.shape[1] != 2 or hit.shape != (s,) or imgs.shape[:1] != (s + 1,):
+        raise ConfigError(
+            "recording_examples: expected images (S + 1, 40, 40), commands (S, 2) and bumped "
+            f"(S,); got {imgs.shape}, {cmds.shape} and {hit.shape}"
+        )
+    xs, cs, ys = [], [], []
+    a = 0
+    while a < s:
+        e = a
+        while not hit[e] and e + 1 < s and np.array_equal(cmds[e + 1], cmds[a]):
+            e += 1
+        if np.any(cmds[a] != 0):
+            for t in range(a, e + 1):
+                if hit[e]:
+                    label = 1.0 if e - t < horizon else 0.0
+                elif e - t + 1 >= horizon:
+                    label = 0.0
+                else:
+                    continue
+                xs.append(imgs[t])
+                cs.append(cmds[t])
+                ys.append(label)
+        a = e + 1
+    if not ys:
+        raise ConfigError("recording_examples: the recording has no moving commands to learn from")
+    return np.stack(xs), np.asarray(cs, np.float32), np.asarray(ys, np.float32)
+
+
+def load_recording(path: Any) -> dict[str, np.ndarray]:
+    """The arrays of a ``drive --task explore`` recording (``tactile.npz``).
+
+    Raises:
+        ConfigError: not an ``.npz`` file holding ``images``, ``commands`` and ``bumped``.
+    """
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in RECORDING_KEYS if k in data.files}
+            held = list(data.files)
+    except (OSError, ValueError) as exc:
+        raise ConfigError(
+            f"{path}: cannot read it as a `drive --task explore` recording (.npz): {exc}"
+        ) from exc
+    missing = [k for k in RECORDING_KEYS if k not in arrays]
+    if missing:
+        raise ConfigError(
+            f"{path}: not a `drive --task explore` recording: it lacks {', '.join(missing)} "
+            "(expected images (S + 1, 40, 40), commands (S, 2), bumped (S,); it holds "
+            f"{', '.join(held) or 'nothing'})"
+        )
+    return arrays
 
 
 class ContactClassifier:

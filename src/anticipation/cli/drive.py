@@ -8,7 +8,8 @@
 
 ``pass`` (P1 §4.2, §5): ``DIR`` holds ``forward/`` and optionally ``denoiser/`` (as for
 ``judge``); ``--policy learned`` replaces the three-sector rules by the mapping learned from the
-bumper contacts of ``--exploration DATA.h5`` (``act.learned``). ``goal`` (P2 §3.2): ``DIR`` is
+bumper contacts of ``--exploration`` (a p1 dataset ``.h5``, or the ``tactile.npz`` that ``--task
+explore`` writes; ``act.learned``). ``goal`` (P2 §3.2): ``DIR`` is
 a sector model (or holds ``sector/``). ``explore``: P1 §3.1's random exploration with the
 bumpers recorded. ``--replan-every inf`` is the open loop. ``--out`` gets ``drive.gif`` (camera
 view beside the mental simulation that chose each command), ``trajectory.png`` (top view) and
@@ -22,7 +23,7 @@ import json
 from pathlib import Path
 
 from anticipation.cli import _checks as C
-from anticipation.errors import ConfigError
+from anticipation.errors import ConfigError, DatasetError
 
 MAX_STEPS = 1000
 """The largest ``--max-steps`` (2-s commands)."""
@@ -52,11 +53,21 @@ def _pass_planner(args: argparse.Namespace):
             anticipator, AvoidancePlan(), retina_sectors(Retina()), args.horizon
         )
     if args.exploration is None:
-        raise ConfigError("--policy learned needs --exploration DATA.h5 (a p1 exploration)")
+        raise ConfigError(
+            "--policy learned needs --exploration DATA: a p1 exploration dataset (.h5) or the "
+            "tactile.npz of `drive --task explore`"
+        )
     from anticipation.act.learned import LearnedAvoidancePlan
     from anticipation.experiments.act.passage import LEARNED_THRESHOLD, fit_classifier
 
-    plan = LearnedAvoidancePlan(fit_classifier(str(args.exploration)), LEARNED_THRESHOLD)
+    try:
+        classifier = fit_classifier(str(args.exploration))
+    except DatasetError as exc:  # not a p1 dataset (a tactile.npz's errors say so themselves)
+        raise DatasetError(
+            f"--exploration: {exc} (expected a p1 exploration dataset, .h5, or the tactile.npz "
+            "of `drive --task explore`)"
+        ) from exc
+    plan = LearnedAvoidancePlan(classifier, LEARNED_THRESHOLD)
     return AvoidancePlanner(anticipator, plan, plan.reader, args.horizon)
 
 
@@ -78,9 +89,10 @@ def _drive(args: argparse.Namespace) -> int:
         from anticipation.act.episodes import pass_episode
         from anticipation.sensing.retina import Retina
 
+        planner = _pass_planner(args)
         summary, ep, _ = pass_episode(
             scene,
-            _pass_planner(args),
+            planner,
             replan_every=args.replan_every,
             max_steps=args.max_steps,
             seed=args.seed,
@@ -88,6 +100,13 @@ def _drive(args: argparse.Namespace) -> int:
             record=True,
         )
         frames = side_by_side(ep.frames, center=Retina().robot_center)
+        if args.policy == "learned":
+            clf = planner.plan.classifier
+            summary["classifier"] = {
+                "exploration": str(args.exploration),
+                "examples": clf.n_examples_,
+                "contacts": clf.n_contacts_,
+            }
     elif args.task == "goal":
         if args.sector is None or args.target is None:
             raise ConfigError("--task goal needs --sector K and --target PX")
@@ -227,8 +246,9 @@ def register(
         "--exploration",
         type=Path,
         default=None,
-        metavar="DATA.h5",
-        help="pass --policy learned: the p1 exploration whose contacts it learns",
+        metavar="DATA",
+        help="pass --policy learned: the exploration whose contacts it learns: a p1 dataset "
+        "(.h5) or the tactile.npz of --task explore",
     )
     p.add_argument(
         "--horizon",

@@ -31,12 +31,22 @@ def setup_name(scene: Any) -> str:
 
 
 def fit_classifier(dataset_path: str, epochs: int = 200, seed: int = 0) -> Any:
-    """P1 §5's learned contact classifier from an exploration dataset (``act.learned``)."""
-    from anticipation.act.learned import ContactClassifier, tactile_examples
-    from anticipation.explore.dataset import load_dataset
+    """P1 §5's learned contact classifier from an exploration (``act.learned``).
 
-    data = load_dataset(dataset_path, kind="retina")
-    return ContactClassifier(epochs=epochs, seed=seed).fit(*tactile_examples(data))
+    ``dataset_path``: a P1 exploration dataset (``.h5``, its recorded bumper contacts) or a
+    ``drive --task explore`` recording (``tactile.npz``: images, commands, bumpers).
+    """
+    from pathlib import Path
+
+    from anticipation.act import learned as L
+
+    if Path(dataset_path).suffix.lower() == ".npz":
+        examples = L.recording_examples(**L.load_recording(dataset_path))
+    else:
+        from anticipation.explore.dataset import load_dataset
+
+        examples = L.tactile_examples(load_dataset(dataset_path, kind="retina"))
+    return L.ContactClassifier(epochs=epochs, seed=seed).fit(*examples)
 
 
 def drive_setups(job: dict[str, Any]) -> dict[str, list[dict[str, Any]]]:
