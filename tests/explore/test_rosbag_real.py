@@ -398,46 +398,52 @@ def test_image_stamps_on_another_clock_are_detected(tmp_path):
 # ------------------------------------------------------------------------------ streaming
 
 
-def test_import_streams_the_bag(tmp_path):
-    """200 frames (46 MB raw): the import's peak memory is a few images plus the output.
-
-    The sensing is built, and a small bag imported, before the measurement: the sensing's
-    precomputation, the type store and the lazy imports are one-off costs that depend on the image
-    size, not on the recording's length (measured cold at 480 x 640, retina built inside: 36 MB of
-    184 MB raw). The former importer held every raw image: 69 MB here, 296 MB at 480 x 640.
-    """
-    from anticipation.sensing.retina import Retina
-
-    h, w = 240, 320
-    disc = (165.5, 120.0, 100.0)
-    bag = write_bag(
-        tmp_path / "big",
-        seconds=99.5,
-        cam_hz=2.0,
-        size=(h, w),
-        disc=disc,
-        cmd=lambda t: (40.0, 40.0) if (t // 10) % 2 == 0 else (-20.0, 20.0),
-    )
-    raw = 200 * h * w * 3
-    geo = CameraGeometry.build(center_px=disc[:2], mirror_radius_px=disc[2])
-    retina = Retina(image_size=(h, w), center_px=disc[:2], robot_center_px=disc[:2])
-    small = write_bag(tmp_path / "small", seconds=6.5, size=(h, w), disc=disc)
-    warm = {"geometry": geo, "sensor": retina.process, "progress": False}
-    import_bag(small, "/cam", "/cmd_vel", tmp_path / "s.h5", **warm)
+def _import_peak(bag: Path, out: Path, **kw) -> int:
+    """tracemalloc's peak (bytes) over one import (numpy's arrays are traced)."""
     tracemalloc.start()
     try:
-        import_bag(
-            bag,
-            "/cam",
-            "/cmd_vel",
-            tmp_path / "d.h5",
-            geometry=geo,
-            sensor=retina.process,
-            progress=False,
-        )
-        _, peak = tracemalloc.get_traced_memory()
+        import_bag(bag, "/cam", "/cmd_vel", out, progress=False, **kw)
+        return tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
-    ds = load_dataset(tmp_path / "d.h5")
+
+
+@pytest.mark.parametrize("kind", ["retina", "sectors"])
+def test_import_streams_the_bag(tmp_path, kind):
+    """50 and 200 frames (12 and 46 MB raw): the import's peak does not grow with the bag.
+
+    The sensing is built inside each import from the geometry, as ``import-bag`` does, and is
+    in the measurement (about 10 MB at 240 x 320, a one-off cost that depends on the image size);
+    a small bag is imported first so that the lazy imports and the type store, also one-off, are
+    not. Both lengths must give the same peak to within 2 MB (the output grows by 40 x 40 float32
+    per frame: 0.2 MB here), where holding a tenth of the 150 extra raw frames would add 3.5 MB.
+    The former importer held every raw image: 69 MB here. Process peak RSS at 480 x 640:
+    ``benchmarks/bench_bag_memory.py``.
+    """
+    h, w = 240, 320
+    disc = (165.5, 120.0, 100.0)
+    cmd = lambda t: (40.0, 40.0) if (t // 10) % 2 == 0 else (-20.0, 20.0)  # noqa: E731
+    geo = CameraGeometry.build(center_px=disc[:2], mirror_radius_px=disc[2])
+    bags = {
+        n: write_bag(
+            tmp_path / f"b{n}", seconds=(n - 1) / 2, cam_hz=2.0, size=(h, w), disc=disc, cmd=cmd
+        )
+        for n in (50, 200)
+    }
+    small = write_bag(tmp_path / "small", seconds=6.5, size=(h, w), disc=disc)
+    import_bag(
+        small, "/cam", "/cmd_vel", tmp_path / "s.h5", geometry=geo, kind=kind, progress=False
+    )
+    peak = {
+        n: _import_peak(bag, tmp_path / f"d{n}.h5", geometry=geo, kind=kind)
+        for n, bag in bags.items()
+    }
+    ds = load_dataset(tmp_path / "d200.h5")
     assert ds.n_patterns == 39 and ds.n_frames == 49  # 10 sequences of 4 (the last: 3) patterns
-    assert peak < raw / 10, f"peak {peak / 1e6:.1f} MB of {raw / 1e6:.0f} MB raw"
+    raw = {n: n * h * w * 3 for n in bags}
+    text = ", ".join(
+        f"{n} frames: peak {peak[n] / 1e6:.1f} MB of {raw[n] / 1e6:.0f} MB raw" for n in bags
+    )
+    assert peak[200] < raw[200] / 3, text  # the former importer: 1.5 x raw
+    # 150 more raw frames are 35 MB: holding a tenth of them would show
+    assert peak[200] - peak[50] < 2e6, text
