@@ -35,6 +35,7 @@ def test_documented_import_runs_as_written(tmp_path, monkeypatch, capsys):
         image_topic="/omni/image",
         executed="odom",
         cam_hz=5.0,
+        moving_brick=True,  # frames that differ: the page's train command needs them
     )
     commands = doc_commands()
     assert [c[0] for c in commands] == ["calibrate-mirror", "import-bag", "import-bag"]
@@ -53,6 +54,11 @@ def test_documented_import_runs_as_written(tmp_path, monkeypatch, capsys):
     sectors = load_dataset("real-sectors.h5")
     assert sectors.frames.shape[1:] == (10,)
     assert sectors.metadata["pairing"]["cmd_tolerance_mm_s"] == 5.0
+    # the page's "then train as the simulated ones do" command, at tiny scale and 2 epochs
+    (train,) = re.findall(r"`anticipation (train forward [^`]*)`", DOC.read_text("utf-8"))
+    assert main([*shlex.split(train), "--scale", "tiny", "--epochs", "2"]) == 0
+    capsys.readouterr()
+    assert Path("models/real-forward/manifest.json").is_file()
 
 
 def test_the_first_block_is_the_import_blocks_first_command():

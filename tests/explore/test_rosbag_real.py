@@ -32,12 +32,15 @@ GEOMETRY = CameraGeometry.build(center_px=DISC[:2], mirror_radius_px=DISC[2])
 
 
 @functools.lru_cache(maxsize=16)
-def _frame(i: int, size: tuple, disc: tuple, red: bool) -> np.ndarray:
-    return frame(i, size, disc, red)
+def _frame(i: int, size: tuple, disc: tuple, red: bool, moving: bool = False) -> np.ndarray:
+    return frame(i, size, disc, red, moving)
 
 
-def frame(i: int, size=SIZE, disc=DISC, red: bool = True) -> np.ndarray:
-    """A camera frame: black outside the mirror disc, grey floor inside, a red brick ahead."""
+def frame(i: int, size=SIZE, disc=DISC, red: bool = True, moving: bool = False) -> np.ndarray:
+    """A camera frame: black outside the mirror disc, grey floor inside, a red brick ahead.
+
+    ``moving``: the brick lies ``i`` tenths of the radius to the right (frames that differ, as
+    training needs); else it stays ahead."""
     h, w = size
     u0, v0, r = disc
     vv, uu = np.mgrid[0:h, 0:w]
@@ -45,7 +48,8 @@ def frame(i: int, size=SIZE, disc=DISC, red: bool = True) -> np.ndarray:
     inside = np.hypot(uu - u0, vv - v0) <= r
     img[inside] = 150 + (i % 7)
     if red:
-        brick = inside & (np.abs(uu - u0) < r / 4) & (vv < v0 - r / 2)
+        shift = i * r / 10 if moving else 0.0
+        brick = inside & (np.abs(uu - u0 - shift) < r / 4) & (vv < v0 - r / 2)
         img[brick] = (200, 30, 30)
     return img
 
@@ -74,6 +78,7 @@ def write_bag(
     w_eff: float = W_EFF,
     corrupt_image: int | None = None,
     image_topic: str = "/cam",
+    moving_brick: bool = False,
 ) -> Path:
     """A ROS 2 bag: ``/cam`` images, ``/cmd_vel`` Twists (``cmd(t)`` None: nothing sent) and
     optionally ``/odom`` (Odometry) or ``/joint_states`` (JointState) of the commanded speeds."""
@@ -99,7 +104,7 @@ def write_bag(
                 if k == corrupt_image:
                     w.write(c_img, ns, b"\x00\x01\x00\x00\x07")
                     continue
-                img = _frame(k % 7, tuple(size), tuple(disc), red)
+                img = _frame(k % 7, tuple(size), tuple(disc), red, moving_brick)
                 ch = 3
                 if encoding == "mono8":  # grey level: the brick is dark (87), the floor 150
                     img, ch = img.mean(axis=2, keepdims=True).astype(np.uint8), 1
