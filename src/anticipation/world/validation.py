@@ -1,9 +1,9 @@
 """Validation scenes: set-ups of the papers' kinds with other layouts and seeds (for tuning).
 
 Hyperparameters, thresholds and sizes are chosen on these scenes, never on the shipped test
-set-ups (P1 Figs. 8 and 11). Each generator draws its layouts from a seeded generator, so a
-seed fixes the set; the default seeds differ from everything the shipped scenes were built
-with, and the families are the shipped ones' *kinds* with different parameters:
+set-ups (P1 Figs. 8 and 11, P2's circle). Each generator draws its layouts from a seeded
+generator, so a seed fixes the set; the default seeds differ from everything the shipped scenes
+were built with, and the families are the shipped ones' *kinds* with different parameters:
 
 * :func:`validation_arenas`: training-like ovals (P1 Fig. 3's 1.6 × 1.1 m border) with 8-12
   bricks placed at random (random NF orientation and yaw), for chains of mental steps.
@@ -14,6 +14,10 @@ with, and the families are the shipped ones' *kinds* with different parameters:
   run disagrees with its kind, or touches a brick, is drawn again.
 * :func:`validation_distances`: one obstacle ahead at P1 Fig. 8's distances, in random
   orientations, with distractors placed at random outside the robot's corridor.
+* :func:`validation_circles` and :func:`validation_goal_seeds`: P2's goal sets (P2 §3.2,
+  Table 1): circles of bricks standing on end like P2 Fig. 1's, with another inner radius,
+  brick count, spacing and brick angles, the robot near the centre with a random heading; and
+  one goal seed per circle, from a stream of its own (see :func:`validation_goal_seeds`).
 
 Ground truth (``label``, ``distance_m``) is carried by the scenes for scoring only.
 """
@@ -230,3 +234,95 @@ def spin_start_poses(scene: Scene, rng: np.random.Generator, n: int) -> list[Pos
         if overlap(scene, pose) is None and 0.3 <= brick_clearance(scene, pose) <= 0.9:
             poses.append(pose)
     return poses
+
+
+# --------------------------------------------------------------------------------------------
+# P2's goal sets: circles of bricks (P2 Fig. 1's kind) and goal seeds (P2 §3.2)
+# --------------------------------------------------------------------------------------------
+
+P2_INNER_RADIUS_M = (0.85, 0.95)
+"""Inner radius range of the validation circles (m; P2 Fig. 1: 0.90).
+
+The robot learns only in P2's circle (``p2-train``), so a validation circle keeps the sector
+values P2's camera reads inside what that exploration saw: from near the centre of these
+circles the sectors read a few px less or more than in P2's, still inside the training data's
+range and around P2 §3.2's goals (50-65 px); ``docs/results/p2.md`` gives the numbers."""
+P2_BRICKS = (13, 17)
+"""Fewest and most bricks of a validation circle (P2 Fig. 1: 15)."""
+P2_MAX_GAP_DEG = 32.0
+"""Largest angle between neighbouring bricks, seen from the circle's centre: under one sensor
+sector's 36 deg, so that no sector looks out of the circle through a gap (P2 §2.2's data
+never see past the bricks)."""
+P2_START_OFFSET_M = 0.10
+"""Largest distance of the robot's start from the circle's centre (m; P2 §3.2 starts at it)."""
+
+
+def validation_circles(seed: int = 7301, n: int = 3) -> list[Scene]:
+    """``n`` circles of bricks of P2 Fig. 1's kind with other layouts (the robot near the centre).
+
+    Each circle draws an inner radius from a third of :data:`P2_INNER_RADIUS_M` (the lower,
+    upper and middle third in turn, so that any three circles span it), a brick count from
+    :data:`P2_BRICKS`, a random phase, and per brick an angular jitter of up to a fifth of the
+    spacing, a radial offset of up to ±2 cm and a yaw of up to ±10 deg off the tangent; the
+    bricks stand on end with their 0.115 m face towards the centre, as P2's. A draw whose bricks
+    overlap, or whose largest gap exceeds :data:`P2_MAX_GAP_DEG`, is drawn again. The circle is
+    centred at the origin; the robot starts within :data:`P2_START_OFFSET_M` of it, heading
+    uniform. The first ``k`` circles of a seed do not depend on ``n`` (so the scales' sets nest).
+    """
+    on_end = NF_ORIENTATIONS["on_end"]
+    rng = np.random.default_rng(seed)
+    scenes: list[Scene] = []
+    while len(scenes) < n:
+        lo, hi = P2_INNER_RADIUS_M
+        third = (hi - lo) / 3
+        low = lo + third * (0, 2, 1)[len(scenes) % 3]  # small, large, middle, small, ...
+        r_in = float(rng.uniform(low, low + third))
+        count = int(rng.integers(P2_BRICKS[0], P2_BRICKS[1] + 1))
+        spacing = 360.0 / count
+        angles = (
+            rng.uniform(0.0, spacing)
+            + spacing * np.arange(count)
+            + rng.uniform(-0.2, 0.2, count) * spacing
+        )
+        radial = r_in + on_end[1] / 2 + rng.uniform(-0.02, 0.02, count)
+        yaw_off = rng.uniform(-10.0, 10.0, count)
+        off_r = P2_START_OFFSET_M * math.sqrt(float(rng.uniform()))
+        off_t = float(rng.uniform(-math.pi, math.pi))
+        heading = float(rng.uniform(-math.pi, math.pi))
+        gaps = np.diff(np.sort(angles % 360.0), append=np.sort(angles % 360.0)[0] + 360.0)
+        if gaps.max() > P2_MAX_GAP_DEG:
+            continue
+        bricks = tuple(
+            Brick(
+                float(r * math.cos(math.radians(t))),
+                float(r * math.sin(math.radians(t))),
+                float(math.radians(t + 90.0 + dy)),
+                tuple(on_end),
+            )
+            for t, r, dy in zip(angles, radial, yaw_off, strict=True)
+        )
+        scene = Scene(
+            name=f"validation-circle-{len(scenes) + 1}",
+            robot=Pose(off_r * math.cos(off_t), off_r * math.sin(off_t), heading),
+            bricks=bricks,
+            description=(
+                f"validation circle (seed {seed}): {count} bricks on end, inner radius "
+                f"{r_in:.3f} m, centred at the origin; the robot {off_r:.3f} m from the centre"
+            ),
+        )
+        if _valid(scene):
+            scenes.append(scene)
+    return scenes
+
+
+def validation_goal_seeds(seed: int = 7301, n: int = 3) -> list[int]:
+    """``n`` goal seeds for the validation circles (one per circle, the k-th for the k-th).
+
+    A stream of its own: ``numpy.random.default_rng([seed, 2])`` (the circles use
+    ``default_rng(seed)``), drawn one at a time in [2**40, 2**62), so that the first ``k``
+    seeds do not depend on ``n``. ``p2.table1``'s goals come from the run's seed and from
+    :func:`~anticipation.experiments._keys.derive_seed` of it; a validation seed never depends on
+    the run's seed, so the validation goals stay the same when the test runs change.
+    """
+    rng = np.random.default_rng([seed, 2])
+    return [int(rng.integers(2**40, 2**62)) for _ in range(n)]
