@@ -14,9 +14,8 @@ level-order search against the literal depth-first one, and the movement found f
 Targets (issue 14): (1) the mean error over the 16 setups is < 1 at every maximum depth 9, 10,
 11 and 12; (2) outside that range it is higher: at every depth swept below 9 and above 12 (at
 least one of each) the mean error exceeds the highest one at depths 9-12. Both need depths 9-12
-swept and depths on either side: quick scale sweeps the same depth grid as paper scale (one
-training run; its search to depth 14 took 19 s with Eq. 1 and 4 s with the transport model
-on the quick models, one thread, 2026-12-17), tiny scale a smaller one. That the batched
+swept and depths on either side: quick scale sweeps paper scale's depth grid with one training
+run (its cost: ``docs/results/p1.md``). That the batched
 search equals the depth-first one is a property of the code, tested in
 ``tests/simulate/test_search.py``; here it is only reported (``depth_first_vs_level``).
 """
