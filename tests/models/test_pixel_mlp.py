@@ -198,3 +198,12 @@ def test_bad_dataset_refused(data):
 
     with pytest.raises(DatasetError, match="field 'dst'"):
         PixelForwardModel(epochs=0, progress=False).fit(Bad())
+
+
+def test_a_model_without_active_pixels_predicts_its_constants_for_any_batch(data):
+    # every target pixel "never varies" under a tolerance above any std: no MLP at all
+    m = PixelForwardModel(epochs=0, skip_tol=2.0, progress=False, seed=1).fit(data)
+    assert not m.active_.any()
+    for b in (1, 3):
+        out = m.predict(data.frames[:b], data.commands[:b]).numpy()
+        np.testing.assert_array_equal(out, np.broadcast_to(m.constant_, (b, 40, 40)))

@@ -331,6 +331,8 @@ class PixelForwardModel(Estimator):
             return self._forward_single(a)
         dev = a.device
         out = torch.empty(n_p, b, dtype=torch.float32, device=dev)
+        if n_p == 0:  # no active pixel (e.g. a camera that never saw anything): nothing to run
+            return out
         # Small batches: bigger chunks (fewer, larger matmuls); the gathered block stays at
         # about 256 KB either way. A GPU has no such cache: it takes up to 64 MB per chunk.
         if dev.type == "cpu":
