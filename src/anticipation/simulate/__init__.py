@@ -1,6 +1,7 @@
 """Mental simulation: forward models chained over imagined movements, and what is judged on them.
 
-- :class:`Anticipator` (``rollout``): forward model then denoiser, batched over images;
+- :class:`Anticipator` (``rollout``): forward model then denoiser, batched over images, and
+  :func:`load_anticipator` (``loading``), the one way to build it from model directories;
 - ``plans``: P1's simulated approach (distance) and obstacle avoidance (dead end or passage);
 - :class:`RecursiveSearch` (``search``): P1's search for an escape over the movement tree;
 - :class:`Chain` (``chain``) and :func:`plan_goal` (``goal``): P2's chain of sector models and
@@ -18,6 +19,7 @@ __all__, __getattr__, __dir__ = lazy_exports(
     __name__,
     {
         "Anticipator": "rollout",
+        "load_anticipator": "loading",
         "DistancePlan": "plans",
         "AvoidancePlan": "plans",
         "RecursiveSearch": "search",

@@ -97,15 +97,10 @@ def runs_caveat(runs: list[TrainingRun]) -> str:
 
 def load_run(run: TrainingRun) -> Any:
     """The anticipator (forward model then denoiser) of one training run."""
-    from anticipation.denoise.patches import PatchDenoiser
-    from anticipation.models.registry import load_forward_model
-    from anticipation.simulate.rollout import Anticipator
+    from anticipation.simulate import load_anticipator
 
-    forward = load_forward_model(run.forward)
-    if run.denoiser is None:
-        return Anticipator(forward)
-    return Anticipator(
-        forward, PatchDenoiser.load(run.denoiser), prediction_noise=run.prediction_noise
+    return load_anticipator(
+        run.forward, run.denoiser, run.prediction_noise if run.denoiser else None
     )
 
 
