@@ -215,6 +215,105 @@ def test_an_under_trained_model_gives_a_warning():
     assert under_training_warning(scene, Retina(), None, 0, "m") == ""
 
 
+@pytest.fixture(scope="module")
+def untrained_sector_model(tmp_path_factory):
+    """A sector model after one RPROP epoch (``--models DIR`` holding ``sector/``)."""
+    from anticipation.models.sector_mlp import SectorForwardModel
+
+    rng = np.random.default_rng(0)
+    s = rng.uniform(40, 80, (150, 10))
+    c = rng.choice([-40.0, 0.0, 40.0], (150, 2))
+    root = tmp_path_factory.mktemp("untrained")
+    SectorForwardModel(epochs=1, seed=0).fit((s, c, rng.uniform(40, 80, (150, 10)))).save(
+        root / "sector"
+    )
+    return root
+
+
+def test_sector_commands_warn_of_an_under_trained_model(untrained_sector_model, tmp_path, capsys):
+    circle = str(next(iter(shipped_scene_paths("p2-circle"))))
+    models = str(untrained_sector_model)
+    goal = ["--sector", "0", "--target", "55", "--max-links", "2"]
+    runs = {
+        "judge center": ["judge", "center", circle, "--models", models, "--json"],
+        "plan goal": ["plan", "goal", circle, "--models", models, *goal, "--json"],
+        "drive": ["drive", circle, "--models", models, "--task", "goal", *goal]
+        + ["--max-steps", "1", "--out", str(tmp_path / "drive"), "--json"],
+    }
+    used = {"judge center": "verdict", "plan goal": "plan", "drive": "drive"}
+    for name, argv in runs.items():
+        assert main(argv) == 0, name
+        captured = capsys.readouterr()
+        err = [line for line in captured.err.splitlines() if "warning" in line]
+        assert len(err) == 1, (name, captured.err)
+        assert err[0].startswith(f"anticipation: warning: {models}/sector: the sector model")
+        assert "no better than 'sectors unchanged'" in err[0]
+        assert f"the {used[name]} may mean nothing" in err[0]
+        assert "anticipation train sector --scale quick" in err[0]
+        out = json.loads(captured.out.strip().splitlines()[-1])
+        assert out["warnings"] == [err[0].removeprefix("anticipation: warning: ")], name
+    summary = json.loads((tmp_path / "drive" / "summary.json").read_text())
+    assert len(summary["warnings"]) == 1
+
+
+def test_a_sector_model_is_rated_against_sectors_unchanged():
+    from anticipation.cli._model_check import SECTOR_COMMANDS, sector_errors, sector_warning
+    from anticipation.sensing.sectors import SectorSensor
+    from anticipation.world.omnicam import p2_camera
+    from anticipation.world.pioneer import PioneerWorld
+    from anticipation.world.scene import load_scene
+
+    scene = load_scene(next(iter(shipped_scene_paths("p2-circle"))))
+    world = PioneerWorld(scene, camera=p2_camera(), seed=5, speed_noise_mm_s=0.0)
+    truth = []
+    for vl, vr in SECTOR_COMMANDS:  # the world's next sectors, under other camera noise
+        world.reset()
+        world.step(vl, vr)
+        truth.append(SectorSensor(world.camera).process(world.observe()))
+
+    class Oracle:
+        def predict(self, sensors, commands):
+            return np.asarray(truth, dtype=np.float64)
+
+    class Unchanged:
+        def predict(self, sensors, commands):
+            return np.asarray(sensors)
+
+    class Shifted:
+        def predict(self, sensors, commands):
+            return np.asarray(sensors) + 5.0
+
+    err = sector_errors(scene, Unchanged(), 0)
+    assert err is not None and err["model"] == pytest.approx(err["unchanged"]) and err["model"] > 0
+    assert sector_warning(scene, Unchanged(), 0, "m", "verdict").startswith("m: the sector model")
+    assert sector_warning(scene, Shifted(), 0, "m", "plan") != ""
+    assert sector_errors(object(), Unchanged(), 0) is None
+    good = sector_errors(scene, Oracle(), 0)
+    assert good["model"] < 0.2 * good["unchanged"]
+    assert sector_warning(scene, Oracle(), 0, "m", "verdict") == ""
+
+
+def test_p3_predictors_are_rated_against_unchanged():
+    from anticipation.cli._model_check import ctrnn_errors, p3_warnings
+    from anticipation.models.ctrnn import CTRNN
+    from anticipation.simulate.tracking import P3Models
+
+    rng = np.random.default_rng(0)
+    untrained = P3Models(
+        CTRNN(n_epochs=1, seed=0, progress=False).fit(list(rng.uniform(0, 1, (5, 8, 4)))),
+        CTRNN(n_epochs=1, seed=0, progress=False).fit(list(rng.uniform(0, 1, (3, 10, 2)))),
+        Path("p3-models"),
+    )
+    err = ctrnn_errors(untrained, 0)
+    assert sorted(err) == ["feature", "self_motion"]
+    assert all(e["model"] >= e["unchanged"] > 0 for e in err.values())
+    warnings = p3_warnings(untrained, 0, "p3-models")
+    assert [w.split(":")[0] for w in warnings] == ["p3-models/self_motion", "p3-models/feature"]
+    assert "no better than 'cup where last seen'" in warnings[1]
+    assert "train ctrnn --recording object" in warnings[1]
+    assert p3_warnings(P3Models(None, None, Path("x")), 0, "x") == []
+
+
 def test_the_estimate_is_labelled(capsys):
     from anticipation.cli import _recipes
 

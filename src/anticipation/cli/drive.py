@@ -13,7 +13,9 @@ explore`` writes; ``act.learned``). ``goal`` (P2 §3.2): ``DIR`` is
 a sector model (or holds ``sector/``). ``explore``: P1 §3.1's random exploration with the
 bumpers recorded. ``--replan-every inf`` is the open loop. ``--out`` gets ``drive.gif`` (camera
 view beside the mental simulation that chose each command), ``trajectory.png`` (top view) and
-``summary.json``; see docs/drive.md.
+``summary.json``; see docs/drive.md. A model no better than "unchanged" in the scene
+(``_model_check.py``: the forward model for ``pass``, the sector model for ``goal``) gives a
+warning on stderr and in ``summary.json``'s ``"warnings"``.
 """
 
 from __future__ import annotations
@@ -85,11 +87,18 @@ def _drive(args: argparse.Namespace) -> int:
     if args.task in ("pass", "goal") and args.models is None:
         raise ConfigError(f"--task {args.task} needs --models DIR")
     noise = args.speed_noise
+    warnings: list[str] = []
     if args.task == "pass":
         from anticipation.act.episodes import pass_episode
+        from anticipation.cli._model_check import under_training_warning, warn
         from anticipation.sensing.retina import Retina
 
         planner = _pass_planner(args)
+        where = str(Path(args.models) / "forward")
+        warning = under_training_warning(
+            scene, Retina(), planner.anticipator.forward, args.seed, where
+        )
+        warnings = warn([warning] if warning else [])
         summary, ep, _ = pass_episode(
             scene,
             planner,
@@ -112,12 +121,14 @@ def _drive(args: argparse.Namespace) -> int:
             raise ConfigError("--task goal needs --sector K and --target PX")
         from anticipation.act.episodes import goal_episode
         from anticipation.act.planners import GoalPlanner
-        from anticipation.cli.p2 import sector_model_dir
+        from anticipation.cli.p2 import check_sector_model, sector_model_dir
         from anticipation.experiments.p2 import too_close_px
         from anticipation.models.sector_mlp import SectorForwardModel
         from anticipation.simulate.goal import make_optimizer
 
-        model = SectorForwardModel.load(sector_model_dir(args.models))
+        model_dir = sector_model_dir(args.models)
+        model = SectorForwardModel.load(model_dir)
+        warnings = check_sector_model(scene, model, args.seed, model_dir, "drive")
         planner = GoalPlanner(
             model,
             make_optimizer(args.method),
@@ -168,6 +179,7 @@ def _drive(args: argparse.Namespace) -> int:
             "contacts": robot.truth.contacts,
         }
     summary.update(
+        warnings=warnings,
         task=args.task,
         scene=str(args.scene),
         replan_every=args.replan_every,
@@ -185,6 +197,8 @@ def _drive(args: argparse.Namespace) -> int:
     brief = {
         k: summary.get(k) for k in ("task", "outcome", "steps", "collisions", "success", "error_px")
     }
+    if warnings:
+        brief["warnings"] = warnings
     print(json.dumps(brief) if args.json else f"{args.scene}: {brief} -> {out}")
     return 0
 

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -128,13 +127,12 @@ def judge(args: argparse.Namespace) -> int:
         C.check_out(args.save_sequence, "file", force=True, option="--save-sequence")
     scene, retina, image = observe_retina(args.scene, args.seed)
     anticipator = load_anticipator(args.models)
-    from anticipation.cli._model_check import under_training_warning
+    from anticipation.cli._model_check import under_training_warning, warn
 
     forward = getattr(anticipator, "forward", None)
     where = str(Path(args.models) / FORWARD_DIR)
     warning = under_training_warning(scene, retina, forward, args.seed, where)
-    if warning:
-        print(f"anticipation: warning: {warning}", file=sys.stderr)
+    warnings = warn([warning] if warning else [])
     sectors = retina_sectors(retina)
     start = time.perf_counter()
     out: dict[str, Any] = {"task": args.task, "scene": str(args.scene)}
@@ -189,7 +187,7 @@ def judge(args: argparse.Namespace) -> int:
     out["ground_truth"] = {"label": scene.label, "distance_m": scene.distance_m}
     out["decided"] = out["verdict"] is not None
     out["reason"] = None if out["decided"] else f"undecided: no stop condition within {cap} steps"
-    out["warnings"] = [warning] if warning else []
+    out["warnings"] = warnings
     if args.json:
         print(json.dumps(out))
     else:

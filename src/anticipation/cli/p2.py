@@ -13,7 +13,8 @@ anticipation judge center SCENE.yaml --models MODEL_DIR [--seed N] [--json]
 observation of the scene (the robot at the scene's pose, the simulated omnidirectional camera,
 P2's 10-sector sensing) and then only simulate mentally: the planned commands are printed, not
 executed. ``MODEL_DIR`` is a sector model directory written by ``train sector``, or a directory
-holding one in ``sector/``.
+holding one in ``sector/``. A sector model that predicts the scene's next sectors no better than
+"sectors unchanged" (``_model_check.py``) gives a warning on stderr and in ``"warnings"``.
 """
 
 from __future__ import annotations
@@ -47,6 +48,17 @@ def sector_model_dir(path: str | Path) -> Path:
         f"{path}: no sector model here (no manifest.json in it or in {SECTOR_SUBDIR}/); train "
         "one with 'anticipation train sector --data DATASET --out DIR'"
     )
+
+
+def check_sector_model(scene: Any, model: Any, seed: int, where: Path, used: str) -> list[str]:
+    """Warn (stderr) when the sector model is no better than "sectors unchanged" in ``scene``.
+
+    Returns the warnings (for ``"warnings"`` in JSON); see ``_model_check.py``.
+    """
+    from anticipation.cli._model_check import sector_warning, warn
+
+    warning = sector_warning(scene, model, seed, str(where), used)
+    return warn([warning] if warning else [])
 
 
 def observe_sectors(scene_path: str | Path, seed: int) -> tuple[Any, np.ndarray]:
@@ -115,8 +127,10 @@ def _center(args: argparse.Namespace) -> int:
     from anticipation.models.sector_mlp import SectorForwardModel
     from anticipation.simulate.rotation import judge_center
 
-    model = SectorForwardModel.load(sector_model_dir(args.models))
+    model_dir = sector_model_dir(args.models)
+    model = SectorForwardModel.load(model_dir)
     scene, start = observe_sectors(args.scene, args.seed)
+    warnings = check_sector_model(scene, model, args.seed, model_dir, "verdict")
     j = judge_center(model, start, front_sector=FRONT_SECTOR)
     verdict = "center" if bool(j.is_center[0]) else "not_center"
     if args.json:
@@ -130,6 +144,7 @@ def _center(args: argparse.Namespace) -> int:
                     "frontal_px": j.frontal[0].tolist(),
                     "n_prediction_steps": int(j.frontal.shape[1] - 1),
                     "label": scene.label,
+                    "warnings": warnings,
                 }
             )
         )

@@ -2,7 +2,8 @@
 
 The command of the ``p2`` area that plans (see ``p2.py`` for the area's other commands): one
 observation of the scene, then only mental simulation with the sector model; the planned
-commands are printed, not executed.
+commands are printed, not executed. An under-trained sector model gives a warning
+(``p2.check_sector_model``).
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import json
 from pathlib import Path
 
 from anticipation.cli import _checks as C
-from anticipation.cli.p2 import _fmt, observe_sectors, sector_model_dir
+from anticipation.cli.p2 import _fmt, check_sector_model, observe_sectors, sector_model_dir
 from anticipation.errors import ConfigError
 
 MAX_TARGET_PX = 200.0
@@ -32,8 +33,10 @@ def _plan(args: argparse.Namespace) -> int:
     )
     from anticipation.experiments.p2 import too_close_px
 
-    model = SectorForwardModel.load(sector_model_dir(args.models))
+    model_dir = sector_model_dir(args.models)
+    model = SectorForwardModel.load(model_dir)
     scene, start = observe_sectors(args.scene, args.seed)
+    warnings = check_sector_model(scene, model, args.seed, model_dir, "plan")
     plan = plan_goal(
         model,
         start,
@@ -60,6 +63,7 @@ def _plan(args: argparse.Namespace) -> int:
                     "predicted_value_px": float(plan.predicted[-1, args.sector]),
                     "observed_value_px": float(start[args.sector]),
                     "n_evaluations": plan.n_evals,
+                    "warnings": warnings,
                 }
             )
         )

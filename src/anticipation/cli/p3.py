@@ -17,7 +17,8 @@ the simulated head world (``--recording``). ``p3 track`` runs the predictive act
 closed loop with the head world; ``--models DIR`` holds ``self_motion/`` and ``feature/`` model
 directories (as written by ``train ctrnn --out DIR/self_motion`` and ``--out DIR/feature``).
 It writes ``episode.npz`` (the log) and ``episode.png``, and prints a summary (one JSON object
-with ``--json``).
+with ``--json``). A predictor no better than "unchanged" on a fresh recording
+(``_model_check.py``) gives a warning on stderr and in ``"warnings"``.
 """
 
 from __future__ import annotations
@@ -110,6 +111,9 @@ def _cmd_track(args: argparse.Namespace) -> int:
                 f"{mdir / sub}'"
             )
     m = P.P3Models.load(mdir)
+    from anticipation.cli._model_check import p3_warnings, warn
+
+    warnings = warn(p3_warnings(m, args.seed, str(mdir)))
     rng = resolve_rng(args.seed)
     mode = "stop" if args.mode == "stop" else "predict"
     compensate = args.mode == "predict"
@@ -165,12 +169,14 @@ def _cmd_track(args: argparse.Namespace) -> int:
         "median_observed_error": float(np.nanmedian(log["e_obs"])) if seen.any() else None,
         "final_true_error": float(log["e_true"][-1]),
         "episode": str(out / "episode.npz"),
+        "warnings": warnings,
     }
     if args.json:
         print(json.dumps(summary))
     else:
         for k, v in summary.items():
-            print(f"{k}: {v}")
+            if k != "warnings":  # already on stderr
+                print(f"{k}: {v}")
     return 0
 
 
