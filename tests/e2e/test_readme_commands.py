@@ -1,11 +1,14 @@
-"""The README's "The other commands", run as written, in order, at tiny scale (issue 19).
+"""The README's commands, run as written, in order, at tiny scale (issue 19).
 
-The code block is parsed from README.md; each line is one ``anticipation`` command. Only what a
-test must change is changed: ``--scale tiny`` for every command that takes a scale (the README
-documents it), fewer CTRNN epochs, and ``rec.bag`` (a recording of the reader's own robot)
-becomes a small ROS 2 bag written here with ``rosbags``, of camera frames the simulator renders.
-Scene paths are the README's own, relative to the repository root; the commands run in a
-temporary directory, in process (one torch import, not sixteen).
+The code blocks are parsed from README.md; each line is one ``anticipation`` command: "The other
+commands", then the transport model's block ("Beyond Eq. 1", on the files the first block
+made) and ``drive`` ("Acting on imagination"). Only what a test must change is changed:
+``--scale tiny`` for every command that takes a scale (the README documents it), fewer epochs,
+images and drive steps, and ``rec.bag`` (a recording of the reader's own robot) becomes a small
+ROS 1 bag written here with ``rosbags``, of camera frames the simulator renders. ``reproduce``
+is only parsed (``tests/e2e/test_reproduce_tiny.py`` runs it). Scene paths are the README's own,
+relative to the repository root; the commands run in a temporary directory, in process (one
+torch import, not twenty).
 """
 
 from __future__ import annotations
@@ -22,19 +25,23 @@ from anticipation.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 SECTION = "## The other commands"
+LATER_SECTIONS = ("## Beyond Eq. 1", "## Acting on imagination")
+"""Sections whose first ``bash`` block runs after :data:`SECTION`'s, on the files it made."""
+ONLY_PARSED = ("reproduce",)
 TAKES_SCALE = ("collect", "train")
 # fewer than the tiny recipes' epochs and images (documented options): seconds, not a minute
 TINY = {
     ("train", "forward"): ["--epochs", "3"],
     ("train", "denoiser"): ["--max-images", "60"],
     ("train", "ctrnn"): ["--epochs", "20"],  # the tiny recipe's 1 500 self-motion epochs: ~30 s
+    ("drive",): ["--max-steps", "3"],  # one re-planning cycle of three commands
 }
 
 
-def readme_commands() -> list[list[str]]:
-    """The argument lists of the section's ``bash`` block, comments removed."""
+def readme_commands(section: str = SECTION) -> list[list[str]]:
+    """The argument lists of the section's first ``bash`` block, comments removed."""
     text = (ROOT / "README.md").read_text("utf-8")
-    section = text[text.index(SECTION) :]
+    section = text[text.index(section) :]
     block = re.search(r"```bash\n(.*?)```", section, re.S).group(1)
     commands = []
     for line in block.splitlines():
@@ -97,18 +104,24 @@ def tiny(argv: list[str], root: Path) -> list[str]:
             out[out.index("--scale") + 1] = "tiny"
         else:
             out += ["--scale", "tiny"]
-    out += TINY.get(tuple(argv[:2]), [])
+    out += TINY.get(tuple(argv[:2]), TINY.get(tuple(argv[:1]), []))
     if argv[0] == "collect":
         out.append("--quiet")
     return out
 
 
+def all_commands() -> list[list[str]]:
+    """:data:`SECTION`'s commands, then those of :data:`LATER_SECTIONS`, in README order."""
+    return [argv for s in (SECTION, *LATER_SECTIONS) for argv in readme_commands(s)]
+
+
 def test_readme_block_is_runnable_as_written():
     commands = readme_commands()
     assert len(commands) >= 15
-    for argv in commands:
+    for argv in all_commands():
         for a in argv:
             assert "|" not in a, f"{a!r}: a placeholder of choices, not runnable as written"
+            assert not (Path(a).suffix and Path(a).stem.isupper()), f"{a!r}: a placeholder"
             if a.startswith("src/anticipation/"):
                 assert (ROOT / a).is_file(), a
     # what p3 track needs is trained before it, under the names it reads
@@ -118,24 +131,59 @@ def test_readme_block_is_runnable_as_written():
     assert sorted(outs) == [f"{models}/feature", f"{models}/self_motion"]
 
 
+def test_no_two_readme_commands_write_the_same_output():
+    outs = [a[a.index("--out") + 1] for a in all_commands() if "--out" in a and "--force" not in a]
+    assert len(outs) == len(set(outs)), outs
+
+
+def test_the_transport_comment_gives_the_default_scale_epochs():
+    from anticipation.cli import _recipes as R
+
+    line = next(
+        line
+        for line in (ROOT / "README.md").read_text("utf-8").splitlines()
+        if line.startswith("anticipation train forward --model transport")
+    )
+    quick, paper = (R.forward_recipe("transport", s)["epochs"] for s in ("quick", "paper"))
+    assert f"# {quick} epochs (--scale paper: {paper})" in line
+
+
 @pytest.mark.slow
 def test_readme_commands_run_in_order(tmp_path, monkeypatch, capsys):
+    from anticipation.cli import build_parser
+
     monkeypatch.chdir(tmp_path)
     write_bag(tmp_path / "rec.bag")
-    for argv in readme_commands():
+    for argv in all_commands():
         args = tiny(argv, ROOT)
+        if argv[0] in ONLY_PARSED:
+            assert build_parser().parse_args(args).handler is not None
+            continue
         rc = main(args)
         captured = capsys.readouterr()
         assert rc == 0, f"anticipation {shlex.join(args)}: {captured.err[-2000:]}"
         if argv[0] == "train":
             assert "expected about" in captured.err and "an estimate" in captured.err
-        if "--json" in argv:
+        if "--json" in argv and argv[0] != "drive":
             out = json.loads(captured.out.strip().splitlines()[-1])
-            assert "verdict" in out
+            assert "verdict" in out and isinstance(out["warnings"], list)
             if argv[0] == "judge" and argv[1] != "center":
                 assert out["decided"] or out["reason"].startswith("undecided: no stop")
+        if argv[:2] in (["judge", "center"], ["plan", "goal"]):
+            # the tiny recipe's sector model (100 epochs) predicts the circle well enough
+            assert "warning" not in captured.err, captured.err
         if argv[:2] == ["plan", "goal"]:
             assert re.search(r"with [1-9]\d* link", captured.out), captured.out
+        if argv[:2] == ["p3", "track"]:
+            # 20 epochs: the feature predictor is worse than "cup where last seen"
+            assert "anticipation: warning: p3-models/feature: the feature predictor" in (
+                captured.err
+            )
     assert (tmp_path / "p3-run" / "episode.npz").is_file()
     assert (tmp_path / "models" / "denoiser" / "manifest.json").is_file()
     assert np.load(tmp_path / "p3-run" / "episode.npz")["joints"].ndim == 2
+    manifest = json.loads((tmp_path / "models-transport" / "forward" / "manifest.json").read_text())
+    assert manifest["kind"] == "transport"
+    summary = json.loads((tmp_path / "drive-run" / "summary.json").read_text())
+    assert summary["task"] == "pass" and summary["steps"] <= 3
+    assert isinstance(summary["warnings"], list)
