@@ -20,6 +20,7 @@ import argparse
 import signal
 import sys
 import threading
+from pathlib import Path
 
 from anticipation.cli import _checks as C
 from anticipation.scales import SCALES
@@ -140,6 +141,21 @@ def _only_for_forward_models(only: list[str] | None, forward: str) -> list[str] 
     return [e.id for e in select_experiments(experiments, only) if forward_of(e.id) in names]
 
 
+def check_out_dir(out: str) -> None:
+    """``--out`` checked before any work, as every command's output is (``_checks.check_out``).
+
+    The directory is reused by later runs (its cache), so an existing one is fine; a file
+    there, a path under a file, or a place where nothing can be written is refused at once.
+
+    Raises:
+        ConfigError: as :func:`anticipation.cli._checks.check_out` for ``--out`` (a
+            directory) and for ``--out``/``results.json`` (the write probe then runs inside an
+            existing ``--out``).
+    """
+    C.check_out(out, "dir", force=True)
+    C.check_out(Path(out) / "results.json", "file", force=True)
+
+
 def _terminated(signum: int, frame: object) -> None:
     raise KeyboardInterrupt(f"terminated by signal {signum}")
 
@@ -150,6 +166,7 @@ def run(args: argparse.Namespace) -> int:
     SIGTERM (``timeout``, a batch scheduler's time limit) is handled like Ctrl-C: the
     temporary files of the stage being built are removed and the worker processes shut down.
     """
+    check_out_dir(args.out)
     from anticipation.experiments.driver.reproduce import reproduce
 
     only = _only_for_forward_models(args.only, args.forward)
