@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 from anticipation.cli import build_parser
 
@@ -113,3 +116,14 @@ def test_no_source_docstring_cites_a_file_outside_the_repository():
         if bad in f.read_text("utf-8")
     ]
     assert found == []
+
+
+def test_the_p1_estimate_agrees_with_its_reference_points():
+    """The formula gives what its reference text says was measured (issue 19: tiny was off)."""
+    from anticipation.cli import _recipes as R
+
+    seconds, reference = R.epoch_estimate("p1", 1, 8498)
+    assert "2.9 s per RPROP epoch on 8 498 patterns" in reference
+    assert seconds == pytest.approx(2.9, rel=0.05)
+    low, high = (float(x) for x in re.search(r"([\d.]+)-([\d.]+) s on 240", reference).groups())
+    assert low <= R.epoch_estimate("p1", 1, 240)[0] <= high

@@ -24,10 +24,10 @@ SCALE_HELP = (
 # (fixed seconds per epoch, seconds per epoch at `amount` patterns/sequences, amount, reference)
 COSTS: dict[str, tuple[float, float, float, str]] = {
     "p1": (
-        0.3,
-        2.6,
+        0.1,
+        2.8,
         8498,
-        "2.9 s per RPROP epoch on 8 498 patterns and 0.6 s on 240, 1 thread, shared machine",
+        "2.9 s per RPROP epoch on 8 498 patterns and 0.12-0.27 s on 240, 1 thread, shared machine",
     ),
     "transport": (0.0, 2.24, 9440, "2.24 s per epoch on 9 440 patterns, 2 threads"),
     "sector": (0.0, 4.0 / 3000, 2000, "3 000 epochs in 4 s on 2 000 patterns"),
