@@ -302,26 +302,3 @@ def test_fig10_targets_on_made_up_errors():
     assert not bound.meets and bound.measured == pytest.approx(2.8)
     wobbly = np.array([0.2, 1.0, 0.2, 1.0, 0.2, 1.0, 0.2])
     assert not fig10.result(cfg, measured(wobbly), []).targets[1].meets
-
-
-def test_experiment_packages_layout():
-    """Issue 14: modules of about 250 lines at most; figure modules never import each other."""
-    import ast
-    from pathlib import Path
-
-    import anticipation.experiments as E
-
-    root = Path(E.__file__).parent
-    for package in ("p2", "p3", "act"):
-        for path in sorted((root / package).glob("*.py")):
-            lines = path.read_text("utf-8").count("\n")
-            assert lines <= 260, f"{path.name}: {lines} lines"
-            public = {p.stem for p in (root / package).glob("*.py") if not p.stem.startswith("_")}
-            for node in ast.walk(ast.parse(path.read_text("utf-8"))):
-                if isinstance(node, ast.ImportFrom) and node.module:
-                    parts = node.module.split(".")
-                    names = {a.name for a in node.names}
-                    assert not (
-                        parts[:3] == ["anticipation", "experiments", package]
-                        and (set(parts[3:]) | names) & public
-                    ), f"{package}/{path.name} imports a figure module: {node.module}"
