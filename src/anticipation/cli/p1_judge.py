@@ -54,15 +54,11 @@ def load_anticipator(models: str | Path) -> Any:
             f"(anticipation train forward) and optionally '{DENOISER_DIR}/' "
             "(anticipation train denoiser)."
         )
-    from anticipation.denoise.patches import PatchDenoiser
     from anticipation.models.io import optional_model_dir
-    from anticipation.models.registry import load_forward_model
-    from anticipation.simulate.rollout import Anticipator
+    from anticipation.simulate import load_anticipator as load
 
-    forward = load_forward_model(root / FORWARD_DIR)
     sub = optional_model_dir(root, DENOISER_DIR)  # a file named denoiser is refused
-    denoiser = PatchDenoiser.load(sub) if sub is not None else None
-    return Anticipator(forward, denoiser)
+    return load(root / FORWARD_DIR, sub)
 
 
 def observe_retina(scene_path: str | Path, seed: int) -> tuple[Any, Any, np.ndarray]:
