@@ -269,7 +269,8 @@ class LearnedAvoidancePlan:
 
     Attributes:
         classifier: a fitted :class:`ContactClassifier`.
-        threshold: a candidate is safe when its contact risk is below this (validation choice).
+        threshold: a candidate is safe when its contact risk is below this (0.5; on the
+            validation set-ups no value from 0.2 to 0.9 drives a passage: docs/results/act.md).
         max_steps: step cap per simulation.
     """
 

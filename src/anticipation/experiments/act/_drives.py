@@ -11,7 +11,10 @@ from typing import Any
 from anticipation.experiments.p1 import _judgments as J
 
 LEARNED_THRESHOLD = 0.5
-"""Contact risk below which a candidate command counts as safe (the learned policy)."""
+"""Contact risk below which a candidate command counts as safe (the learned policy).
+
+Measured on the validation set-ups (docs/results/act.md, "the learned policy"): no threshold
+from 0.2 to 0.9 drives a passage, the higher ones collide; 0.5 is kept as the reported value."""
 POLICIES = ("rules", "open_loop", "learned")
 """The policies driven: P1's rules (re-planning), the same open loop, the learned policy."""
 
