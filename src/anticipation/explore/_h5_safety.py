@@ -18,6 +18,10 @@ each object *before* any of its bytes are read or any memory is allocated for it
 * **Corruption is a clear error.** A flipped byte in a compressed chunk (HDF5's "filter returned
   failure"), a truncated file and similar problems while reading become :class:`DatasetError`
   naming the file and the field.
+* **Never a hang.** Corruptions that make HDF5 itself loop forever or crash (a flipped bit in
+  the heap of the string attributes) cannot be caught here, in the reading process: the loader
+  first lets a child process read all the metadata under a time limit
+  (:mod:`anticipation.explore._h5_preflight`).
 
 Values quoted in messages are shortened with :mod:`reprlib`, so no message can carry a large or
 hostile value.

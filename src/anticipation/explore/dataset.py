@@ -64,6 +64,7 @@ from anticipation import __version__
 from anticipation._atomic import atomic_path
 from anticipation._seeding import SeedLike, resolve_rng
 from anticipation.errors import DatasetError
+from anticipation.explore._h5_preflight import preflight
 from anticipation.explore._h5_safety import describe_error, read_attr, read_dataset, short
 
 FORMAT = "anticipation-dataset"
@@ -676,11 +677,14 @@ def _read_header(f: h5py.File, source: str, kind: str | None) -> tuple[str, dict
 def load_dataset(path: str | os.PathLike, kind: str | None = None) -> Dataset:
     """Read and validate a dataset written by :func:`save_dataset`.
 
-    The file is treated as untrusted (:mod:`anticipation.explore._h5_safety`): only data inside
-    the file itself is read (no external storage, external or soft links, virtual datasets or
-    filter plugins), every declared shape is checked against limits before anything is
-    allocated, attributes must have their documented types and the metadata JSON is bounded
-    in size (:data:`MAX_METADATA_CHARS`) and depth (:data:`MAX_METADATA_DEPTH`).
+    The file is treated as untrusted (:mod:`anticipation.explore._h5_safety`): a child process
+    reads its metadata first, so a corruption that makes HDF5 loop forever or crash is refused
+    instead of hanging this process (:mod:`anticipation.explore._h5_preflight`; switched off
+    with ``ANTICIPATION_H5_PREFLIGHT=0``); only data inside the file itself is read (no
+    external storage, external or soft links, virtual datasets or filter plugins), every
+    declared shape is checked against limits before anything is allocated, attributes must
+    have their documented types and the metadata JSON is bounded in size
+    (:data:`MAX_METADATA_CHARS`) and depth (:data:`MAX_METADATA_DEPTH`).
 
     Args:
         path: the HDF5 file.
@@ -690,7 +694,8 @@ def load_dataset(path: str | os.PathLike, kind: str | None = None) -> Dataset:
         The :class:`Dataset` (all arrays in memory).
 
     Raises:
-        DatasetError: not a readable HDF5 file, wrong format or version, wrong kind, a missing
+        DatasetError: a file whose metadata hangs or crashes the checking process, not a
+            readable HDF5 file, wrong format or version, wrong kind, a missing
             field, a refused storage layout, a declared size beyond the limits, an attribute of
             the wrong type, a damaged chunk, a wrong shape/dtype/range, or a content hash that
             does not match the arrays.
@@ -701,6 +706,7 @@ def load_dataset(path: str | os.PathLike, kind: str | None = None) -> Dataset:
         raise DatasetError(f"load_dataset: 'kind' must be one of {KINDS} or None; got {kind!r}")
     if not path.is_file():
         raise DatasetError(f"{source}: no such dataset file")
+    preflight(path, source)  # a file that hangs or crashes HDF5 is refused here
     try:
         f = h5py.File(path, "r")
     except (OSError, RuntimeError, ValueError) as exc:
@@ -740,6 +746,7 @@ def stored_content_hash(path: str | os.PathLike) -> str:
         DatasetError: not a readable HDF5 file, or no string ``content_hash`` attribute.
     """
     source = str(path)
+    preflight(path, source)  # free for a file loaded before in this process
     try:
         f = h5py.File(path, "r")
     except (OSError, RuntimeError, ValueError) as exc:
