@@ -73,7 +73,7 @@ def test_recipes_come_from_the_pipelines():
     from anticipation.cli import _recipes as R
 
     assert R.forward_recipe("p1", "paper")["epochs"] == 2000
-    assert R.forward_recipe("p1", "quick")["epochs"] == 150
+    assert R.forward_recipe("p1", "quick")["epochs"] == 200
     assert R.sector_epochs("paper") == 3000
     assert R.ctrnn_recipe("object", "quick") == {"epochs": 800, "n": 46}
     assert R.denoiser_recipe("quick")["max_images"] == 1500

@@ -163,7 +163,7 @@ def register(
         "--epochs",
         type=int,
         default=None,
-        help=f"RPROP epochs, 1..{C.MAX_EPOCHS} (default: the --scale recipe's; p1 quick 150, "
+        help=f"RPROP epochs, 1..{C.MAX_EPOCHS} (default: the --scale recipe's; p1 quick 200, "
         "paper 2000 as in P1; transport quick 100, paper 200)",
     )
     fwd.add_argument(

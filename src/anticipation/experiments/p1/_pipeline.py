@@ -14,9 +14,10 @@ stage is built once through ``ctx.artifact`` (cached by its parameters and seed)
 trainings = 6 at paper scale); the sizes per scale are :data:`FORWARD_RECIPES` (per forward
 model) and :data:`DENOISER_SIZES`. ``paper`` is P1's and the thesis' recipe (9 443 patterns,
 2 000 epochs of RPROP without early stopping, every frame for the denoiser, Neural Gas t_max =
-3 000·m); ``quick`` a budget (4 000 patterns, 150 epochs with early stopping on 10 % held-out
-sequences, 1 500 denoiser frames, t_max = 300·m), each choice compared with the larger one and
-kept as the cheaper (measurements: ``docs/results/p1.md``); ``tiny`` seconds-long smoke sizes.
+3 000·m); ``quick`` a budget (4 000 patterns, 200 epochs with early stopping on 10 % held-out
+sequences, 1 500 denoiser frames, t_max = 300·m), the budgets compared on the validation
+scenes of ``p1.validation`` (measurements and what they decided: ``docs/results/p1.md``);
+``tiny`` seconds-long smoke sizes.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ HELD_OUT_FRACTION = 0.1
 
 FORWARD_SIZES: dict[str, dict[str, Any]] = {
     "tiny": {"epochs": 15, "held_out": 0.0, "patience": None},
-    "quick": {"epochs": 150, "held_out": 0.1, "patience": 60, "eval_every": 10},
+    "quick": {"epochs": 200, "held_out": 0.1, "patience": 60, "eval_every": 10},
     "paper": {"epochs": 2000, "held_out": 0.0, "patience": None},
 }
 """PixelForwardModel keyword arguments per scale (the rest are P1's defaults)."""
