@@ -15,11 +15,9 @@ ids end in the model's name: ``p1.variants.forward_of``).
 
 from __future__ import annotations
 
-import functools
-
 from anticipation.experiments.act import passage
-from anticipation.experiments.base import Experiment, ExperimentResult, RunContext, register
-from anticipation.experiments.p1.variants import VARIANT_MODELS, run_with_forward_model, variant_id
+from anticipation.experiments.base import ExperimentResult, RunContext
+from anticipation.experiments.p1.variants import register_twins, run_with_forward_model
 
 WRAPPED = (passage,)
 """The act experiment modules that simulate with P1's forward model."""
@@ -34,23 +32,4 @@ def run_twin(base_run, model: str, experiment_id: str, ctx: RunContext) -> Exper
     return run_with_forward_model(base_run, model, experiment_id, ctx)
 
 
-def _register_all() -> list[Experiment]:
-    out = []
-    for module in WRAPPED:
-        base = module.EXPERIMENT
-        for model, label in VARIANT_MODELS.items():
-            vid = variant_id(base.id, model)
-            out.append(
-                register(
-                    Experiment(
-                        id=vid,
-                        paper=base.paper,
-                        title=f"{base.title} [{label}]",
-                        run=functools.partial(run_twin, base.run, model, vid),
-                    )
-                )
-            )
-    return out
-
-
-EXPERIMENTS = _register_all()
+EXPERIMENTS = register_twins(WRAPPED, run_twin)

@@ -15,9 +15,8 @@ trainings = 6 at paper scale); the sizes per scale are :data:`FORWARD_RECIPES` (
 model) and :data:`DENOISER_SIZES`. ``paper`` is P1's and the thesis' recipe (9 443 patterns,
 2 000 epochs of RPROP without early stopping, every frame for the denoiser, Neural Gas t_max =
 3 000·m); ``quick`` a budget (4 000 patterns, 200 epochs with early stopping on 10 % held-out
-sequences, 1 500 denoiser frames, t_max = 300·m), the budgets compared on the validation
-scenes of ``p1.validation`` (measurements and what they decided: ``docs/results/p1.md``);
-``tiny`` seconds-long smoke sizes.
+sequences, 1 500 denoiser frames, t_max = 300·m), budgets compared on ``p1.validation``'s
+scenes (what they decided: ``docs/results/p1.md``); ``tiny`` seconds-long smoke sizes.
 """
 
 from __future__ import annotations

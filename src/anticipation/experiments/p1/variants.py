@@ -73,9 +73,20 @@ def run_with_forward_model(
     return result
 
 
-def _register_all() -> list[Experiment]:
+def register_twins(
+    modules: tuple[Any, ...], run_twin: Any = run_with_forward_model
+) -> list[Experiment]:
+    """Register a twin ``<id>.<model>`` of each module's ``EXPERIMENT`` per further model.
+
+    Args:
+        modules: experiment modules, each with an ``EXPERIMENT`` that simulates through P1's
+            pipeline (so that ``ctx.forward_model`` selects its forward model).
+        run_twin: ``(base_run, model, twin_id, ctx) -> ExperimentResult``; a wrapper defined in
+            the registering module makes the twin's code fingerprint start there (the act
+            layer's twins use this).
+    """
     out = []
-    for module in WRAPPED:
+    for module in modules:
         base = module.EXPERIMENT
         for model, label in VARIANT_MODELS.items():
             vid = variant_id(base.id, model)
@@ -85,11 +96,11 @@ def _register_all() -> list[Experiment]:
                         id=vid,
                         paper=base.paper,
                         title=f"{base.title} [{label}]",
-                        run=functools.partial(run_with_forward_model, base.run, model, vid),
+                        run=functools.partial(run_twin, base.run, model, vid),
                     )
                 )
             )
     return out
 
 
-EXPERIMENTS = _register_all()
+EXPERIMENTS = register_twins(WRAPPED)
