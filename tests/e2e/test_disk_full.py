@@ -8,9 +8,13 @@ and once the filler is removed, a rerun must give byte-identical output to an un
 run on an ordinary disk (the collection resumes from ``OUT.partial/``, the training from its
 checkpoint). Where no tmpfs can be mounted the test is skipped with the reason.
 
-``reproduce`` on a full disk (the order of ``results.json`` and the report) is tested with an
-injected ENOSPC in ``tests/experiments/test_cache_hygiene.py``; a real tiny-scale reproduce
-would take minutes.
+``reproduce`` runs there too, through the command line, with one cheap experiment
+(``--only p2.fig4`` at tiny scale: a 45 kB dataset, a figure, the results and the report; about
+10 s a run) and 20 kB left: it must exit with status 2 and one line saying the disk is full
+(no traceback), leave no ``results.json``, no report and no temporary behind, and a rerun with
+space must give the ``results.json`` of an uninterrupted run (timings aside). The order of
+``results.json`` and the report when the report's write fails is tested with an injected ENOSPC
+in ``tests/experiments/test_cache_hygiene.py``.
 """
 
 from __future__ import annotations
@@ -116,7 +120,56 @@ out["final"] = listing()
 print(json.dumps(out))
 """
 
+REPRODUCE = r"""
+import json, os, subprocess, sys
+from pathlib import Path
+
+mnt, ref = Path(sys.argv[1]), Path(sys.argv[2])
+
+
+def fill(leave):
+    st = os.statvfs(mnt)
+    free = st.f_bavail * st.f_frsize
+    with open(mnt / "filler", "wb") as fh:
+        fh.write(b"\0" * max(0, free - leave))
+
+
+def listing():
+    return sorted(str(p.relative_to(mnt)) for p in mnt.rglob("*") if p.name != "filler")
+
+
+def reproduce(out):
+    command = [sys.executable, "-m", "anticipation", "reproduce", "--scale", "tiny", "--only",
+               "p2.fig4", "--out", str(out), "--workers", "1", "--quiet"]
+    proc = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    return {"status": proc.returncode, "stderr": proc.stderr[-3000:]}
+
+
+out = {"reference": reproduce(ref / "run")}
+fill(20_000)  # the run's dataset alone needs about 45 kB
+out["full"] = reproduce(mnt / "run")
+out["after_full"] = listing()
+(mnt / "filler").unlink()
+out["rerun"] = reproduce(mnt / "run")
+out["final"] = listing()
+out["results"] = [
+    json.loads((where / "run" / "results.json").read_text()) for where in (ref, mnt)
+]
+print(json.dumps(out))
+"""
+
 _MOUNT = 'mount -t tmpfs -o size={size} tmpfs "$1" && shift && exec "$@"'
+_NO_TIMINGS = {"seconds", "computed_seconds", "started_utc", "machine", "cached"}
+"""Keys of results.json that differ between two runs of the same experiments (timings, the
+machine, and whether a stage was already cached)."""
+
+
+def _without_timings(value):
+    if isinstance(value, dict):
+        return {k: _without_timings(v) for k, v in value.items() if k not in _NO_TIMINGS}
+    if isinstance(value, list):
+        return [_without_timings(v) for v in value]
+    return value
 
 
 def _namespace_prefix(probe_dir) -> list[str] | None:
@@ -173,3 +226,40 @@ def test_full_disk_leaves_nothing_partial_and_a_rerun_equals_an_uninterrupted_ru
     assert out["checkpoint_epoch"] == 2  # the last checkpoint that fitted is intact
     assert out["weights_identical"]  # resumed from it, bit-identical to an uninterrupted run
     assert not [p for p in out["final"] if p.endswith((".tmp", ".lock", ".old"))]
+
+
+def test_reproduce_on_a_full_disk_fails_cleanly_and_a_rerun_equals_an_uninterrupted_run(tmp_path):
+    mnt, ref = tmp_path / "small", tmp_path / "ref"
+    mnt.mkdir()
+    ref.mkdir()
+    prefix = _namespace_prefix(mnt)
+    if prefix is None:
+        pytest.skip(
+            "no small file system can be mounted here: needs `unshare` and a tmpfs mount in a "
+            "private mount namespace (root, or unprivileged user namespaces enabled)"
+        )
+    command = [*prefix, "sh", "-c", _MOUNT.format(size="16m"), "sh", str(mnt)]
+    command += [sys.executable, "-c", REPRODUCE, str(mnt), str(ref)]
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "ANTICIPATION_FSYNC": "0"}
+    proc = subprocess.run(command, capture_output=True, text=True, timeout=900, env=env)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+
+    assert out["reference"]["status"] == 0, out["reference"]["stderr"]
+    full = out["full"]
+    assert full["status"] == 2, full["stderr"]
+    lines = full["stderr"].strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("anticipation: error: "), full["stderr"]
+    assert "no space left on the device; free space and rerun" in lines[0]
+    assert "Traceback" not in full["stderr"]
+    left = out["after_full"]
+    for name in ("run/results.json", "run/report.html", "run/report.md"):
+        assert name not in left, left  # nothing describes a run that did not happen
+    assert not [p for p in left if p.endswith((".tmp", ".lock", ".old"))], left
+
+    assert out["rerun"]["status"] == 0, out["rerun"]["stderr"]
+    assert {"run/results.json", "run/report.html", "run/report.md"} <= set(out["final"])
+    assert not [p for p in out["final"] if p.endswith((".tmp", ".lock", ".old"))]
+    reference, rerun = (_without_timings(doc) for doc in out["results"])
+    assert reference["experiments"]["p2.fig4"]["status"] == "ok"
+    assert rerun == reference

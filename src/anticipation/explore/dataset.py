@@ -485,7 +485,11 @@ def save_dataset(ds: Dataset, path: str | os.PathLike, *, compression: int = 4) 
     path = Path(path)
     digest = content_hash(ds)
     n_frames, n = ds.n_frames, ds.n_patterns
-    with atomic_path(path, suffix=".h5") as tmp, h5py.File(tmp, "w") as f:
+    # HDF5 builds the file in memory and Python writes it to disk: on a full disk HDF5's own
+    # writer raises a RuntimeError (not an OSError) and then crashes the process with a
+    # segfault when the half-closed file is collected (HDF5 2.0, h5py 3.16); Python's write
+    # fails with a plain OSError (ENOSPC), and the atomic writer removes the temporary.
+    with h5py.File(f"{path.name}.in-memory", "w", driver="core", backing_store=False) as f:
         f.attrs["format"] = FORMAT
         f.attrs["format_version"] = FORMAT_VERSION
         f.attrs["kind"] = ds.kind
@@ -583,6 +587,10 @@ def save_dataset(ds: Dataset, path: str | os.PathLike, *, compression: int = 4) 
             evaluation_only=True,
             component_units=["m", "m", "rad"],
         )
+        f.flush()
+        image = f.id.get_file_image()
+    with atomic_path(path, suffix=".h5") as tmp:
+        tmp.write_bytes(image)
     return path
 
 

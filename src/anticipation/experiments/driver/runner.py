@@ -4,7 +4,9 @@
 :class:`~anticipation.experiments.context.RunContext` that records what each stage cost),
 reuses its stored result where :mod:`~anticipation.experiments.driver.result_cache` allows,
 and otherwise runs it. An experiment that raises becomes a ``"failed"`` entry with its error
-and traceback instead of stopping the run; a result that breaks the contract (not an
+and traceback instead of stopping the run, except on a full disk (``ENOSPC``, ``EDQUOT``),
+which stops the run before ``results.json`` and the reports are written (the stages completed
+so far stay cached, so the rerun continues); a result that breaks the contract (not an
 :class:`~anticipation.experiments.base.ExperimentResult`, another id, a figure that was not
 written or lies outside the output directory, values that are not JSON-able) is such a failure
 too, with a message that says what to fix.
@@ -12,6 +14,7 @@ too, with a message that says what to fix.
 
 from __future__ import annotations
 
+import errno
 import json
 import time
 import traceback
@@ -112,6 +115,8 @@ def run_one(
         result = experiment.run(ctx)
         body = result_body(experiment, result, out_dir)
     except Exception as exc:
+        if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT):
+            raise  # the disk is full, not the experiment wrong: stop the run, write nothing
         seconds = time.perf_counter() - start
         return {
             **base,
