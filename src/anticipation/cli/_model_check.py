@@ -77,6 +77,32 @@ def _predicted(pred: Any) -> np.ndarray:
     return np.asarray(pred.detach().cpu().numpy() if hasattr(pred, "detach") else pred)
 
 
+def _one_step_scores(
+    world: Any, sense: Any, model: Any, commands: Any, dtype: Any, min_change: float
+) -> dict[str, float] | None:
+    """``{"model", "unchanged"}`` MSE of one step of ``commands`` from the world's start pose.
+
+    ``sense`` turns a camera image into the model's input; ``None`` when the sensed values
+    barely change (below ``min_change``), an infinite model error when it predicts non-finite
+    values.
+    """
+    start, after = [], []
+    for vl, vr in commands:
+        world.reset()
+        start.append(sense(world.observe()))
+        world.step(vl, vr)
+        after.append(sense(world.observe()))
+    x = np.asarray(start, dtype=dtype)
+    y = np.asarray(after, dtype=dtype)
+    pred = _predicted(model.predict(x, np.asarray(commands, dtype=dtype)))
+    unchanged = float(np.mean((x - y) ** 2))
+    if not np.isfinite(pred).all():
+        return {"model": float("inf"), "unchanged": unchanged}
+    if unchanged < min_change:
+        return None
+    return {"model": float(np.mean((pred - y) ** 2)), "unchanged": unchanged}
+
+
 def one_step_errors(scene: Any, retina: Any, forward: Any, seed: int) -> dict[str, float] | None:
     """``{"model": MSE, "unchanged": MSE}`` of one step in ``scene``, or ``None`` if unrated.
 
@@ -91,21 +117,7 @@ def one_step_errors(scene: Any, retina: Any, forward: Any, seed: int) -> dict[st
     if not callable(getattr(retina, "process", None)):
         return None
     world = PioneerWorld(scene, seed=np.random.default_rng((seed, 20)), speed_noise_mm_s=0.0)
-    start, after = [], []
-    for vl, vr in CHECK_COMMANDS:
-        world.reset()
-        start.append(retina.process(world.observe()))
-        world.step(vl, vr)
-        after.append(retina.process(world.observe()))
-    x = np.asarray(start, dtype=np.float32)
-    y = np.asarray(after, dtype=np.float32)
-    pred = _predicted(forward.predict(x, np.asarray(CHECK_COMMANDS, dtype=np.float32)))
-    unchanged = float(np.mean((x - y) ** 2))
-    if not np.isfinite(pred).all():
-        return {"model": float("inf"), "unchanged": unchanged}
-    if unchanged < MIN_CHANGE:
-        return None
-    return {"model": float(np.mean((pred - y) ** 2)), "unchanged": unchanged}
+    return _one_step_scores(world, retina.process, forward, CHECK_COMMANDS, np.float32, MIN_CHANGE)
 
 
 def under_training_warning(scene: Any, retina: Any, forward: Any, seed: int, where: str) -> str:
@@ -140,21 +152,9 @@ def sector_errors(scene: Any, model: Any, seed: int) -> dict[str, float] | None:
         scene, camera=p2_camera(), seed=np.random.default_rng((seed, 20)), speed_noise_mm_s=0.0
     )
     sensor = SectorSensor(world.camera)
-    start, after = [], []
-    for vl, vr in SECTOR_COMMANDS:
-        world.reset()
-        start.append(sensor.process(world.observe()))
-        world.step(vl, vr)
-        after.append(sensor.process(world.observe()))
-    x = np.asarray(start, dtype=np.float64)
-    y = np.asarray(after, dtype=np.float64)
-    pred = _predicted(model.predict(x, np.asarray(SECTOR_COMMANDS, dtype=np.float64)))
-    unchanged = float(np.mean((x - y) ** 2))
-    if not np.isfinite(pred).all():
-        return {"model": float("inf"), "unchanged": unchanged}
-    if unchanged < MIN_SECTOR_CHANGE:
-        return None
-    return {"model": float(np.mean((pred - y) ** 2)), "unchanged": unchanged}
+    return _one_step_scores(
+        world, sensor.process, model, SECTOR_COMMANDS, np.float64, MIN_SECTOR_CHANGE
+    )
 
 
 def sector_warning(scene: Any, model: Any, seed: int, where: str, used: str) -> str:
