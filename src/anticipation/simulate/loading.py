@@ -36,4 +36,4 @@ def load_anticipator(
 
     model = load_forward_model(forward)
     den = PatchDenoiser.load(denoiser) if denoiser is not None else None
-    return Anticipator(model, den, prediction_noise=prediction_noise)
+    return Anticipator(model, den, prediction_noise=prediction_noise, source=forward)

@@ -11,6 +11,14 @@ of B images advanced once counts B steps).
 rollout stays there for all its steps (no host round trip between steps), and the result comes
 back on the device of the images given (NumPy: the CPU).
 
+**Finite images only** (issue 20). A forward model whose weights are finite but huge (e.g.
+±3e38, which loads: only NaN/Inf weights are refused) overflows and imagines NaN or Inf pixels,
+which the plans would read as free space or obstacles and judge from. Every step's images are
+checked with one ``isfinite`` per step (:meth:`Anticipator.step`) or per rollout
+(:meth:`Anticipator.rollout`, on the device, so the steps stay free of host round trips), and
+non-finite ones raise a :class:`~anticipation.errors.ModelFileError` naming the model
+directory (``source``).
+
 Example::
 
     sim = Anticipator(PixelForwardModel.load("models/forward"), PatchDenoiser.load("models/den"))
@@ -19,13 +27,14 @@ Example::
 
 from __future__ import annotations
 
+import os
 from typing import Any, Protocol
 
 import numpy as np
 import torch
 
 from anticipation.device import device_of
-from anticipation.errors import ConfigError
+from anticipation.errors import ConfigError, ModelFileError
 
 
 class ForwardModel(Protocol):
@@ -76,6 +85,9 @@ class Anticipator:
             :class:`~anticipation.denoise.patches.PatchDenoiser`), or ``None`` for raw rollouts.
         prediction_noise: s² passed to ``denoiser.transform(images, prediction_noise=s²)``
             (``None``: the denoiser's own default, its ``prediction_noise`` attribute).
+        source: the forward model's directory (or any name), for messages: non-finite images
+            raise a :class:`~anticipation.errors.ModelFileError` that starts with it
+            (:func:`~anticipation.simulate.loading.load_anticipator` sets it).
 
     Attributes:
         n_steps: images predicted so far (each image of a batch advanced once counts one);
@@ -87,6 +99,7 @@ class Anticipator:
         forward: ForwardModel,
         denoiser: Denoiser | None = None,
         prediction_noise: float | None = None,
+        source: str | os.PathLike | None = None,
     ) -> None:
         if prediction_noise is not None:
             v = float(prediction_noise)
@@ -103,6 +116,7 @@ class Anticipator:
         self.forward = forward
         self.denoiser = denoiser
         self.prediction_noise = prediction_noise
+        self.source = None if source is None else str(source)
         self.n_steps = 0
 
     @property
@@ -110,16 +124,47 @@ class Anticipator:
         """The device the chain computes on: the forward model's (the CPU if it has none)."""
         return device_of(self.forward)
 
-    def _advance(self, x: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
-        """Forward model, then denoiser, on tensors already on :attr:`device`."""
+    def _advance(self, x: torch.Tensor, c: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Forward model, then denoiser, on tensors already on :attr:`device`.
+
+        Returns the images and a flag on the device (no synchronisation): 0 all finite, 1 the
+        forward model's prediction is not, 2 only the denoiser's output is not. Over a rollout
+        the largest flag names the part that first turned finite images into non-finite ones
+        (once an image is NaN, every later prediction from it is: flag 1 after flag 2).
+        """
         y = self.forward.predict(x, c)
+        forward_bad = ~torch.isfinite(y).all()
+        status = forward_bad.to(torch.uint8)
         if self.denoiser is not None:
             if self.prediction_noise is None:
                 y = self.denoiser.transform(y)
             else:
                 y = self.denoiser.transform(y, prediction_noise=self.prediction_noise)
+            denoiser_bad = ~torch.isfinite(y).all() & ~forward_bad
+            status = status + 2 * denoiser_bad.to(torch.uint8)
         self.n_steps += x.shape[0]
-        return y
+        return y, status
+
+    def _refuse(self, status: torch.Tensor) -> None:
+        """Raise if ``status`` (from :meth:`_advance`, worst over the steps) is not 0."""
+        code = int(status)
+        if code == 0:
+            return
+        where = self.source or f"Anticipator ({type(self.forward).__name__})"
+        culprit = "forward model" if code == 1 else "denoiser used with this forward model"
+        raise ModelFileError(
+            f"{where}: the {culprit} produced non-finite images (NaN or Inf pixels) from finite "
+            "ones in the mental simulation; its weights are finite but so large that the "
+            "arithmetic overflows, so no judgment can be made with it: retrain the model or use "
+            "another one"
+        )
+
+    @staticmethod
+    def _check_start(x: torch.Tensor, where: str) -> None:
+        if not bool(torch.isfinite(x).all()):
+            raise ConfigError(
+                f"Anticipator.{where}: the images given hold NaN or Inf; allowed: finite images"
+            )
 
     def reset_count(self) -> None:
         """Set :attr:`n_steps` back to 0."""
@@ -136,6 +181,10 @@ class Anticipator:
         Returns:
             float32 tensor [B, 40, 40]: forward prediction, denoised if a denoiser is set, on
             the device of ``images`` (NumPy: the CPU).
+
+        Raises:
+            ModelFileError: the forward model or the denoiser produced NaN or Inf pixels.
+            ConfigError: ``images`` hold NaN or Inf, or the shapes do not fit.
         """
         x = _images(images)
         back, dev = x.device, self.device
@@ -147,7 +196,11 @@ class Anticipator:
                 f"Anticipator.step: commands must be [B, 2] with B = {x.shape[0]}; got "
                 f"{tuple(c.shape)}"
             )
-        return self._advance(x.to(dev), c).to(back)
+        x = x.to(dev)
+        self._check_start(x, "step")
+        y, status = self._advance(x, c)
+        self._refuse(status)  # one synchronisation per step
+        return y.to(back)
 
     @torch.no_grad()
     def rollout(self, image: Any, commands: Any, keep: bool = True) -> torch.Tensor:
@@ -161,6 +214,11 @@ class Anticipator:
         Returns:
             float32 tensor [B, T + 1, 40, 40] (``keep``) or [B, 2, 40, 40]; index 0 is the start;
             on the device of ``image`` (NumPy: the CPU).
+
+        Raises:
+            ModelFileError: the forward model or the denoiser produced NaN or Inf pixels in
+                any step (checked once, after the last).
+            ConfigError: ``image`` holds NaN or Inf, or the shapes do not fit.
         """
         x = _images(image)
         back, dev = x.device, self.device
@@ -178,11 +236,15 @@ class Anticipator:
                 f"Anticipator.rollout: {x.shape[0]} start images but commands for {c.shape[0]}"
             )
         cur = x.to(dev)
+        self._check_start(cur, "rollout")
         frames = [cur.clone()]
+        worst = torch.zeros((), dtype=torch.uint8, device=dev)
         for t in range(c.shape[1]):
-            cur = self._advance(cur, c[:, t])
+            cur, status = self._advance(cur, c[:, t])
+            worst = torch.maximum(worst, status)
             if keep:
                 frames.append(cur)
         if not keep:
             frames.append(cur)
+        self._refuse(worst)  # one synchronisation per rollout
         return torch.stack(frames, dim=1).to(back)
