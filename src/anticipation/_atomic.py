@@ -13,8 +13,8 @@ file under a final name. What they promise:
 * **Permissions**: what is written gets the process's usual permissions (``0o666 & ~umask``
   for files, ``0o777 & ~umask`` for directories and executables), like a file opened with
   ``open(..., "w")``, so a shared model directory is readable by whoever may read its manifest.
-* **Stale temporaries**: a writer killed with SIGKILL cannot clean up. The next writer of the
-  same final name removes the temporaries whose owner is gone (rule:
+* **Stale temporaries**: a writer killed with SIGKILL cannot clean up. The next write into the
+  same directory (of any name) removes the temporaries whose owner is gone (rule:
   :func:`remove_stale_temporaries`).
 * **Concurrency**: :func:`atomic_dir` swaps a directory into place under a per-final-path lock
   (:func:`file_lock`, ``.NAME.lock`` beside it while held), so several processes finishing the same
@@ -133,26 +133,35 @@ def _remove(path: Path) -> None:
             path.unlink()
 
 
+_ANY_OURS = re.compile(r"^\..+\.p(\d+)-([0-9a-f]{8})\.[A-Za-z0-9_]{8}.*\.tmp$")
+"""A temporary named by this module, of any final name (``.NAME.p<pid>-<tag>.<random>...tmp``)."""
+
+
 def remove_stale_temporaries(final: str | os.PathLike, *, max_age: float = STALE_SECONDS) -> int:
-    """Remove temporaries of ``final`` left by writers that died; return how many.
+    """Remove temporaries left in ``final``'s directory by writers that died; return how many.
 
-    The rule, chosen so that a live writer's temporary is never removed:
+    Called before every write, so a killed writer's temporary goes at the next write into the
+    same directory, whatever that write's name (a cache stage whose key changed is never
+    written again under its old name). The rule, chosen so that a live writer's temporary is
+    never removed:
 
-    * a temporary named by this module (``.NAME.p<pid>-<tag>.<random>...tmp``) whose ``tag`` is
-      this machine's and PID namespace's is stale when process ``pid`` no longer exists (while
-      a PID is in use, even by an unrelated process that reused it, the temporary is kept:
-      a leak at worst, never a live writer's file removed);
-    * any other temporary of ``final`` (another machine, another PID namespace, or the unnamed
-      ``.NAME.<random>...tmp`` of earlier versions) and a ``.NAME.old`` left by a swap that was
-      interrupted are stale when nothing in them changed for ``max_age`` seconds;
-    * the lock file ``.NAME.lock`` is left to :func:`file_lock` (only a holder may remove it).
+    * a temporary named by this module (``.NAME.p<pid>-<tag>.<random>...tmp``, for ``final``
+      or any other name) whose ``tag`` is this machine's and PID namespace's is stale when
+      process ``pid`` no longer exists (while a PID is in use, even by an unrelated process that
+      reused it, the temporary is kept: a leak at worst, never a live writer's file removed);
+    * such a temporary with another ``tag`` (another machine or PID namespace sharing the
+      directory, whose PIDs cannot be checked) is stale when nothing in it changed for
+      ``max_age`` seconds;
+    * of ``final``'s own name also the unnamed ``.NAME.<random>...tmp`` of earlier versions and a
+      ``.NAME.old`` left by a swap that was interrupted, by the same age (of other names they are
+      left alone: such names are not certainly this module's);
+    * lock files ``.NAME.lock`` are left to :func:`file_lock` (only a holder may remove one).
 
     Errors (a read-only directory, a file another process removes first) are ignored: cleaning
     up is a courtesy, never a reason to fail a write.
     """
     final = Path(final)
     name = re.escape(final.name)
-    ours = re.compile(rf"^\.{name}\.p(\d+)-([0-9a-f]{{8}})\.[A-Za-z0-9_]{{8}}.*\.tmp$")
     legacy = re.compile(rf"^\.{name}\.[A-Za-z0-9_]{{8}}(\.[A-Za-z0-9]+)?\.tmp$")
     old = f".{final.name}.old"
     removed = 0
@@ -163,7 +172,7 @@ def remove_stale_temporaries(final: str | os.PathLike, *, max_age: float = STALE
         return 0
     for entry in entries:
         path = Path(entry.path)
-        match = ours.match(entry.name)
+        match = _ANY_OURS.match(entry.name)
         try:
             if match is not None and match.group(2) == _namespace_tag():
                 pid = int(match.group(1))
@@ -334,7 +343,7 @@ def atomic_path(final: str | os.PathLike, suffix: str = "") -> Iterator[Path]:
     The temporary file lives in the same directory (same file system, so ``os.replace`` is
     atomic). On success it gets the umask permissions, is fsync-ed, renamed, and the directory
     is fsync-ed. On any exception (a full disk included) the temporary file is removed and
-    ``final`` is left untouched. Stale temporaries of ``final`` are removed first
+    ``final`` is left untouched. Stale temporaries in ``final``'s directory are removed first
     (:func:`remove_stale_temporaries`).
 
     Args:

@@ -125,14 +125,16 @@ def _killed_writer(final: Path, kind: str) -> None:
 
 
 def test_temporaries_of_killed_writers_are_removed_by_the_next_writer(tmp_path):
-    _killed_writer(tmp_path / "model", "atomic_dir")
-    _killed_writer(tmp_path / "data.h5", "lambda p: atomic_path(p, suffix='.h5')")
-    assert len(_temporaries(tmp_path)) == 2
-    save_model_dir(tmp_path / "model", "toy", {"w": torch.ones(2)}, {})
-    assert [n for n in _temporaries(tmp_path) if n.startswith(".model.")] == []
-    with atomic_path(tmp_path / "data.h5", suffix=".h5") as tmp:
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    _killed_writer(tmp_path / "a" / "model", "atomic_dir")
+    _killed_writer(tmp_path / "b" / "data.h5", "lambda p: atomic_path(p, suffix='.h5')")
+    assert len(_temporaries(tmp_path / "a")) == len(_temporaries(tmp_path / "b")) == 1
+    save_model_dir(tmp_path / "a" / "model", "toy", {"w": torch.ones(2)}, {})
+    assert _temporaries(tmp_path / "a") == []
+    with atomic_path(tmp_path / "b" / "data.h5", suffix=".h5") as tmp:
         tmp.write_text("full")
-    assert _temporaries(tmp_path) == []
+    assert _temporaries(tmp_path / "b") == []
 
 
 def test_stale_rule_keeps_live_writers_and_goes_by_age_otherwise(tmp_path):
@@ -154,6 +156,50 @@ def test_stale_rule_keeps_live_writers_and_goes_by_age_otherwise(tmp_path):
     assert remove_stale_temporaries(final) == 3
     left = {p.name for p in tmp_path.iterdir()}
     assert left == {live.name, other_host_new.name, legacy_new.name, unrelated.name}
+
+
+def _dead_pid() -> int:
+    proc = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True
+    )
+    return int(proc.stdout)  # that process has exited (and was reaped by run)
+
+
+def test_any_write_into_a_directory_sweeps_the_dead_writers_temporaries_of_other_names(tmp_path):
+    # a cache stage killed mid-write whose key then changed: its name is never written again
+    _killed_writer(tmp_path / "stage-0123abcd", "atomic_dir")
+    assert [n for n in _temporaries(tmp_path) if n.startswith(".stage-0123abcd.")]  # left behind
+    _killed_writer(tmp_path / "old-data.h5", "lambda p: atomic_path(p, suffix='.h5')")
+    # that writer's start swept the dead stage's temporary; its own is left in turn
+    assert [n.split(".p")[0] for n in _temporaries(tmp_path)] == [".old-data.h5"]
+    tag, day = _atomic._namespace_tag(), time.time() - 2 * _atomic.STALE_SECONDS
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        keep = {
+            # live writers of other names: this process, another live process
+            f".mine.json.p{os.getpid()}-{tag}.abcdefgh.tmp",
+            f".other.json.p{sleeper.pid}-{tag}.abcdefgh.tmp",
+            # another machine / PID namespace: only by age, and this one is young
+            ".shared.json.p7-00000000.abcdefgh.tmp",
+            # names this module does not certainly own are never swept for other outputs
+            ".notes.k3j4h5g6.tmp",
+            ".report.html.old",
+            "user.tmp",
+        }
+        gone = {
+            f".dead.json.p{_dead_pid()}-{tag}.abcdefgh.tmp",  # same machine, owner gone
+            ".ancient.json.p7-00000000.abcdefgh.tmp",  # another namespace, untouched 2 days
+        }
+        for name in keep | gone:
+            (tmp_path / name).write_text("t")
+        for name in (".ancient.json.p7-00000000.abcdefgh.tmp", ".notes.k3j4h5g6.tmp"):
+            os.utime(tmp_path / name, (day, day))
+        write_text_atomic(tmp_path / "results.json", "{}\n")  # any write into the directory
+        left = {p.name for p in tmp_path.iterdir()}
+        assert left == keep | {"results.json"}
+    finally:
+        sleeper.kill()
+        sleeper.wait()
 
 
 # --------------------------------------------------------------------------- locks, races
