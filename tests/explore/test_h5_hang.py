@@ -97,6 +97,19 @@ def test_the_preflight_refuses_the_other_hanging_file_within_its_limit(monkeypat
     assert P.ENV_SWITCH in message and P.ENV_TIMEOUT in message  # how to opt out
 
 
+def test_p3_recordings_get_the_same_preflight(monkeypatch):
+    # a P3 recording is read by its own loader: it must refuse a hanging file too (in-process,
+    # so a missing preflight would hang this test instead of failing it: the suite's timeout)
+    from anticipation.explore.head_recording import load_recording
+
+    monkeypatch.setenv(P.ENV_TIMEOUT, str(LIMIT_S))
+    monkeypatch.delenv(P.ENV_SWITCH, raising=False)
+    start = time.monotonic()
+    with pytest.raises(DatasetError, match=f"did not finish within {LIMIT_S} s"):
+        load_recording(HANGS[0])
+    assert time.monotonic() - start < BOUND_S
+
+
 # ------------------------------------------------------------- the mechanism, without HDF5's bug
 @pytest.mark.parametrize(
     ("child", "message"),

@@ -227,9 +227,13 @@ def record_object_motion(
 
 
 def save_recording(rec: SequenceRecording, path: str | os.PathLike) -> Path:
-    """Write a recording to one HDF5 file atomically."""
+    """Write a recording to one HDF5 file atomically.
+
+    Built in memory and written by Python, as ``explore.dataset.save_dataset`` does: on a full
+    disk HDF5's own writer can crash the process, Python's write fails with a plain ``OSError``.
+    """
     path = Path(path)
-    with atomic_path(path, suffix=".h5") as tmp, h5py.File(tmp, "w") as f:
+    with h5py.File(f"{path.name}.in-memory", "w", driver="core", backing_store=False) as f:
         f.attrs["format"] = "anticipation-p3-recording"
         f.attrs["format_version"] = 1
         f.attrs["kind"] = rec.kind
@@ -238,6 +242,10 @@ def save_recording(rec: SequenceRecording, path: str | os.PathLike) -> Path:
         f.create_dataset("samples", data=np.concatenate(rec.sequences).astype(np.float64))
         f.create_dataset("lengths", data=np.array([len(s) for s in rec.sequences], np.int64))
         f.create_dataset("cup", data=np.concatenate(rec.cup).astype(np.float64))
+        f.flush()
+        image = f.id.get_file_image()
+    with atomic_path(path, suffix=".h5") as tmp:
+        tmp.write_bytes(image)
     return path
 
 
@@ -275,12 +283,14 @@ def load_recording(path: str | os.PathLike, kind: str | None = None) -> Sequence
         DatasetError: not a recording, wrong kind, inconsistent shapes or values out of range.
     """
     from anticipation.explore import _h5_safety as H
+    from anticipation.explore._h5_preflight import preflight
     from anticipation.explore.dataset import _parse_metadata
 
     path = Path(path)
     source = str(path)
     if not path.is_file():
         raise DatasetError(f"{path}: not a file; expected a P3 recording (anticipation p3 record)")
+    preflight(path, source)  # a file that hangs or crashes the HDF5 library is refused first
     try:
         f = h5py.File(path, "r")
     except OSError as exc:
