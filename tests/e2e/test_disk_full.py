@@ -193,7 +193,8 @@ def _namespace_prefix(probe_dir) -> list[str] | None:
     return None
 
 
-def test_full_disk_leaves_nothing_partial_and_a_rerun_equals_an_uninterrupted_run(tmp_path):
+def _on_a_small_disk(tmp_path, script: str) -> list[str]:
+    """The command that runs ``script MNT REF`` with a 16 MiB tmpfs mounted at MNT (or skips)."""
     mnt, ref = tmp_path / "small", tmp_path / "ref"
     mnt.mkdir()
     ref.mkdir()
@@ -204,7 +205,11 @@ def test_full_disk_leaves_nothing_partial_and_a_rerun_equals_an_uninterrupted_ru
             "private mount namespace (root, or unprivileged user namespaces enabled)"
         )
     command = [*prefix, "sh", "-c", _MOUNT.format(size="16m"), "sh", str(mnt)]
-    command += [sys.executable, "-c", SCRIPT, str(mnt), str(ref)]
+    return [*command, sys.executable, "-c", script, str(mnt), str(ref)]
+
+
+def test_full_disk_leaves_nothing_partial_and_a_rerun_equals_an_uninterrupted_run(tmp_path):
+    command = _on_a_small_disk(tmp_path, SCRIPT)
     proc = subprocess.run(
         command,
         capture_output=True,
@@ -229,17 +234,7 @@ def test_full_disk_leaves_nothing_partial_and_a_rerun_equals_an_uninterrupted_ru
 
 
 def test_reproduce_on_a_full_disk_fails_cleanly_and_a_rerun_equals_an_uninterrupted_run(tmp_path):
-    mnt, ref = tmp_path / "small", tmp_path / "ref"
-    mnt.mkdir()
-    ref.mkdir()
-    prefix = _namespace_prefix(mnt)
-    if prefix is None:
-        pytest.skip(
-            "no small file system can be mounted here: needs `unshare` and a tmpfs mount in a "
-            "private mount namespace (root, or unprivileged user namespaces enabled)"
-        )
-    command = [*prefix, "sh", "-c", _MOUNT.format(size="16m"), "sh", str(mnt)]
-    command += [sys.executable, "-c", REPRODUCE, str(mnt), str(ref)]
+    command = _on_a_small_disk(tmp_path, REPRODUCE)
     env = {**os.environ, "OMP_NUM_THREADS": "1", "ANTICIPATION_FSYNC": "0"}
     proc = subprocess.run(command, capture_output=True, text=True, timeout=900, env=env)
     assert proc.returncode == 0, proc.stderr[-3000:]
