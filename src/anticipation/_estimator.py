@@ -92,6 +92,22 @@ class InstanceOf:
         return f"an instance of {names}" + (" or None" if self.allow_none else "")
 
 
+def check_value(owner: str, name: str, value: Any, allowed: list) -> None:
+    """Raise unless ``value`` lies in one of the constraints ``allowed`` (the one message form).
+
+    Shared by the estimators' parameters and the experiments' configs
+    (:class:`~anticipation.experiments.config.ExperimentConfig`).
+
+    Raises:
+        ConfigError: "The 'tol' parameter of X must be a float in [0, inf). Got -1 instead."
+    """
+    if not any(value in c for c in allowed):
+        desc = " or ".join(str(c) for c in allowed)
+        raise ConfigError(
+            f"The {name!r} parameter of {owner} must be {desc}. Got {value!r} instead."
+        )
+
+
 _E = TypeVar("_E", bound="Estimator")
 
 
@@ -176,13 +192,7 @@ class Estimator:
                 raise ConfigError(
                     f"{type(self).__name__} declares no constraint for parameter {name!r}"
                 )
-            value = getattr(self, name)
-            if not any(value in c for c in allowed):
-                desc = " or ".join(str(c) for c in allowed)
-                raise ConfigError(
-                    f"The {name!r} parameter of {type(self).__name__} must be {desc}. "
-                    f"Got {value!r} instead."
-                )
+            check_value(type(self).__name__, name, getattr(self, name), allowed)
 
     def _check_is_fitted(self) -> None:
         """Raise :class:`NotFittedError` unless some learned attribute (``name_``) exists."""
