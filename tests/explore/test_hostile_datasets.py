@@ -185,9 +185,35 @@ def test_a_damaged_compressed_chunk_names_file_and_field(good):
     assert_refused(good, r"field 'frames' cannot be read \(OSError: .*\); the file is corrupted")
 
 
-def test_truncations_are_clear_errors(good):
+def _structural_offsets(path) -> set[int]:
+    """Where the file's structures start and end: every chunk of every array, each object header."""
+    cuts: set[int] = set()
+    with h5py.File(path, "r") as f:
+
+        def visit(name, obj):
+            if isinstance(obj, h5py.Dataset):
+                offset = obj.id.get_offset()
+                if offset is not None:  # contiguous storage
+                    cuts.update({offset, offset + obj.id.get_storage_size()})
+                if obj.chunks is not None:
+                    for k in range(obj.id.get_num_chunks()):
+                        info = obj.id.get_chunk_info(k)
+                        cuts.update({info.byte_offset, info.byte_offset + info.size})
+
+        f.visititems(visit)
+    return cuts
+
+
+def test_truncations_at_every_structural_boundary_are_clear_errors(good):
+    # every 256 bytes (the superblock, object headers, heaps and B-trees all lie on such a cut's
+    # either side) and the first and last byte of every chunk and contiguous array, +-1 byte
     raw = good.read_bytes()
-    for cut in sorted({0, 8, 512, 2048, len(raw) // 2, len(raw) - 700, len(raw) - 1}):
+    cuts = set(range(0, len(raw), 256)) | {8, len(raw) - 1}
+    for c in _structural_offsets(good):
+        cuts |= {c - 1, c, c + 1}
+    cuts = sorted(c for c in cuts if 0 <= c < len(raw))
+    assert len(cuts) > 40
+    for cut in cuts:
         good.write_bytes(raw[:cut])
         with pytest.raises(DatasetError, match=str(good)):
             load_dataset(good)
