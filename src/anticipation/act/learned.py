@@ -67,11 +67,8 @@ def tactile_examples(dataset: Any, horizon: int = 2) -> tuple[np.ndarray, np.nda
         last = max(imgs)
         hit = contacts.get(s)
         for j, f in imgs.items():
-            if hit is not None:
-                label = 1.0 if hit - j <= horizon else 0.0
-            elif last - j >= horizon:
-                label = 0.0
-            else:
+            label = _contact_label(None if hit is None else hit - j, last - j, horizon)
+            if label is None:
                 continue
             xs.append(frames[f])
             cs.append(command[s])
@@ -79,6 +76,22 @@ def tactile_examples(dataset: Any, horizon: int = 2) -> tuple[np.ndarray, np.nda
     if not ys:
         raise ConfigError("tactile_examples: the dataset has no moving sequences to learn from")
     return np.stack(xs), np.asarray(cs, np.float32), np.asarray(ys, np.float32)
+
+
+def _contact_label(to_contact: int | None, left: int, horizon: int) -> float | None:
+    """One view's contact label: 1, 0, or ``None`` (dropped: the sequence ends too soon).
+
+    1 when contact comes within ``horizon`` intervals, 0 when it comes later or when the
+    command was held ``horizon`` more intervals without one.
+
+    Args:
+        to_contact: intervals from this view to the one that ended in contact (``None``: none).
+        left: intervals the command was held after this view (this one included).
+        horizon: intervals ahead a contact counts.
+    """
+    if to_contact is not None:
+        return 1.0 if to_contact <= horizon else 0.0
+    return 0.0 if left >= horizon else None
 
 
 RECORDING_KEYS = ("images", "commands", "bumped")
@@ -123,11 +136,8 @@ def recording_examples(
             e += 1
         if np.any(cmds[a] != 0):
             for t in range(a, e + 1):
-                if hit[e]:
-                    label = 1.0 if e - t < horizon else 0.0
-                elif e - t + 1 >= horizon:
-                    label = 0.0
-                else:
+                label = _contact_label(e - t + 1 if hit[e] else None, e - t + 1, horizon)
+                if label is None:
                     continue
                 xs.append(imgs[t])
                 cs.append(cmds[t])
