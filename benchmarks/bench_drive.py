@@ -6,7 +6,8 @@ candidate plans, benchmarked beside the per-step cost. Measured in the same run:
 * the baseline: one anticipation step (forward model, then the denoiser when there is one), on a
   batch of 1 and on a batch of the ``--candidates`` plans, and the bare rollout: that many steps
   chained over the horizon (each output the next input), nothing read or decided;
-* the full cycle over the whole horizon (``--horizon``, default 40, ``act.pass``'s): retina
+* the full cycle over the whole horizon (``--horizon``, default ``act.pass``'s for P1's rules,
+  ``experiments.act._drives.RULES_HORIZON`` = 12; it was 40 before 2026-12-18): retina
   processing of a camera image, then the plan simulated for every one of the horizon's steps
   (its verdict ignored, so that no early "dead end"/"passage" shortens it), with the sector
   reading and the rules' decision at every step. Once for P1's rules alone (batch 1), and once
@@ -14,14 +15,15 @@ candidate plans, benchmarked beside the per-step cost. Measured in the same run:
   command k mod 3: gentle left, forward, gentle right). Printed: ms per cycle, ms per
   prediction step beside the baseline step, the ratios to horizon x step and to the bare
   rollout, and the target line;
-* the cycle as the drive runs it: the rules and the learned policy simulated to their verdict
-  or the horizon, whichever comes first (with trained models a verdict often comes early).
+* the cycle as the drive runs it: the rules (``--horizon``) and the learned policy (its own
+  horizon, ``LEARNED_HORIZON`` = 40) simulated to their verdict or the horizon, whichever comes
+  first (with trained models a verdict often comes early).
 
 Models: ``--forward DIR [--denoiser DIR]`` (trained ones; ``act.pass`` uses P1's Eq. 1 forward
 model with a q = 5 denoiser), or by default an untrained pixel forward model built here and no
 denoiser (it never gives a verdict, so every plan runs to the horizon).
 
-    python benchmarks/bench_drive.py --threads 1 [--forward F --denoiser D] [--horizon 40]
+    python benchmarks/bench_drive.py --threads 1 [--forward F --denoiser D] [--horizon 12]
 """
 
 from __future__ import annotations
@@ -55,7 +57,9 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--forward", default=None)
     ap.add_argument("--denoiser", default=None)
-    ap.add_argument("--horizon", type=int, default=40)
+    from anticipation.experiments.act._drives import LEARNED_HORIZON, RULES_HORIZON
+
+    ap.add_argument("--horizon", type=int, default=RULES_HORIZON)
     ap.add_argument("--candidates", type=int, default=3, help="candidate plans per batch")
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--scene", default="p1-deadend/16-arc-exit")
@@ -147,7 +151,7 @@ def main() -> None:
     plan = LearnedAvoidancePlan(clf)
     to_verdict = (
         ("rules", AvoidancePlanner(anticipator, rules, sectors, a.horizon)),
-        ("learned", AvoidancePlanner(anticipator, plan, plan.reader, a.horizon)),
+        ("learned", AvoidancePlanner(anticipator, plan, plan.reader, LEARNED_HORIZON)),
     )
     print("  to the verdict or the horizon (as the drive runs it; batch 1):")
     for name, planner in to_verdict:

@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 
 from _p1_synthetic import make_dataset, visible_mask
 from anticipation.errors import ConfigError, DatasetError, ModelFileError, NotFittedError
-from anticipation.models.pixel_mlp import PixelForwardModel, neighbourhood_index
+from anticipation.models.pixel_mlp import ROW_BATCH, PixelForwardModel, neighbourhood_index
 
 
 @pytest.fixture(scope="module")
@@ -33,17 +33,30 @@ def test_neighbourhood_index_matches_padding():
         np.testing.assert_array_equal(col[idx[p, 121:]], [-1.0, -2.0])
 
 
-def test_vectorised_layer_equals_1600_separate_mlps(model, data):
-    x = data.frames[data.src[:3]]
-    c = data.commands[:3]
+@pytest.mark.parametrize("n", [1, 3, ROW_BATCH, ROW_BATCH + 4])  # row and column layouts
+def test_vectorised_layer_equals_1600_separate_mlps(model, data, n):
+    x = data.frames[data.src[:n]]
+    c = data.commands[:n]
     fast = model.predict(x, c)
-    for b in range(3):
+    for b in range(0, n, 3):
         slow = model.predict_loop(x[b], c[b])
         torch.testing.assert_close(fast[b], slow, rtol=0, atol=2e-6)
 
 
+def test_a_batch_predicts_what_its_images_predict_one_by_one(model, data):
+    n = ROW_BATCH + 4  # the column layout beside the single-image row layout
+    x, c = data.frames[data.src[:n]], data.commands[:n]
+    batch = model.predict(x, c)
+    for k in (2, ROW_BATCH):  # and row-layout batches
+        torch.testing.assert_close(model.predict(x[:k], c[:k]), batch[:k], rtol=0, atol=1e-6)
+    for b in range(n):
+        one = model.predict(x[b], c[b : b + 1])[0]
+        torch.testing.assert_close(one, batch[b], rtol=0, atol=1e-6)
+
+
 def test_chunk_size_does_not_change_predictions(model, data):
-    x, c = data.frames[data.src[:5]], data.commands[:5]
+    n = ROW_BATCH + 4  # chunks are the column layout's (larger batches)
+    x, c = data.frames[data.src[:n]], data.commands[:n]
     ref = model.predict(x, c)
     model.chunk_pixels = 7
     try:

@@ -44,16 +44,16 @@ _replan.__name__ = "K"
 def _pass_planner(args: argparse.Namespace):
     from anticipation.act.planners import AvoidancePlanner
     from anticipation.cli.p1_judge import load_anticipator
+    from anticipation.experiments.act._drives import plan_horizon
     from anticipation.sensing.retina import Retina
     from anticipation.simulate.plans import AvoidancePlan, retina_sectors
 
     anticipator = load_anticipator(args.models)
+    horizon = args.horizon or plan_horizon(args.policy, args.replan_every, args.max_steps)
     if args.prediction_noise is not None and anticipator.denoiser is not None:
         anticipator.prediction_noise = args.prediction_noise  # the denoiser stays unchanged
     if args.policy == "rules":
-        return AvoidancePlanner(
-            anticipator, AvoidancePlan(), retina_sectors(Retina()), args.horizon
-        )
+        return AvoidancePlanner(anticipator, AvoidancePlan(), retina_sectors(Retina()), horizon)
     if args.exploration is None:
         raise ConfigError(
             "--policy learned needs --exploration DATA: a p1 exploration dataset (.h5) or the "
@@ -70,7 +70,7 @@ def _pass_planner(args: argparse.Namespace):
             "of `drive --task explore`)"
         ) from exc
     plan = LearnedAvoidancePlan(classifier, LEARNED_THRESHOLD)
-    return AvoidancePlanner(anticipator, plan, plan.reader, args.horizon)
+    return AvoidancePlanner(anticipator, plan, plan.reader, horizon)
 
 
 def _drive(args: argparse.Namespace) -> int:
@@ -267,8 +267,10 @@ def register(
     p.add_argument(
         "--horizon",
         type=C.int_in(1, 1000),
-        default=40,
-        help="pass: prediction steps per cycle at most, 1..1000 (default 40)",
+        default=None,
+        help="pass: prediction steps per cycle at most, 1..1000 (default: act.pass's, 12 for "
+        "the rules and 40 for --policy learned; open loop: the whole drive, at least "
+        "--max-steps)",
     )
     p.add_argument(
         "--prediction-noise",

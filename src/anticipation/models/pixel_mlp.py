@@ -23,8 +23,12 @@ that do have one.
 Each image of a batch becomes one column of a matrix ``A`` with 1 600 pixel rows, one zero row
 (the "outside the image" input) and two motor rows; one precomputed index gathers every pixel's
 123 inputs with ``index_select`` straight into the ``[pixels, 123, batch]`` layout of a batched
-matrix multiply, in chunks of ``chunk_pixels`` pixels so the gathered block stays in cache. The
-result is exactly the per-pixel MLP of Eq. 1 (a test compares it with a loop over the pixels).
+matrix multiply, in chunks of ``chunk_pixels`` pixels so the gathered block stays in cache. Small
+batches (at most :data:`ROW_BATCH` images on the CPU: one image, a few candidate plans of the act
+loop) take the transposed layout instead, ``[pixels, batch, 123] @ [pixels, 123, 15]``: every
+pixel's weights are read once for the whole batch, which is 2.2-3.2 x faster at 2-4 images
+(``benchmarks/bench_drive.py``). Both give the per-pixel MLP of Eq. 1 (a test compares them with
+a loop over the pixels).
 Training uses hand-written gradients over tiles of pixels × patterns and full-batch RPROP
 (:mod:`anticipation.models.training`). During training the weights live in a *packed* layout
 (:meth:`PixelForwardModel._pack`): per pixel a (16, 128) matrix holding φ (15 × 123), the hidden
@@ -65,6 +69,10 @@ from anticipation.models.training import RPROP_VARIANTS, TrainingHistory, train_
 SIZE = 40
 N_PIXELS = SIZE * SIZE
 KIND = "pixel_mlp"
+ROW_BATCH = 8
+"""Largest CPU batch that takes the row layout (module docstring): up to 8 images it beats the
+chunked column layout, from about 12 on the column layout is as fast or faster (measured with
+P1's trained model, one thread: 1.8 against 4.4 ms at 3 images, 3.5 against 5.2 ms at 8)."""
 
 
 def neighbourhood_index(radius: int = 5, size: int = SIZE) -> np.ndarray:
@@ -327,9 +335,9 @@ class PixelForwardModel(Estimator):
     def _forward_active(self, a: torch.Tensor) -> torch.Tensor:
         """Outputs of the active pixels' MLPs for input matrix ``a`` (1 603, B) -> (P, B)."""
         n_in, n_p, b = self.n_inputs, self._pixels.numel(), a.shape[1]
-        if b == 1:
-            return self._forward_single(a)
         dev = a.device
+        if b == 1 or (dev.type == "cpu" and b <= ROW_BATCH):
+            return self._forward_rows(a)
         out = torch.empty(n_p, b, dtype=torch.float32, device=dev)
         if n_p == 0:  # no active pixel (e.g. a camera that never saw anything): nothing to run
             return out
@@ -371,17 +379,25 @@ class PixelForwardModel(Estimator):
         """φ's two motor columns as a contiguous (P, H, 2) (expansion path)."""
         return self._derived_weights("motor", lambda w: w[:, :, self.n_inputs - 2 :].contiguous())
 
-    def _forward_hidden_single(self, a: torch.Tensor) -> torch.Tensor:
-        """Hidden pre-activations (P, H) of one image's input column ``a`` (1 603, 1)."""
-        n_in, n_p = self.n_inputs, self._pixels.numel()
-        wt = self._transposed_weights()
-        x = torch.index_select(a[:, 0], 0, self._index).view(n_p, 1, n_in)
-        return torch.baddbmm(self.bias_in_[:, None, :], x, wt)[:, 0, :]
+    def _forward_hidden_rows(self, a: torch.Tensor) -> torch.Tensor:
+        """Hidden pre-activations (P, B, H) of input matrix ``a`` (1 603, B), B small.
 
-    def _forward_single(self, a: torch.Tensor) -> torch.Tensor:
-        """One image: row vector × (123, H) per pixel, the layout a GEMM handles best at B = 1."""
-        h = self._forward_hidden_single(a).sigmoid_()
-        return ((h * self.weights_out_).sum(1) + self.bias_out_)[:, None]
+        Each image's 123 inputs per pixel are gathered with the one shared index into a
+        (B, P, 123) block, read as (P, B, 123) (a strided batch): one (B × 123) @ (123 × H)
+        product per pixel, every pixel's weights read once for the whole batch.
+        """
+        n_in, n_p, b = self.n_inputs, self._pixels.numel(), a.shape[1]
+        wt = self._transposed_weights()
+        cols = a.T.contiguous() if b > 1 else a.view(1, -1)
+        x = torch.empty(b, n_p * n_in, dtype=torch.float32, device=a.device)
+        for i in range(b):
+            torch.index_select(cols[i], 0, self._index, out=x[i])
+        return torch.baddbmm(self.bias_in_[:, None, :], x.view(b, n_p, n_in).transpose(0, 1), wt)
+
+    def _forward_rows(self, a: torch.Tensor) -> torch.Tensor:
+        """Outputs (P, B) of a small batch: row vectors × (123, H) per pixel (see the module)."""
+        h = self._forward_hidden_rows(a).sigmoid_()
+        return (h * self.weights_out_[:, None, :]).sum(2) + self.bias_out_[:, None]
 
     def _compose(self, active_out: torch.Tensor) -> torch.Tensor:
         """Scatter (P, B) active outputs and the constants into images (B, 40, 40)."""
@@ -436,7 +452,7 @@ class PixelForwardModel(Estimator):
         m = _as_tensor(commands, "commands", (2,), dev) / float(self.speed_scale)
         n_p, h_n, k = self._pixels.numel(), self.n_hidden, m.shape[0]
         a = self._input_matrix(x, torch.zeros(1, 2, device=dev))
-        base = self._forward_hidden_single(a)  # (P, H): the shared neighbourhood part + bias
+        base = self._forward_hidden_rows(a)[:, 0]  # (P, H): the shared neighbourhood part + bias
         # One GEMM per chunk: z = [φ_L, φ_R, base] (c·H, 3) @ [v_L; v_R; 1] (3, K).
         w3 = torch.cat([self._motor_weights(), base[:, :, None]], dim=2).view(n_p * h_n, 3)
         m3 = torch.cat([m.T, torch.ones(1, k, device=dev)]).contiguous()

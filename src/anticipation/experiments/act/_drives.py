@@ -15,6 +15,19 @@ LEARNED_THRESHOLD = 0.5
 
 Measured on the validation set-ups (docs/results/act.md, "the learned policy"): no threshold
 from 0.2 to 0.9 drives a passage, the higher ones collide; 0.5 is kept as the reported value."""
+RULES_HORIZON = 12
+"""Prediction steps per re-planning cycle for P1's rules (``act.pass``, ``drive --task pass``).
+
+Chosen on the validation set-ups (``world.validation.validation_deadends``, seed 7101, 4 per
+kind; docs/results/act.md, "the horizon"): every horizon from 8 to 40 drove all validation
+passages and stopped at all dead ends without a contact with both quick models and the six
+paper transport runs, while 5 let one paper run bump into a sparse dead end; 12 keeps a 50 %
+margin above the shortest that never failed, and a cycle over it stays within issue 16's 50 ms
+(``benchmarks/bench_drive.py``). Before 2026-12-18 it was 40."""
+LEARNED_HORIZON = 40
+"""Prediction steps per cycle for the learned policy: it has no passage verdict, and shorter
+horizons (6-20) traded its false stops for collisions on the validation set-ups
+(docs/results/act.md, "the learned policy")."""
 POLICIES = ("rules", "open_loop", "learned")
 """The policies driven: P1's rules (re-planning), the same open loop, the learned policy."""
 
@@ -26,6 +39,17 @@ def shipped_setups(numbers: tuple[int, ...] | None = None) -> list[Any]:
     paths = sorted(shipped_scene_paths("p1-deadend"), key=lambda p: J._natural_key(p.stem))
     keep = range(1, len(paths) + 1) if numbers is None else numbers
     return [load_scene(paths[k - 1]) for k in keep]
+
+
+def plan_horizon(policy: str, replan_every: int | None, max_steps: int) -> int:
+    """The prediction steps a plan of ``policy`` simulates per cycle.
+
+    Open loop (``replan_every`` ``None``) executes one plan for the whole drive, so that plan
+    covers every command of it (at least ``max_steps``); with re-planning, the policy's own
+    horizon (:data:`RULES_HORIZON` for ``"rules"``, :data:`LEARNED_HORIZON` for ``"learned"``).
+    """
+    own = LEARNED_HORIZON if policy == "learned" else RULES_HORIZON
+    return max(own, max_steps) if replan_every is None else own
 
 
 def setup_name(scene: Any) -> str:
@@ -57,8 +81,9 @@ def drive_setups(job: dict[str, Any]) -> dict[str, list[dict[str, Any]]]:
 
     Args:
         job: ``run`` (a ``TrainingRun``), ``scenes``, ``seeds`` (world seed per scene),
-            ``classifier`` (or ``None``: no learned policy), ``horizon``, ``max_steps``,
-            ``replan_every``, ``policies``.
+            ``classifier`` (or ``None``: no learned policy), ``horizon`` (the rules'),
+            ``learned_horizon``, ``max_steps``, ``replan_every``, ``policies``. The open loop's
+            one plan covers the whole drive: ``max(horizon, max_steps)`` steps.
     """
     from anticipation.act.episodes import pass_episode
     from anticipation.act.learned import LearnedAvoidancePlan
@@ -67,11 +92,14 @@ def drive_setups(job: dict[str, Any]) -> dict[str, list[dict[str, Any]]]:
     from anticipation.simulate.plans import AvoidancePlan, retina_sectors
 
     anticipator = J.load_run(job["run"])
-    rules = AvoidancePlanner(anticipator, AvoidancePlan(), retina_sectors(Retina()), job["horizon"])
-    planners = {"rules": (rules, job["replan_every"]), "open_loop": (rules, None)}
+    sectors = retina_sectors(Retina())
+    rules = AvoidancePlanner(anticipator, AvoidancePlan(), sectors, job["horizon"])
+    whole = max(job["horizon"], job["max_steps"])
+    open_loop = AvoidancePlanner(anticipator, AvoidancePlan(), sectors, whole)
+    planners = {"rules": (rules, job["replan_every"]), "open_loop": (open_loop, None)}
     if job.get("classifier") is not None:
         plan = LearnedAvoidancePlan(job["classifier"], threshold=job["threshold"])
-        learned = AvoidancePlanner(anticipator, plan, plan.reader, job["horizon"])
+        learned = AvoidancePlanner(anticipator, plan, plan.reader, job["learned_horizon"])
         planners["learned"] = (learned, job["replan_every"])
     out: dict[str, list[dict[str, Any]]] = {}
     for name in job["policies"]:
@@ -85,6 +113,26 @@ def drive_setups(job: dict[str, Any]) -> dict[str, list[dict[str, Any]]]:
             )
             out[name].append(summary)
     return out
+
+
+def recorded_drive(
+    run: Any, scene: Any, horizon: int, replan_every: int, max_steps: int, seed: int
+) -> tuple[Any, tuple[float, float]]:
+    """One drive of ``scene`` by P1's rules with every frame recorded (for the report's GIF).
+
+    Returns the episode (``act.episodes.pass_episode``'s) and the retina's robot centre.
+    """
+    from anticipation.act.episodes import pass_episode
+    from anticipation.act.planners import AvoidancePlanner
+    from anticipation.sensing.retina import Retina
+    from anticipation.simulate.plans import AvoidancePlan, retina_sectors
+
+    retina = Retina()
+    planner = AvoidancePlanner(J.load_run(run), AvoidancePlan(), retina_sectors(retina), horizon)
+    _, ep, _ = pass_episode(
+        scene, planner, replan_every=replan_every, max_steps=max_steps, seed=seed, record=True
+    )
+    return ep, retina.robot_center
 
 
 def tally(summaries: list[dict[str, Any]]) -> dict[str, int]:

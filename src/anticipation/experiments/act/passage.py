@@ -11,8 +11,9 @@ executed open loop (K = ∞, one plan from the first image) and P1 §5's learned
 contacts of the exploration data, replaces the three-sector rules).
 
 Choices made on the validation set-ups (``world.validation.validation_deadends``, seed 7101,
-2 per kind), never on the 16 test set-ups: K = 3 commands per cycle and a horizon of 40
-prediction steps per cycle (what decided them: ``docs/results/act.md`` and docs/drive.md).
+2 and 4 per kind), never on the 16 test set-ups: K = 3 commands per cycle and a horizon of 12
+prediction steps per cycle for the rules (``_drives.RULES_HORIZON``; 40 for the learned policy;
+the open loop's one plan covers the whole drive), decided in ``docs/results/act.md``.
 
 Targets (issue 16), per training run: the passages all driven through and the dead ends all
 recognised, 0 collisions (the issue's "≥ 15 of 16" on 8 + 8 set-ups: 8 of 8 each).
@@ -26,10 +27,13 @@ from typing import Any, ClassVar
 import numpy as np
 
 from anticipation.experiments.act._drives import (
+    LEARNED_HORIZON,
     LEARNED_THRESHOLD,
     POLICIES,
+    RULES_HORIZON,
     drive_setups,
     fit_classifier,
+    recorded_drive,
     setup_name,
     shipped_setups,
     tally,
@@ -57,7 +61,9 @@ class PassConfig(ExperimentConfig):
     Attributes:
         scale: the scale these sizes belong to.
         setups: 1-based numbers of the set-ups driven (``None``: all 16).
-        horizon: prediction steps simulated per cycle.
+        horizon: prediction steps simulated per cycle by P1's rules (the open loop's one
+            plan: ``max(horizon, max_steps)``, the whole drive).
+        learned_horizon: prediction steps simulated per cycle by the learned policy.
         max_steps: commands executed at most per drive.
         learned_epochs: training epochs of the learned contact classifier.
         replan_every: K, commands executed per cycle before re-planning.
@@ -66,7 +72,8 @@ class PassConfig(ExperimentConfig):
 
     scale: str = "quick"
     setups: tuple[int, ...] | None = None
-    horizon: int = 40
+    horizon: int = RULES_HORIZON
+    learned_horizon: int = LEARNED_HORIZON
     max_steps: int = 40
     learned_epochs: int = 200
     replan_every: int = REPLAN_EVERY
@@ -77,22 +84,20 @@ class PassConfig(ExperimentConfig):
             "scale": "tiny",
             "setups": (1, 3),
             "horizon": 4,
+            "learned_horizon": 4,
             "max_steps": 3,
             "learned_epochs": 30,
         },
-        "quick": {
-            "scale": "quick",
-            "setups": None,
-            "horizon": 40,
-            "max_steps": 40,
-            "learned_epochs": 200,
-        },
-        "paper": {
-            "scale": "paper",
-            "setups": None,
-            "horizon": 40,
-            "max_steps": 40,
-            "learned_epochs": 200,
+        **{
+            scale: {
+                "scale": scale,
+                "setups": None,
+                "horizon": RULES_HORIZON,
+                "learned_horizon": LEARNED_HORIZON,
+                "max_steps": 40,
+                "learned_epochs": 200,
+            }
+            for scale in ("quick", "paper")
         },
     }
 
@@ -113,6 +118,7 @@ def measure(ctx: RunContext, cfg: PassConfig) -> dict[str, Any]:
             "classifier": clf,
             "threshold": cfg.learned_threshold,
             "horizon": cfg.horizon,
+            "learned_horizon": cfg.learned_horizon,
             "max_steps": cfg.max_steps,
             "replan_every": cfg.replan_every,
             "policies": POLICIES,
@@ -145,6 +151,7 @@ def result(cfg: PassConfig, measured: dict[str, Any], figures: list[Figure]) -> 
         values={
             "replan_every": cfg.replan_every,
             "horizon": cfg.horizon,
+            "learned_horizon": cfg.learned_horizon,
             "tallies": tallies,
             "classifier": {"examples": clf.n_examples_, "contacts": clf.n_contacts_},
             "plan_s_mean": {
@@ -199,11 +206,6 @@ def figures(ctx: RunContext, cfg: PassConfig, measured: dict[str, Any]) -> list[
     from anticipation.experiments.act import _outputs as draw
 
     scenes, tr, out = measured["scenes"], measured["runs"][0], measured["outs"][0]
-    from anticipation.act.episodes import pass_episode
-    from anticipation.act.planners import AvoidancePlanner
-    from anticipation.sensing.retina import Retina
-    from anticipation.simulate.plans import AvoidancePlan, retina_sectors
-
     rel_png = ctx.save_figure(
         draw.trajectory_figure(
             scenes,
@@ -216,18 +218,16 @@ def figures(ctx: RunContext, cfg: PassConfig, measured: dict[str, Any]) -> list[
         "act_pass_trajectories.png",
     )
     k = len(scenes) - 1
-    retina = Retina()
-    planner = AvoidancePlanner(J.load_run(tr), AvoidancePlan(), retina_sectors(retina), cfg.horizon)
-    _, ep, _ = pass_episode(
+    ep, center = recorded_drive(
+        tr,
         scenes[k],
-        planner,
-        replan_every=cfg.replan_every,
-        max_steps=cfg.max_steps,
-        seed=ctx.seed_for(ID, scenes[k].name),
-        record=True,
+        cfg.horizon,
+        cfg.replan_every,
+        cfg.max_steps,
+        ctx.seed_for(ID, scenes[k].name),
     )
     gif, rel_gif = ctx.figure_path("act_pass_drive.gif")
-    J.save_gif(gif, draw.side_by_side(ep.frames, center=retina.robot_center))
+    J.save_gif(gif, draw.side_by_side(ep.frames, center=center))
     return [
         Figure(
             rel_png,
