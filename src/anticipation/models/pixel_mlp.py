@@ -26,9 +26,9 @@ Each image of a batch becomes one column of a matrix ``A`` with 1 600 pixel rows
 matrix multiply, in chunks of ``chunk_pixels`` pixels so the gathered block stays in cache. Small
 batches (at most :data:`ROW_BATCH` images on the CPU: one image, a few candidate plans of the act
 loop) take the transposed layout instead, ``[pixels, batch, 123] @ [pixels, 123, 15]``: every
-pixel's weights are read once for the whole batch, which is 2.2-3.2 x faster at 2-4 images
-(``benchmarks/bench_drive.py``). Both give the per-pixel MLP of Eq. 1 (a test compares them with
-a loop over the pixels).
+pixel's weights are read once for the whole batch, which is 2.1-3.2 x faster at 2-4 images
+(see :data:`ROW_BATCH`; ``benchmarks/bench_drive.py`` times the step). Both give the per-pixel
+MLP of Eq. 1 (a test compares them with a loop over the pixels).
 Training uses hand-written gradients over tiles of pixels × patterns and full-batch RPROP
 (:mod:`anticipation.models.training`). During training the weights live in a *packed* layout
 (:meth:`PixelForwardModel._pack`): per pixel a (16, 128) matrix holding φ (15 × 123), the hidden
@@ -72,7 +72,8 @@ KIND = "pixel_mlp"
 ROW_BATCH = 8
 """Largest CPU batch that takes the row layout (module docstring): up to 8 images it beats the
 chunked column layout, from about 12 on the column layout is as fast or faster (measured with
-P1's trained model, one thread: 1.8 against 4.4 ms at 3 images, 3.5 against 5.2 ms at 8)."""
+P1's trained quick model, one thread, the forward model alone: 1.3 against 4.1 ms at 2 images,
+1.8 against 4.4 ms at 3, 3.5 against 5.2 ms at 8)."""
 
 
 def neighbourhood_index(radius: int = 5, size: int = SIZE) -> np.ndarray:
