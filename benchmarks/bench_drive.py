@@ -57,7 +57,7 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--forward", default=None)
     ap.add_argument("--denoiser", default=None)
-    from anticipation.experiments.act._drives import LEARNED_HORIZON, RULES_HORIZON
+    from anticipation.experiments.act import LEARNED_HORIZON, RULES_HORIZON
 
     ap.add_argument("--horizon", type=int, default=RULES_HORIZON)
     ap.add_argument("--candidates", type=int, default=3, help="candidate plans per batch")

@@ -44,7 +44,7 @@ _replan.__name__ = "K"
 def _pass_planner(args: argparse.Namespace):
     from anticipation.act.planners import AvoidancePlanner
     from anticipation.cli.p1_judge import load_anticipator
-    from anticipation.experiments.act._drives import plan_horizon
+    from anticipation.experiments.act import plan_horizon
     from anticipation.sensing.retina import Retina
     from anticipation.simulate.plans import AvoidancePlan, retina_sectors
 

@@ -6,7 +6,21 @@
 The names below are what the command line needs (``anticipation drive``).
 """
 
-from anticipation.experiments.act._drives import LEARNED_THRESHOLD, fit_classifier
+from anticipation.experiments.act._drives import (
+    LEARNED_HORIZON,
+    LEARNED_THRESHOLD,
+    RULES_HORIZON,
+    fit_classifier,
+    plan_horizon,
+)
 from anticipation.experiments.act._outputs import side_by_side, trajectory_figure
 
-__all__ = ["LEARNED_THRESHOLD", "fit_classifier", "side_by_side", "trajectory_figure"]
+__all__ = [
+    "LEARNED_HORIZON",
+    "LEARNED_THRESHOLD",
+    "RULES_HORIZON",
+    "fit_classifier",
+    "plan_horizon",
+    "side_by_side",
+    "trajectory_figure",
+]
