@@ -27,18 +27,11 @@ import sys
 
 import pytest
 
-SCRIPT = r"""
-import errno, json, os, sys
+_SMALL_DISK = r"""
+import json, os, sys
 from pathlib import Path
 
 mnt, ref = Path(sys.argv[1]), Path(sys.argv[2])
-from anticipation.explore.dataset import load_dataset
-from anticipation.explore.protocols import collect
-from anticipation.models.io import load_model_dir
-from anticipation.models.pixel_mlp import PixelForwardModel
-from anticipation.models.training import CHECKPOINT_KIND
-
-out = {}
 
 
 def fill(leave):
@@ -53,9 +46,22 @@ def unfill():
 
 
 def listing():
-    return sorted(
-        str(p.relative_to(mnt)) for p in mnt.rglob("*") if p.name != "filler"
-    )
+    return sorted(str(p.relative_to(mnt)) for p in mnt.rglob("*") if p.name != "filler")
+"""
+"""What both child scripts start with: the small disk ``mnt``, the ordinary one ``ref``, the
+filler that leaves ``leave`` bytes free, and a listing of what is on the small disk."""
+
+SCRIPT = (
+    _SMALL_DISK
+    + r"""
+import errno
+from anticipation.explore.dataset import load_dataset
+from anticipation.explore.protocols import collect
+from anticipation.models.io import load_model_dir
+from anticipation.models.pixel_mlp import PixelForwardModel
+from anticipation.models.training import CHECKPOINT_KIND
+
+out = {}
 
 
 def failure(exc):
@@ -119,23 +125,12 @@ out["weights_identical"] = (
 out["final"] = listing()
 print(json.dumps(out))
 """
+)
 
-REPRODUCE = r"""
-import json, os, subprocess, sys
-from pathlib import Path
-
-mnt, ref = Path(sys.argv[1]), Path(sys.argv[2])
-
-
-def fill(leave):
-    st = os.statvfs(mnt)
-    free = st.f_bavail * st.f_frsize
-    with open(mnt / "filler", "wb") as fh:
-        fh.write(b"\0" * max(0, free - leave))
-
-
-def listing():
-    return sorted(str(p.relative_to(mnt)) for p in mnt.rglob("*") if p.name != "filler")
+REPRODUCE = (
+    _SMALL_DISK
+    + r"""
+import subprocess
 
 
 def reproduce(out):
@@ -149,7 +144,7 @@ out = {"reference": reproduce(ref / "run")}
 fill(20_000)  # the run's dataset alone needs about 45 kB
 out["full"] = reproduce(mnt / "run")
 out["after_full"] = listing()
-(mnt / "filler").unlink()
+unfill()
 out["rerun"] = reproduce(mnt / "run")
 out["final"] = listing()
 out["results"] = [
@@ -157,6 +152,7 @@ out["results"] = [
 ]
 print(json.dumps(out))
 """
+)
 
 _MOUNT = 'mount -t tmpfs -o size={size} tmpfs "$1" && shift && exec "$@"'
 _NO_TIMINGS = {"seconds", "computed_seconds", "started_utc", "machine", "cached"}
