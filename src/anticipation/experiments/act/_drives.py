@@ -49,7 +49,12 @@ def plan_horizon(policy: str, replan_every: int | None, max_steps: int) -> int:
     horizon (:data:`RULES_HORIZON` for ``"rules"``, :data:`LEARNED_HORIZON` for ``"learned"``).
     """
     own = LEARNED_HORIZON if policy == "learned" else RULES_HORIZON
-    return max(own, max_steps) if replan_every is None else own
+    return open_loop_horizon(own, max_steps) if replan_every is None else own
+
+
+def open_loop_horizon(horizon: int, max_steps: int) -> int:
+    """The open loop's one plan: at least ``horizon`` steps and every command of the drive."""
+    return max(horizon, max_steps)
 
 
 def setup_name(scene: Any) -> str:
@@ -94,7 +99,7 @@ def drive_setups(job: dict[str, Any]) -> dict[str, list[dict[str, Any]]]:
     anticipator = J.load_run(job["run"])
     sectors = retina_sectors(Retina())
     rules = AvoidancePlanner(anticipator, AvoidancePlan(), sectors, job["horizon"])
-    whole = max(job["horizon"], job["max_steps"])
+    whole = open_loop_horizon(job["horizon"], job["max_steps"])
     open_loop = AvoidancePlanner(anticipator, AvoidancePlan(), sectors, whole)
     planners = {"rules": (rules, job["replan_every"]), "open_loop": (open_loop, None)}
     if job.get("classifier") is not None:
