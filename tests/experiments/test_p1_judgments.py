@@ -85,6 +85,9 @@ def flat_world(monkeypatch):
         return [J.TrainingRun(lab, f"forward-{lab}", f"denoiser-{lab}-q{q}") for lab in labels]
 
     monkeypatch.setattr(J, "training_runs", runs)
+    monkeypatch.setattr(
+        J, "forward_only_runs", lambda ctx: [J.TrainingRun("F1", "forward-F1", None)]
+    )
     monkeypatch.setattr(J, "load_run", lambda run: MirroredFlatWorld())
 
 
@@ -126,6 +129,9 @@ def test_fig13_scores_verdicts_and_writes_figures(tmp_path, flat_world, monkeypa
     table = res.tables["classification per setup and training run"]
     assert [r["F1D1 verdict"] for r in table] == ["dead_end", "passage"] * 2
     assert res.values["steps_total"]["per_run"][0] == sum(r["F1D1 steps"] for r in table)
+    alone = res.values["forward_alone"]
+    assert alone["runs"] == ["F1"] and alone["errors_per_run"] == [0]
+    assert alone["runs_all_correct"] == 1 and alone["misclassified"] == {"F1": []}
     for fig in res.figures:
         assert (tmp_path / fig.path).stat().st_size > 0
     json.dumps(res.to_json())
@@ -151,6 +157,14 @@ def test_fig13_needs_all_16_right_in_5_of_6_runs_scaled(tmp_path, flat_world, mo
     )
     res = p1_fig13.run(RunContext(tmp_path / "b", scale="quick", progress=False))
     assert res.values["runs_all_correct"] == 1 and not res.targets[0].meets
+    # the forward model alone (no denoiser) is reported beside the target, never in it
+    monkeypatch.setattr(
+        J, "load_run", lambda run: StandStill() if run.denoiser is None else MirroredFlatWorld()
+    )
+    res = p1_fig13.run(RunContext(tmp_path / "c", scale="quick", progress=False))
+    assert res.targets[0].meets
+    assert res.values["forward_alone"]["errors_per_run"] == [16]
+    assert res.values["forward_alone"]["misclassified"]["F1"] == list(range(1, 17))
 
 
 def test_fig13_counts_misclassifications_by_class(tmp_path, flat_world, monkeypatch):

@@ -27,8 +27,8 @@ def model(data):
     return TransportForwardModel(epochs=4, progress=False, seed=3).fit(data)
 
 
-def _random_model(seed: int = 0, radius: int = 5) -> TransportForwardModel:
-    m = TransportForwardModel(radius=radius, appearance=True)
+def _random_model(seed: int = 0, radius: int = 5, padding: str = "zeros") -> TransportForwardModel:
+    m = TransportForwardModel(radius=radius, appearance=True, padding=padding)
     active = np.ones((40, 40), bool)
     active[:2] = False
     active[20, 7] = False
@@ -47,7 +47,7 @@ def _reference_step(m: TransportForwardModel, image: np.ndarray, command) -> np.
     """The module docstring's formula, one pixel at a time."""
     r = m.radius
     u = motor_features(torch.tensor([command], dtype=torch.float32), m.speed_scale)[0].numpy()
-    padded = np.pad(image, r)
+    padded = np.pad(image, r, mode="edge" if m.padding == "edge" else "constant")
     out = m.constant_.copy()
     logits = m.logits_.numpy()
     for k, p in enumerate(m._pixels.tolist()):
@@ -62,9 +62,10 @@ def _reference_step(m: TransportForwardModel, image: np.ndarray, command) -> np.
     return out
 
 
+@pytest.mark.parametrize("padding", ["zeros", "edge"])
 @pytest.mark.parametrize("appearance", [True, False])
-def test_prediction_is_the_formula_pixel_by_pixel(appearance):
-    m = _random_model(radius=2)
+def test_prediction_is_the_formula_pixel_by_pixel(appearance, padding):
+    m = _random_model(radius=2, padding=padding)
     m.appearance = appearance
     if not appearance:  # no appearance source: its logit is never read, its value never used
         m.logits_[:, -1] = -1e4
@@ -79,9 +80,10 @@ def test_prediction_is_the_formula_pixel_by_pixel(appearance):
     b=st.integers(1, 7),
     n_cmd=st.integers(1, 4),
     seed=st.integers(0, 1000),
+    padding=st.sampled_from(["zeros", "edge"]),
 )
-def test_banded_gemm_equals_gathered_windows(b, n_cmd, seed):
-    m = _random_model(seed)
+def test_banded_gemm_equals_gathered_windows(b, n_cmd, seed, padding):
+    m = _random_model(seed, padding=padding)
     rng = np.random.default_rng(seed)
     x = torch.from_numpy(rng.random((b, 1600)).astype(np.float32))
     pool = rng.integers(-3, 4, (n_cmd, 2)) * 20.0
@@ -270,6 +272,43 @@ def test_save_load_round_trip_through_the_registry(model, data, tmp_path):
     assert forward_model_class("p1").__name__ == "PixelForwardModel"
     with pytest.raises(ConfigError, match="unknown forward model 'mlp'; allowed: p1, transport"):
         forward_model_class("mlp")
+
+
+def test_edge_padding_round_trips_and_old_manifests_load_zero_padded(model, tmp_path):
+    edge = _random_model(1, padding="edge")
+    back = TransportForwardModel.load(edge.save(tmp_path / "edge"))
+    assert back.padding == "edge"
+    img = np.random.default_rng(1).random((40, 40)).astype(np.float32)
+    torch.testing.assert_close(back.predict(img, (30.0, -30.0)), edge.predict(img, (30.0, -30.0)))
+    # a model saved before the option existed was zero-padded, whatever the default is now
+    path = model.save(tmp_path / "old")
+    man = json.loads((path / "manifest.json").read_text())
+    del man["hyperparameters"]["padding"]
+    (path / "manifest.json").write_text(json.dumps(man))
+    assert TransportForwardModel.load(path).padding == "zeros"
+
+
+def _shift_down_model(padding: str) -> TransportForwardModel:
+    """Every pixel takes the value one row above it (radius 2, all pixels active, no reaction)."""
+    m = TransportForwardModel(radius=2, padding=padding)
+    m._set_structure(np.ones((40, 40), bool))
+    m.constant_ = np.zeros((40, 40), np.float32)
+    m._constant_flat = torch.zeros(1600)
+    m.logits_ = torch.full((1600, m.n_window + 1, 6), -1e4)
+    m.logits_[:, 1 * 5 + 2, 0] = 0.0  # window offset (-1, 0)
+    m.appearance_, m.reaction_ = torch.zeros(1600), torch.zeros(1600)
+    return m
+
+
+def test_edge_padding_keeps_a_bar_that_reaches_the_border():
+    """A dark bar from the top border moves down one row; the border keeps feeding it."""
+    img = np.zeros((40, 40), np.float32)
+    img[:6, 20] = 1.0
+    edge = _shift_down_model("edge").predict(img, (0.0, 0.0)).numpy()[0]
+    zeros = _shift_down_model("zeros").predict(img, (0.0, 0.0)).numpy()[0]
+    np.testing.assert_array_equal(edge[:7, 20], np.ones(7))
+    np.testing.assert_array_equal(zeros[:7, 20], [0, 1, 1, 1, 1, 1, 1])
+    np.testing.assert_array_equal(np.delete(edge, 20, axis=1), 0)
 
 
 def test_bad_model_directories_refused(model, tmp_path):

@@ -110,6 +110,8 @@ from anticipation.models.training import RPROP_VARIANTS, TrainingHistory, train_
 KIND = "transport"
 KERNELS = ("free", "gaussian")
 """How the window logits are parameterised (:class:`TransportForwardModel`, ``kernel``)."""
+PADDINGS = ("zeros", "edge")
+"""What a window source outside the image holds (:class:`TransportForwardModel`, ``padding``)."""
 N_FEATURES = 6
 _BAND_CACHE = 16
 """Commands whose weights and band :meth:`TransportForwardModel._cached_band` keeps (~3.6 MB
@@ -209,6 +211,9 @@ class TransportForwardModel(Estimator):
             each pixel's weights are a Gaussian over its window whose centre and width move
             with the command (module docstring, "Kernels").
         appearance: include the appearance source ∗ (``False``: pure transport).
+        padding: what a window source outside the image holds: ``"zeros"`` (free floor, as
+            for Eq. 1) or ``"edge"`` (the nearest border pixel's value, module docstring,
+            "Padding"). Models saved before this option existed were zero-padded.
         reaction: learn the per-pixel reaction ρ (``False``: ρ = 0).
         chain_weight: weight of the open-loop chain loss against the one-step loss (0: one
             step only).
@@ -254,6 +259,7 @@ class TransportForwardModel(Estimator):
         "init_noise": [Interval(float, 0, 10)],
         "kernel": [Options(KERNELS)],
         "appearance": [InstanceOf((bool,))],
+        "padding": [Options(PADDINGS)],
         "reaction": [InstanceOf((bool,))],
         "chain_weight": [Interval(float, 0, None)],
         "mass_weight": [Interval(float, 0, None)],
@@ -284,6 +290,7 @@ class TransportForwardModel(Estimator):
         init_noise: float = 0.1,
         kernel: str = "gaussian",
         appearance: bool = False,
+        padding: str = "zeros",
         reaction: bool = True,
         chain_weight: float = 1.0,
         mass_weight: float = 0.0,
@@ -310,6 +317,7 @@ class TransportForwardModel(Estimator):
         self.init_noise = init_noise
         self.kernel = kernel
         self.appearance = appearance
+        self.padding = padding
         self.reaction = reaction
         self.chain_weight = chain_weight
         self.mass_weight = mass_weight
@@ -341,18 +349,25 @@ class TransportForwardModel(Estimator):
         self.active_ = np.asarray(active, dtype=bool).reshape(SIZE, SIZE)
         pixels = np.flatnonzero(self.active_.ravel())
         self._pixels = torch.from_numpy(pixels).to(dev)
-        idx = neighbourhood_index(self.radius)[pixels, : self.n_window]
+        r, n = self.radius, 2 * self.radius + 1
+        i, j = np.divmod(pixels, SIZE)
+        dy, dx = np.divmod(np.arange(n * n), n)
+        row, col = i[:, None] + dy[None, :] - r, j[:, None] + dx[None, :] - r
+        if self.padding == "edge":
+            # a source outside the image reads the nearest border pixel
+            row, col = np.clip(row, 0, SIZE - 1), np.clip(col, 0, SIZE - 1)
+            idx = row * SIZE + col
+        else:
+            idx = neighbourhood_index(self.radius)[pixels, : self.n_window]
         self._index = torch.from_numpy(np.ascontiguousarray(idx)).to(dev)  # (P, K)
         # Banded layout: output row i reads the input rows i − r .. i + r (zero-padded), so
         # the step is one (rows, b, (2r + 1)·40) x (rows, (2r + 1)·40, 40) batched GEMM. Each
         # (pixel, window source) lands at one entry of that (rows, (2r + 1)·40, 40) matrix;
-        # sources left or right of the image have no entry (their input is zero).
-        r, n = self.radius, 2 * self.radius + 1
-        i, j = np.divmod(pixels, SIZE)
-        dy, dx = np.divmod(np.arange(n * n), n)
-        col = j[:, None] + dx[None, :] - r
+        # with zero padding, sources left or right of the image have no entry (their input is
+        # zero); with edge padding, several sources of a border pixel share its entry.
         inside = (col >= 0) & (col < SIZE)
-        pos = (i[:, None] * (n * SIZE) + dy[None, :] * SIZE + col) * SIZE + j[:, None]
+        band_row = row - i[:, None] + r  # the source's row within the output row's block
+        pos = (i[:, None] * (n * SIZE) + band_row * SIZE + col) * SIZE + j[:, None]
         self._band_src = torch.from_numpy(np.flatnonzero(inside.ravel())).to(dev)
         self._band_pos = torch.from_numpy(pos.ravel()[inside.ravel()]).to(dev)
         self.__dict__.pop("_band_cache", None)
@@ -410,7 +425,9 @@ class TransportForwardModel(Estimator):
         """One command's window weights [P, S] as the banded matrix (40, (2r + 1)·40, 40)."""
         n, k = 2 * self.radius + 1, self.n_window
         band = w.new_zeros(SIZE * n * SIZE * SIZE)
-        band = band.index_put((self._band_pos,), w[:, :k].reshape(-1)[self._band_src])
+        band = band.index_put(
+            (self._band_pos,), w[:, :k].reshape(-1)[self._band_src], accumulate=True
+        )
         return band.view(SIZE, n * SIZE, SIZE)
 
     def _apply_band(
@@ -906,7 +923,8 @@ class TransportForwardModel(Estimator):
         """
         tensors, manifest = load_model_dir(path, KIND)
         try:
-            model = cls(**manifest.get("hyperparameters", {}))
+            hyper = {"padding": "zeros"} | manifest.get("hyperparameters", {})
+            model = cls(**hyper)
             model._validate_params()
         except (TypeError, ConfigError) as exc:
             raise ModelFileError(

@@ -77,6 +77,18 @@ def match_blobs(pred: np.ndarray, true: np.ndarray) -> dict[str, float]:
     }
 
 
+def matched_true(pred: np.ndarray, truth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The true image's blob centroids (K, 2) and, per blob, whether ``pred`` has its partner.
+
+    The same one-to-one matching as :func:`match_blobs`, for one image pair (40, 40).
+    """
+    cents = blobs(truth)
+    rows, _, _ = _gated_pairs(blobs(pred), cents)
+    found = np.zeros(len(cents), bool)
+    found[rows] = True
+    return cents, found
+
+
 def lost_share(pred: np.ndarray, truth: np.ndarray) -> tuple[int, int]:
     """``(lost, true)`` obstacle counts of predictions against true images (both (N, 40, 40)).
 

@@ -63,7 +63,11 @@ def full_turn_figure(ctx: RunContext, turn: dict[str, Any]) -> str:
     ax.plot(100 * np.asarray(turn["lost_vs_world_per_step"]))
     ax.set_xlabel("step")
     ax.set_ylabel("true obstacles lost (%)")
-    ax.set_title(f"back at the start: {100 * turn['back_share']:.0f} %", fontsize=8)
+    ax.set_title(
+        f"back at the start: {100 * turn['back_share']:.0f} % "
+        f"({100 * turn['back_share_in_view']:.0f} % of those in view all turn)",
+        fontsize=8,
+    )
     fig.tight_layout()
     return ctx.save_figure(fig, "p1_chains_full_turn.png")
 

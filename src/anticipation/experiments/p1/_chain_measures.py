@@ -13,7 +13,8 @@ from typing import Any
 import numpy as np
 
 from anticipation.experiments.base import RunContext
-from anticipation.sensing.obstacles import blobs, lost_share, match_blobs
+from anticipation.experiments.p1._in_view import back_counts, lost_in_view
+from anticipation.sensing.obstacles import lost_share
 
 ID = "p1.chains"
 VALIDATION_PASSAGE = "validation-deadend-corridor-1"
@@ -58,28 +59,45 @@ def true_rollouts(
 def one_step(ctx: RunContext, starts: int, stride: int, sims: dict[str, Any]) -> dict[str, Any]:
     """One step from the true images under every ``stride``-th exploration command.
 
+    Besides every true obstacle, the obstacles *in view* are counted apart: those whose
+    floor point the start image showed (:meth:`FlatWorldEgoMotion.source_in_view`, the true
+    geometry, evaluation only). The others enter the view with the movement, beyond the
+    image's border, and no predictor that sees only the start image can know them.
+
     Returns:
-        ``rows`` (per command, the lost share of each simulator in ``sims``), ``worst`` and
-        ``pooled`` (over all commands) per simulator.
+        ``rows`` (per command, the lost share of each simulator in ``sims``, and of the
+        obstacles in view, ``<name> (in view)``), ``worst`` and ``pooled`` (over all
+        commands) per simulator and per ``<name> (in view)``, and ``entering_share`` (true
+        obstacles that entered the view, pooled).
     """
+    from anticipation.experiments.p1._ego_motion import FlatWorldEgoMotion
+
     cmds = exploration_commands()[::stride]
     truth = true_rollouts(ctx, starts, cmds, 1, "one-step")  # (S, C, 2, 40, 40)
-    rows, worst = [], {k: 0.0 for k in sims}
-    pooled = {k: [0, 0] for k in sims}
+    ego = FlatWorldEgoMotion()
+    keys = [k for name in sims for k in (name, f"{name} (in view)")]
+    rows, worst = [], {k: 0.0 for k in keys}
+    pooled = {k: [0, 0] for k in keys}
+    everything = np.ones((40, 40), bool)
     for j, c in enumerate(cmds):
         row: dict[str, Any] = {"command": [float(c[0]), float(c[1])]}
+        view = ego.source_in_view(float(c[0]), float(c[1]))
         for name, sim in sims.items():
             pred = sim.step(truth[:, j, 0], c).numpy()
-            lost, total = lost_share(pred, truth[:, j, 1])
-            row[name] = lost / max(total, 1)
-            pooled[name][0] += lost
-            pooled[name][1] += total
-            worst[name] = max(worst[name], row[name])
+            for key, mask in ((name, everything), (f"{name} (in view)", view)):
+                lost, total = lost_in_view(pred, truth[:, j, 1], mask)
+                row[key] = lost / max(total, 1)
+                pooled[key][0] += lost
+                pooled[key][1] += total
+                worst[key] = max(worst[key], row[key])
         rows.append(row)
+    first = next(iter(sims))
+    n_all, n_view = pooled[first][1], pooled[f"{first} (in view)"][1]
     return {
         "rows": rows,
         "worst": worst,
         "pooled": {k: v[0] / max(v[1], 1) for k, v in pooled.items()},
+        "entering_share": 1 - n_view / max(n_all, 1),
     }
 
 
@@ -115,19 +133,23 @@ def full_turn(ctx: RunContext, starts: int, turn: tuple[float, float], n: int, s
 
     Returns:
         ``back_share`` (start obstacles matched by the last mental image), ``start_obstacles``,
+        ``back_share_in_view`` and ``start_obstacles_in_view`` (the same for the start
+        obstacles within :func:`turn_radius_in_view`, which stay in the image all turn long),
         ``lost_vs_world_per_step``, and the images ``mental`` and ``truth`` (S, n + 1, 40, 40).
     """
     truth = true_rollouts(ctx, starts, np.array([turn]), n, "full-turn")[:, 0]
     mental = sim.rollout(truth[:, 0], np.tile(turn, (n, 1))).numpy()
-    back = [match_blobs(blobs(m[-1]), blobs(t[0])) for m, t in zip(mental, truth, strict=True)]
-    n_true = sum(b["true"] for b in back)
+    back = back_counts(mental[:, -1], truth[:, 0])
     curve = []
     for t in range(n + 1):
         lost, total = lost_share(mental[:, t], truth[:, t])
         curve.append(lost / max(total, 1))
     return {
-        "back_share": sum(b["matched"] for b in back) / max(n_true, 1),
-        "start_obstacles": n_true,
+        "back_share": back["back"] / max(back["start"], 1),
+        "start_obstacles": back["start"],
+        "back_share_in_view": back["back_in_view"] / max(back["start_in_view"], 1),
+        "start_obstacles_in_view": back["start_in_view"],
+        "in_view_radius_px": back["radius_px"],
         "lost_vs_world_per_step": curve,
         "mental": mental,
         "truth": truth,

@@ -47,6 +47,25 @@ def score(verdicts: list[str | None], labels: list[str | None]) -> dict[str, lis
     return out
 
 
+def verdict_summary(runs: list, outs: list, labels: list[str | None]) -> dict[str, Any]:
+    """Per training run, the misclassified set-ups (1-based, sorted) and their totals.
+
+    ``runs``: the :class:`~anticipation.experiments.p1._judgments.TrainingRun` of each
+    ``run_plan_task`` output in ``outs``.
+    """
+    wrong = []
+    for o in outs:
+        e = score(o["verdicts"], labels)
+        wrong.append(sorted(e["dead_end"] + e["passage"]))
+    return {
+        "runs": [r.label for r in runs],
+        "errors_per_run": [len(w) for w in wrong],
+        "misclassified": {r.label: w for r, w in zip(runs, wrong, strict=True)},
+        "runs_all_correct": int(sum(not w for w in wrong)),
+        "steps_total_per_run": [int(np.sum(o["steps"])) for o in outs],
+    }
+
+
 def errors_per_q(qs: list[int], tasks: list, outs: list, labels: list) -> dict:
     """Per q: the dead-end and passage errors and the steps of each training run.
 

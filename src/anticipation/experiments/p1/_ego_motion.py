@@ -66,6 +66,21 @@ class FlatWorldEgoMotion:
             self._cache[key] = self._to_retina(old)
         return self._cache[key]
 
+    def source_in_view(self, vl: float, vr: float) -> np.ndarray:
+        """Which pixels of the next image show floor that the start image showed, bool (40, 40).
+
+        A pixel whose floor point lay outside the start image (beyond its border or outside
+        the mirror's disk) shows content that *enters the view* with the movement: no predictor
+        that sees only the start image can know it. Evaluation only (it reads the true
+        geometry); the flat-world approximation is exact for the floor and for a brick's foot.
+        """
+        if vl == 0 and vr == 0:
+            return self._valid.reshape(40, 40).copy()
+        src = self._source_coords(vl, vr)
+        ok = self._valid & np.isfinite(src).all(axis=1)
+        inside = ok & (src >= -0.5).all(axis=1) & (src <= 39.5).all(axis=1)
+        return inside.reshape(40, 40)
+
     def predict(self, images: np.ndarray, commands: np.ndarray) -> np.ndarray:
         """Shift images (B, 40, 40) by the ego-motion of commands (B, 2) mm/s -> (B, 40, 40)."""
         from scipy.ndimage import map_coordinates

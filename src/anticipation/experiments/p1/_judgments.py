@@ -77,6 +77,19 @@ def training_runs(
     return runs
 
 
+def forward_only_runs(ctx: RunContext) -> list[TrainingRun]:
+    """One run per forward-model training, without denoiser: the forward model alone.
+
+    Reported beside P1's combinations (``forward_alone`` in ``p1.fig13`` and
+    ``p1.validation``): what the forward model's own chains judge, and so what the denoiser
+    adds to them (or takes away).
+    """
+    from anticipation.experiments.p1 import _pipeline as pipe
+
+    n_fwd, _ = pipe.RUNS[ctx.scale]
+    return [TrainingRun(f"F{i + 1}", str(pipe.p1_forward(ctx, run=i)), None) for i in range(n_fwd)]
+
+
 def runs_caveat(runs: list[TrainingRun]) -> str:
     """The report's caveat for a judgment resting on fewer training runs than P1's 2 × 3.
 

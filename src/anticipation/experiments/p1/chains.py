@@ -24,6 +24,14 @@ to see bricks; no wheel-speed noise, so the truth is exactly the commanded movem
 Targets (issue 15): one step loses ≤ 2 % of the obstacles for every exploration command; the
 mental turn rate is within 3 % of the world's for every spin command; after the full turn
 ≥ 90 % of the start image's obstacles are back where they started.
+
+Beside the targets (which count every obstacle and stay the checks), the same shares are
+reported for the obstacles a predictor of the image can know: in one step, the true
+obstacles whose floor point the start image showed (``... (in view)``; the others enter the
+view across the image's border with the movement, ``entering_share``); in the full turn, the
+start obstacles within the largest circle about the robot's centre that the image holds
+(``back_share_in_view``; an obstacle beyond it leaves the square image for part of the turn).
+Both use the true camera geometry and serve the evaluation only.
 """
 
 from __future__ import annotations
@@ -170,6 +178,8 @@ def result(cfg: ChainsConfig, measured: dict[str, Any], figures: list[Figure]) -
             "forward_model": measured["forward_model"],
             "one_step_lost": one,
             "turn_rates": rates,
+            "one_step_lost_in_view_worst": one["worst"]["forward model (in view)"],
+            "one_step_entering_share": one["entering_share"],
             "full_turn": {k: v for k, v in turn.items() if k not in ("mental", "truth")},
             "avoidance_beside_world": measured["avoidance_beside_world"]["values"],
             "mass_budget_outside_band_spin": (

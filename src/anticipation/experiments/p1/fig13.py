@@ -30,7 +30,7 @@ from anticipation.experiments.base import (
 )
 from anticipation.experiments.p1 import _judgments as J
 from anticipation.experiments.p1._config import P1Config
-from anticipation.experiments.p1._deadends import AVOIDANCE_STEP_CAP, score
+from anticipation.experiments.p1._deadends import AVOIDANCE_STEP_CAP, score, verdict_summary
 from anticipation.simulate.plans import AvoidancePlan
 
 ID = "p1.fig13"
@@ -90,14 +90,19 @@ def measure(ctx: RunContext, cfg: Fig13Config) -> dict[str, Any]:
 
     Returns:
         ``scenes``, ``runs``, ``outs`` (per run: verdicts, steps, images, sectors, commands),
-        ``steps`` (runs, setups), ``errors`` (:func:`score` per run), ``n_wrong`` per run.
+        ``steps`` (runs, setups), ``errors`` (:func:`score` per run), ``n_wrong`` per run;
+        ``forward_alone``: the same avoidance with each forward model alone, no denoiser
+        (:func:`~anticipation.experiments.p1._deadends.verdict_summary`; no target).
     """
     scenes = J.observe_group(ctx, "p1-deadend")
     runs = J.training_runs(ctx)
     plan = AvoidancePlan(max_steps=cfg.step_cap)
     outs = J.map_plan(ctx, plan, runs, scenes, keep=True, desc=f"{ID} avoidance")
     errors = [score(o["verdicts"], scenes.labels) for o in outs]
+    alone = J.forward_only_runs(ctx)  # beside P1's runs: the forward model without denoiser
+    alone_outs = J.map_plan(ctx, plan, alone, scenes, keep=False, desc=f"{ID} forward alone")
     return {
+        "forward_alone": verdict_summary(alone, alone_outs, scenes.labels),
         "scenes": scenes,
         "runs": runs,
         "outs": outs,
@@ -160,12 +165,16 @@ def result(cfg: Fig13Config, measured: dict[str, Any], figures: list[Figure]) ->
         "steps_per_setup": J.min_mean_max(steps),
         "wall_s_per_run": [round(float(o["wall_s"]), 3) for o in outs],
         "indistinguishable_pairs": twins,
+        "forward_alone": measured["forward_alone"],
     }
+    alone = measured["forward_alone"]
     notes = (
         f"{n} training-run combination(s) at scale {cfg.scale} "
         f"(P1: 6 = 2 forward x 3 mixture trainings). Prediction steps are totals over all "
         "16 setups, as in P1 (265 ≈ 30x fewer than the recursive search's 8001). An undecided "
-        f"simulation (step cap {cfg.step_cap}) counts as an error."
+        f"simulation (step cap {cfg.step_cap}) counts as an error. Beside the target, "
+        "forward_alone: each forward model without denoiser, runs all correct "
+        f"{alone['runs_all_correct']} of {len(alone['runs'])}."
     )
     if twins:
         notes += (

@@ -23,7 +23,11 @@ P1's choice taken literally (s² = 0) is shown beside it as ``q=5, s²=0``.
 
 Diagnostics (no targets): ``one_step_vanished_rate``, the same obstacle-level score for one
 forward step from every *true* image (no chaining, no denoiser), what the forward model alone
-loses per step; ``per_step_vanished_rate``, that step followed by the q = 5 denoiser, and the
+loses per step; ``q5_vanished_rate_in_view``, the target's share over the true obstacles
+that stay in the image all turn long
+(:func:`~anticipation.experiments.p1._chain_measures.turn_radius_in_view`; the others pass
+through the part of the turn the square image does not show, where no image-based predictor
+can follow them); ``per_step_vanished_rate``, that step followed by the q = 5 denoiser, and the
 denoiser alone on the true images; ``vanished_by_blob_size`` and ``vanished_kinds`` (faded or
 merged), ``q5_faded_where`` (lost in the forward step or erased by the denoiser); and
 ``rotation_deg``, how fast the world, one forward step and the rollouts turn
@@ -59,6 +63,7 @@ from anticipation.experiments.p1._fig7_diagnostics import (
     describe,
     diagnose,
 )
+from anticipation.experiments.p1._in_view import vanished_in_turn_view
 from anticipation.sensing.obstacles import obstacle_curve, vanished_rate
 
 ID = "p1.fig7"
@@ -68,6 +73,7 @@ VALUES = (
     "pixel_mse",
     "obstacle",
     "q5_vanished_rate",
+    "q5_vanished_rate_in_view",
     "prediction_noise",
     *DIAGNOSTICS,
 )
@@ -155,6 +161,7 @@ def measure(ctx: RunContext, cfg: Fig7Config) -> dict[str, Any]:
         "pixel_mse": pixel,
         "obstacle": obstacle,
         "q5_vanished_rate": vanished_rate(obstacle[q5]),
+        "q5_vanished_rate_in_view": vanished_in_turn_view(sims[q5], truth),
         "prediction_noise": s2,
         **diagnostics,
     }
