@@ -292,6 +292,10 @@ def test_fig16_sweeps_depth_and_times_both_orders(tmp_path, flat_world, monkeypa
     assert len(res.targets) == 2 and not any(t.meets for t in res.targets)
     assert res.targets[0].measured["depths not swept"] == [9, 10, 11, 12]
     assert any(f.path.endswith("p1_fig17_search.gif") for f in res.figures)
+    # the forward model alone searched the same tree: the same errors as its flat-world run
+    alone = v["forward_alone"]
+    assert alone["runs"] == ["F1"] and alone["errors"] == v["errors"]
+    assert alone["computed_steps_sweep"] == v["computed_steps_sweep"]
 
 
 def test_fig16_targets_need_every_depth_9_to_12_and_higher_errors_outside():

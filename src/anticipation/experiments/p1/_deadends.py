@@ -4,7 +4,8 @@ The 16 set-ups of P1 Fig. 11 (``world/scenes/p1-deadend``) are labelled ``dead_e
 ``passage`` in their scene files; the judgments never see the labels, :func:`score` compares
 their verdicts with them afterwards. :func:`errors_per_q` and :func:`class_summary` count them
 per q (Fig. 15), :func:`search_errors` per search depth (Fig. 16), and
-:func:`order_comparison` records the depth-first search against the batched one (Fig. 16).
+:func:`order_comparison` records the depth-first search against the batched one (Fig. 16);
+:func:`depth_targets` are Fig. 16's two targets.
 """
 
 from __future__ import annotations
@@ -14,12 +15,15 @@ from typing import Any
 import numpy as np
 
 from anticipation.errors import ExperimentError
+from anticipation.experiments.base import Target
 
 AVOIDANCE_STEP_CAP = {"tiny": 30, "quick": 200, "paper": 200}
 """Step cap per simulated obstacle avoidance (``AvoidancePlan.max_steps``) per scale, the same
 for Figs. 13 and 15; P1 needed about 17 steps per set-up. The tiny scale's untrained models
 rarely stop, so its cap only bounds the smoke test's time."""
 LABELS = ("dead_end", "passage")
+GOOD_DEPTHS = (9, 12)
+"""P1 Fig. 16's good range of maximum search depths (first, last)."""
 
 
 def score(verdicts: list[str | None], labels: list[str | None]) -> dict[str, list[int]]:
@@ -147,3 +151,43 @@ def order_comparison(timing: dict[str, Any], depth: int, setups: int) -> dict[st
         "wall_s_level": round(float(level["wall_s"]), 3),
         "same_verdicts_and_counts": bool(same),
     }
+
+
+def depth_targets(
+    depths: list[int], mean_errors: list[float], good_depths: tuple[int, int] = GOOD_DEPTHS
+) -> list[Target]:
+    """The two targets of the module docstring from the mean error at each swept depth.
+
+    ``good_depths``: P1's good range (first, last), every depth of which must be swept.
+    """
+    lo, hi = good_depths
+    inside = {d: e for d, e in zip(depths, mean_errors, strict=True) if lo <= d <= hi}
+    below = {d: e for d, e in zip(depths, mean_errors, strict=True) if d < lo}
+    above = {d: e for d, e in zip(depths, mean_errors, strict=True) if d > hi}
+    complete = sorted(inside) == list(range(lo, hi + 1))
+    missing = sorted(set(range(lo, hi + 1)) - set(inside))
+    note = {"depths not swept": missing} if missing else {}
+    worst_in = max(inside.values(), default=float("nan"))
+    outside = {**below, **above}
+    higher = bool(below and above and all(e > worst_in for e in outside.values()))
+    return [
+        Target(
+            f"mean classification error over the 16 setups < 1.0 at every maximum depth {lo}-{hi}",
+            measured={"mean error per depth": inside, **note},
+            meets=complete and all(e < 1.0 for e in inside.values()),
+            paper="< 1.0 for depths 9-12",
+            basis="paper",
+        ),
+        Target(
+            f"outside depths {lo}-{hi} the mean error is higher: at every depth swept below "
+            f"{lo} and above {hi} (at least one of each) it exceeds the highest at every depth "
+            f"{lo}-{hi}",
+            measured={
+                f"highest at {lo}-{hi}": worst_in,
+                "mean error per depth outside": outside,
+                **note,
+            },
+            meets=complete and higher,
+            paper="the error increased outside 9-12",
+        ),
+    ]

@@ -30,17 +30,20 @@ from anticipation.experiments.base import (
     ExperimentResult,
     Figure,
     RunContext,
-    Target,
     register,
 )
 from anticipation.experiments.p1 import _judgments as J
 from anticipation.experiments.p1._config import P1Config
-from anticipation.experiments.p1._deadends import order_comparison, search_errors
+from anticipation.experiments.p1._deadends import (  # noqa: F401  (p1_fig16.depth_targets)
+    GOOD_DEPTHS,
+    depth_targets,
+    order_comparison,
+    search_errors,
+)
 from anticipation.simulate.search import RecursiveSearch
 
 ID = "p1.fig16"
 PAPER_STEPS = {"mean": 8001, "min": 6236, "max": 10446}
-GOOD_DEPTHS = (9, 12)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -85,7 +88,9 @@ def measure(ctx: RunContext, cfg: Fig16Config) -> dict[str, Any]:
     Returns:
         ``scenes``, ``runs``, ``depths``, ``shown_depth`` and ``replay`` (Fig. 17's depth and
         setup index), ``outs`` (``J.run_search_task`` per run), ``errors``, ``steps``,
-        ``computed`` (``_deadends.search_errors``), ``timing`` (``J.run_depth_first_task``).
+        ``computed`` (``_deadends.search_errors``), ``timing`` (``J.run_depth_first_task``);
+        ``forward_alone``: the errors per depth of each forward model searching alone, no
+        denoiser (no target).
     """
     scenes = J.observe_group(ctx, "p1-deadend")
     runs = J.training_runs(ctx)[: cfg.runs]
@@ -105,6 +110,19 @@ def measure(ctx: RunContext, cfg: Fig16Config) -> dict[str, Any]:
         desc=f"{ID} search sweep",
     )
     errors, steps, computed = search_errors(outs, depths, scenes.labels)
+    alone = J.forward_only_runs(ctx)[: cfg.runs]  # beside P1's runs: no denoiser
+    m = len(alone)
+    alone_outs = ctx.map(
+        J.run_search_task,
+        alone,
+        [search] * m,
+        [scenes.images] * m,
+        [scenes.center] * m,
+        [depths] * m,
+        [None] * m,
+        desc=f"{ID} forward alone",
+    )
+    alone_errors, _, alone_computed = search_errors(alone_outs, depths, scenes.labels)
     timing = J.run_depth_first_task(
         runs[0],
         RecursiveSearch(max_depth=cfg.compare_depth),
@@ -122,6 +140,11 @@ def measure(ctx: RunContext, cfg: Fig16Config) -> dict[str, Any]:
         "steps": steps,
         "computed": computed,
         "timing": timing,
+        "forward_alone": {
+            "runs": [r.label for r in alone],
+            "errors": J.min_mean_max(alone_errors),
+            "computed_steps_sweep": alone_computed.tolist(),
+        },
     }
 
 
@@ -164,6 +187,7 @@ def result(cfg: Fig16Config, measured: dict[str, Any], figures: list[Figure]) ->
         "depth_first_vs_level": order_comparison(
             timing, cfg.compare_depth, min(cfg.compare_setups, len(scenes.names))
         ),
+        "forward_alone": measured["forward_alone"],
     }
     notes = (
         f"Depths {depths} and {n} training run(s) at scale {cfg.scale} (P1: six runs; its "
@@ -198,46 +222,6 @@ def run(ctx: RunContext) -> ExperimentResult:
     cfg = Fig16Config.for_scale(ctx.scale)
     measured = measure(ctx, cfg)
     return result(cfg, measured, figures(ctx, cfg, measured))
-
-
-def depth_targets(
-    depths: list[int], mean_errors: list[float], good_depths: tuple[int, int] = GOOD_DEPTHS
-) -> list[Target]:
-    """The two targets of the module docstring from the mean error at each swept depth.
-
-    ``good_depths``: P1's good range (first, last), every depth of which must be swept.
-    """
-    lo, hi = good_depths
-    inside = {d: e for d, e in zip(depths, mean_errors, strict=True) if lo <= d <= hi}
-    below = {d: e for d, e in zip(depths, mean_errors, strict=True) if d < lo}
-    above = {d: e for d, e in zip(depths, mean_errors, strict=True) if d > hi}
-    complete = sorted(inside) == list(range(lo, hi + 1))
-    missing = sorted(set(range(lo, hi + 1)) - set(inside))
-    note = {"depths not swept": missing} if missing else {}
-    worst_in = max(inside.values(), default=float("nan"))
-    outside = {**below, **above}
-    higher = bool(below and above and all(e > worst_in for e in outside.values()))
-    return [
-        Target(
-            f"mean classification error over the 16 setups < 1.0 at every maximum depth {lo}-{hi}",
-            measured={"mean error per depth": inside, **note},
-            meets=complete and all(e < 1.0 for e in inside.values()),
-            paper="< 1.0 for depths 9-12",
-            basis="paper",
-        ),
-        Target(
-            f"outside depths {lo}-{hi} the mean error is higher: at every depth swept below "
-            f"{lo} and above {hi} (at least one of each) it exceeds the highest at every depth "
-            f"{lo}-{hi}",
-            measured={
-                f"highest at {lo}-{hi}": worst_in,
-                "mean error per depth outside": outside,
-                **note,
-            },
-            meets=complete and higher,
-            paper="the error increased outside 9-12",
-        ),
-    ]
 
 
 EXPERIMENT = register(
