@@ -193,7 +193,9 @@ def result(cfg: Fig16Config, measured: dict[str, Any], figures: list[Figure]) ->
         f"Depths {depths} and {n} training run(s) at scale {cfg.scale} (P1: six runs; its "
         "depth grid is not stated). Steps are depth-first counts (P1's), totals over the 16 "
         f"setups; the whole tree to depth {depths[-1]} was expanded once per run "
-        f"({computed.tolist()} prediction steps computed) and every smaller depth read from it."
+        f"({computed.tolist()} prediction steps computed) and every smaller depth read from it. "
+        "Beside the targets, forward_alone: each forward model searching without denoiser, "
+        f"mean errors per depth {measured['forward_alone']['errors']['mean']}."
     )
     return ExperimentResult(
         id=ID,
