@@ -377,3 +377,40 @@ def test_bad_dataset_refused(data):
 
     with pytest.raises(DatasetError, match="field 'dst'"):
         TransportForwardModel(epochs=0, progress=False).fit(Bad())
+
+
+def _kernel_spread(model, cmd):
+    """Per pixel, the weighted variance (px²) of its window sources around their mean."""
+    w = model.source_weights(cmd)[..., : model.n_window]
+    r = model.radius
+    dr, dc = np.divmod(np.arange(model.n_window), 2 * r + 1)
+    dr, dc = dr - r, dc - r
+    tot = np.maximum(w.sum(axis=2), 1e-12)
+    mr, mc = (w * dr).sum(2) / tot, (w * dc).sum(2) / tot
+    return ((w * ((dr - mr[..., None]) ** 2 + (dc - mc[..., None]) ** 2)).sum(2) / tot)[
+        model.active_
+    ]
+
+
+def test_sharpness_narrows_the_kernels_at_inference_only(data, tmp_path):
+    base = TransportForwardModel(epochs=3, progress=False, seed=5).fit(data)
+    sharp = TransportForwardModel(epochs=3, progress=False, seed=5, sharpness=3.0).fit(data)
+    assert torch.equal(base.logits_, sharp.logits_)  # training never uses it
+    img, cmd = data.frames[2], (40.0, -40.0)
+    assert (_kernel_spread(sharp, cmd) <= _kernel_spread(base, cmd) + 1e-6).all()
+    assert _kernel_spread(sharp, cmd).mean() < 0.9 * _kernel_spread(base, cmd).mean()
+    before = base.predict(img, cmd)
+    base.set_params(sharpness=3.0)  # on a fitted model: the cached bands must not be reused
+    after = base.predict(img, cmd)
+    assert not torch.equal(before, after)
+    torch.testing.assert_close(after, sharp.predict(img, cmd), rtol=0, atol=0)
+    many = np.array([cmd, (20.0, 50.0)], np.float32)
+    torch.testing.assert_close(
+        sharp.predict_expand(img, many),
+        sharp.predict(np.stack([img, img]), many),
+        rtol=0,
+        atol=2e-6,
+    )
+    back = TransportForwardModel.load(sharp.save(tmp_path / "sharp"))
+    assert back.sharpness == 3.0
+    torch.testing.assert_close(back.predict(img, cmd), sharp.predict(img, cmd), rtol=0, atol=1e-6)

@@ -64,6 +64,18 @@ they also say how much of each source pixel's content *goes on*: its mass budget
 pixel on exactly once (budget 1). ``mass_weight`` > 0 adds the penalty (budget − 1)² per
 active source pixel and command to the training loss.
 
+Padding. A window source outside the image holds 0 (``padding="zeros"``, free floor, as for
+Eq. 1) or the nearest border pixel's value (``"edge"``): a bar of obstacle pixels that reaches
+the border (a brick seen near the retina's rim) then stays attached to it when the robot
+drives on, instead of being pulled inwards from the blank outside.
+
+Sharpness. Fitted by least squares, a pixel's kernel is the *mean* over the exploration's
+motion noise and sub-pixel positions: a little wider than one movement needs, and a chain of
+such steps diffuses the image. At inference the logits are multiplied by ``sharpness`` (the
+Gaussian kernel's variance divided by it, its centre kept): the mental step takes the likely
+displacement rather than the average one. Training never sees it, so it is a choice made on
+validation scenes (``docs/results/p1.md``, 2026-12-18), not fitted.
+
 What the validation scenes said (2026-12-17, quick models; one step from the true images
 under the 38 exploration commands at 16 training-arena starts, ~2 000 obstacles; 6 spin starts
 in the validation arenas with 33 obstacles, 36 steps of (25, −25); the 16 validation dead
@@ -260,6 +272,7 @@ class TransportForwardModel(Estimator):
         "kernel": [Options(KERNELS)],
         "appearance": [InstanceOf((bool,))],
         "padding": [Options(PADDINGS)],
+        "sharpness": [Interval(float, 0, 100, closed="right")],
         "reaction": [InstanceOf((bool,))],
         "chain_weight": [Interval(float, 0, None)],
         "mass_weight": [Interval(float, 0, None)],
@@ -291,6 +304,7 @@ class TransportForwardModel(Estimator):
         kernel: str = "gaussian",
         appearance: bool = False,
         padding: str = "zeros",
+        sharpness: float = 1.0,
         reaction: bool = True,
         chain_weight: float = 1.0,
         mass_weight: float = 0.0,
@@ -318,6 +332,7 @@ class TransportForwardModel(Estimator):
         self.kernel = kernel
         self.appearance = appearance
         self.padding = padding
+        self.sharpness = sharpness
         self.reaction = reaction
         self.chain_weight = chain_weight
         self.mass_weight = mass_weight
@@ -413,13 +428,24 @@ class TransportForwardModel(Estimator):
         return params
 
     # ------------------------------------------------------------------ the model
-    def _weights(self, commands: torch.Tensor, logits: torch.Tensor) -> torch.Tensor:
-        """Source weights [U, P, S] of U commands [U, 2] (softmax over the sources)."""
+    def _weights(
+        self, commands: torch.Tensor, logits: torch.Tensor, sharpness: float = 1.0
+    ) -> torch.Tensor:
+        """Source weights [U, P, S] of U commands [U, 2] (softmax over the sources).
+
+        ``sharpness`` multiplies the logits (1 in training; :attr:`sharpness` at inference).
+        """
         phi = motor_features(commands, self.speed_scale).to(logits.dtype)
         z = torch.einsum("uf,psf->ups", phi, logits)
+        if sharpness != 1.0:
+            z = z * float(sharpness)
         if not self.appearance:
             z = z[:, :, : self.n_window]
         return torch.softmax(z, dim=2)
+
+    def _inference_weights(self, commands: torch.Tensor) -> torch.Tensor:
+        """The fitted model's source weights [U, P, S], sharpened by :attr:`sharpness`."""
+        return self._weights(commands, self.logits_, self.sharpness)
 
     def _band(self, w: torch.Tensor) -> torch.Tensor:
         """One command's window weights [P, S] as the banded matrix (40, (2r + 1)·40, 40)."""
@@ -496,7 +522,7 @@ class TransportForwardModel(Estimator):
         self._check_is_fitted()
         c = _as_tensor(command, "command", (2,), self.device)
         with torch.no_grad():
-            budget = self._mass_budget(self._weights(c, self.logits_)[0]).cpu().numpy()
+            budget = self._mass_budget(self._inference_weights(c)[0]).cpu().numpy()
         full = np.full(N_PIXELS, np.nan, np.float32)
         full[self._pixels.cpu().numpy()] = budget
         return full.reshape(SIZE, SIZE)
@@ -518,7 +544,7 @@ class TransportForwardModel(Estimator):
         if n_u > max(4, b // 8):
             # many distinct commands (a planner's candidates): per-image weights, gathered
             # windows; a band per command would cost more than it saves
-            w = self._weights(ucmd, self.logits_)[inv]
+            w = self._inference_weights(ucmd)[inv]
             act = self._gathered(flat, w, self.appearance_)
             return self._compose(self._react(act, self.reaction_))
         act = flat.new_empty(b, self._pixels.numel())
@@ -533,9 +559,9 @@ class TransportForwardModel(Estimator):
 
         A rollout or a plan issues the same few commands at every step; their weights depend
         on the command only, so they are computed once. The cache is dropped when the fitted
-        weights change.
+        weights or the sharpness change.
         """
-        stamp = (self.logits_.data_ptr(), self.logits_._version)
+        stamp = (self.logits_.data_ptr(), self.logits_._version, self.sharpness)
         cache = self.__dict__.setdefault("_band_cache", {})
         if cache.get("stamp") != stamp:
             cache.clear()
@@ -544,7 +570,7 @@ class TransportForwardModel(Estimator):
         if key not in cache:
             if len(cache) > _BAND_CACHE:
                 del cache[next(k for k in cache if k != "stamp")]
-            w = self._weights(command[None], self.logits_)[0]
+            w = self._inference_weights(command[None])[0]
             cache[key] = (w, self._band(w))
         return cache[key]
 
@@ -601,7 +627,7 @@ class TransportForwardModel(Estimator):
         out = torch.empty(m.shape[0], N_PIXELS, device=dev)
         k = self.n_window
         for s in range(0, m.shape[0], 64):  # 64 weight sets of P × S floats at a time
-            w = self._weights(m[s : s + 64], self.logits_)
+            w = self._inference_weights(m[s : s + 64])
             y = torch.einsum("ups,ps->up", w[:, :, :k], windows)
             if self.appearance:
                 y = y + w[:, :, k] * self.appearance_
@@ -619,7 +645,7 @@ class TransportForwardModel(Estimator):
         self._check_is_fitted()
         c = _as_tensor(command, "command", (2,), self.device)
         with torch.no_grad():
-            w = self._weights(c, self.logits_)[0].cpu()
+            w = self._inference_weights(c)[0].cpu()
         full = np.zeros((N_PIXELS, self.n_window + 1), np.float32)
         full[self._pixels.cpu().numpy(), : w.shape[1]] = w.numpy()
         return full.reshape(SIZE, SIZE, -1)
