@@ -169,7 +169,7 @@ def test_fig14_result_on_made_up_rates():
 
 def test_fig13_result_on_made_up_verdicts():
     from anticipation.experiments.p1 import fig13
-    from anticipation.experiments.p1._deadends import score
+    from anticipation.experiments.p1._deadends import score, verdict_summary
     from anticipation.experiments.p1._judgments import SceneImages, TrainingRun
 
     labels = ["dead_end", "passage"] * 8
@@ -189,9 +189,15 @@ def test_fig13_result_on_made_up_verdicts():
         "steps": np.full((2, 16), 3),
         "errors": errors,
         "n_wrong": np.array([len(e["dead_end"]) + len(e["passage"]) for e in errors]),
+        "forward_alone": verdict_summary(
+            [TrainingRun("F1", "f", None)], [{"verdicts": labels[::-1], "steps": [2] * 16}], labels
+        ),
     }
     figs = [Figure("figures/x.png", "x")]
     res = fig13.result(fig13.Fig13Config.for_scale("quick"), measured, figs)
+    alone = res.values["forward_alone"]  # beside the target: every set-up judged the other way
+    assert alone["errors_per_run"] == [16] and alone["runs_all_correct"] == 0
+    assert alone["steps_total_per_run"] == [32] and "runs all correct 0 of 1" in res.notes
     assert res.values["errors_per_run"] == [0, 1] and res.values["runs_all_correct"] == 1
     assert res.values["misclassified"]["F1D2"] == {
         "dead_end": [],

@@ -42,14 +42,11 @@ FORWARD_SIZES: dict[str, dict[str, Any]] = {
 """PixelForwardModel keyword arguments per scale (the rest are P1's defaults)."""
 
 TRANSPORT_SIZES: dict[str, dict[str, Any]] = {
-    "tiny": {"epochs": 5, "sharpness": 2.0},
-    "quick": {"epochs": 100, "sharpness": 2.0},
-    "paper": {"epochs": 200, "sharpness": 2.0},
+    scale: {"epochs": epochs, "sharpness": 2.0}
+    for scale, epochs in (("tiny", 5), ("quick", 100), ("paper", 200))
 }
-"""TransportForwardModel keyword arguments per scale (the rest are its defaults). The
-inference ``sharpness`` 2 was chosen on the validation scenes (``docs/results/p1.md``,
-2026-12-18): with it the paper-scale models' full validation turn keeps 88-94 % of the start
-obstacles that stay in view (41-53 % at 1), every validation dead end still right."""
+"""TransportForwardModel keyword arguments per scale (the rest are its defaults); the inference
+``sharpness`` 2 was chosen on the validation scenes (``docs/results/p1.md``, 2026-12-18)."""
 
 MODEL_VERSIONS = {"transport": 5}
 """Bumped when a forward model's algorithm changes, so that cached models are not reused."""
