@@ -82,6 +82,21 @@ class Fig16Config(P1Config):
     }
 
 
+def _sweep(
+    ctx: RunContext,
+    runs: list[J.TrainingRun],
+    search: RecursiveSearch,
+    scenes: J.SceneImages,
+    depths: list[int],
+    replay: int | None,
+    desc: str,
+) -> list[dict[str, Any]]:
+    """``J.run_search_task`` for every run (the first one replays set-up ``replay``)."""
+    n = len(runs)
+    args = ([search] * n, [scenes.images] * n, [scenes.center] * n, [depths] * n)
+    return ctx.map(J.run_search_task, runs, *args, [replay] + [None] * (n - 1), desc=desc)
+
+
 def measure(ctx: RunContext, cfg: Fig16Config) -> dict[str, Any]:
     """Search the 16 setups for every training run and depth; time depth-first against level.
 
@@ -97,31 +112,11 @@ def measure(ctx: RunContext, cfg: Fig16Config) -> dict[str, Any]:
     depths = list(cfg.depths)
     shown_depth = cfg.fig17_depth if cfg.fig17_depth in depths else depths[-1]
     search = RecursiveSearch(max_depth=shown_depth)
-    n = len(runs)
     replay = min(cfg.fig17_setup, len(scenes.names)) - 1
-    outs = ctx.map(
-        J.run_search_task,
-        runs,
-        [search] * n,
-        [scenes.images] * n,
-        [scenes.center] * n,
-        [depths] * n,
-        [replay] + [None] * (n - 1),
-        desc=f"{ID} search sweep",
-    )
+    outs = _sweep(ctx, runs, search, scenes, depths, replay, f"{ID} search sweep")
     errors, steps, computed = search_errors(outs, depths, scenes.labels)
     alone = J.forward_only_runs(ctx)[: cfg.runs]  # beside P1's runs: no denoiser
-    m = len(alone)
-    alone_outs = ctx.map(
-        J.run_search_task,
-        alone,
-        [search] * m,
-        [scenes.images] * m,
-        [scenes.center] * m,
-        [depths] * m,
-        [None] * m,
-        desc=f"{ID} forward alone",
-    )
+    alone_outs = _sweep(ctx, alone, search, scenes, depths, None, f"{ID} forward alone")
     alone_errors, _, alone_computed = search_errors(alone_outs, depths, scenes.labels)
     timing = J.run_depth_first_task(
         runs[0],
