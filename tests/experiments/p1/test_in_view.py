@@ -26,10 +26,10 @@ def test_matched_true_marks_the_true_blobs_with_a_partner():
 def test_lost_in_view_counts_only_the_blobs_on_the_mask():
     truth = _image((5, 5), (20, 20), (35, 30))[None]
     pred = _image((35, 30))[None]  # only the third blob survives
-    assert lost_in_view(pred, truth, np.ones((40, 40), bool)) == (2, 3)
+    assert lost_in_view(pred, truth, np.ones((40, 40), bool)) == ((2, 3), (2, 3))
     mask = np.zeros((40, 40), bool)
-    mask[15:, :] = True  # the first blob "entered the view": not counted
-    assert lost_in_view(pred, truth, mask) == (1, 2)
+    mask[15:, :] = True  # the first blob "entered the view": not counted in view
+    assert lost_in_view(pred, truth, mask) == ((2, 3), (1, 2))
 
 
 def test_turn_radius_is_the_largest_inner_circle_less_the_margin():

@@ -78,14 +78,13 @@ def one_step(ctx: RunContext, starts: int, stride: int, sims: dict[str, Any]) ->
     keys = [k for name in sims for k in (name, f"{name} (in view)")]
     rows, worst = [], {k: 0.0 for k in keys}
     pooled = {k: [0, 0] for k in keys}
-    everything = np.ones((40, 40), bool)
     for j, c in enumerate(cmds):
         row: dict[str, Any] = {"command": [float(c[0]), float(c[1])]}
         view = ego.source_in_view(float(c[0]), float(c[1]))
         for name, sim in sims.items():
             pred = sim.step(truth[:, j, 0], c).numpy()
-            for key, mask in ((name, everything), (f"{name} (in view)", view)):
-                lost, total = lost_in_view(pred, truth[:, j, 1], mask)
+            counts = lost_in_view(pred, truth[:, j, 1], view)
+            for key, (lost, total) in zip((name, f"{name} (in view)"), counts, strict=True):
                 row[key] = lost / max(total, 1)
                 pooled[key][0] += lost
                 pooled[key][1] += total

@@ -17,20 +17,25 @@ import numpy as np
 from anticipation.sensing.obstacles import matched_true
 
 
-def lost_in_view(pred: np.ndarray, truth: np.ndarray, in_view: np.ndarray) -> tuple[int, int]:
-    """``(lost, true)`` counts over the true blobs whose centroid pixel is ``in_view``.
+def lost_in_view(
+    pred: np.ndarray, truth: np.ndarray, in_view: np.ndarray
+) -> tuple[tuple[int, int], tuple[int, int]]:
+    """``(lost, true)`` obstacle counts over all true blobs and over those ``in_view``.
 
-    ``pred``, ``truth``: (N, 40, 40); ``in_view``: bool (40, 40) (e.g.
+    ``pred``, ``truth``: (N, 40, 40); ``in_view``: bool (40, 40), read at each true blob's
+    centroid pixel (e.g.
     :meth:`~anticipation.experiments.p1._ego_motion.FlatWorldEgoMotion.source_in_view`).
+    Each image pair is matched once for both counts.
     """
-    lost = total = 0
+    lost = total = lost_in = total_in = 0
     for p, t in zip(pred, truth, strict=True):
         cents, found = matched_true(p, t)
         rows, cols = np.clip(np.rint(cents).astype(int), 0, in_view.shape[0] - 1).T
         keep = in_view[rows, cols]
-        lost += int((keep & ~found).sum())
-        total += int(keep.sum())
-    return lost, total
+        lost, total = lost + int((~found).sum()), total + len(found)
+        lost_in += int((keep & ~found).sum())
+        total_in += int(keep.sum())
+    return (lost, total), (lost_in, total_in)
 
 
 IN_VIEW_MARGIN_PX = 1.0
