@@ -132,6 +132,7 @@ def test_fig13_scores_verdicts_and_writes_figures(tmp_path, flat_world, monkeypa
     alone = res.values["forward_alone"]
     assert alone["runs"] == ["F1"] and alone["errors_per_run"] == [0]
     assert alone["runs_all_correct"] == 1 and alone["misclassified"] == {"F1": []}
+    assert [r["F1 alone verdict"] for r in table] == ["dead_end", "passage"] * 2
     for fig in res.figures:
         assert (tmp_path / fig.path).stat().st_size > 0
     json.dumps(res.to_json())

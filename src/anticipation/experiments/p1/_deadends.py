@@ -52,7 +52,7 @@ def score(verdicts: list[str | None], labels: list[str | None]) -> dict[str, lis
 
 
 def verdict_summary(runs: list, outs: list, labels: list[str | None]) -> dict[str, Any]:
-    """Per training run, the misclassified set-ups (1-based, sorted) and their totals.
+    """Per training run, the verdicts, the misclassified set-ups (1-based, sorted), the totals.
 
     ``runs``: the :class:`~anticipation.experiments.p1._judgments.TrainingRun` of each
     ``run_plan_task`` output in ``outs``.
@@ -67,6 +67,7 @@ def verdict_summary(runs: list, outs: list, labels: list[str | None]) -> dict[st
         "misclassified": {r.label: w for r, w in zip(runs, wrong, strict=True)},
         "runs_all_correct": int(sum(not w for w in wrong)),
         "steps_total_per_run": [int(np.sum(o["steps"])) for o in outs],
+        "verdicts": {r.label: list(o["verdicts"]) for r, o in zip(runs, outs, strict=True)},
     }
 
 

@@ -135,6 +135,8 @@ def result(cfg: Fig13Config, measured: dict[str, Any], figures: list[Figure]) ->
         for r, tr in enumerate(runs):
             row[f"{tr.label} verdict"] = verdicts[r][s]
             row[f"{tr.label} steps"] = int(steps[r, s])
+        for label, alone_verdicts in measured["forward_alone"]["verdicts"].items():
+            row[f"{label} alone verdict"] = alone_verdicts[s]  # no denoiser, no target
         table.append(row)
 
     twins = indistinguishable_pairs(scenes.images, scenes.labels)
