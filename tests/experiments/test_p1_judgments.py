@@ -148,8 +148,11 @@ def test_fig13_needs_all_16_right_in_5_of_6_runs_scaled(tmp_path, flat_world, mo
     ctx = RunContext(tmp_path, scale="quick", progress=False)
     res = p1_fig13.run(ctx)
     assert res.values["errors_per_run"] == [0, 0]
-    (target,) = res.targets
+    target, gated = res.targets
     assert target.meets and target.measured == {"runs all correct": 2, "runs": 2, "setups": 16}
+    assert gated.meets and gated.measured == {"runs all correct": 2, "runs": 2}
+    assert "novelty-gated" in gated.description and "0.999" in gated.caveat
+    assert res.values["novelty_gate"]["runs"] == ["F1D1g", "F1D2g"]
     assert target.description.startswith("all 16 setups classified correctly in >= 2 of 2")
     assert target.paper == "4 of 6 runs"
     # one of the two runs wrong: 1 of 2 is below ceil(5 * 2 / 6) = 2
@@ -166,6 +169,15 @@ def test_fig13_needs_all_16_right_in_5_of_6_runs_scaled(tmp_path, flat_world, mo
     assert res.targets[0].meets
     assert res.values["forward_alone"]["errors_per_run"] == [16]
     assert res.values["forward_alone"]["misclassified"]["F1"] == list(range(1, 17))
+    # the gated runs are judged apart from P1's: only their own target fails
+    monkeypatch.setattr(
+        J,
+        "load_run",
+        lambda run: StandStill() if run.novelty_quantile is not None else MirroredFlatWorld(),
+    )
+    res = p1_fig13.run(RunContext(tmp_path / "d", scale="quick", progress=False))
+    assert res.targets[0].meets and not res.targets[1].meets
+    assert res.values["novelty_gate"]["errors_per_run"] == [16, 16]
 
 
 def test_fig13_counts_misclassifications_by_class(tmp_path, flat_world, monkeypatch):
@@ -290,13 +302,16 @@ def test_fig16_sweeps_depth_and_times_both_orders(tmp_path, flat_world, monkeypa
     assert v[f"steps_total_depth{shown}_per_run"] == [v[f"steps_total_depth{shown}"]["max"]]
     # tiny scale measures no depth in 9..12: neither target can be met; the software check
     # (batched == depth-first) is a value, not a target
-    assert len(res.targets) == 2 and not any(t.meets for t in res.targets)
+    assert len(res.targets) == 4 and not any(t.meets for t in res.targets)
     assert res.targets[0].measured["depths not swept"] == [9, 10, 11, 12]
+    assert all("novelty-gated" in t.description for t in res.targets[2:])
     assert any(f.path.endswith("p1_fig17_search.gif") for f in res.figures)
     # the forward model alone searched the same tree: the same errors as its flat-world run
     alone = v["forward_alone"]
     assert alone["runs"] == ["F1"] and alone["errors"] == v["errors"]
     assert alone["computed_steps_sweep"] == v["computed_steps_sweep"]
+    gated = v["novelty_gate"]
+    assert gated["runs"] == ["F1D1g"] and gated["errors"] == v["errors"]
 
 
 def test_fig16_targets_need_every_depth_9_to_12_and_higher_errors_outside():

@@ -149,6 +149,11 @@ def test_cli_train_commands_are_wired(tmp_path, capsys):
     assert (args.model, args.epochs, args.chain_weight) == ("transport", None, None)
     args = build_parser().parse_args(["train", "denoiser", "--data", "d.h5", "--out", "m"])
     assert (args.q, args.prediction_noise, args.noise_from) == (5, 0.0, None)
+    assert args.novelty_quantile is None  # P1's Algorithm 1 unless asked
+    base = ["train", "denoiser", "--data", "d", "--out", "m", "--novelty-quantile"]
+    assert build_parser().parse_args([*base, "0.99"]).novelty_quantile == 0.99
+    with pytest.raises(SystemExit):  # only the stored quantiles
+        build_parser().parse_args([*base, "0.97"])
     with pytest.raises(SystemExit):  # one source of s² at most
         build_parser().parse_args(
             [

@@ -36,3 +36,22 @@ def test_missing_directories_and_bad_noise_are_refused(data, tmp_path):
     PixelForwardModel(epochs=1, progress=False, seed=0).fit(data).save(tmp_path / "forward")
     with pytest.raises(ConfigError, match="no denoiser"):
         load_anticipator(tmp_path / "forward", prediction_noise=0.1)
+
+
+def test_novelty_gate_is_set_on_the_loaded_denoiser(data, tmp_path):
+    TransportForwardModel(epochs=1, progress=False, seed=0).fit(data).save(tmp_path / "forward")
+    den = PatchDenoiser(n_iter=2, t_max_per_unit=5.0, progress=False, seed=0).fit(data.frames[:8])
+    den.save(tmp_path / "denoiser")
+    chain = load_anticipator(tmp_path / "forward", tmp_path / "denoiser", novelty_quantile=0.99)
+    assert chain.denoiser.novelty_quantile == 0.99
+    img, cmd = data.frames[:2], data.commands[:2]
+    want = Anticipator(TransportForwardModel.load(tmp_path / "forward"), den.set_novelty_gate(0.99))
+    np.testing.assert_allclose(chain.step(img, cmd).numpy(), want.step(img, cmd).numpy(), atol=1e-6)
+    assert (
+        load_anticipator(tmp_path / "forward", tmp_path / "denoiser").denoiser.novelty_quantile
+        is None
+    )
+    with pytest.raises(ConfigError, match="needs a denoiser"):
+        load_anticipator(tmp_path / "forward", novelty_quantile=0.99)
+    with pytest.raises(ConfigError, match="'novelty_quantile' parameter"):
+        load_anticipator(tmp_path / "forward", tmp_path / "denoiser", novelty_quantile=0.5)

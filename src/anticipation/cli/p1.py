@@ -8,6 +8,7 @@ anticipation train forward  --data DATASET --out MODEL_DIR [--scale tiny|quick|p
 anticipation train denoiser --data DATASET --out MODEL_DIR [--scale tiny|quick|paper] [--q Q]
                             [--max-images N] [--seed N] [--force]
                             [--prediction-noise S2 | --noise-from FORWARD_DIR]
+                            [--novelty-quantile Q]
 ```
 
 ``DATASET`` is a P1 exploration dataset (``anticipation collect p1``); the forward model (P1's
@@ -22,7 +23,11 @@ stderr. An existing ``--out`` is replaced only with ``--force``; an interrupted 
 The denoiser's ``prediction_noise`` s² (0 by default: P1's Algorithm 1) is the variance of the
 error in the predictions it will denoise; ``--noise-from FORWARD_DIR`` measures it as that
 forward model's one-step error on ``DATASET``'s intervals (pass data the forward model was not
-trained on: its training error is about half its held-out error).
+trained on: its training error is about half its held-out error). ``--novelty-quantile Q``
+turns the denoiser's novelty gate on (``denoise/novelty.py``; beyond P1, off by default): tiles
+whose best unit is farther than that quantile of the training patches stay as predicted. The
+thresholds of every quantile are stored either way; the experiments chose 0.99 for the transport
+model and 0.999 for Eq. 1 on the validation scenes.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ import numpy as np
 
 from anticipation.cli import _checks as C
 from anticipation.cli import _recipes as R
+from anticipation.denoise.novelty import NOVELTY_QUANTILES
 from anticipation.errors import ConfigError
 from anticipation.scales import SCALES
 
@@ -114,6 +120,7 @@ def _train_denoiser(args: argparse.Namespace) -> int:
     den = PatchDenoiser(
         n_components=args.q,
         prediction_noise=s2,
+        novelty_quantile=args.novelty_quantile,
         t_max_per_unit=recipe["t_max_per_unit"],
         n_iter=recipe["n_iter"],
         seed=args.seed,
@@ -227,5 +234,14 @@ def register(
         default=None,
         metavar="FORWARD_DIR",
         help="measure s2 as this forward model's one-step error on --data (use held-out data)",
+    )
+    den.add_argument(
+        "--novelty-quantile",
+        type=float,
+        choices=NOVELTY_QUANTILES,
+        default=None,
+        metavar="Q",
+        help="novelty gate (beyond P1): keep tiles farther than this quantile of the training "
+        f"patches as predicted; one of {', '.join(map(str, NOVELTY_QUANTILES))} (default: off)",
     )
     den.set_defaults(handler=_train_denoiser)

@@ -42,6 +42,13 @@ and :meth:`PatchDenoiser.to` put the packed matrices there, and :meth:`PatchDeno
 denoises there, returning the images on the device they came from. The fitted mixtures
 themselves are NumPy arrays, so the model file is the same whichever device fitted it.
 
+**Novelty gate** (``novelty_quantile``, default ``None``: Algorithm 1 exactly; issue 15). A
+non-blank patch whose best unit lies farther (line 6 at s² = 0) than that quantile of the tile's
+own training patches is one the mixture cannot explain; its tile is left as predicted instead
+of projected. :mod:`~anticipation.denoise.novelty` says why and how the thresholds are made;
+``fit`` stores them (``novelty_thresholds_``), :meth:`PatchDenoiser.calibrate_novelty` adds
+them to a model fitted before they existed.
+
 **Passing s².** ``transform(images, prediction_noise=s2)`` (and the rollout's
 ``Anticipator(..., prediction_noise=s2)``) denoises with s² without changing the estimator; the
 packed matrices of each s² used are kept, so alternating values costs nothing. The attribute
@@ -58,10 +65,11 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
-from anticipation._estimator import Estimator, InstanceOf, Interval
+from anticipation._estimator import Estimator, InstanceOf, Interval, Options
 from anticipation._seeding import resolve_rng
 from anticipation.denoise.mppca import MixturePPCA
 from anticipation.denoise.neural_gas import neural_gas_many
+from anticipation.denoise.novelty import NOVELTY_QUANTILES, novelty_thresholds
 from anticipation.device import resolve_device
 from anticipation.errors import ConfigError, ModelFileError
 from anticipation.models.io import load_model_dir, save_model_dir
@@ -184,6 +192,10 @@ class PatchDenoiser(Estimator):
             set to the tile's background when denoised (P1: 0.2).
         prediction_noise: s², the variance per pixel of the error in the patches to be denoised
             (module docstring; 0: P1's Algorithm 1). Used only when denoising.
+        novelty_quantile: ``None`` (P1) or one of
+            :data:`~anticipation.denoise.novelty.NOVELTY_QUANTILES`: tiles whose best unit is
+            farther than this quantile of the training patches stay as predicted (the novelty
+            gate, module docstring). Used only when denoising.
         n_iter: EM steps per mixture (P1: 30).
         split: remove-and-split of units with a prior below (q + 2)/N (P1).
         t_max_per_unit: Neural Gas steps per unit (thesis: 3 000).
@@ -196,6 +208,8 @@ class PatchDenoiser(Estimator):
         mixtures_: list of 100 fitted :class:`MixturePPCA` or ``None`` (no training patch).
         n_train_: (100,) N_k, the training patches kept per tile.
         background_: (100, 16) the value a near-blank tile is set to.
+        novelty_thresholds_: (len(NOVELTY_QUANTILES), 100) per-tile quantiles of the training
+            patches' best-unit distances (absent in files written before the gate existed).
     """
 
     _parameter_constraints: ClassVar[dict[str, list]] = {
@@ -204,6 +218,10 @@ class PatchDenoiser(Estimator):
         "max_units": [Interval(int, 1, None), InstanceOf((type(None),), allow_none=True)],
         "blank_threshold": [Interval(float, 0, 1)],
         "prediction_noise": [Interval(float, 0, 1)],
+        "novelty_quantile": [
+            Options(NOVELTY_QUANTILES),
+            InstanceOf((type(None),), allow_none=True),
+        ],
         "n_iter": [Interval(int, 0, None)],
         "split": [InstanceOf((bool,))],
         "t_max_per_unit": [Interval(float, 0, None, closed="neither")],
@@ -221,6 +239,7 @@ class PatchDenoiser(Estimator):
         max_units: int | None = None,
         blank_threshold: float = 0.2,
         prediction_noise: float = 0.0,
+        novelty_quantile: float | None = None,
         n_iter: int = 30,
         split: bool = True,
         t_max_per_unit: float = 3000.0,
@@ -234,6 +253,7 @@ class PatchDenoiser(Estimator):
         self.max_units = max_units
         self.blank_threshold = blank_threshold
         self.prediction_noise = prediction_noise
+        self.novelty_quantile = novelty_quantile
         self.n_iter = n_iter
         self.split = split
         self.t_max_per_unit = t_max_per_unit
@@ -347,6 +367,18 @@ class PatchDenoiser(Estimator):
         bar.close()
         self._device = dev
         self._pack()
+        self.calibrate_novelty(images)
+        return self
+
+    def calibrate_novelty(self, images: Any) -> PatchDenoiser:
+        """Set ``novelty_thresholds_`` from the training images (N, 40, 40); returns self.
+
+        ``fit`` calls it; call it on a model file written before the gate existed, with the
+        images it was fitted on.
+        """
+        self._check_is_fitted()
+        self.novelty_thresholds_ = novelty_thresholds(self, _images(images, self.device))
+        self.__dict__.pop("_novelty_rows", None)
         return self
 
     # ------------------------------------------------------------------ devices
@@ -444,14 +476,20 @@ class PatchDenoiser(Estimator):
         pack = {k: v.to(device) for k, v in pack.items()}
         pack["tiles"] = torch.arange(N_TILES, device=device)[:, None]
         pack["w_sign"] = w_sign
+        pack["noise"] = noise
         pack["m_max"] = m_max
         return pack
 
     # ------------------------------------------------------------------ denoising
-    def _transform_chunk(self, x: torch.Tensor, pk: dict[str, Any]) -> torch.Tensor:
-        b = x.shape[0]
+    def _distances(self, p: torch.Tensor, pk: dict[str, Any]) -> tuple[torch.Tensor, torch.Tensor]:
+        """Line 6's p_i of every unit for patches p (100, B, 64) under pack ``pk``.
+
+        Returns:
+            ``(dist, y)``: dist (100, B, m) (``inf`` for padding units) and the scaled
+            projections y (100, B, m, q) (sqrt|w|·y, what the projection rescales).
+        """
+        b = p.shape[1]
         q, m_max = self.n_components, pk["m_max"]
-        p = extract_patches(x).transpose(0, 1).contiguous()  # (100, B, 64)
         z = torch.bmm(p, pk["mats"])  # (100, B, m(q+1))
         y = z[:, :, : m_max * q].view(N_TILES, b, m_max, q).sub_(pk["off"][:, None])  # sqrt|w|·y
         xc = z[:, :, m_max * q :]  # (100, B, m)
@@ -461,6 +499,62 @@ class PatchDenoiser(Estimator):
             dist.add_(torch.linalg.vector_norm(y, dim=-1).square_(), alpha=pk["w_sign"])
         elif q:
             dist.add_((y * y * (pk["w"] / pk["scale"].square())[:, None]).sum(-1))
+        return dist, y
+
+    @torch.no_grad()
+    def best_unit_distance(self, images: Any) -> tuple[torch.Tensor, torch.Tensor]:
+        """The best unit's line-6 distance at s² = 0 per image and tile, and the blank tiles.
+
+        Args:
+            images: [B, 40, 40], computed on :attr:`device`.
+
+        Returns:
+            ``(dist, blank)``, both [B, 100] on :attr:`device`: the smallest p_i of the tile's
+            units (``inf`` where the tile has no mixture) and whether the patch is near-blank.
+        """
+        self._check_is_fitted()
+        x = _images(images, self.device)
+        p = extract_patches(x).transpose(0, 1).contiguous()
+        dist, _ = self._distances(p, self._pack_for(0.0))
+        blank = p.amax(dim=2) < self.blank_threshold
+        return dist.amin(dim=2).T, blank.T
+
+    def set_novelty_gate(self, quantile: float | None) -> PatchDenoiser:
+        """Turn the novelty gate on at ``quantile`` (``None``: off, Algorithm 1); returns self.
+
+        Raises:
+            ConfigError: a quantile not in ``NOVELTY_QUANTILES``, or a model without
+                ``novelty_thresholds_`` (call :meth:`calibrate_novelty`).
+        """
+        self.novelty_quantile = quantile
+        self._novelty_row()
+        return self
+
+    def _novelty_row(self) -> torch.Tensor | None:
+        """The per-tile thresholds (100,) of ``novelty_quantile`` on the device, or ``None``."""
+        quantile = self.novelty_quantile
+        if quantile is None:
+            return None
+        if quantile not in NOVELTY_QUANTILES:
+            self._validate_params()  # raises, naming the allowed values
+        if getattr(self, "novelty_thresholds_", None) is None:
+            raise ConfigError(
+                "PatchDenoiser: novelty_quantile is set but this denoiser has no "
+                "novelty_thresholds_ (fitted before the gate existed): call "
+                "calibrate_novelty(training images) first"
+            )
+        rows = self.__dict__.setdefault("_novelty_rows", {})
+        key = (float(quantile), str(self.device))
+        if key not in rows:
+            g = NOVELTY_QUANTILES.index(quantile)
+            rows[key] = torch.from_numpy(self.novelty_thresholds_[g]).to(self.device)
+        return rows[key]
+
+    def _transform_chunk(self, x: torch.Tensor, pk: dict[str, Any]) -> torch.Tensor:
+        b = x.shape[0]
+        q = self.n_components
+        p = extract_patches(x).transpose(0, 1).contiguous()  # (100, B, 64)
+        dist, y = self._distances(p, pk)
         j = dist.argmin(dim=2)  # (100, B)
         tiles = pk["tiles"]
         out = pk["cen_c"][tiles, j]  # (100, B, 16)
@@ -469,6 +563,11 @@ class PatchDenoiser(Estimator):
             yj = y[tiles, batch, j] / pk["scale"][tiles, j]  # (100, B, q)
             out = out + torch.einsum("kbpq,kbq->kbp", pk["cen_u"][tiles, j], yj)
         blank = (p.amax(dim=2) < self.blank_threshold) | ~pk["has_mix"][:, None]
+        threshold = self._novelty_row()
+        if threshold is not None:  # the novelty gate: unexplained tiles stay as predicted
+            clean = dist if pk["noise"] == 0.0 else self._distances(p, self._pack_for(0.0))[0]
+            novel = (clean.amin(dim=2) > threshold[:, None]) & ~blank
+            out = torch.where(novel[:, :, None], p[:, :, CENTRE], out)
         out = torch.where(blank[:, :, None], pk["bg"][:, None, :], out)
         return compose_tiles(out.transpose(0, 1))
 
@@ -521,7 +620,7 @@ class PatchDenoiser(Estimator):
         )
         x = _images(image, torch.device("cpu"))[:1]
         patches = extract_patches(x)[0].double()
-        q = self.n_components
+        threshold = self._novelty_row()
         out = torch.zeros(N_TILES, TILE * TILE, dtype=torch.float64)
         for k in range(N_TILES):
             xk = patches[k]
@@ -529,22 +628,32 @@ class PatchDenoiser(Estimator):
             if mx is None or float(xk.max()) < self.blank_threshold:
                 out[k] = torch.from_numpy(self.background_[k]).double()
                 continue
-            best, best_p = None, float("inf")
-            for i in range(mx.n_units):
-                xi = xk - torch.from_numpy(mx.means_[i])
-                u = torch.from_numpy(mx.components_[i])
-                y = u.T @ xi
-                lam = torch.from_numpy(mx.explained_variance_[i]) + noise
-                s2 = float(mx.noise_variance_[i]) + noise
-                pi = float((y * y / lam).sum()) + float(torch.log(lam).sum())
-                if q < D:
-                    pi += float(xi @ xi - y @ y) / s2 + (D - q) * np.log(s2)
-                if pi < best_p:
-                    best, best_p = (u, y, i), pi
-            u, y, i = best
+            best_p, (u, y, i) = self._best_unit_loop(xk, mx, noise)
+            if threshold is not None:  # the novelty gate, line 6 at s² = 0
+                clean_p = best_p if noise == 0.0 else self._best_unit_loop(xk, mx, 0.0)[0]
+                if clean_p > float(threshold[k]):
+                    out[k] = xk[torch.from_numpy(CENTRE)]
+                    continue
             xd = u @ y + torch.from_numpy(mx.means_[i])
             out[k] = xd[torch.from_numpy(CENTRE)]
         return compose_tiles(out[None]).float()[0]
+
+    def _best_unit_loop(self, xk: torch.Tensor, mx: MixturePPCA, noise: float) -> tuple[float, Any]:
+        """Algorithm 1 line 6 unit by unit: (smallest p_i, (U_j, y_j, j)) for one patch."""
+        q = self.n_components
+        best, best_p = None, float("inf")
+        for i in range(mx.n_units):
+            xi = xk - torch.from_numpy(mx.means_[i])
+            u = torch.from_numpy(mx.components_[i])
+            y = u.T @ xi
+            lam = torch.from_numpy(mx.explained_variance_[i]) + noise
+            s2 = float(mx.noise_variance_[i]) + noise
+            pi = float((y * y / lam).sum()) + float(torch.log(lam).sum())
+            if q < D:
+                pi += float(xi @ xi - y @ y) / s2 + (D - q) * np.log(s2)
+            if pi < best_p:
+                best, best_p = (u, y, i), pi
+        return best_p, best
 
     # ------------------------------------------------------------------ files
     def save(self, path: str | os.PathLike) -> Path:
@@ -554,6 +663,8 @@ class PatchDenoiser(Estimator):
             "background": self.background_.astype(np.float32),
             "n_train": self.n_train_,
         }
+        if getattr(self, "novelty_thresholds_", None) is not None:
+            tensors["novelty_thresholds"] = self.novelty_thresholds_.astype(np.float32)
         units = []
         for k, mx in enumerate(self.mixtures_):
             units.append(0 if mx is None else mx.n_units)
@@ -600,6 +711,14 @@ class PatchDenoiser(Estimator):
         q = den.n_components
         den.background_ = tensors["background"].numpy().astype(np.float32)
         den.n_train_ = tensors["n_train"].numpy().astype(np.int64)
+        if "novelty_thresholds" in tensors:  # absent in files from before the novelty gate
+            thr = tensors["novelty_thresholds"]
+            if tuple(thr.shape) != (len(NOVELTY_QUANTILES), N_TILES):
+                raise ModelFileError(
+                    f"{Path(path) / 'weights.safetensors'}: tensor 'novelty_thresholds' must be "
+                    f"of shape ({len(NOVELTY_QUANTILES)}, {N_TILES}), got {tuple(thr.shape)}"
+                )
+            den.novelty_thresholds_ = thr.numpy().astype(np.float32)
         den.mixtures_ = []
         for k, mk in enumerate(units):
             if not mk:

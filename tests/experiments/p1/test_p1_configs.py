@@ -192,6 +192,12 @@ def test_fig13_result_on_made_up_verdicts():
         "forward_alone": verdict_summary(
             [TrainingRun("F1", "f", None)], [{"verdicts": labels[::-1], "steps": [2] * 16}], labels
         ),
+        "novelty_gate": verdict_summary(
+            [TrainingRun(f"F1D{j}g", "f", "d", novelty_quantile=0.99) for j in (1, 2)],
+            [{"verdicts": labels, "steps": [3] * 16}] * 2,
+            labels,
+        )
+        | {"novelty_quantile": 0.99},
     }
     figs = [Figure("figures/x.png", "x")]
     res = fig13.result(fig13.Fig13Config.for_scale("quick"), measured, figs)
@@ -206,5 +212,10 @@ def test_fig13_result_on_made_up_verdicts():
     }
     assert res.values["steps_total"] == {"mean": 48.0, "min": 48, "max": 48, "per_run": [48, 48]}
     assert not res.targets[0].meets  # 1 of 2 runs all right; quick scale needs 2 of 2
+    assert res.targets[1].meets  # the gated runs: 2 of 2 all right, a target of its own
+    assert res.targets[1].measured == {"runs all correct": 2, "runs": 2}
+    assert [
+        r["F1D1g verdict"] for r in res.tables["classification per setup and training run"]
+    ] == labels
     assert res.figures == figs and "step cap 200" in res.notes
     assert res.values["indistinguishable_pairs"] == []

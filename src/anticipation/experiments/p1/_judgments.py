@@ -1,25 +1,23 @@
-"""Training runs of P1's judgment experiments (Figs. 9-17) and the executor tasks that judge.
+"""The executor tasks that judge P1's scenes (Figs. 9-17), and the stages they share.
 
-P1 averages over six training-run combinations: two trainings of the forward model times three
-of the mixture model (§4.1). :func:`training_runs` builds them through the models pipeline
-(:mod:`~anticipation.experiments.p1._pipeline`); :func:`run_plan_task` and
-:func:`run_search_task` are the module-level tasks that ``ctx.map`` sends to the executor, one
-per training run, each loading its two model directories (:func:`load_run`) and running one plan
-on every scene at once (the scenes share the anticipator's batches).
+The training runs (P1's 2 × 3 combinations and the runs reported beside them) are built in
+:mod:`~anticipation.experiments.p1._runs`; :func:`run_plan_task` and :func:`run_search_task`
+are the module-level tasks that ``ctx.map`` sends to the executor, one per training run, each
+loading its two model directories (:func:`load_run`) and running one plan on every scene at
+once (the scenes share the anticipator's batches); :func:`side_judgments` judges with the side
+runs.
 
-The observed test scenes (:mod:`~anticipation.experiments.p1._scenes`) and the drawings
+The runs, the observed test scenes (:mod:`~anticipation.experiments.p1._scenes`) and the drawings
 (:mod:`~anticipation.experiments.p1._drawings`) are imported here too, so that the experiments
 reach every shared judgment stage as ``J.<name>`` (and a test can replace one in one place).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from anticipation.experiments.base import RunContext
 from anticipation.experiments.p1._drawings import (  # noqa: F401  (J.annotate, J.save_gif, ...)
     SECTOR_BEARINGS_DEG,
     annotate,
@@ -28,6 +26,14 @@ from anticipation.experiments.p1._drawings import (  # noqa: F401  (J.annotate, 
     save_gif,
     save_strip,
 )
+from anticipation.experiments.p1._runs import (  # noqa: F401  (J.training_runs, ...)
+    NOVELTY_QUANTILE,
+    TrainingRun,
+    forward_only_runs,
+    gated_runs,
+    runs_caveat,
+    training_runs,
+)
 from anticipation.experiments.p1._scenes import (  # noqa: F401  (J.observe_group, ...)
     SceneImages,
     _natural_key,
@@ -35,85 +41,15 @@ from anticipation.experiments.p1._scenes import (  # noqa: F401  (J.observe_grou
 )
 
 
-@dataclass(frozen=True)
-class TrainingRun:
-    """One training-run combination: a forward model and a denoiser (model directories).
-
-    ``prediction_noise`` is the forward model's measured s², given to the denoiser
-    (:func:`~anticipation.experiments.p1._pipeline.prediction_noise`).
-    """
-
-    label: str
-    forward: str
-    denoiser: str | None
-    prediction_noise: float = 0.0
-
-
-def training_runs(
-    ctx: RunContext, q: int = 5, denoiser_runs: int | None = None
-) -> list[TrainingRun]:
-    """The training-run combinations of this scale: forward runs x denoiser runs.
-
-    The numbers per scale are ``_pipeline.RUNS`` (P1 §4.1: 2 x 3 = 6 at paper scale).
-
-    Args:
-        ctx: the run context.
-        q: principal components of the denoiser (P1: 5).
-        denoiser_runs: use only the first this many denoiser trainings (a budget cut for
-            sweeps that train a denoiser per value); ``None``: all of the scale's.
-    """
-    from anticipation.experiments.p1 import _pipeline as pipe
-
-    n_fwd, n_den = pipe.RUNS[ctx.scale]
-    if denoiser_runs is not None:
-        n_den = min(n_den, denoiser_runs)
-    runs = []
-    for i in range(n_fwd):
-        fwd = pipe.p1_forward(ctx, run=i)
-        s2 = pipe.prediction_noise(ctx, run=i)
-        for j in range(n_den):
-            den = pipe.p1_denoiser(ctx, run=j, q=q)
-            runs.append(TrainingRun(f"F{i + 1}D{j + 1}", str(fwd), str(den), s2))
-    return runs
-
-
-def forward_only_runs(ctx: RunContext) -> list[TrainingRun]:
-    """One run per forward-model training, without denoiser: the forward model alone.
-
-    Reported beside P1's combinations (``forward_alone`` in ``p1.fig13`` and
-    ``p1.validation``): what the forward model's own chains judge, and so what the denoiser
-    adds to them (or takes away).
-    """
-    from anticipation.experiments.p1 import _pipeline as pipe
-
-    n_fwd, _ = pipe.RUNS[ctx.scale]
-    return [TrainingRun(f"F{i + 1}", str(pipe.p1_forward(ctx, run=i)), None) for i in range(n_fwd)]
-
-
-def runs_caveat(runs: list[TrainingRun]) -> str:
-    """The report's caveat for a judgment resting on fewer training runs than P1's 2 × 3.
-
-    Example:
-        >>> runs_caveat([TrainingRun("F1D1", "f", "d", 0.0)])
-        'rests on one training run (P1: 6 combinations of 2 forward and 3 denoiser runs)'
-    """
-    forward = {r.forward for r in runs}
-    p1 = "P1: 6 combinations of 2 forward and 3 denoiser runs"
-    if len(runs) == 1:
-        return f"rests on one training run ({p1})"
-    if len(forward) == 1:
-        return f"{len(runs)} runs sharing one forward-model training ({p1})"
-    if len(runs) < 6:
-        return f"rests on {len(runs)} training runs ({p1})"
-    return ""
-
-
 def load_run(run: TrainingRun) -> Any:
     """The anticipator (forward model then denoiser) of one training run."""
     from anticipation.simulate import load_anticipator
 
     return load_anticipator(
-        run.forward, run.denoiser, run.prediction_noise if run.denoiser else None
+        run.forward,
+        run.denoiser,
+        run.prediction_noise if run.denoiser else None,
+        novelty_quantile=run.novelty_quantile,
     )
 
 
@@ -160,6 +96,25 @@ def map_plan(
         [keep] * n,
         desc=desc,
     )
+
+
+def side_judgments(ctx: Any, plan: Any, scenes: Any, desc: str) -> dict[str, dict[str, Any]]:
+    """``plan`` judged beside P1's runs: ``{"forward_alone": ..., "novelty_gate": ...}``.
+
+    Each value is :func:`~anticipation.experiments.p1._deadends.verdict_summary` of the runs of
+    :func:`forward_only_runs` and of :func:`gated_runs`; ``novelty_gate`` also names its
+    ``novelty_quantile``.
+    """
+    from anticipation.experiments.p1._deadends import verdict_summary
+    from anticipation.experiments.p1._pipeline import forward_name
+
+    out: dict[str, dict[str, Any]] = {}
+    gated = gated_runs(ctx, training_runs(ctx))
+    for key, runs in (("forward_alone", forward_only_runs(ctx)), ("novelty_gate", gated)):
+        outs = map_plan(ctx, plan, runs, scenes, False, f"{desc} {key.replace('_', ' ')}")
+        out[key] = verdict_summary(runs, outs, scenes.labels)
+    out["novelty_gate"]["novelty_quantile"] = NOVELTY_QUANTILE[forward_name(ctx)]
+    return out
 
 
 def run_search_task(

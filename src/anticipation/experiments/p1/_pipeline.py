@@ -215,7 +215,7 @@ _PREDICTION_NOISE: dict[tuple[str, int], float] = {}
 
 
 def p1_denoiser(ctx: RunContext, run: int = 0, q: int = 5) -> Path:
-    """Model directory of denoiser training run ``run`` with q components (a ``PatchDenoiser``).
+    """Directory of denoiser run ``run``, q components (``gate`` 1: with novelty thresholds).
 
     Args:
         ctx: the run context.
@@ -244,7 +244,7 @@ def p1_denoiser(ctx: RunContext, run: int = 0, q: int = 5) -> Path:
 
     art = ctx.artifact(
         "p1-denoiser",
-        {"ng": ng_path, "run": run, "q": int(q), "sizes": sizes, "v": STAGE_VERSION},
+        {"ng": ng_path, "run": run, "q": int(q), "sizes": sizes, "v": STAGE_VERSION, "gate": 1},
         build,
     )
     return art / "model"

@@ -30,7 +30,7 @@ from anticipation.experiments.base import (
 )
 from anticipation.experiments.p1 import _judgments as J
 from anticipation.experiments.p1._config import P1Config
-from anticipation.experiments.p1._deadends import AVOIDANCE_STEP_CAP, score, verdict_summary
+from anticipation.experiments.p1._deadends import AVOIDANCE_STEP_CAP, score
 from anticipation.simulate.plans import AvoidancePlan
 
 ID = "p1.fig13"
@@ -91,18 +91,16 @@ def measure(ctx: RunContext, cfg: Fig13Config) -> dict[str, Any]:
     Returns:
         ``scenes``, ``runs``, ``outs`` (per run: verdicts, steps, images, sectors, commands),
         ``steps`` (runs, setups), ``errors`` (:func:`score` per run), ``n_wrong`` per run;
-        ``forward_alone``: the same avoidance with each forward model alone, no denoiser
-        (:func:`~anticipation.experiments.p1._deadends.verdict_summary`; no target).
+        ``forward_alone`` and ``novelty_gate``: the same avoidance with each forward model
+        alone and with the novelty-gated denoiser (``J.side_judgments``).
     """
     scenes = J.observe_group(ctx, "p1-deadend")
     runs = J.training_runs(ctx)
     plan = AvoidancePlan(max_steps=cfg.step_cap)
     outs = J.map_plan(ctx, plan, runs, scenes, keep=True, desc=f"{ID} avoidance")
     errors = [score(o["verdicts"], scenes.labels) for o in outs]
-    alone = J.forward_only_runs(ctx)  # beside P1's runs: the forward model without denoiser
-    alone_outs = J.map_plan(ctx, plan, alone, scenes, keep=False, desc=f"{ID} forward alone")
     return {
-        "forward_alone": verdict_summary(alone, alone_outs, scenes.labels),
+        **J.side_judgments(ctx, plan, scenes, ID),  # beside P1's runs: alone, gated
         "scenes": scenes,
         "runs": runs,
         "outs": outs,
@@ -137,9 +135,12 @@ def result(cfg: Fig13Config, measured: dict[str, Any], figures: list[Figure]) ->
             row[f"{tr.label} steps"] = int(steps[r, s])
         for label, alone_verdicts in measured["forward_alone"]["verdicts"].items():
             row[f"{label} alone verdict"] = alone_verdicts[s]  # no denoiser, no target
+        for label, gated_verdicts in measured["novelty_gate"]["verdicts"].items():
+            row[f"{label} verdict"] = gated_verdicts[s]  # F1D1g: the novelty-gated denoiser
         table.append(row)
 
     twins = indistinguishable_pairs(scenes.images, scenes.labels)
+    gate = measured["novelty_gate"]
     need = runs_needed(n, cfg.runs_all_right)
     k, of = cfg.runs_all_right
     targets = [
@@ -150,6 +151,14 @@ def result(cfg: Fig13Config, measured: dict[str, Any], figures: list[Figure]) ->
             meets=all_right >= need and len(scenes.names) == 16,
             paper="4 of 6 runs",
             caveat=J.runs_caveat(runs),
+        ),
+        Target(
+            f"the same with the novelty-gated denoiser (beyond P1): all 16 right in >= {need} "
+            f"of {n} runs",
+            measured={"runs all correct": gate["runs_all_correct"], "runs": n},
+            meets=gate["runs_all_correct"] >= need and len(scenes.names) == 16,
+            paper="4 of 6 runs",
+            caveat=f"beyond P1: denoiser novelty gate at quantile {gate['novelty_quantile']}",
         ),
     ]
     values = {
@@ -168,6 +177,7 @@ def result(cfg: Fig13Config, measured: dict[str, Any], figures: list[Figure]) ->
         "wall_s_per_run": [round(float(o["wall_s"]), 3) for o in outs],
         "indistinguishable_pairs": twins,
         "forward_alone": measured["forward_alone"],
+        "novelty_gate": gate,
     }
     alone = measured["forward_alone"]
     notes = (
@@ -176,7 +186,8 @@ def result(cfg: Fig13Config, measured: dict[str, Any], figures: list[Figure]) ->
         "16 setups, as in P1 (265 ≈ 30x fewer than the recursive search's 8001). An undecided "
         f"simulation (step cap {cfg.step_cap}) counts as an error. Beside the target, "
         "forward_alone: each forward model without denoiser, runs all correct "
-        f"{alone['runs_all_correct']} of {len(alone['runs'])}."
+        f"{alone['runs_all_correct']} of {len(alone['runs'])}; novelty_gate: P1's runs with the "
+        f"denoiser's novelty gate, runs all correct {gate['runs_all_correct']} of {n}."
     )
     if twins:
         notes += (

@@ -104,8 +104,8 @@ def measure(ctx: RunContext, cfg: Fig16Config) -> dict[str, Any]:
         ``scenes``, ``runs``, ``depths``, ``shown_depth`` and ``replay`` (Fig. 17's depth and
         setup index), ``outs`` (``J.run_search_task`` per run), ``errors``, ``steps``,
         ``computed`` (``_deadends.search_errors``), ``timing`` (``J.run_depth_first_task``);
-        ``forward_alone``: the errors per depth of each forward model searching alone, no
-        denoiser (no target).
+        ``forward_alone`` and ``novelty_gate``: the errors per depth of each forward model
+        searching alone, and of P1's runs with the denoiser's novelty gate.
     """
     scenes = J.observe_group(ctx, "p1-deadend")
     runs = J.training_runs(ctx)[: cfg.runs]
@@ -115,9 +115,18 @@ def measure(ctx: RunContext, cfg: Fig16Config) -> dict[str, Any]:
     replay = min(cfg.fig17_setup, len(scenes.names)) - 1
     outs = _sweep(ctx, runs, search, scenes, depths, replay, f"{ID} search sweep")
     errors, steps, computed = search_errors(outs, depths, scenes.labels)
-    alone = J.forward_only_runs(ctx)[: cfg.runs]  # beside P1's runs: no denoiser
-    alone_outs = _sweep(ctx, alone, search, scenes, depths, None, f"{ID} forward alone")
-    alone_errors, _, alone_computed = search_errors(alone_outs, depths, scenes.labels)
+    side = {}  # beside P1's runs: each forward model alone; the novelty-gated denoiser
+    gated = J.gated_runs(ctx, J.training_runs(ctx))
+    for key, extra in (("forward_alone", J.forward_only_runs(ctx)), ("novelty_gate", gated)):
+        more = extra[: cfg.runs]
+        e_errors, _, e_computed = search_errors(
+            _sweep(ctx, more, search, scenes, depths, None, f"{ID} {key}"), depths, scenes.labels
+        )
+        side[key] = {
+            "runs": [r.label for r in more],
+            "errors": J.min_mean_max(e_errors),
+            "computed_steps_sweep": e_computed.tolist(),
+        }
     timing = J.run_depth_first_task(
         runs[0],
         RecursiveSearch(max_depth=cfg.compare_depth),
@@ -135,11 +144,7 @@ def measure(ctx: RunContext, cfg: Fig16Config) -> dict[str, Any]:
         "steps": steps,
         "computed": computed,
         "timing": timing,
-        "forward_alone": {
-            "runs": [r.label for r in alone],
-            "errors": J.min_mean_max(alone_errors),
-            "computed_steps_sweep": alone_computed.tolist(),
-        },
+        **side,
     }
 
 
@@ -166,6 +171,11 @@ def result(cfg: Fig16Config, measured: dict[str, Any], figures: list[Figure]) ->
     targets = depth_targets(depths, err_stats["mean"], cfg.good_depths)
     for target in targets:
         target.caveat = J.runs_caveat(runs)
+    gate = measured["novelty_gate"]
+    for target in depth_targets(depths, gate["errors"]["mean"], cfg.good_depths):
+        target.description = f"with the novelty-gated denoiser (beyond P1): {target.description}"
+        target.caveat = "beyond P1: the denoiser's novelty gate (denoise.novelty)"
+        targets.append(target)
     values = {
         "runs": [tr.label for tr in runs],
         "depths": depths,
@@ -183,6 +193,7 @@ def result(cfg: Fig16Config, measured: dict[str, Any], figures: list[Figure]) ->
             timing, cfg.compare_depth, min(cfg.compare_setups, len(scenes.names))
         ),
         "forward_alone": measured["forward_alone"],
+        "novelty_gate": gate,
     }
     notes = (
         f"Depths {depths} and {n} training run(s) at scale {cfg.scale} (P1: six runs; its "
@@ -190,7 +201,8 @@ def result(cfg: Fig16Config, measured: dict[str, Any], figures: list[Figure]) ->
         f"setups; the whole tree to depth {depths[-1]} was expanded once per run "
         f"({computed.tolist()} prediction steps computed) and every smaller depth read from it. "
         "Beside the targets, forward_alone: each forward model searching without denoiser, "
-        f"mean errors per depth {measured['forward_alone']['errors']['mean']}."
+        f"mean errors per depth {measured['forward_alone']['errors']['mean']}; novelty_gate: "
+        f"the same runs with the denoiser's novelty gate, {gate['errors']['mean']}."
     )
     return ExperimentResult(
         id=ID,

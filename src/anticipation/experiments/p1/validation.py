@@ -31,7 +31,6 @@ from anticipation.experiments.base import (
 )
 from anticipation.experiments.p1 import _judgments as J
 from anticipation.experiments.p1._config import P1Config
-from anticipation.experiments.p1._deadends import verdict_summary
 from anticipation.experiments.p1._scenes import SceneImages
 from anticipation.simulate.plans import AvoidancePlan, DistancePlan
 
@@ -88,11 +87,11 @@ def measure(ctx: RunContext, cfg: ValidationConfig) -> dict[str, Any]:
     """Judge the validation dead ends and distances with every training run.
 
     Returns:
-        ``runs``; ``forward_alone`` (the dead ends judged by each forward model without
-        denoiser); ``dead`` (the observed dead-end scenes), ``outs`` (their avoidance per run)
-        and ``wrong`` (misclassified set-ups per run, 1-based); ``steps`` (runs, distance
-        scenes; ``nan`` where undecided) and ``mean`` (over runs) of the approach; the line's
-        ``slope``, ``offset`` and ``r2``.
+        ``runs``; ``forward_alone`` and ``novelty_gate`` (the dead ends judged by each forward
+        model without denoiser, and with the novelty-gated denoiser); ``dead`` (the observed
+        dead-end scenes), ``outs`` (their avoidance per run) and ``wrong`` (misclassified
+        set-ups per run, 1-based); ``steps`` (runs, distance scenes; ``nan`` where undecided)
+        and ``mean`` (over runs) of the approach; the line's ``slope``, ``offset`` and ``r2``.
     """
     from anticipation.world.validation import validation_deadends, validation_distances
 
@@ -109,10 +108,7 @@ def measure(ctx: RunContext, cfg: ValidationConfig) -> dict[str, Any]:
         ]
         for o in outs
     ]
-    alone = J.forward_only_runs(ctx)  # the forward model without denoiser, beside P1's runs
-    alone_outs = J.map_plan(
-        ctx, AvoidancePlan(max_steps=cfg.step_cap), alone, dead, False, f"{ID} forward alone"
-    )
+    side = J.side_judgments(ctx, AvoidancePlan(max_steps=cfg.step_cap), dead, ID)
     dist = observe_scenes(ctx, "distances", validation_distances())
     plan = DistancePlan(max_steps=cfg.distance_step_cap)
     douts = J.map_plan(ctx, plan, runs, dist, False, f"{ID} approach")
@@ -131,7 +127,7 @@ def measure(ctx: RunContext, cfg: ValidationConfig) -> dict[str, Any]:
         r2 = 1 - resid / max(float(np.sum((mean[ok] - mean[ok].mean()) ** 2)), 1e-12)
     return {
         "runs": runs,
-        "forward_alone": verdict_summary(alone, alone_outs, dead.labels),
+        **side,  # forward_alone, novelty_gate
         "dead": dead,
         "outs": outs,
         "wrong": wrong,
@@ -165,6 +161,7 @@ def result(
         "distance_undecided": int(np.sum(~np.isfinite(steps))),
         "distance_steps_mean": measured["mean"].tolist(),
         "deadend_forward_alone": measured["forward_alone"],
+        "deadend_novelty_gate": measured["novelty_gate"],
     }
     table = [
         {"setup": k + 1, "scene": name, "label": lab}

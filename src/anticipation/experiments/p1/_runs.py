@@ -1,0 +1,126 @@
+"""The training runs of P1's judgments: P1's combinations, and the runs reported beside them.
+
+P1 averages over six training-run combinations: two trainings of the forward model times three
+of the mixture model (§4.1). :func:`training_runs` builds them through the models pipeline
+(:mod:`~anticipation.experiments.p1._pipeline`); the denoiser applies Algorithm 1 exactly.
+Two further sets of runs show what the denoiser does to the judgments (issue 15); neither
+changes P1's rows or their targets:
+
+- :func:`forward_only_runs`: each forward model alone, no denoiser;
+- :func:`gated_runs`: P1's combinations with the denoiser's novelty gate
+  (:mod:`~anticipation.denoise.novelty`): tiles that no unit explains stay as predicted.
+
+The experiments reach all of them as ``J.<name>`` (:mod:`~anticipation.experiments.p1.
+_judgments` re-exports them), so that a test replaces one in one place.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+from anticipation.experiments.base import RunContext
+
+NOVELTY_QUANTILE: dict[str, float] = {"p1": 0.999, "transport": 0.99}
+"""The novelty gate's quantile per forward model, chosen on the validation dead ends.
+
+Paper scale, seed 0, the six combinations of each model, q = 5, ``p1.validation``'s 16 dead ends
+and passages (``world/validation.py``), quantiles 0.99 / 0.995 / 0.999 tried:
+
+- transport: 0.99 judges all 16 right in 6 of 6 combinations (0.995: 4 of 6; 0.999: 1 of 6);
+- Eq. 1: 0.999 in 5 of 6 (0.995: 3 of 6; 0.99: 0 of 6). Eq. 1's chains carry phantom blobs
+  that only the denoiser removes; a lower quantile calls them novel and keeps them.
+
+Without the gate the same combinations make 2-4 errors each (transport) and 1-2 (Eq. 1).
+"""
+
+
+@dataclass(frozen=True)
+class TrainingRun:
+    """One training-run combination: a forward model and a denoiser (model directories).
+
+    ``prediction_noise`` is the forward model's measured s², given to the denoiser
+    (:func:`~anticipation.experiments.p1._pipeline.prediction_noise`); ``novelty_quantile``
+    turns the denoiser's novelty gate on (``None``: P1's Algorithm 1; ``_side_runs``).
+    """
+
+    label: str
+    forward: str
+    denoiser: str | None
+    prediction_noise: float = 0.0
+    novelty_quantile: float | None = None
+
+
+def training_runs(
+    ctx: RunContext, q: int = 5, denoiser_runs: int | None = None
+) -> list[TrainingRun]:
+    """The training-run combinations of this scale: forward runs x denoiser runs.
+
+    The numbers per scale are ``_pipeline.RUNS`` (P1 §4.1: 2 x 3 = 6 at paper scale).
+
+    Args:
+        ctx: the run context.
+        q: principal components of the denoiser (P1: 5).
+        denoiser_runs: use only the first this many denoiser trainings (a budget cut for
+            sweeps that train a denoiser per value); ``None``: all of the scale's.
+    """
+    from anticipation.experiments.p1 import _pipeline as pipe
+
+    n_fwd, n_den = pipe.RUNS[ctx.scale]
+    if denoiser_runs is not None:
+        n_den = min(n_den, denoiser_runs)
+    runs = []
+    for i in range(n_fwd):
+        fwd = pipe.p1_forward(ctx, run=i)
+        s2 = pipe.prediction_noise(ctx, run=i)
+        for j in range(n_den):
+            den = pipe.p1_denoiser(ctx, run=j, q=q)
+            runs.append(TrainingRun(f"F{i + 1}D{j + 1}", str(fwd), str(den), s2))
+    return runs
+
+
+def runs_caveat(runs: list[TrainingRun]) -> str:
+    """The report's caveat for a judgment resting on fewer training runs than P1's 2 × 3.
+
+    Example:
+        >>> runs_caveat([TrainingRun("F1D1", "f", "d", 0.0)])
+        'rests on one training run (P1: 6 combinations of 2 forward and 3 denoiser runs)'
+    """
+    forward = {r.forward for r in runs}
+    p1 = "P1: 6 combinations of 2 forward and 3 denoiser runs"
+    if len(runs) == 1:
+        return f"rests on one training run ({p1})"
+    if len(forward) == 1:
+        return f"{len(runs)} runs sharing one forward-model training ({p1})"
+    if len(runs) < 6:
+        return f"rests on {len(runs)} training runs ({p1})"
+    return ""
+
+
+def forward_only_runs(ctx: Any) -> list[Any]:
+    """One run per forward-model training, without denoiser: the forward model alone.
+
+    Reported beside P1's combinations (``forward_alone`` in ``p1.fig13``, ``p1.fig16`` and
+    ``p1.validation``): what the forward model's own chains judge, and so what the denoiser
+    adds to them (or takes away).
+    """
+    from anticipation.experiments.p1 import _pipeline as pipe
+
+    n_fwd, _ = pipe.RUNS[ctx.scale]
+    return [TrainingRun(f"F{i + 1}", str(pipe.p1_forward(ctx, run=i)), None) for i in range(n_fwd)]
+
+
+def gated_runs(ctx: Any, runs: list[TrainingRun]) -> list[TrainingRun]:
+    """``runs`` (P1's combinations) with the denoiser's novelty gate on, labels ``F1D1g``, ...
+
+    The quantile is :data:`NOVELTY_QUANTILE` of the run context's forward model.
+    """
+    from anticipation.experiments.p1._pipeline import forward_name
+
+    quantile = NOVELTY_QUANTILE[forward_name(ctx)]
+    return [
+        dataclasses.replace(r, label=f"{r.label}g", novelty_quantile=quantile)
+        for r in runs
+        if r.denoiser is not None
+    ]
