@@ -6,6 +6,8 @@ Measured in the same run, on this machine:
   image and of a batch of 256; :meth:`predict_expand` of one image under K = 1 024 commands;
 * ``denoise``: :meth:`PatchDenoiser.transform` of one image and of 256 (P1's sizes: 100 tiles,
   ⟨m⟩ = 64 units, q = 5, d = 64);
+* the novelty gate (``denoise/novelty.py``): a batch of 256 denoised with s² = 0.005, without
+  and with the gate (which then computes line 6 a second time, at s² = 0), and their ratio;
 * baselines: the plain per-pixel loop over 1 600 small MLPs (:meth:`predict_loop`), the per-tile
   per-unit loop of Algorithm 1 (:meth:`transform_loop`), the dense matrix-multiply rate (float32
   1 024² GEMM) and the memory bandwidth (copy of 256 MB into a preallocated buffer).
@@ -28,6 +30,7 @@ import numpy as np
 import torch
 
 from anticipation.denoise.mppca import MixturePPCA
+from anticipation.denoise.novelty import novelty_thresholds
 from anticipation.denoise.patches import N_TILES, D, PatchDenoiser
 from anticipation.models.pixel_mlp import PixelForwardModel
 
@@ -129,6 +132,14 @@ def main() -> None:
     report("forward, batch 256", t_f256, 256, f_flops, None)
     t_d256 = best_of(lambda: den.transform(img256), 3)
     report("denoise, batch 256", t_d256, 256, d_flops, None)
+    # the novelty gate (issue 15) with s² > 0: a second distance pass at s² = 0 per tile
+    den.novelty_thresholds_ = novelty_thresholds(den, torch.rand(64, 40, 40))
+    t_n256 = best_of(lambda: den.transform(img256, prediction_noise=0.005), 3)
+    report("denoise s² = 0.005, batch 256", t_n256, 256, d_flops, None)
+    den.set_novelty_gate(0.99)
+    t_g256 = best_of(lambda: den.transform(img256, prediction_noise=0.005), 3)
+    report("  with the novelty gate, batch 256", t_g256, 256, 2 * d_flops, None)
+    den.set_novelty_gate(None)
     t_s256 = best_of(lambda: den.transform(fwd.predict(img256, cmd256)), 3)
     report("step, batch 256", t_s256, 256, f_flops + d_flops, None)
     t_e = best_of(lambda: fwd.predict_expand(img1[0], cmd1024), 3)
@@ -141,6 +152,7 @@ def main() -> None:
     print(f"speed-up denoise vs per-tile per-unit loop:   {t_dloop / t_d1:8.1f}x")
     print(f"speed-up per image, batch 256 vs single:      {t_s1 / (t_s256 / 256):8.1f}x")
     print(f"speed-up expand vs batched copies:            {t_e_naive / t_e:8.1f}x")
+    print(f"cost of the novelty gate, batch 256:          {t_g256 / t_n256:8.2f}x")
     print(
         f"targets: step 1 image {t_s1 * 1e3:.2f} ms (<= 2 ms: {t_s1 <= 2e-3}); "
         f"batch 256 {t_s256 / 256 * 1e6:.0f} µs/image (<= 200: {t_s256 / 256 <= 200e-6}); "

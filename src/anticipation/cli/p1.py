@@ -26,7 +26,7 @@ forward model's one-step error on ``DATASET``'s intervals (pass data the forward
 trained on: its training error is about half its held-out error). ``--novelty-quantile Q``
 turns the denoiser's novelty gate on (``denoise/novelty.py``; beyond P1, off by default): tiles
 whose best unit is farther than that quantile of the training patches stay as predicted. The
-thresholds of every quantile are stored either way; the experiments chose 0.99 for the transport
+thresholds of every quantile are stored either way; the experiments chose 0.95 for the transport
 model and 0.999 for Eq. 1 on the validation scenes.
 """
 

@@ -19,7 +19,7 @@ The per-tile thresholds are computed once, from the training images, for every q
 :data:`NOVELTY_QUANTILES` (:func:`novelty_thresholds`; ``PatchDenoiser.fit`` stores them, a
 model file written before the gate existed can get them with
 ``PatchDenoiser.calibrate_novelty``). Which quantile suits a forward model is a validation
-choice (``experiments/p1/_config.py``): a chain with more phantom blobs (Eq. 1) needs a higher
+choice (``experiments/p1/_runs.py``): a chain with more phantom blobs (Eq. 1) needs a higher
 one, so that the phantoms still count as explained and are projected away.
 """
 

@@ -22,17 +22,22 @@ from typing import Any
 
 from anticipation.experiments.base import RunContext
 
-NOVELTY_QUANTILE: dict[str, float] = {"p1": 0.999, "transport": 0.99}
+NOVELTY_QUANTILE: dict[str, float] = {"p1": 0.999, "transport": 0.95}
 """The novelty gate's quantile per forward model, chosen on the validation dead ends.
 
-Paper scale, seed 0, the six combinations of each model, q = 5, ``p1.validation``'s 16 dead ends
-and passages (``world/validation.py``), quantiles 0.99 / 0.995 / 0.999 tried:
+Paper scale, seed 0, the six combinations of each model, q = 5, the 16 dead ends and passages of
+``world/validation.py`` judged by the avoidance (step cap 200) and by the recursive search
+(depth 10); scratch scripts, ``docs/results/p1.md`` (2026-12-18). Rule: the quantile at which
+the most combinations judge all 16 right with both plans; of tied ones the largest (the most
+tiles left to Algorithm 1). Combinations all right with both plans:
 
-- transport: 0.99 judges all 16 right in 6 of 6 combinations (0.995: 4 of 6; 0.999: 1 of 6);
-- Eq. 1: 0.999 in 5 of 6 (0.995: 3 of 6; 0.99: 0 of 6). Eq. 1's chains carry phantom blobs
-  that only the denoiser removes; a lower quantile calls them novel and keeps them.
-
-Without the gate the same combinations make 2-4 errors each (transport) and 1-2 (Eq. 1).
+- transport: 0.9 and 0.95: 6 of 6; 0.98 and 0.99: 0 of 6 (the search errs on set-ups 9 and
+  10, the avoidance is right in all 6); without the gate the avoidance makes 2-4 errors in
+  each combination and the search (one measured) 3.
+- Eq. 1: 0.995: 2, 0.998: 2, 0.999: 5, 1.0: 3 of 6 (the search is right in all 6 at every
+  quantile; the avoidance decides). Eq. 1's chains carry phantom blobs that only the denoiser
+  removes; a lower quantile calls them novel and keeps them. Without the gate the avoidance
+  is right in 2 of 6.
 """
 
 
