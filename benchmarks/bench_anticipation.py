@@ -7,7 +7,8 @@ Measured in the same run, on this machine:
 * ``denoise``: :meth:`PatchDenoiser.transform` of one image and of 256 (P1's sizes: 100 tiles,
   ⟨m⟩ = 64 units, q = 5, d = 64);
 * the novelty gate (``denoise/novelty.py``): a batch of 256 denoised with s² = 0.005, without
-  and with the gate (which then computes line 6 a second time, at s² = 0), and their ratio;
+  and with the gate (which then weighs the same projections once more, at s² = 0), and their
+  ratio;
 * baselines: the plain per-pixel loop over 1 600 small MLPs (:meth:`predict_loop`), the per-tile
   per-unit loop of Algorithm 1 (:meth:`transform_loop`), the dense matrix-multiply rate (float32
   1 024² GEMM) and the memory bandwidth (copy of 256 MB into a preallocated buffer).
@@ -132,13 +133,13 @@ def main() -> None:
     report("forward, batch 256", t_f256, 256, f_flops, None)
     t_d256 = best_of(lambda: den.transform(img256), 3)
     report("denoise, batch 256", t_d256, 256, d_flops, None)
-    # the novelty gate (issue 15) with s² > 0: a second distance pass at s² = 0 per tile
+    # the novelty gate (issue 15) with s² > 0: line 6 once more at s² = 0, from the same matmul
     den.novelty_thresholds_ = novelty_thresholds(den, torch.rand(64, 40, 40))
     t_n256 = best_of(lambda: den.transform(img256, prediction_noise=0.005), 3)
     report("denoise s² = 0.005, batch 256", t_n256, 256, d_flops, None)
     den.set_novelty_gate(0.99)
     t_g256 = best_of(lambda: den.transform(img256, prediction_noise=0.005), 3)
-    report("  with the novelty gate, batch 256", t_g256, 256, 2 * d_flops, None)
+    report("  with the novelty gate, batch 256", t_g256, 256, d_flops, None)
     den.set_novelty_gate(None)
     t_s256 = best_of(lambda: den.transform(fwd.predict(img256, cmd256)), 3)
     report("step, batch 256", t_s256, 256, f_flops + d_flops, None)

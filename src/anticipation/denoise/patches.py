@@ -481,12 +481,13 @@ class PatchDenoiser(Estimator):
         return pack
 
     # ------------------------------------------------------------------ denoising
-    def _distances(self, p: torch.Tensor, pk: dict[str, Any]) -> tuple[torch.Tensor, torch.Tensor]:
+    def _distances(self, p: torch.Tensor, pk: dict[str, Any]) -> tuple[torch.Tensor, ...]:
         """Line 6's p_i of every unit for patches p (100, B, 64) under pack ``pk``.
 
         Returns:
-            ``(dist, y)``: dist (100, B, m) (``inf`` for padding units) and the scaled
-            projections y (100, B, m, q) (sqrt|w|·y, what the projection rescales).
+            ``(dist, y, xc, xx)``: dist (100, B, m) (``inf`` for padding units), the scaled
+            projections y (100, B, m, q) (sqrt|w|·y, what the projection rescales), the cross
+            terms x·c_i (100, B, m) and xᵀx (100, B, 1).
         """
         b = p.shape[1]
         q, m_max = self.n_components, pk["m_max"]
@@ -499,7 +500,21 @@ class PatchDenoiser(Estimator):
             dist.add_(torch.linalg.vector_norm(y, dim=-1).square_(), alpha=pk["w_sign"])
         elif q:
             dist.add_((y * y * (pk["w"] / pk["scale"].square())[:, None]).sum(-1))
-        return dist, y
+        return dist, y, xc, xx
+
+    def _clean_distance(
+        self, y: torch.Tensor, xc: torch.Tensor, xx: torch.Tensor, pk: dict
+    ) -> torch.Tensor:
+        """Line 6 at s² = 0 (the gate's question) from :meth:`_distances` under pack ``pk``.
+
+        The projections and cross terms do not depend on s², only their weights do, so no
+        second matrix multiply is needed: Σ_q w_q(0) y_q² with y = (scaled y) / sqrt|w(s²)|.
+        """
+        p0 = self._pack_for(0.0)
+        dist = (xx - 2.0 * xc) * p0["inv_s2"][:, None] + p0["const"][:, None]
+        if self.n_components:
+            dist.add_((y * y * (p0["w"] / pk["scale"].square())[:, None]).sum(-1))
+        return dist
 
     @torch.no_grad()
     def best_unit_distance(self, images: Any) -> tuple[torch.Tensor, torch.Tensor]:
@@ -515,7 +530,7 @@ class PatchDenoiser(Estimator):
         self._check_is_fitted()
         x = _images(images, self.device)
         p = extract_patches(x).transpose(0, 1).contiguous()
-        dist, _ = self._distances(p, self._pack_for(0.0))
+        dist = self._distances(p, self._pack_for(0.0))[0]
         blank = p.amax(dim=2) < self.blank_threshold
         return dist.amin(dim=2).T, blank.T
 
@@ -554,7 +569,7 @@ class PatchDenoiser(Estimator):
         b = x.shape[0]
         q = self.n_components
         p = extract_patches(x).transpose(0, 1).contiguous()  # (100, B, 64)
-        dist, y = self._distances(p, pk)
+        dist, y, xc, xx = self._distances(p, pk)
         j = dist.argmin(dim=2)  # (100, B)
         tiles = pk["tiles"]
         out = pk["cen_c"][tiles, j]  # (100, B, 16)
@@ -565,7 +580,7 @@ class PatchDenoiser(Estimator):
         blank = (p.amax(dim=2) < self.blank_threshold) | ~pk["has_mix"][:, None]
         threshold = self._novelty_row()
         if threshold is not None:  # the novelty gate: unexplained tiles stay as predicted
-            clean = dist if pk["noise"] == 0.0 else self._distances(p, self._pack_for(0.0))[0]
+            clean = dist if pk["noise"] == 0.0 else self._clean_distance(y, xc, xx, pk)
             novel = (clean.amin(dim=2) > threshold[:, None]) & ~blank
             out = torch.where(novel[:, :, None], p[:, :, CENTRE], out)
         out = torch.where(blank[:, :, None], pk["bg"][:, None, :], out)
