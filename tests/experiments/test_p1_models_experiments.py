@@ -54,11 +54,14 @@ def test_fig7_experiment(ctx):
     res = registered()["p1.fig7"].run(ctx)
     json.dumps(res.to_json())
     pix = res.values["pixel_mse"]
-    assert set(pix) == {"raw", "q=0", "q=1", "q=5", "q=20", fig7.P1_LITERAL, "unchanged"}
+    want = {"raw", "q=0", "q=1", "q=5", "q=20", fig7.P1_LITERAL, fig7.GATED, "unchanged"}
+    assert set(pix) == want
     assert res.values["prediction_noise"] > 0  # measured on the held-out intervals
     assert all(len(v) == steps + 1 for v in pix.values())
     assert pix["raw"][0] == pytest.approx(0.0)
-    assert len(res.targets) == 2
+    assert len(res.targets) == 3  # the last: the novelty-gated denoiser (beyond P1)
+    assert res.targets[2].measured == res.values["q5_gated_vanished_rate"]
+    assert "beyond P1" in res.targets[2].caveat
     assert 0.0 <= res.values["one_step_vanished_rate"] <= 1.0
     assert "q=5" in res.values["vanished_by_blob_size"]
     floors = res.values["per_step_vanished_rate"]

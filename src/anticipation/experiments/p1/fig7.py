@@ -21,22 +21,19 @@ The denoisers choose their units with the forward model's prediction noise s² m
 held-out exploration intervals (``PatchDenoiser.prediction_noise``); the q = 5 rollout with
 P1's choice taken literally (s² = 0) is shown beside it as ``q=5, s²=0``.
 
-Diagnostics (no targets): ``one_step_vanished_rate``, the same obstacle-level score for one
-forward step from every *true* image (no chaining, no denoiser), what the forward model alone
-loses per step; ``q5_vanished_rate_in_view``, the target's share over the true obstacles
-that stay in the image all turn long
-(:func:`~anticipation.experiments.p1._chain_measures.turn_radius_in_view`; the others pass
-through the part of the turn the square image does not show, where no image-based predictor
-can follow them); ``per_step_vanished_rate``, that step followed by the q = 5 denoiser, and the
-denoiser alone on the true images; ``vanished_by_blob_size`` and ``vanished_kinds`` (faded or
-merged), ``q5_faded_where`` (lost in the forward step or erased by the denoiser); and
-``rotation_deg``, how fast the world, one forward step and the rollouts turn
-(:func:`~anticipation.experiments.p1._ring_rotation.turn_rates`). Measured values and what they
-showed: ``docs/results/p1.md``.
+Diagnostics (no targets): ``one_step_vanished_rate``, the same score for one forward step from
+every *true* image (no chaining, no denoiser); ``q5_vanished_rate_in_view``, the target's share
+over the true obstacles that stay in the image all turn long (``_in_view``; the others pass
+through the part of the turn the square image does not show); ``per_step_vanished_rate``, that
+step followed by the q = 5 denoiser, and the denoiser alone on the true images;
+``vanished_by_blob_size`` and ``vanished_kinds`` (faded or merged), ``q5_faded_where`` (lost in
+the forward step or erased by the denoiser); and ``rotation_deg``, how fast the world, one
+forward step and the rollouts turn (``_ring_rotation.turn_rates``). Measured values and what
+they showed: ``docs/results/p1.md``.
 
 Targets (issue 4): with q = 5 the denoised rollout is closer to the truth at step 20 than the raw
 one and than "image unchanged"; over 20 steps at most one true obstacle in ten vanishes or
-merges.
+merges, also checked for ``q=5 gated`` (the denoiser's novelty gate, beyond P1).
 """
 
 from __future__ import annotations
@@ -64,9 +61,11 @@ from anticipation.experiments.p1._fig7_diagnostics import (
     diagnose,
 )
 from anticipation.experiments.p1._in_view import vanished_in_turn_view
+from anticipation.experiments.p1._runs import NOVELTY_QUANTILE
 from anticipation.sensing.obstacles import obstacle_curve, vanished_rate
 
 ID = "p1.fig7"
+GATED = "q=5 gated"  # the rollout with the novelty-gated q = 5 denoiser (beyond P1)
 CAVEAT = "training run 0 only (one forward model, one denoiser)"
 VALUES = (
     "n_starts",
@@ -74,6 +73,8 @@ VALUES = (
     "obstacle",
     "q5_vanished_rate",
     "q5_vanished_rate_in_view",
+    "q5_gated_vanished_rate",
+    "q5_gated_vanished_rate_in_view",
     "prediction_noise",
     *DIAGNOSTICS,
 )
@@ -149,6 +150,9 @@ def measure(ctx: RunContext, cfg: Fig7Config) -> dict[str, Any]:
             literal = Anticipator(fwd, den, prediction_noise=0.0)
             sims[P1_LITERAL] = literal.rollout(start, cmds).numpy()
             den5 = den  # for the per-step diagnostics below
+    gate = NOVELTY_QUANTILE[pipe.forward_name(ctx)]  # beside P1's: the novelty-gated denoiser
+    gated = PatchDenoiser.load(pipe.p1_denoiser(ctx, run=0, q=5)).set_novelty_gate(gate)
+    sims[GATED] = Anticipator(fwd, gated, prediction_noise=s2).rollout(start, cmds).numpy()
     sims["unchanged"] = np.repeat(start[:, None], steps + 1, axis=1)
     pixel = {k: ((v - truth) ** 2).mean(axis=(0, 2, 3)).tolist() for k, v in sims.items()}
     obstacle = {k: obstacle_curve(v, truth) for k, v in sims.items()}
@@ -162,6 +166,8 @@ def measure(ctx: RunContext, cfg: Fig7Config) -> dict[str, Any]:
         "obstacle": obstacle,
         "q5_vanished_rate": vanished_rate(obstacle[q5]),
         "q5_vanished_rate_in_view": vanished_in_turn_view(sims[q5], truth),
+        "q5_gated_vanished_rate": vanished_rate(obstacle[GATED]),
+        "q5_gated_vanished_rate_in_view": vanished_in_turn_view(sims[GATED], truth),
         "prediction_noise": s2,
         **diagnostics,
     }
@@ -212,6 +218,13 @@ def result(cfg: Fig7Config, measured: dict[str, Any], figures: list[Figure]) -> 
                 vanish_rate,
                 vanish_rate <= cfg.vanish_target,
                 caveat=CAVEAT,
+            ),
+            Target(
+                f"the same with the novelty-gated q = 5 denoiser (beyond P1): at most "
+                f"{cfg.vanish_target:.0%} vanish or merge",
+                measured["q5_gated_vanished_rate"],
+                measured["q5_gated_vanished_rate"] <= cfg.vanish_target,
+                caveat=f"beyond P1: the denoiser's novelty gate; {CAVEAT}",
             ),
         ],
         figures=figures,
