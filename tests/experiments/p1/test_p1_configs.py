@@ -219,3 +219,20 @@ def test_fig13_result_on_made_up_verdicts():
     ] == labels
     assert res.figures == figs and "step cap 200" in res.notes
     assert res.values["indistinguishable_pairs"] == []
+
+
+def test_gated_runs_need_a_quantile_chosen_for_the_forward_model(tmp_path):
+    from anticipation.errors import ConfigError
+    from anticipation.experiments.context import RunContext
+    from anticipation.experiments.p1._runs import NOVELTY_QUANTILE, TrainingRun, gated_runs
+
+    runs = [TrainingRun("F1D1", "f", "d", 0.01), TrainingRun("F1", "f", None)]
+    ctx = RunContext(tmp_path, scale="tiny", progress=False)
+    (gated,) = gated_runs(ctx, runs)  # the run without denoiser has nothing to gate
+    assert gated.label == "F1D1g" and gated.novelty_quantile == NOVELTY_QUANTILE["p1"]
+    assert gated.prediction_noise == 0.01 and runs[0].novelty_quantile is None
+    ctx.forward_model = "transport"
+    assert gated_runs(ctx, runs)[0].novelty_quantile == NOVELTY_QUANTILE["transport"]
+    object.__setattr__(ctx, "forward_model", "mine")  # a forward model of one's own
+    with pytest.raises(ConfigError, match="no quantile for forward model 'mine'"):
+        gated_runs(ctx, runs)

@@ -31,6 +31,7 @@ from anticipation.experiments.p1._runs import (  # noqa: F401  (J.training_runs,
     TrainingRun,
     forward_only_runs,
     gated_runs,
+    novelty_quantile,
     runs_caveat,
     training_runs,
 )
@@ -106,14 +107,13 @@ def side_judgments(ctx: Any, plan: Any, scenes: Any, desc: str) -> dict[str, dic
     ``novelty_quantile``.
     """
     from anticipation.experiments.p1._deadends import verdict_summary
-    from anticipation.experiments.p1._pipeline import forward_name
 
     out: dict[str, dict[str, Any]] = {}
     gated = gated_runs(ctx, training_runs(ctx))
     for key, runs in (("forward_alone", forward_only_runs(ctx)), ("novelty_gate", gated)):
         outs = map_plan(ctx, plan, runs, scenes, False, f"{desc} {key.replace('_', ' ')}")
         out[key] = verdict_summary(runs, outs, scenes.labels)
-    out["novelty_gate"]["novelty_quantile"] = NOVELTY_QUANTILE[forward_name(ctx)]
+    out["novelty_gate"]["novelty_quantile"] = novelty_quantile(ctx)
     return out
 
 

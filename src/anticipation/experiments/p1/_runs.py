@@ -116,14 +116,32 @@ def forward_only_runs(ctx: Any) -> list[Any]:
     return [TrainingRun(f"F{i + 1}", str(pipe.p1_forward(ctx, run=i)), None) for i in range(n_fwd)]
 
 
+def novelty_quantile(ctx: Any) -> float:
+    """:data:`NOVELTY_QUANTILE` of the run context's forward model.
+
+    Raises:
+        ConfigError: a forward model without a chosen quantile (a model of one's own: choose
+            it on the validation scenes, ``p1.validation``, and add it).
+    """
+    from anticipation.errors import ConfigError
+    from anticipation.experiments.p1._pipeline import forward_name
+
+    name = forward_name(ctx)
+    if name not in NOVELTY_QUANTILE:
+        raise ConfigError(
+            f"experiments/p1/_runs.py: NOVELTY_QUANTILE has no quantile for forward model "
+            f"{name!r} (allowed: {sorted(NOVELTY_QUANTILE)}); choose one on the validation "
+            "scenes (p1.validation) and add it"
+        )
+    return NOVELTY_QUANTILE[name]
+
+
 def gated_runs(ctx: Any, runs: list[TrainingRun]) -> list[TrainingRun]:
     """``runs`` (P1's combinations) with the denoiser's novelty gate on, labels ``F1D1g``, ...
 
-    The quantile is :data:`NOVELTY_QUANTILE` of the run context's forward model.
+    The quantile is :func:`novelty_quantile` of the run context's forward model.
     """
-    from anticipation.experiments.p1._pipeline import forward_name
-
-    quantile = NOVELTY_QUANTILE[forward_name(ctx)]
+    quantile = novelty_quantile(ctx)
     return [
         dataclasses.replace(r, label=f"{r.label}g", novelty_quantile=quantile)
         for r in runs

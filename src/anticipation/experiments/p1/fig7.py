@@ -61,7 +61,7 @@ from anticipation.experiments.p1._fig7_diagnostics import (
     diagnose,
 )
 from anticipation.experiments.p1._in_view import vanished_in_turn_view
-from anticipation.experiments.p1._runs import NOVELTY_QUANTILE
+from anticipation.experiments.p1._runs import novelty_quantile
 from anticipation.sensing.obstacles import obstacle_curve, vanished_rate
 
 ID = "p1.fig7"
@@ -150,7 +150,7 @@ def measure(ctx: RunContext, cfg: Fig7Config) -> dict[str, Any]:
             literal = Anticipator(fwd, den, prediction_noise=0.0)
             sims[P1_LITERAL] = literal.rollout(start, cmds).numpy()
             den5 = den  # for the per-step diagnostics below
-    gate = NOVELTY_QUANTILE[pipe.forward_name(ctx)]  # beside P1's: the novelty-gated denoiser
+    gate = novelty_quantile(ctx)  # beside P1's rollouts: the novelty-gated denoiser
     gated = PatchDenoiser.load(pipe.p1_denoiser(ctx, run=0, q=5)).set_novelty_gate(gate)
     sims[GATED] = Anticipator(fwd, gated, prediction_noise=s2).rollout(start, cmds).numpy()
     sims["unchanged"] = np.repeat(start[:, None], steps + 1, axis=1)
