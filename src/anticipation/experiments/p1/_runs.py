@@ -47,7 +47,7 @@ class TrainingRun:
 
     ``prediction_noise`` is the forward model's measured s², given to the denoiser
     (:func:`~anticipation.experiments.p1._pipeline.prediction_noise`); ``novelty_quantile``
-    turns the denoiser's novelty gate on (``None``: P1's Algorithm 1; ``_side_runs``).
+    turns the denoiser's novelty gate on (``None``: P1's Algorithm 1; :func:`gated_runs`).
     """
 
     label: str
@@ -103,7 +103,7 @@ def runs_caveat(runs: list[TrainingRun]) -> str:
     return ""
 
 
-def forward_only_runs(ctx: Any) -> list[Any]:
+def forward_only_runs(ctx: RunContext) -> list[TrainingRun]:
     """One run per forward-model training, without denoiser: the forward model alone.
 
     Reported beside P1's combinations (``forward_alone`` in ``p1.fig13``, ``p1.fig16`` and
