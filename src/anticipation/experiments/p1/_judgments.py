@@ -99,20 +99,23 @@ def map_plan(
     )
 
 
-def side_judgments(ctx: Any, plan: Any, scenes: Any, desc: str) -> dict[str, dict[str, Any]]:
-    """``plan`` judged beside P1's runs: ``{"forward_alone": ..., "novelty_gate": ...}``.
+def side_judgments(
+    ctx: Any, plan: Any, scenes: Any, desc: str, runs: list[TrainingRun]
+) -> dict[str, dict[str, Any]]:
+    """``plan`` judged beside P1's ``runs``: ``{"forward_alone": ..., "novelty_gate": ...}``.
 
-    Each value is :func:`~anticipation.experiments.p1._deadends.verdict_summary` of the runs of
+    ``runs`` are the caller's :func:`training_runs` (gated here, not built again). Each value
+    is :func:`~anticipation.experiments.p1._deadends.verdict_summary` of the runs of
     :func:`forward_only_runs` and of :func:`gated_runs`; ``novelty_gate`` also names its
     ``novelty_quantile``.
     """
     from anticipation.experiments.p1._deadends import verdict_summary
 
     out: dict[str, dict[str, Any]] = {}
-    gated = gated_runs(ctx, training_runs(ctx))
-    for key, runs in (("forward_alone", forward_only_runs(ctx)), ("novelty_gate", gated)):
-        outs = map_plan(ctx, plan, runs, scenes, False, f"{desc} {key.replace('_', ' ')}")
-        out[key] = verdict_summary(runs, outs, scenes.labels)
+    sides = (("forward_alone", forward_only_runs(ctx)), ("novelty_gate", gated_runs(ctx, runs)))
+    for key, side in sides:
+        outs = map_plan(ctx, plan, side, scenes, False, f"{desc} {key.replace('_', ' ')}")
+        out[key] = verdict_summary(side, outs, scenes.labels)
     out["novelty_gate"]["novelty_quantile"] = novelty_quantile(ctx)
     return out
 

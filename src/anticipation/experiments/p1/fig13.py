@@ -100,7 +100,7 @@ def measure(ctx: RunContext, cfg: Fig13Config) -> dict[str, Any]:
     outs = J.map_plan(ctx, plan, runs, scenes, keep=True, desc=f"{ID} avoidance")
     errors = [score(o["verdicts"], scenes.labels) for o in outs]
     return {
-        **J.side_judgments(ctx, plan, scenes, ID),  # beside P1's runs: alone, gated
+        **J.side_judgments(ctx, plan, scenes, ID, runs),  # beside P1's runs: alone, gated
         "scenes": scenes,
         "runs": runs,
         "outs": outs,

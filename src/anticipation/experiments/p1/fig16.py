@@ -116,7 +116,7 @@ def measure(ctx: RunContext, cfg: Fig16Config) -> dict[str, Any]:
     outs = _sweep(ctx, runs, search, scenes, depths, replay, f"{ID} search sweep")
     errors, steps, computed = search_errors(outs, depths, scenes.labels)
     side = {}  # beside P1's runs: each forward model alone; the novelty-gated denoiser
-    gated = J.gated_runs(ctx, J.training_runs(ctx))
+    gated = J.gated_runs(ctx, runs)  # runs: already cut to cfg.runs
     for key, extra in (("forward_alone", J.forward_only_runs(ctx)), ("novelty_gate", gated)):
         more = extra[: cfg.runs]
         e_errors, _, e_computed = search_errors(

@@ -108,7 +108,7 @@ def measure(ctx: RunContext, cfg: ValidationConfig) -> dict[str, Any]:
         ]
         for o in outs
     ]
-    side = J.side_judgments(ctx, AvoidancePlan(max_steps=cfg.step_cap), dead, ID)
+    side = J.side_judgments(ctx, AvoidancePlan(max_steps=cfg.step_cap), dead, ID, runs)
     dist = observe_scenes(ctx, "distances", validation_distances())
     plan = DistancePlan(max_steps=cfg.distance_step_cap)
     douts = J.map_plan(ctx, plan, runs, dist, False, f"{ID} approach")
