@@ -5,7 +5,8 @@
 ``workers <= 1`` gives an :class:`InProcessExecutor`, ``workers = N > 1`` a
 :class:`LocalProcessPool` of N ``spawn`` processes, and ``scheduler = "tcp://HOST:PORT"`` a Dask
 cluster's ``concurrent.futures`` view (``experiments/_dask.py``); :func:`describe_executor`
-names it in one line for ``results.json`` and the report.
+names it in one line for ``results.json`` and the report, :func:`executor_slots` says how many
+tasks it runs at once.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ __all__ = [
     "InProcessExecutor",
     "LocalProcessPool",
     "describe_executor",
+    "executor_slots",
     "open_executor",
     "usable_cpus",
 ]
@@ -204,3 +206,20 @@ def describe_executor(executor: Executor | None) -> str:
             n = "?"
         return f"dask cluster at {address}, {n} workers"
     return type(executor).__name__
+
+
+def executor_slots(executor: Executor | None) -> int:
+    """How many tasks ``executor`` runs at once (1 in this process; the threads of a cluster)."""
+    if executor is None or isinstance(executor, InProcessExecutor):
+        return 1
+    if isinstance(executor, LocalProcessPool):
+        return executor.workers
+    if isinstance(executor, ProcessPoolExecutor):
+        return int(executor._max_workers)
+    client = getattr(executor, "_client", None)
+    if client is not None:
+        try:
+            return max(1, sum(client.nthreads().values()))
+        except Exception:  # a cluster that does not answer: one at a time
+            return 1
+    return 1

@@ -18,7 +18,7 @@ The reproduce command (``experiments/driver/``) owns the loop over experiments, 
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -36,6 +36,7 @@ from anticipation.experiments.context import (
     stable_hash,
 )
 from anticipation.experiments.context import _relative_paths as _relative_paths
+from anticipation.experiments.stage_tasks import StageTask
 
 __all__ = [
     # the records and the registry (defined here)
@@ -44,6 +45,7 @@ __all__ = [
     "Experiment",
     "ExperimentResult",
     "Figure",
+    "StageTask",
     "Target",
     "register",
     "registered",
@@ -195,12 +197,17 @@ class ExperimentResult:
 
 @dataclass(frozen=True)
 class Experiment:
-    """A registered experiment: id, the paper it belongs to, and its ``run`` function."""
+    """A registered experiment: id, the paper it belongs to, and its ``run`` function.
+
+    ``stages`` (optional) names the cached training stages ``run`` will ask for, so that the
+    driver can build them ahead on its workers (:mod:`~anticipation.experiments.stage_tasks`).
+    """
 
     id: str
     paper: str
     title: str
     run: Callable[[RunContext], ExperimentResult]
+    stages: Callable[[RunContext], Sequence[StageTask]] | None = None
 
 
 _REGISTRY: dict[str, Experiment] = {}

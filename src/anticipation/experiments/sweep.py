@@ -56,6 +56,7 @@ from anticipation.experiments._executors import (
     InProcessExecutor,
     LocalProcessPool,
     describe_executor,
+    executor_slots,
     open_executor,
     usable_cpus,
 )
@@ -65,6 +66,7 @@ __all__ = [
     "InProcessExecutor",
     "LocalProcessPool",
     "describe_executor",
+    "executor_slots",
     "open_executor",
     "run_map",
     "task_threads",

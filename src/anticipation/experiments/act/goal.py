@@ -210,5 +210,11 @@ def run(ctx: RunContext) -> ExperimentResult:
 
 
 EXPERIMENT = register(
-    Experiment(id=ID, paper="p2", title="act.goal: goal-directed movements, closed loop", run=run)
+    Experiment(
+        id=ID,
+        paper="p2",
+        title="act.goal: goal-directed movements, closed loop",
+        run=run,
+        stages=P.stages,
+    )
 )

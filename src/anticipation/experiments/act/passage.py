@@ -48,6 +48,7 @@ from anticipation.experiments.base import (
 )
 from anticipation.experiments.config import ExperimentConfig
 from anticipation.experiments.p1 import _judgments as J
+from anticipation.experiments.p1 import _stages as S
 
 ID = "act.pass"
 REPLAN_EVERY = 3
@@ -88,17 +89,7 @@ class PassConfig(ExperimentConfig):
             "max_steps": 3,
             "learned_epochs": 30,
         },
-        **{
-            scale: {
-                "scale": scale,
-                "setups": None,
-                "horizon": RULES_HORIZON,
-                "learned_horizon": LEARNED_HORIZON,
-                "max_steps": 40,
-                "learned_epochs": 200,
-            }
-            for scale in ("quick", "paper")
-        },
+        **{scale: {"scale": scale} for scale in ("quick", "paper")},  # the defaults above
     }
 
 
@@ -244,7 +235,7 @@ def figures(ctx: RunContext, cfg: PassConfig, measured: dict[str, Any]) -> list[
 
 
 EXPERIMENT = register(
-    Experiment(id=ID, paper="p1", title="act.pass: driving by mental simulation", run=run)
+    Experiment(ID, "p1", "act.pass: driving by mental simulation", run, S.training_stages)
 )
 
 __all__ = ["LEARNED_THRESHOLD", "PassConfig", "fit_classifier", "shipped_setups", "tally"]

@@ -3,8 +3,10 @@
 One run (:func:`reproduce`) discovers the experiment modules (``experiments/p1/fig7.py``, ...),
 keeps those ``only`` selects, opens one executor (:mod:`~anticipation.experiments.sweep`) and
 runs each experiment with a :class:`~anticipation.experiments.context.RunContext`
-(:mod:`~anticipation.experiments.driver.runner`). Then it writes ``OUT/results.json`` and then
-``OUT/report.html`` and ``OUT/report.md`` (:mod:`~anticipation.experiments.driver.outputs`,
+(:mod:`~anticipation.experiments.driver.runner`): one after the other in this process when the
+executor runs one task at a time, else as tasks on the executor beside the training stages they
+declare (:mod:`~anticipation.experiments.driver.schedule`). Then it writes ``OUT/results.json``
+and then ``OUT/report.html`` and ``OUT/report.md`` (:mod:`~anticipation.experiments.driver.outputs`,
 :mod:`~anticipation.experiments.driver.report`): results first, so that a failed write (a full
 disk) never leaves a report describing a missing or older ``results.json``.
 
@@ -58,6 +60,7 @@ from anticipation.experiments.driver.outputs import (
     write_outputs,
 )
 from anticipation.experiments.driver.runner import TrackedContext, run_one
+from anticipation.experiments.driver.schedule import run_scheduled
 from anticipation.experiments.driver.schema import check_results
 from anticipation.experiments.driver.selection import (
     PAPERS,
@@ -66,7 +69,12 @@ from anticipation.experiments.driver.selection import (
     select_experiments,
     selected_papers,
 )
-from anticipation.experiments.sweep import describe_executor, open_executor, scheduler_address
+from anticipation.experiments.sweep import (
+    describe_executor,
+    executor_slots,
+    open_executor,
+    scheduler_address,
+)
 
 __all__ = [
     "PAPERS",
@@ -194,12 +202,15 @@ def reproduce(
     with _maybe_executor(executor, workers, scheduler) as ex:
         executor_line = describe_executor(ex)
         disable = None if progress is None else not progress
-        with tqdm(selected, desc="experiments", unit="exp", disable=disable) as bar:
-            for experiment in bar:
-                bar.set_postfix_str(experiment.id)
-                entry = run_one(experiment, out_dir, scale, seed, ex, rerun, progress, bar)
-                entries[experiment.id] = entry
-                log(summary_line(experiment.id, entry))
+        if executor_slots(ex) > 1:  # stages and experiments side by side on the workers
+            entries = run_scheduled(selected, out_dir, scale, seed, ex, rerun, progress, log)
+        else:
+            with tqdm(selected, desc="experiments", unit="exp", disable=disable) as bar:
+                for experiment in bar:
+                    bar.set_postfix_str(experiment.id)
+                    entry = run_one(experiment, out_dir, scale, seed, ex, rerun, progress, bar)
+                    entries[experiment.id] = entry
+                    log(summary_line(experiment.id, entry))
 
     results = results_document(
         scale=scale,

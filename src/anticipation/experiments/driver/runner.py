@@ -32,7 +32,14 @@ from anticipation.experiments.driver.result_cache import (
     stored_path,
 )
 
-__all__ = ["TrackedContext", "result_body", "run_one"]
+__all__ = [
+    "TrackedContext",
+    "disk_full",
+    "failed_entry",
+    "result_body",
+    "run_one",
+    "stored_entry",
+]
 
 
 class TrackedContext(RunContext):
@@ -89,49 +96,31 @@ def run_one(
         executor: where the experiment's independent runs go.
         rerun: ignore its stored result.
         progress: the run's progress setting (see ``RunContext.progress``).
-        bar: the run's progress bar; its postfix names the stage being built.
+        bar: the run's progress bar, whose postfix names the stage being built (``None``:
+            no bar, as in a worker process).
     """
     ctx = TrackedContext(
         out_dir=out_dir, scale=scale, seed=seed, executor=executor, progress=progress
     )
-    ctx.on_stage = lambda stage: bar.set_postfix_str(f"{experiment.id}: {stage}")
+    if bar is not None:
+        ctx.on_stage = lambda stage: bar.set_postfix_str(f"{experiment.id}: {stage}")
     key = result_key(experiment, scale, seed)
     stored = stored_path(ctx.cache_dir, experiment.id, key)
     start = time.perf_counter()
     if not rerun:
-        reused = load_stored(stored, out_dir)
-        if reused is not None:
-            entry = reused["entry"]
-            entry.update(cached=True, seconds=time.perf_counter() - start)
+        entry = stored_entry(experiment, out_dir, scale, seed)
+        if entry is not None:
             return entry
-    base = {
-        "paper_id": experiment.paper,
-        "title": experiment.title,
-        "cached": False,
-        "error": None,
-        "traceback": None,
-    }
     try:
         result = experiment.run(ctx)
         body = result_body(experiment, result, out_dir)
     except Exception as exc:
-        if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        if disk_full(exc):
             raise  # the disk is full, not the experiment wrong: stop the run, write nothing
-        seconds = time.perf_counter() - start
-        return {
-            **base,
-            **ExperimentResult(experiment.id, experiment.title).to_json(),
-            "title": experiment.title,
-            "status": "failed",
-            "error": f"{type(exc).__name__}: {exc}",
-            "traceback": traceback.format_exc(),
-            "seconds": seconds,
-            "computed_seconds": seconds,
-            "stages": ctx.stage_log,
-        }
+        return failed_entry(experiment, exc, time.perf_counter() - start, ctx.stage_log)
     seconds = time.perf_counter() - start
     entry = {
-        **base,
+        **_entry_base(experiment),
         **body,
         "status": "ok",
         "seconds": seconds,
@@ -139,6 +128,53 @@ def run_one(
         "stages": ctx.stage_log,
     }
     store_result(stored, key, entry)
+    return entry
+
+
+def disk_full(exc: BaseException) -> bool:
+    """Whether ``exc`` says the disk (or the user's quota) is full: the run must stop."""
+    return isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT)
+
+
+def _entry_base(experiment: Experiment) -> dict[str, Any]:
+    return {
+        "paper_id": experiment.paper,
+        "title": experiment.title,
+        "cached": False,
+        "error": None,
+        "traceback": None,
+    }
+
+
+def failed_entry(
+    experiment: Experiment, exc: BaseException, seconds: float, stages: list[dict[str, Any]]
+) -> dict[str, Any]:
+    """The ``results.json`` entry of an experiment that raised ``exc`` after ``seconds``."""
+    return {
+        **_entry_base(experiment),
+        **ExperimentResult(experiment.id, experiment.title).to_json(),
+        "title": experiment.title,
+        "status": "failed",
+        "error": f"{type(exc).__name__}: {exc}",
+        "traceback": "".join(traceback.format_exception(exc)),
+        "seconds": seconds,
+        "computed_seconds": seconds,
+        "stages": stages,
+    }
+
+
+def stored_entry(
+    experiment: Experiment, out_dir: Path, scale: str, seed: int
+) -> dict[str, Any] | None:
+    """The experiment's stored ``results.json`` entry if it may be reused, else ``None``."""
+    start = time.perf_counter()
+    cache_dir = RunContext(out_dir=out_dir, scale=scale, seed=seed).cache_dir
+    stored = stored_path(cache_dir, experiment.id, result_key(experiment, scale, seed))
+    reused = load_stored(stored, out_dir)
+    if reused is None:
+        return None
+    entry = reused["entry"]
+    entry.update(cached=True, seconds=time.perf_counter() - start)
     return entry
 
 

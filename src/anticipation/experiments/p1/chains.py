@@ -37,6 +37,7 @@ Both use the true camera geometry and serve the evaluation only.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Any
 
 from anticipation.experiments.base import (
@@ -48,6 +49,7 @@ from anticipation.experiments.base import (
     register,
 )
 from anticipation.experiments.p1 import _pipeline as pipe
+from anticipation.experiments.p1 import _stages as S
 from anticipation.experiments.p1._config import P1Config
 
 ID = "p1.chains"
@@ -209,5 +211,6 @@ EXPERIMENT = register(
         paper="p1",
         title="P1 chains: one step per command, mental turn rate, a full turn",
         run=run,
+        stages=functools.partial(S.training_stages, forward_runs=1, denoiser_runs=1),
     )
 )

@@ -23,6 +23,7 @@ Target (P1 states it): the two complexities are of the same order, here
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from typing import Any
 
@@ -37,6 +38,7 @@ from anticipation.experiments.base import (
     register,
 )
 from anticipation.experiments.p1 import _pipeline as pipe
+from anticipation.experiments.p1 import _stages as S
 from anticipation.experiments.p1._config import P1Config
 
 ID = "p1.units"
@@ -227,5 +229,11 @@ def run(ctx: RunContext) -> ExperimentResult:
 
 
 EXPERIMENT = register(
-    Experiment(id=ID, paper="p1", title="P1 §3.4: mean mixture units ⟨m⟩ and complexity", run=run)
+    Experiment(
+        id=ID,
+        paper="p1",
+        title="P1 §3.4: mean mixture units ⟨m⟩ and complexity",
+        run=run,
+        stages=functools.partial(S.config_stages, UnitsConfig, forward_runs=1),
+    )
 )

@@ -39,6 +39,7 @@ from anticipation.experiments.base import (
     register,
 )
 from anticipation.experiments.p1 import _judgments as J
+from anticipation.experiments.p1 import _stages as S
 from anticipation.experiments.p1._config import P1Config
 from anticipation.experiments.p1._distance_fit import (  # noqa: F401  (p1.fig10.r_squared, ...)
     FAR_M,
@@ -49,6 +50,9 @@ from anticipation.experiments.p1._distance_fit import (  # noqa: F401  (p1.fig10
 )
 from anticipation.simulate.plans import DistancePlan
 
+TITLE = "P1 Figs. 9-10: distance estimation by a simulated approach at 50 mm/s"
+STAGES = S.training_stages
+"""The training stages ``measure`` asks for (built ahead by ``reproduce``)."""
 ID = "p1.fig10"
 
 
@@ -220,7 +224,7 @@ def result(cfg: Fig10Config, measured: dict[str, Any], figures: list[Figure]) ->
     )
     return ExperimentResult(
         id=ID,
-        title="P1 Figs. 9-10: distance estimation by a simulated approach at 50 mm/s",
+        title=TITLE,
         values=values,
         paper={
             "expected_slope_steps_per_m": expected,
@@ -240,11 +244,4 @@ def run(ctx: RunContext) -> ExperimentResult:
     return result(cfg, measured, figures(ctx, cfg, measured))
 
 
-EXPERIMENT = register(
-    Experiment(
-        id=ID,
-        paper="p1",
-        title="P1 Figs. 9-10: distance estimation by a simulated approach at 50 mm/s",
-        run=run,
-    )
-)
+EXPERIMENT = register(Experiment(ID, "p1", TITLE, run, STAGES))

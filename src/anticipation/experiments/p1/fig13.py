@@ -29,6 +29,7 @@ from anticipation.experiments.base import (
     register,
 )
 from anticipation.experiments.p1 import _judgments as J
+from anticipation.experiments.p1 import _stages as S
 from anticipation.experiments.p1._config import P1Config
 from anticipation.experiments.p1._deadends import AVOIDANCE_STEP_CAP, score
 from anticipation.simulate.plans import AvoidancePlan
@@ -222,5 +223,6 @@ EXPERIMENT = register(
         paper="p1",
         title="P1 Figs. 12-13: dead end or passage by simulated obstacle avoidance",
         run=run,
+        stages=S.training_stages,
     )
 )

@@ -31,6 +31,7 @@ than at every q in 1..5 measured.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Any
 
 import numpy as np
@@ -44,6 +45,7 @@ from anticipation.experiments.base import (
     register,
 )
 from anticipation.experiments.p1 import _judgments as J
+from anticipation.experiments.p1 import _stages as S
 from anticipation.experiments.p1._config import P1Config
 from anticipation.sensing.obstacles import blob_table, count_emerged
 
@@ -210,5 +212,11 @@ def run(ctx: RunContext) -> ExperimentResult:
 
 
 EXPERIMENT = register(
-    Experiment(id=ID, paper="p1", title="P1 Fig. 14: obstacles emerging out of noise", run=run)
+    Experiment(
+        id=ID,
+        paper="p1",
+        title="P1 Fig. 14: obstacles emerging out of noise",
+        run=run,
+        stages=functools.partial(S.config_stages, Fig14Config),
+    )
 )

@@ -23,6 +23,7 @@ Each needs every q in 1..5 measured (so the grids of quick and paper scale conta
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Any
 
 import numpy as np
@@ -36,6 +37,7 @@ from anticipation.experiments.base import (
     register,
 )
 from anticipation.experiments.p1 import _judgments as J
+from anticipation.experiments.p1 import _stages as S
 from anticipation.experiments.p1._config import P1Config
 from anticipation.experiments.p1._deadends import (
     AVOIDANCE_STEP_CAP,
@@ -238,5 +240,6 @@ EXPERIMENT = register(
         paper="p1",
         title="P1 Fig. 15: classification errors versus the denoiser's q",
         run=run,
+        stages=functools.partial(S.config_stages, Fig15Config),
     )
 )

@@ -33,6 +33,7 @@ from anticipation.experiments.base import (
     register,
 )
 from anticipation.experiments.p1 import _judgments as J
+from anticipation.experiments.p1 import _stages as S
 from anticipation.experiments.p1._config import P1Config
 from anticipation.experiments.p1._deadends import (  # noqa: F401  (p1_fig16.depth_targets)
     GOOD_DEPTHS,
@@ -239,5 +240,6 @@ EXPERIMENT = register(
         paper="p1",
         title="P1 Figs. 16-17: dead end or passage by a simulated recursive search",
         run=run,
+        stages=S.training_stages,
     )
 )

@@ -39,6 +39,7 @@ merges, also checked for ``q=5 gated`` (the denoiser's novelty gate, beyond P1).
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Any
 
 import numpy as np
@@ -53,6 +54,7 @@ from anticipation.experiments.base import (
     register,
 )
 from anticipation.experiments.p1 import _pipeline as pipe
+from anticipation.experiments.p1 import _stages as S
 from anticipation.experiments.p1._config import P1Config
 from anticipation.experiments.p1._fig7_diagnostics import (
     DIAGNOSTICS,
@@ -64,6 +66,7 @@ from anticipation.experiments.p1._in_view import vanished_in_turn_view
 from anticipation.experiments.p1._runs import novelty_quantile
 from anticipation.sensing.obstacles import obstacle_curve, vanished_rate
 
+TITLE = "P1 Fig. 7: rollout of a turn raw vs denoised, pixel and obstacle errors"
 ID = "p1.fig7"
 GATED = "q=5 gated"  # the rollout with the novelty-gated q = 5 denoiser (beyond P1)
 CAVEAT = "training run 0 only (one forward model, one denoiser)"
@@ -240,11 +243,6 @@ def run(ctx: RunContext) -> ExperimentResult:
     return result(cfg, measured, figures(ctx, cfg, measured))
 
 
-EXPERIMENT = register(
-    Experiment(
-        id=ID,
-        paper="p1",
-        title="P1 Fig. 7: rollout of a turn raw vs denoised, pixel and obstacle errors",
-        run=run,
-    )
-)
+STAGES = functools.partial(S.config_stages, Fig7Config, forward_runs=1, denoiser_runs=1)
+"""The training stages ``measure`` asks for (built ahead by ``reproduce``)."""
+EXPERIMENT = register(Experiment(ID, "p1", TITLE, run, STAGES))

@@ -20,6 +20,7 @@ not give a number; what a feasibility study measured is in ``docs/results/p1.md`
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Any
 
 import numpy as np
@@ -33,6 +34,7 @@ from anticipation.experiments.base import (
     register,
 )
 from anticipation.experiments.p1 import _pipeline as pipe
+from anticipation.experiments.p1 import _stages as S
 from anticipation.experiments.p1._config import P1Config
 from anticipation.experiments.p1._ego_motion import FlatWorldEgoMotion
 
@@ -217,5 +219,6 @@ EXPERIMENT = register(
         paper="p1",
         title="P1 §3.3: one-step prediction error vs 'unchanged' and 'ego-motion'",
         run=run,
+        stages=functools.partial(S.training_stages, qs=(), forward_runs=1),
     )
 )

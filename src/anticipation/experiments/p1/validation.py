@@ -30,6 +30,7 @@ from anticipation.experiments.base import (
     stable_hash,
 )
 from anticipation.experiments.p1 import _judgments as J
+from anticipation.experiments.p1 import _stages as S
 from anticipation.experiments.p1._config import P1Config
 from anticipation.experiments.p1._scenes import SceneImages
 from anticipation.simulate.plans import AvoidancePlan, DistancePlan
@@ -195,5 +196,6 @@ EXPERIMENT = register(
         paper="p1",
         title="P1 judgments on validation scenes (the tuning set; no targets)",
         run=run,
+        stages=S.training_stages,
     )
 )

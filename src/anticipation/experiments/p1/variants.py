@@ -18,7 +18,13 @@ from __future__ import annotations
 import functools
 from typing import Any
 
-from anticipation.experiments.base import Experiment, ExperimentResult, RunContext, register
+from anticipation.experiments.base import (
+    Experiment,
+    ExperimentResult,
+    RunContext,
+    StageTask,
+    register,
+)
 from anticipation.experiments.p1 import (
     chains,
     fig7,
@@ -73,6 +79,17 @@ def run_with_forward_model(
     return result
 
 
+def stages_with_forward_model(base_stages: Any, model: str, ctx: RunContext) -> list[StageTask]:
+    """The stages ``base_stages`` declares with ``ctx.forward_model = model`` (none if ``None``)."""
+    if base_stages is None:
+        return []
+    ctx.forward_model = model
+    try:
+        return list(base_stages(ctx))
+    finally:
+        ctx.forward_model = "p1"
+
+
 def register_twins(
     modules: tuple[Any, ...], run_twin: Any = run_with_forward_model
 ) -> list[Experiment]:
@@ -97,6 +114,7 @@ def register_twins(
                         paper=base.paper,
                         title=f"{base.title} [{label}]",
                         run=functools.partial(run_twin, base.run, model, vid),
+                        stages=functools.partial(stages_with_forward_model, base.stages, model),
                     )
                 )
             )

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from anticipation.experiments.base import RunContext
+from anticipation.experiments.base import RunContext, StageTask
 from anticipation.experiments.p2._circle import (
     CIRCLE_GROUP,
     FRONT_SECTOR,
@@ -45,6 +45,21 @@ def dataset_path(ctx: RunContext, protocol: str) -> Path:
 
     params = {"protocol": protocol, "camera": camera().params(), "v": 2}
     return ctx.artifact(f"{protocol}-data", params, build) / "data.h5"
+
+
+def stages(ctx: RunContext, need: tuple[str, ...] = ("model",)) -> list[StageTask]:
+    """The P2 stages an experiment declares (``Experiment.stages``), built ahead by the driver.
+
+    ``need`` names them: ``"p2-train"``, ``"p2-test"`` (the datasets) and ``"model"`` (the
+    sector model of :func:`model_dir`, trained on ``p2-train``).
+    """
+    train = StageTask(dataset_path, ("p2-train",))
+    named = {
+        "p2-train": train,
+        "p2-test": StageTask(dataset_path, ("p2-test",)),
+        "model": StageTask(model_dir, after=(train,)),
+    }
+    return [named[n] for n in need]
 
 
 def load(ctx: RunContext, protocol: str) -> Any:
@@ -203,6 +218,7 @@ __all__ = [
     "seen_patterns",
     "series_of",
     "sizes",
+    "stages",
     "too_close_px",
     "world",
 ]

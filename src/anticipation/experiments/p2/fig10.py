@@ -12,6 +12,7 @@ with R² ≥ 0.9.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Any
 
 import numpy as np
@@ -147,5 +148,11 @@ def run(ctx: RunContext) -> ExperimentResult:
 
 
 EXPERIMENT = register(
-    Experiment(id=ID, paper="p2", title="P2 Fig. 10: error accumulation in the chain", run=run)
+    Experiment(
+        id=ID,
+        paper="p2",
+        title="P2 Fig. 10: error accumulation in the chain",
+        run=run,
+        stages=functools.partial(P.stages, need=("model", "p2-test")),
+    )
 )

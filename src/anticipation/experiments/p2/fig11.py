@@ -12,6 +12,7 @@ give). P2 gives no target for these; the issue lists the paper's values beside t
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Any
 
 import numpy as np
@@ -161,5 +162,11 @@ def run(ctx: RunContext) -> ExperimentResult:
 
 
 EXPERIMENT = register(
-    Experiment(id=ID, paper="p2", title="P2 Fig. 11: stability of the forward model", run=run)
+    Experiment(
+        id=ID,
+        paper="p2",
+        title="P2 Fig. 11: stability of the forward model",
+        run=run,
+        stages=functools.partial(P.stages, need=("model", "p2-test")),
+    )
 )

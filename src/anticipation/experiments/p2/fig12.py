@@ -220,5 +220,7 @@ def run(ctx: RunContext) -> ExperimentResult:
 
 
 EXPERIMENT = register(
-    Experiment(id=ID, paper="p2", title="P2 Fig. 12: two goal-directed movements", run=run)
+    Experiment(
+        id=ID, paper="p2", title="P2 Fig. 12: two goal-directed movements", run=run, stages=P.stages
+    )
 )

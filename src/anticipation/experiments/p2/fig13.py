@@ -216,5 +216,11 @@ def run(ctx: RunContext) -> ExperimentResult:
 
 
 EXPERIMENT = register(
-    Experiment(id=ID, paper="p2", title="P2 Fig. 13: mental rotation finds the centre", run=run)
+    Experiment(
+        id=ID,
+        paper="p2",
+        title="P2 Fig. 13: mental rotation finds the centre",
+        run=run,
+        stages=P.stages,
+    )
 )

@@ -23,6 +23,7 @@ every pair's count within a factor of two of the mean count.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Any
 
 import numpy as np
@@ -187,5 +188,11 @@ def run(ctx: RunContext) -> ExperimentResult:
 
 
 EXPERIMENT = register(
-    Experiment(id=ID, paper="p2", title="P2 Fig. 4: exploration velocity distribution", run=run)
+    Experiment(
+        id=ID,
+        paper="p2",
+        title="P2 Fig. 4: exploration velocity distribution",
+        run=run,
+        stages=functools.partial(P.stages, need=("p2-train",)),
+    )
 )

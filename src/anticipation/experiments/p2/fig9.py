@@ -11,6 +11,7 @@ figure but no numbers; this experiment has no target.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Any
 
 import numpy as np
@@ -123,5 +124,11 @@ def run(ctx: RunContext) -> ExperimentResult:
 
 
 EXPERIMENT = register(
-    Experiment(id=ID, paper="p2", title="P2 Fig. 9: wander of the test series", run=run)
+    Experiment(
+        id=ID,
+        paper="p2",
+        title="P2 Fig. 9: wander of the test series",
+        run=run,
+        stages=functools.partial(P.stages, need=("p2-test",)),
+    )
 )

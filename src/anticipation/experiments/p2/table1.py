@@ -203,7 +203,13 @@ def run(ctx: RunContext) -> ExperimentResult:
 
 
 EXPERIMENT = register(
-    Experiment(id=ID, paper="p2", title="P2 Table 1: goal-directed action selection", run=run)
+    Experiment(
+        id=ID,
+        paper="p2",
+        title="P2 Table 1: goal-directed action selection",
+        run=run,
+        stages=P.stages,
+    )
 )
 
 __all__ = [

@@ -241,4 +241,4 @@ def run(ctx: RunContext) -> ExperimentResult:
     return result(cfg, measured, figures(ctx, cfg, measured))
 
 
-EXPERIMENT = register(Experiment(id=ID, paper="p2", title=TITLE, run=run))
+EXPERIMENT = register(Experiment(id=ID, paper="p2", title=TITLE, run=run, stages=P.stages))

@@ -15,7 +15,7 @@ from typing import Any, ClassVar
 
 from anticipation._seeding import resolve_rng
 from anticipation.errors import ConfigError
-from anticipation.experiments.base import RunContext
+from anticipation.experiments.base import RunContext, StageTask
 from anticipation.experiments.config import ExperimentConfig
 from anticipation.explore.head_recording import (
     load_recording,
@@ -153,6 +153,11 @@ def models(ctx: RunContext, cfg: P3Config | None = None) -> P3Models:
     }
     path = ctx.artifact("p3-models", params, lambda tmp: _build_models(tmp, cfg, ctx.seed))
     return P3Models.load(path)
+
+
+def stages(ctx: RunContext) -> list[StageTask]:
+    """The ``p3-models`` stage of the scale's sizes (``Experiment.stages``), built ahead."""
+    return [StageTask(models)]
 
 
 def training_summary(m: P3Models) -> dict[str, Any]:

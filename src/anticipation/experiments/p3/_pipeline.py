@@ -33,6 +33,7 @@ from anticipation.experiments.p3._models import (
     models,
     scale_note,
     sizes,
+    stages,
     training_summary,
 )
 from anticipation.experiments.p3._scenarios import (
@@ -99,6 +100,7 @@ __all__ = [
     "seen_mask",
     "self_motion_offsets",
     "sizes",
+    "stages",
     "switch_trial",
     "tracking_runs",
     "training_summary",

@@ -196,5 +196,7 @@ def run(ctx: RunContext) -> ExperimentResult:
 
 
 EXPERIMENT = register(
-    Experiment(id=ID, paper="p3", title="P3 Fig. 4: tracking with fast jumps", run=run)
+    Experiment(
+        id=ID, paper="p3", title="P3 Fig. 4: tracking with fast jumps", run=run, stages=P.stages
+    )
 )

@@ -166,5 +166,7 @@ def run(ctx: RunContext) -> ExperimentResult:
 
 
 EXPERIMENT = register(
-    Experiment(id=ID, paper="p3", title="P3 Fig. 6: feature prediction horizon", run=run)
+    Experiment(
+        id=ID, paper="p3", title="P3 Fig. 6: feature prediction horizon", run=run, stages=P.stages
+    )
 )

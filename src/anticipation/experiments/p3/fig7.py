@@ -161,4 +161,6 @@ def run(ctx: RunContext) -> ExperimentResult:
     return result(cfg, measured, figures(ctx, cfg, measured))
 
 
-EXPERIMENT = register(Experiment(id=ID, paper="p3", title="P3 Fig. 7: occlusion handling", run=run))
+EXPERIMENT = register(
+    Experiment(id=ID, paper="p3", title="P3 Fig. 7: occlusion handling", run=run, stages=P.stages)
+)

@@ -133,5 +133,5 @@ def run(ctx: RunContext) -> ExperimentResult:
 
 
 EXPERIMENT = register(
-    Experiment(id=ID, paper="p3", title="P3 Fig. 8: behaviour switching", run=run)
+    Experiment(id=ID, paper="p3", title="P3 Fig. 8: behaviour switching", run=run, stages=P.stages)
 )
