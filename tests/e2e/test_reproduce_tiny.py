@@ -1,8 +1,9 @@
 """End to end: ``anticipation reproduce --scale tiny`` over every experiment that exists.
 
 Runs the real command line function on the real experiment modules (whichever of P1, P2 and
-P3 are registered), then checks ``results.json`` against its schema, the report files, every
-figure, and that a second run reuses everything. Part of the default suite (marked ``slow``,
+P3 are registered) with two workers, then checks ``results.json`` against its schema, the report
+files, every figure, that each experiment's declared stages are the training stages it asks for,
+and that a second run in one process reuses everything. Part of the default suite (marked ``slow``,
 which is not deselected by default); budget: about two minutes on 2 cores.
 """
 
@@ -25,7 +26,8 @@ pytestmark = pytest.mark.slow
 def tiny_run(tmp_path_factory) -> tuple[Path, int, set[str]]:
     out = tmp_path_factory.mktemp("reproduce_tiny")
     expected = set(all_experiments())  # what exists before the run
-    status = main(["reproduce", "--scale", "tiny", "--out", str(out), "--workers", "1", "--quiet"])
+    # two workers: the declared stages are built ahead, beside the experiments (driver/schedule)
+    status = main(["reproduce", "--scale", "tiny", "--out", str(out), "--workers", "2", "--quiet"])
     return out, status, expected
 
 
@@ -86,3 +88,43 @@ def test_train_denoiser_measures_the_prediction_noise_of_a_forward_model(tiny_ru
     with pytest.raises(SystemExit) as bad:  # a bounded option: argparse refuses it, status 2
         main([*args, "--out", str(tmp_path / "bad"), "--prediction-noise", "2"])
     assert bad.value.code == 2 and not (tmp_path / "bad").exists()
+
+
+TRAINING_STAGES = {
+    "p1-dataset",
+    "p1-forward",
+    "p1-forward-transport",
+    "p1-neural-gas",
+    "p1-denoiser",
+    "p2-train-data",
+    "p2-test-data",
+    "p2-sector-model",
+    "p3-models",
+}
+"""The stages worth building ahead (data and training): every experiment must declare these."""
+
+
+def test_declared_stages_are_the_training_stages_each_experiment_asks_for(tiny_run):
+    """``Experiment.stages`` names exactly the training stages ``run`` asks for (tiny scale).
+
+    A stage declared and never asked for is a build for nothing; one asked for and not declared
+    is built inside the experiment, one core while the others wait.
+    """
+    from anticipation.experiments.base import RunContext
+    from anticipation.experiments.driver.runner import TrackedContext
+    from anticipation.experiments.stage_tasks import closure
+
+    out, _, _ = tiny_run
+    results = json.loads((out / "results.json").read_text())
+    experiments = all_experiments()
+    for exp_id, entry in results["experiments"].items():
+        asked = {(s["stage"], s["key"]) for s in entry["stages"] if not s.get("ahead")}
+        ctx = TrackedContext(out_dir=out, scale="tiny", seed=0, progress=False)
+        declare = experiments[exp_id].stages
+        for task in closure(declare(RunContext(out_dir=out, scale="tiny")) if declare else []):
+            task.build(ctx, *task.args)  # every one cached by the run: only its key is logged
+        declared = {(s["stage"], s["key"]) for s in ctx.stage_log}
+        assert all(s["cached"] for s in ctx.stage_log), exp_id
+        assert declared <= asked, f"{exp_id} declares stages it never asks for"
+        training = {s for s in asked if s[0] in TRAINING_STAGES}
+        assert training <= declared, f"{exp_id} asks for undeclared training stages"

@@ -46,7 +46,9 @@ class TrackedContext(RunContext):
     """A :class:`RunContext` that records what each stage cost.
 
     For each stage it is asked for: its key, whether it was cached, and how long its build
-    took, exclusive of the stages built inside it.
+    took, exclusive of the stages built inside it. A stage that another process was building
+    (its lock held) counts as cached once that build is done, with 0 s: the wait is the
+    experiment's time, not a second build.
     """
 
     def __post_init__(self) -> None:
@@ -61,18 +63,23 @@ class TrackedContext(RunContext):
         cached = self.is_cached(stage, params)
         if not cached and self.on_stage is not None:
             self.on_stage(stage)
+        built: list[bool] = []
+
+        def tracked_build(tmp: Path) -> None:
+            built.append(True)
+            build(tmp)
+
         start = time.perf_counter()
         self._nested.append(0.0)
         try:
-            path = super().artifact(stage, params, build)
+            path = super().artifact(stage, params, tracked_build)
         finally:
             inner = self._nested.pop()
-            elapsed = time.perf_counter() - start
+            elapsed = time.perf_counter() - start if built else 0.0
             if self._nested:
                 self._nested[-1] += elapsed
-        self.stage_log.append(
-            {"stage": stage, "key": key, "cached": cached, "seconds": max(0.0, elapsed - inner)}
-        )
+        seconds = max(0.0, elapsed - inner)
+        self.stage_log.append({"stage": stage, "key": key, "cached": not built, "seconds": seconds})
         return path
 
 

@@ -14,10 +14,11 @@ graph instead:
 
 At most as many tasks run as the executor has slots, stages first (they unblock the most), then
 experiments in report order. Stored results are reused in this process before anything is sent.
-What a stage task built is listed in the ``stages`` of the first experiment that declared it
-(so ``seconds.stages`` of ``results.json`` still sums every build once), and that experiment's
-``seconds`` no longer include it. Numbers do not change: every stage's key and seed come from its
-parameters, and every task runs with the threads and device environment of a ``ctx.map`` task.
+What a stage task asked for is listed in the ``stages`` of the first experiment that declared
+it, marked ``"ahead": true`` (so ``seconds.stages`` of ``results.json`` still sums every build
+once), and that experiment's ``seconds`` no longer include it. Numbers do not change: every
+stage's key and seed come from its parameters, and every task runs with the threads and device
+environment of a ``ctx.map`` task.
 
 A stage task that fails is logged and left to its experiments, which build it again and record
 the error as their own failure; an experiment that cannot be pickled (a test's lambda) runs in
@@ -176,7 +177,7 @@ def _name(node: StageTask | Experiment) -> str:
 def _stage_log(future: Future, task: StageTask, log: Callable[[str], None]) -> list[dict]:
     """The stage log of a finished stage task; a failure is logged and left to the experiment."""
     try:
-        return future.result()
+        return [{**stage, "ahead": True} for stage in future.result()]
     except Exception as exc:
         if disk_full(exc):
             raise

@@ -181,6 +181,7 @@ RESULTS_SCHEMA: dict[str, Any] = {
                             "key": {"type": "string"},
                             "cached": {"type": "boolean"},
                             "seconds": _SECONDS,
+                            "ahead": {"type": "boolean"},
                         },
                     },
                 },

@@ -103,5 +103,11 @@ def run(ctx: RunContext) -> ExperimentResult:
 
 
 EXPERIMENT = register(
-    Experiment(id=ID, paper="p3", title="P3 Fig. 5: composing motion from primitives", run=run)
+    Experiment(
+        id=ID,
+        paper="p3",
+        title="P3 Fig. 5: composing motion from primitives",
+        run=run,
+        stages=P.stages,
+    )
 )
