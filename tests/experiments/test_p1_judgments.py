@@ -255,10 +255,14 @@ def test_fig15_sweeps_q_and_counts_errors_per_class(tmp_path, flat_world, monkey
     n_q = len(qs)
     assert res.values["dead_end"]["mean"] == [0.0] * n_q
     assert res.values["passage"]["max"] == [0.0] * n_q
-    good, q0_pattern, big_q_pattern = res.targets
+    good, q0_pattern, big_q_pattern, *gated = res.targets
     assert good.meets
     # an ideal world makes no errors at any q: neither of P1's patterns shows
     assert not q0_pattern.meets and not big_q_pattern.meets
+    # the same denoisers with the novelty gate (beyond P1): three targets of their own
+    assert res.values["novelty_gate"]["dead_end"]["mean"] == [0.0] * n_q
+    assert [t.meets for t in gated] == [True, False, False]
+    assert all(t.caveat.startswith("beyond P1: denoiser novelty gate") for t in gated)
 
 
 def _sweep(qs, dead, passage):

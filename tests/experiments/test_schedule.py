@@ -157,3 +157,84 @@ def test_closure_of_any_graph_orders_every_task_after_its_dependencies(parents):
     assert sorted(order, key=lambda t: int(t.args[0])) == tasks  # each once, none missing
     position = {t: k for k, t in enumerate(order)}
     assert all(position[d] < position[t] for t in order for d in t.after)
+
+
+# ------------------------------------------------------------------------- interrupted
+
+SLOW_STAGE = """
+import time
+
+from anticipation.experiments.base import Experiment, ExperimentResult, StageTask
+
+
+def slow_stage(ctx):
+    def build(tmp):
+        (tmp / "half.bin").write_bytes(b"0" * 1000)
+        (ctx.out_dir / "building").write_text("yes")
+        time.sleep(120)
+
+    return ctx.artifact("slow", {}, build)
+
+
+def declared(ctx):
+    return [StageTask(slow_stage)]
+
+
+def run(ctx):
+    slow_stage(ctx)
+    return ExperimentResult("p1.slow", "slow")
+
+
+EXPERIMENT = Experiment("p1.slow", "p1", "slow", run, declared)
+"""
+
+SLOW_RUN = """
+import sys
+sys.path.insert(0, sys.argv[2])
+import slow_stage_module
+from anticipation.experiments.base import register
+from anticipation.experiments.driver import reproduce as rep
+
+if __name__ == "__main__":  # spawned workers import this file again
+    rep.experiment_modules = lambda: []
+    register(slow_stage_module.EXPERIMENT)
+    from anticipation.cli import main
+
+    sys.exit(main(["reproduce", "--scale", "tiny", "--out", sys.argv[1], "--workers", "2"]))
+"""
+
+
+def test_sigterm_stops_a_stage_building_on_a_worker(tmp_path):
+    """SIGTERM (a batch system's time limit) to ``reproduce --workers 2`` stops the workers too."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    module_dir = tmp_path / "mod"
+    module_dir.mkdir()
+    (module_dir / "slow_stage_module.py").write_text(SLOW_STAGE)
+    script = tmp_path / "slow_run.py"
+    script.write_text(SLOW_RUN)
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, str(script), str(out), str(module_dir)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        for _ in range(600):  # until the stage has started on a worker (at most a minute)
+            if (out / "building").exists() or proc.poll() is not None:
+                break
+            time.sleep(0.1)
+        assert (out / "building").exists(), proc.communicate(timeout=5)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)  # a hang guard: the stage sleeps 120 s
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert "interrupted; the temporary files" in err
+    assert not (out / "results.json").exists()
+    assert not list((out / "cache").glob("slow-*/half.bin"))  # nothing half-built in place

@@ -137,6 +137,19 @@ class LocalProcessPool(Executor):
         with self._lock:
             self._pool.shutdown(wait=wait, cancel_futures=cancel_futures)
 
+    def terminate(self) -> None:
+        """Send SIGTERM to every worker process (an interrupted run: stop their tasks now).
+
+        A worker's model training stops after its current epoch and checkpoint (SIGTERM is its
+        Ctrl-C, ``models.training``); anything else stops at once, and what it was writing
+        stays a temporary file, removed by the next run. ``shutdown`` then reaps the workers.
+        """
+        with self._lock:
+            processes = getattr(self._pool, "_processes", None) or {}  # private, pid -> Process
+            for process in list(processes.values()):
+                if process.is_alive():
+                    process.terminate()
+
 
 @contextlib.contextmanager
 def open_executor(
@@ -183,7 +196,9 @@ def open_executor(
         executor = LocalProcessPool(workers)
     try:
         yield executor
-    except BaseException:
+    except BaseException as exc:
+        if isinstance(exc, KeyboardInterrupt) and isinstance(executor, LocalProcessPool):
+            executor.terminate()  # Ctrl-C or SIGTERM: do not wait for a training to finish
         executor.shutdown(wait=True, cancel_futures=True)
         raise
     executor.shutdown(wait=True)

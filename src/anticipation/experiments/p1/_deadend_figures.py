@@ -84,7 +84,8 @@ def avoidance_figures(
 def q_sweep_figure(ctx: RunContext, qs: list[int], values: dict) -> Figure:
     """P1 Fig. 15: errors over the dead ends and passages versus q (mean, min/max over runs).
 
-    ``values``: ``{"dead_end"|"passage": {"mean"|"min"|"max": [per q]}, "p1_literal": ...}``.
+    ``values``: ``{"dead_end"|"passage": {"mean"|"min"|"max": [per q]}, "p1_literal": ...}``,
+    optionally ``"novelty_gate"`` (the same form: a dotted line).
     """
     import matplotlib
 
@@ -106,6 +107,9 @@ def q_sweep_figure(ctx: RunContext, qs: list[int], values: dict) -> Figure:
             label="measured prediction noise s²",
         )
         ax.plot(qs, values["p1_literal"][cls]["mean"], "s--", ms=3, label="s² = 0 (P1 literally)")
+        if "novelty_gate" in values:  # beyond P1: the same denoisers with the novelty gate
+            gated = values["novelty_gate"][cls]["mean"]
+            ax.plot(qs, gated, "^:", ms=3, label="novelty-gated (beyond P1)")
         ax.set_title(title)
         ax.set_xlabel("q (principal components)")
     axes[0].set_ylabel("classification errors (of 8)")
@@ -116,8 +120,8 @@ def q_sweep_figure(ctx: RunContext, qs: list[int], values: dict) -> Figure:
         rel,
         "P1 Fig. 15: classification errors over the dead ends (left) and passages (right) versus "
         "q; mean over training runs, bars min/max; dashed: the same with P1's unit choice "
-        "taken literally (s² = 0). P1: good for q = 1..5, dead ends lost at q = 0, passages "
-        "lost at large q.",
+        "taken literally (s² = 0); dotted: with the denoiser's novelty gate (beyond P1). P1: "
+        "good for q = 1..5, dead ends lost at q = 0, passages lost at large q.",
     )
 
 

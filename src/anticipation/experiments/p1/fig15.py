@@ -11,13 +11,15 @@ ends and the 8 passages (mean, min and max over the training runs).
 The denoisers choose their units with the forward model's measured prediction noise
 (``PatchDenoiser.prediction_noise``, the pipeline default); the same sweep with P1's unit
 choice taken literally (s² = 0) is reported beside it as ``p1_literal``, since the way large q
-turns passages into dead ends is the part of P1's figure that the noise term changes.
+turns passages into dead ends is the part of P1's figure that the noise term changes. Beyond
+P1, the default sweep once more with the denoisers' novelty gate (``novelty_gate``, issue 15).
 
 Targets (issue 14), on the default sweep: (1) mean errors <= 1 among the dead ends and among
 the passages for every q in 1..5; (2) q = 0 turns dead ends into passages: the mean dead-end
 errors at q = 0 exceed those at every q in 1..5; (3) too large a q turns passages into dead
 ends: the mean passage errors at the largest q swept (> 5) exceed those at every q in 1..5.
-Each needs every q in 1..5 measured (so the grids of quick and paper scale contain them).
+Each needs every q in 1..5 measured (so the grids of quick and paper scale contain them). The
+gated sweep has the same three targets of its own, caveated "beyond P1".
 """
 
 from __future__ import annotations
@@ -39,14 +41,11 @@ from anticipation.experiments.base import (
 from anticipation.experiments.p1 import _judgments as J
 from anticipation.experiments.p1 import _stages as S
 from anticipation.experiments.p1._config import P1Config
-from anticipation.experiments.p1._deadends import (
-    AVOIDANCE_STEP_CAP,
-    class_summary,
-    errors_per_q,
-)
+from anticipation.experiments.p1._deadends import AVOIDANCE_STEP_CAP, class_summary, errors_per_q
 from anticipation.simulate.plans import AvoidancePlan
 
 ID = "p1.fig15"
+TITLE = "P1 Fig. 15: classification errors versus the denoiser's q"
 GOOD_RANGE = (1, 5)
 MAX_MEAN_ERRORS = 1.0
 
@@ -61,8 +60,7 @@ class Fig15Config(P1Config):
             mixtures (the Neural Gas start is shared), so quick scale adds only q = 20 beyond
             them.
         denoiser_runs: denoiser trainings per q (``None``: all of the scale's, P1's six
-            combinations at paper scale); each q needs its own mixtures, so quick scale
-            trains one per q.
+            combinations at paper scale; quick scale trains one per q).
         step_cap: steps per simulation at most, as in Fig. 13
             (:data:`~anticipation.experiments.p1._deadends.AVOIDANCE_STEP_CAP`).
         good_range: P1's good range of q.
@@ -93,7 +91,8 @@ def measure(ctx: RunContext, cfg: Fig15Config) -> dict[str, Any]:
         ``qs``, ``tasks`` (``(q, training run)`` of the default sweep), ``err`` (its
         :func:`~anticipation.experiments.p1._deadends.errors_per_q`), ``summary`` and
         ``p1_literal`` (the mean/min/max errors per class and q of the default and the s² = 0
-        sweep).
+        sweep) and ``novelty_gate`` (the same of the default sweep with the denoisers' novelty
+        gate, beyond P1, and its ``novelty_quantile``).
     """
     scenes = J.observe_group(ctx, "p1-deadend")
     qs = list(cfg.qs)
@@ -105,16 +104,20 @@ def measure(ctx: RunContext, cfg: Fig15Config) -> dict[str, Any]:
         (q, dataclasses.replace(tr, label=f"{tr.label} s²=0", prediction_noise=0.0))
         for q, tr in tasks
     ]
-    runs = [tr for _, tr in tasks + literal]
+    gate = J.novelty_quantile(ctx)  # beyond P1: the same denoisers with their novelty gate
+    gated = list(zip([q for q, _ in tasks], J.gated_runs(ctx, [t for _, t in tasks]), strict=True))
+    runs = [tr for _, tr in tasks + literal + gated]
     outs = J.map_plan(ctx, plan, runs, scenes, keep=False, desc=f"{ID} q sweep")
     err = errors_per_q(qs, tasks, outs[:n], scenes.labels)
-    literal_err = errors_per_q(qs, literal, outs[n:], scenes.labels)
+    literal_err = errors_per_q(qs, literal, outs[n : 2 * n], scenes.labels)
+    gated_err = errors_per_q(qs, gated, outs[2 * n :], scenes.labels)
     return {
         "qs": qs,
         "tasks": tasks,
         "err": err,
         "summary": class_summary(qs, err),
         "p1_literal": class_summary(qs, literal_err),
+        "novelty_gate": {**class_summary(qs, gated_err), "novelty_quantile": gate},
     }
 
 
@@ -122,7 +125,7 @@ def figures(ctx: RunContext, cfg: Fig15Config, measured: dict[str, Any]) -> list
     """Errors versus q per class, with the s² = 0 sweep dashed."""
     from anticipation.experiments.p1._deadend_figures import q_sweep_figure
 
-    values = {**measured["summary"], "p1_literal": measured["p1_literal"]}
+    values = {**measured["summary"], **{k: measured[k] for k in ("p1_literal", "novelty_gate")}}
     return [q_sweep_figure(ctx, measured["qs"], values)]
 
 
@@ -131,9 +134,9 @@ def result(cfg: Fig15Config, measured: dict[str, Any], figures: list[Figure]) ->
     qs, tasks, err = measured["qs"], measured["tasks"], measured["err"]
     n = len(tasks)
     values = {"q": qs, "runs_per_q": n // len(qs), **measured["summary"]}
-    values["p1_literal"] = measured["p1_literal"]
+    values["p1_literal"], values["novelty_gate"] = measured["p1_literal"], measured["novelty_gate"]
     table = []
-    lit = values["p1_literal"]
+    lit, gate = values["p1_literal"], values["novelty_gate"]
     for i, q in enumerate(qs):
         table.append(
             {
@@ -147,11 +150,17 @@ def result(cfg: Fig15Config, measured: dict[str, Any], figures: list[Figure]) ->
                 "steps, 16 setups (mean)": float(np.mean(err[q]["steps"])),
                 "s² = 0: dead-end / passage errors (mean)": f"{lit['dead_end']['mean'][i]:.2f} / "
                 f"{lit['passage']['mean'][i]:.2f}",
+                "gated: dead-end / passage errors (mean)": f"{gate['dead_end']['mean'][i]:.2f} / "
+                f"{gate['passage']['mean'][i]:.2f}",
             }
         )
     targets = q_targets(qs, values, cfg.good_range, cfg.max_mean_errors)
     for target in targets:  # the runs of one q: what every q's errors rest on
         target.caveat = J.runs_caveat([tr for q, tr in tasks if q == qs[0]])
+    for target in q_targets(qs, gate, cfg.good_range, cfg.max_mean_errors):
+        target.description = f"the same with the novelty-gated denoiser: {target.description}"
+        target.caveat = f"beyond P1: denoiser novelty gate at quantile {gate['novelty_quantile']}"
+        targets.append(target)
     notes = (
         f"q values {qs} at scale {cfg.scale} with {n // len(qs)} training run(s) each (P1: six "
         "runs; the paper's q grid is not stated). Errors out of 8 dead ends and 8 passages; "
@@ -159,7 +168,7 @@ def result(cfg: Fig15Config, measured: dict[str, Any], figures: list[Figure]) ->
     )
     return ExperimentResult(
         id=ID,
-        title="P1 Fig. 15: classification errors versus the denoiser's q",
+        title=TITLE,
         values=values,
         paper={
             "good_q": "1..5",
@@ -234,12 +243,6 @@ def q_targets(
     ]
 
 
-EXPERIMENT = register(
-    Experiment(
-        id=ID,
-        paper="p1",
-        title="P1 Fig. 15: classification errors versus the denoiser's q",
-        run=run,
-        stages=functools.partial(S.config_stages, Fig15Config),
-    )
-)
+STAGES = functools.partial(S.config_stages, Fig15Config)
+"""The training stages ``measure`` asks for (built ahead by ``reproduce``)."""
+EXPERIMENT = register(Experiment(ID, "p1", TITLE, run, STAGES))
