@@ -14,6 +14,7 @@ import os
 from pathlib import Path
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -120,6 +121,41 @@ def test_second_run_with_workers_reuses_every_result_in_this_process(tmp_path):
     again = _run(tmp_path, workers=2).results["experiments"]
     assert all(e["cached"] for i, e in again.items() if i != "p3.toy9")
     assert builds(tmp_path) == before + ["model-9", "model-9"]  # only the failure retries
+
+
+def test_on_a_dask_cluster_stages_go_to_the_cluster_and_experiments_stay_here(tmp_path):
+    import torch
+
+    distributed = pytest.importorskip("distributed")
+    threads = torch.get_num_threads()
+    serial = _run(tmp_path / "serial", workers=1).results["experiments"]
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None
+    ) as cluster:
+        out = tmp_path / "dask"
+        outcome = reproduce(
+            out,
+            scale="tiny",
+            scheduler=cluster.scheduler_address,
+            progress=False,
+            experiments=toys(),
+        )
+    torch.set_num_threads(threads)
+    got = outcome.results["experiments"]
+    assert list(got) == list(serial) and outcome.failed == ["p3.toy9"]
+    for exp_id in ("p3.toy1", "p3.toy2", "p3.toy3", "p3.toy4"):
+        assert got[exp_id]["values"]["w"] == serial[exp_id]["values"]["w"]
+        assert got[exp_id]["values"]["noisy"] == serial[exp_id]["values"]["noisy"]
+    assert sorted(builds(out)) == [
+        "data",
+        "model-9",
+        "model-9",
+        "model1",
+        "model2",
+        "model3",
+        "model4",
+    ]
+    assert any(s.get("ahead") and not s["cached"] for s in got["p3.toy1"]["stages"])
 
 
 def test_executor_slots():

@@ -9,8 +9,12 @@ graph instead:
 * every **stage** the selected experiments declare (``Experiment.stages``,
   :mod:`~anticipation.experiments.stage_tasks`) is one task, submitted once the stages it reads
   (:attr:`~anticipation.experiments.stage_tasks.StageTask.after`) are built;
-* every **experiment** is one task, submitted once its declared stages are built; inside it,
-  ``ctx.map`` runs in the worker's own process (a worker cannot hand tasks to its pool).
+* on a pool of local processes, every **experiment** is one task, submitted once its declared
+  stages are built; inside it, ``ctx.map`` runs in the worker's own process (a worker cannot
+  hand tasks to its pool). A Dask cluster's workers run several tasks as threads of one process
+  and experiments draw figures (pyplot is not thread-safe), so there the experiments run in
+  this process, one after the other, once the cluster has built every declared stage, their
+  ``ctx.map`` tasks on the cluster as before.
 
 At most as many tasks run as the executor has slots, stages first (they unblock the most), then
 experiments in report order. Stored results are reused in this process before anything is sent.
@@ -22,7 +26,8 @@ environment of a ``ctx.map`` task.
 
 A stage task that fails is logged and left to its experiments, which build it again and record
 the error as their own failure; an experiment that cannot be pickled (a test's lambda) runs in
-this process after the others; a full disk stops the run as it does in the sequential loop.
+this process after the others, as on Dask; a full disk stops the run as it does in the
+sequential loop.
 """
 
 from __future__ import annotations
@@ -30,7 +35,7 @@ from __future__ import annotations
 import pickle
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
@@ -47,7 +52,12 @@ from anticipation.experiments.driver.runner import (
     stored_entry,
 )
 from anticipation.experiments.stage_tasks import StageTask, closure
-from anticipation.experiments.sweep import _PinnedTask, executor_slots, task_threads
+from anticipation.experiments.sweep import (
+    LocalProcessPool,
+    _PinnedTask,
+    executor_slots,
+    task_threads,
+)
 
 __all__ = ["build_stage_task", "run_experiment_task", "run_scheduled"]
 
@@ -77,16 +87,19 @@ def _picklable(experiment: Experiment) -> bool:
 class _Graph:
     """The stage and experiment nodes of a run and which of them are built, sent or done."""
 
-    def __init__(self, experiments: Sequence[Experiment], plan_ctx: RunContext) -> None:
+    def __init__(
+        self, declaring: Sequence[Experiment], sent: Sequence[Experiment], plan_ctx: RunContext
+    ) -> None:
+        """The stages ``declaring`` declare and the experiments ``sent`` to the executor."""
         self.needs = {
-            e.id: closure(e.stages(plan_ctx)) if e.stages is not None else [] for e in experiments
+            e.id: closure(e.stages(plan_ctx)) if e.stages is not None else [] for e in declaring
         }
-        self.stages = closure(t for e in experiments for t in self.needs[e.id])
+        self.stages = closure(t for e in declaring for t in self.needs[e.id])
         self.asker: dict[StageTask, str] = {}
-        for e in experiments:
+        for e in declaring:
             for task in self.needs[e.id]:
                 self.asker.setdefault(task, e.id)
-        self.experiments = list(experiments)
+        self.experiments = list(sent)
         self.built: set[StageTask] = set()
         self.sent: set[Any] = set()
 
@@ -127,8 +140,12 @@ def run_scheduled(
         else:
             entries[e.id] = entry
             log(summary_line(e.id, entry))
-    remote = [e for e in todo if _picklable(e)]
-    graph = _Graph(remote, RunContext(out_dir=out_dir, scale=scale, seed=seed, progress=False))
+    # experiments draw figures (pyplot is not thread-safe): only to one-task-per-process pools
+    one_per_process = isinstance(executor, LocalProcessPool | ProcessPoolExecutor)
+    remote = [e for e in todo if one_per_process and _picklable(e)]
+    graph = _Graph(
+        todo, remote, RunContext(out_dir=out_dir, scale=scale, seed=seed, progress=False)
+    )
     built_logs: dict[str, list[dict[str, Any]]] = {e.id: [] for e in todo}
     slots = max(1, executor_slots(executor))
     args = (str(out_dir), scale, seed)
@@ -152,7 +169,7 @@ def run_scheduled(
                     log(summary_line(node.id, entries[node.id]))
                     bar.update(1)
         for e in todo:
-            if e.id not in entries:  # not picklable: in this process, with the executor
+            if e.id not in entries:  # not sent: in this process, with the executor
                 entries[e.id] = run_one(e, out_dir, scale, seed, executor, rerun, progress, bar)
                 log(summary_line(e.id, entries[e.id]))
                 bar.update(1)
