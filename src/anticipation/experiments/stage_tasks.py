@@ -12,7 +12,7 @@ a stage's key and seed come from its parameters, never from where or when it was
 
 A declaration is an optimisation, not a contract the experiment depends on: a stage it asks
 for and did not declare is built when asked, as before; a declared stage it never asks for is
-work done for nothing (``tests/experiments/test_stage_declarations.py`` checks that the
+work done for nothing (``tests/e2e/test_reproduce_tiny.py`` checks that the
 declarations of the shipped experiments name exactly the training stages they use).
 
 Example:

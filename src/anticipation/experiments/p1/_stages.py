@@ -5,7 +5,7 @@ stage_tasks`): the exploration dataset, the forward-model trainings and the deno
 (with their Neural Gas initialisations) that its ``measure`` will ask the pipeline for
 (:mod:`~anticipation.experiments.p1._pipeline`). The forward model is the run context's
 (``ctx.forward_model``: a twin for the transport model declares the transport trainings).
-``tests/experiments/test_stage_declarations.py`` checks every declaration against the stages the
+``tests/e2e/test_reproduce_tiny.py`` checks every declaration against the stages the
 experiment asks for at tiny scale.
 """
 
