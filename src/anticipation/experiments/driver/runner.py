@@ -115,7 +115,7 @@ def run_one(
     stored = stored_path(ctx.cache_dir, experiment.id, key)
     start = time.perf_counter()
     if not rerun:
-        entry = stored_entry(experiment, out_dir, scale, seed)
+        entry = _reused(stored, out_dir, start)
         if entry is not None:
             return entry
     try:
@@ -177,6 +177,11 @@ def stored_entry(
     start = time.perf_counter()
     cache_dir = RunContext(out_dir=out_dir, scale=scale, seed=seed).cache_dir
     stored = stored_path(cache_dir, experiment.id, result_key(experiment, scale, seed))
+    return _reused(stored, out_dir, start)
+
+
+def _reused(stored: Path, out_dir: Path, start: float) -> dict[str, Any] | None:
+    """The entry stored at ``stored`` if valid (marked cached, timed from ``start``)."""
     reused = load_stored(stored, out_dir)
     if reused is None:
         return None

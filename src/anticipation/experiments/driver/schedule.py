@@ -33,7 +33,6 @@ sequential loop.
 from __future__ import annotations
 
 import pickle
-import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from pathlib import Path
@@ -69,11 +68,12 @@ def build_stage_task(task: StageTask, out_dir: str, scale: str, seed: int) -> li
     return ctx.stage_log
 
 
-def run_experiment_task(
-    experiment: Experiment, out_dir: str, scale: str, seed: int, rerun: bool
-) -> dict[str, Any]:
-    """Run one experiment in a worker (its ``ctx.map`` in the same process); return its entry."""
-    return run_one(experiment, Path(out_dir), scale, seed, None, rerun, False, None)
+def run_experiment_task(experiment: Experiment, out_dir: str, scale: str, seed: int) -> dict:
+    """Run one experiment in a worker (its ``ctx.map`` in the same process); return its entry.
+
+    The driver has already found no stored result to reuse, so the worker does not look again.
+    """
+    return run_one(experiment, Path(out_dir), scale, seed, None, True, False, None)
 
 
 def _picklable(experiment: Experiment) -> bool:
@@ -155,7 +155,7 @@ def run_scheduled(
         in_flight: dict[Future, StageTask | Experiment] = {}
         while len(graph.sent) < len(graph.stages) + len(remote) or in_flight:
             for node in graph.ready()[: slots - len(in_flight)]:
-                in_flight[_submit(executor, node, args, rerun)] = node
+                in_flight[_submit(executor, node, args)] = node
                 graph.sent.add(node if isinstance(node, StageTask) else node.id)
             bar.set_postfix_str(", ".join(_name(n) for n in in_flight.values()))
             done, _ = wait(in_flight, return_when=FIRST_COMPLETED)
@@ -178,13 +178,11 @@ def run_scheduled(
     return {e.id: entries[e.id] for e in experiments}
 
 
-def _submit(executor: Executor, node: StageTask | Experiment, args: tuple, rerun: bool) -> Future:
+def _submit(executor: Executor, node: StageTask | Experiment, args: tuple) -> Future:
     """Send one node with the threads and device environment of a ``ctx.map`` task."""
-    if isinstance(node, StageTask):
-        fn = _PinnedTask(build_stage_task, task_threads(), False, _device.environment())
-        return executor.submit(fn, node, *args)
-    fn = _PinnedTask(run_experiment_task, task_threads(), False, _device.environment())
-    return executor.submit(fn, node, *args, rerun)
+    task = build_stage_task if isinstance(node, StageTask) else run_experiment_task
+    fn = _PinnedTask(task, task_threads(), False, _device.environment())
+    return executor.submit(fn, node, *args)
 
 
 def _name(node: StageTask | Experiment) -> str:
@@ -203,11 +201,10 @@ def _stage_log(future: Future, task: StageTask, log: Callable[[str], None]) -> l
 
 
 def _entry(future: Future, experiment: Experiment) -> dict[str, Any]:
-    """The entry of a finished experiment task (a lost worker becomes a failed entry)."""
-    start = time.perf_counter()
+    """The entry of a finished experiment task (a lost worker becomes a failed entry, 0 s)."""
     try:
         return future.result()
     except Exception as exc:
         if disk_full(exc):
             raise
-        return failed_entry(experiment, exc, time.perf_counter() - start, [])
+        return failed_entry(experiment, exc, 0.0, [])
