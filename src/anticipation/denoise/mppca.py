@@ -188,6 +188,14 @@ class MixturePPCA(BaseEM):
         self._validate_params()
         dev = resolve_device(device, where="MixturePPCA.fit")
         t = _as_data(x, "MixturePPCA.fit", dev)
+        self._check_fit_data(t, "MixturePPCA.fit")
+        self.n_features_in_ = t.shape[1]
+        self.n_splits_ = 0
+        self._fit_em(t, resolve_rng(self.seed), means_init)
+        return self
+
+    def _check_fit_data(self, t: torch.Tensor, where: str) -> None:
+        """A :class:`ConfigError` unless q ≤ d and m ≤ N for the training data ``t`` (N, d)."""
         d = t.shape[1]
         if self.n_components > d:
             raise ConfigError(
@@ -196,13 +204,9 @@ class MixturePPCA(BaseEM):
             )
         if self.n_units > t.shape[0]:
             raise ConfigError(
-                f"MixturePPCA.fit: n_units={self.n_units} exceeds the {t.shape[0]} data points; "
+                f"{where}: n_units={self.n_units} exceeds the {t.shape[0]} data points; "
                 "decrease n_units"
             )
-        self.n_features_in_ = d
-        self.n_splits_ = 0
-        self._fit_em(t, resolve_rng(self.seed), means_init)
-        return self
 
     def score_samples(self, x: Any) -> np.ndarray:
         """Log-likelihood ln p(x) of each row of ``x`` (N, d) under the mixture -> (N,)."""
@@ -368,31 +372,62 @@ class MixturePPCA(BaseEM):
         """Remove units with prior < (q + 2)/N and split the largest, keeping m (P1 §3.4)."""
         if not self.split or self.n_units < 2:
             return
-        n = x.shape[0]
-        threshold = (self.n_components + 2) / n
         lead_vec, lead_val = (a.cpu().numpy() for a in self._lead)
-        for _ in range(self.n_units):
-            low = np.flatnonzero(self.weights_ < threshold)
-            if low.size == 0:
-                break
-            dead = int(low[np.argmin(self.weights_[low])])
-            order = np.argsort(-self.weights_)
-            big = int(order[0] if order[0] != dead else order[1])
-            if self.weights_[big] / 2 < threshold:
-                break  # splitting would only create another unit below the threshold
-            off = SPLIT_OFFSET * math.sqrt(lead_val[big]) * lead_vec[big]
-            for name in ("components_", "explained_variance_", "noise_variance_"):
-                arr = getattr(self, name)
-                arr[dead] = arr[big]
-            self.means_[dead] = self.means_[big] - off
-            self.means_[big] = self.means_[big] + off
-            self.weights_[big] /= 2
-            self.weights_[dead] = self.weights_[big]
-            lead_vec[dead], lead_val[dead] = lead_vec[big], lead_val[big]
-            self.n_splits_ += 1
+        self.n_splits_ += split_weak_units(
+            self.weights_,
+            self.means_,
+            (self.components_, self.explained_variance_, self.noise_variance_),
+            lead_vec,
+            lead_val,
+            threshold=(self.n_components + 2) / x.shape[0],
+        )
 
     def _to_numpy(self) -> None:
         for name in ("means_", "weights_", "components_", "explained_variance_", "noise_variance_"):
             v = getattr(self, name)
             if isinstance(v, torch.Tensor):
                 setattr(self, name, v.cpu().numpy().copy())
+
+
+def split_weak_units(
+    weights: np.ndarray,
+    means: np.ndarray,
+    subspaces: tuple[np.ndarray, ...],
+    lead_vec: np.ndarray,
+    lead_val: np.ndarray,
+    threshold: float,
+) -> int:
+    """P1's remove-and-split on one mixture's parameters, in place; returns the splits done.
+
+    While a unit's prior is below ``threshold`` ((q + 2)/N), the weakest such unit is removed
+    and the unit with the largest prior is split in two along its leading axis (module
+    docstring); stops when splitting would only make another unit below the threshold.
+
+    Args:
+        weights: (m,) priors.
+        means: (m, d) centres.
+        subspaces: the per-unit arrays a split copies from the parent (U, Λ, σ²), each (m, ...).
+        lead_vec: (m, d) leading eigenvector of each unit's covariance.
+        lead_val: (m,) its eigenvalue.
+        threshold: the smallest prior a unit may keep.
+    """
+    splits = 0
+    for _ in range(weights.shape[0]):
+        low = np.flatnonzero(weights < threshold)
+        if low.size == 0:
+            break
+        dead = int(low[np.argmin(weights[low])])
+        order = np.argsort(-weights)
+        big = int(order[0] if order[0] != dead else order[1])
+        if weights[big] / 2 < threshold:
+            break  # splitting would only create another unit below the threshold
+        off = SPLIT_OFFSET * math.sqrt(lead_val[big]) * lead_vec[big]
+        for arr in subspaces:
+            arr[dead] = arr[big]
+        means[dead] = means[big] - off
+        means[big] = means[big] + off
+        weights[big] /= 2
+        weights[dead] = weights[big]
+        lead_vec[dead], lead_val[dead] = lead_vec[big], lead_val[big]
+        splits += 1
+    return splits

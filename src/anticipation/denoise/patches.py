@@ -37,7 +37,9 @@ projections y_i and the cross terms x·c_i; with ξᵀξ = xᵀx − 2 xᵀc_i +
 is the literal per-tile, per-unit loop of Algorithm 1 (the reference and the benchmark baseline).
 
 **Devices** (issue 17). ``fit(..., device=...)`` runs every tile's EM on a torch device (the
-Neural Gas initialisation stays a NumPy computation on the host), ``load(path, device=...)``
+Neural Gas initialisation stays a NumPy computation on the host; on a GPU the 100 mixtures are
+fitted together in a few batches, :func:`~anticipation.denoise.mppca_batched.fit_many`, on the
+CPU one after the other, the faster there: :func:`_batched_em`), ``load(path, device=...)``
 and :meth:`PatchDenoiser.to` put the packed matrices there, and :meth:`PatchDenoiser.transform`
 denoises there, returning the images on the device they came from. The fitted mixtures
 themselves are NumPy arrays, so the model file is the same whichever device fitted it.
@@ -68,6 +70,7 @@ from tqdm.auto import tqdm
 from anticipation._estimator import Estimator, InstanceOf, Interval, Options
 from anticipation._seeding import resolve_rng
 from anticipation.denoise.mppca import MixturePPCA
+from anticipation.denoise.mppca_batched import fit_many
 from anticipation.denoise.neural_gas import neural_gas_many
 from anticipation.denoise.novelty import NOVELTY_QUANTILES, novelty_thresholds
 from anticipation.device import resolve_device
@@ -150,6 +153,20 @@ def forward_prediction_noise(forward: Any, dataset: Any, blank_threshold: float 
     commands = np.asarray(dataset.commands, dtype=np.float32)
     predicted = forward.predict(frames[dataset.src], commands)
     return patch_prediction_noise(predicted, frames[dataset.dst], blank_threshold)
+
+
+def _batched_em(device: torch.device) -> bool:
+    """Whether :meth:`PatchDenoiser.fit` fits the 100 mixtures as batches (``fit_many``).
+
+    On a GPU: one set of batched kernels per EM step instead of 100 sets of small ones and
+    100 host round trips. Not on the CPU, where each tile's EM is already bound by its own
+    arithmetic (64 × 64 eigendecompositions, the E-step's products) and the padding to a
+    batch's largest tile costs what the saved overhead gains: on the quick scale's data
+    (one thread, AVX2, 2026-12-18) 21.9–23.6 → 20.3–20.5 s at q = 0, 24.6 → 23.5 s at q = 5,
+    31.4 → 33.8 s at q = 20. Both give the same mixtures to rounding
+    (``tests/denoise/test_mppca_batched.py``).
+    """
+    return device.type != "cpu"
 
 
 _PACKS_KEPT = 4
@@ -342,29 +359,40 @@ class PatchDenoiser(Estimator):
                 "PatchDenoiser.fit: means_init must be 100 arrays (m_k, 64) from neural_gas_init "
                 "on the same images"
             )
-        self.mixtures_: list[MixturePPCA | None] = []
         q = self.n_components
-        bar = tqdm(
+        self.mixtures_: list[MixturePPCA | None] = [
+            MixturePPCA(
+                n_units=m[k],
+                n_components=q,
+                n_iter=self.n_iter,
+                split=self.split,
+                reg=self.reg,
+                seed=rng,
+                progress=False,
+            )
+            if m[k]
+            else None
+            for k in range(N_TILES)
+        ]
+        live = [k for k in range(N_TILES) if m[k]]
+        with tqdm(
             total=N_TILES,
+            initial=N_TILES - len(live),
             desc=f"mixtures of PPCA (q={q})",
             disable=None if self.progress is None else not self.progress,
-        )
-        for k in range(N_TILES):
-            if m[k] == 0:
-                self.mixtures_.append(None)
-            else:
-                mix = MixturePPCA(
-                    n_units=m[k],
-                    n_components=q,
-                    n_iter=self.n_iter,
-                    split=self.split,
-                    reg=self.reg,
-                    seed=rng,
-                    progress=False,
+        ) as bar:
+            if _batched_em(dev):
+                fit_many(
+                    [self.mixtures_[k] for k in live],
+                    [per_tile[k] for k in live],
+                    [means_init[k] for k in live],
+                    device=dev,
+                    on_batch=bar.update,
                 )
-                self.mixtures_.append(mix.fit(per_tile[k], means_init=means_init[k], device=dev))
-            bar.update(1)
-        bar.close()
+            else:
+                for k in live:
+                    self.mixtures_[k].fit(per_tile[k], means_init=means_init[k], device=dev)
+                    bar.update(1)
         self._device = dev
         self._pack()
         self.calibrate_novelty(images)
