@@ -9,7 +9,8 @@ assertions). Usage::
     .venv/bin/python benchmarks/run_all.py threads    # only bench_threads.py
 
 The scripts it runs (every ``bench_*.py`` here): anticipation, collect, drive, render,
-threads (torch threads idle and beside a busy process, issue 17), training, transport.
+threads (torch threads idle and beside a busy process, issue 17), training, transport,
+denoiser_em (the tile mixtures' EM one by one and batched).
 """
 
 from __future__ import annotations

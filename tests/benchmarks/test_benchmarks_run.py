@@ -55,3 +55,8 @@ def test_bench_transport_reports_every_ratio():
 def test_bench_threads_reports_each_load_and_thread_count():
     out = _run("bench_threads.py", "--patterns", "32", "--batch", "16", "--reps", "1")
     assert "idle" in out and "busy" in out and "ratio" in out, out
+
+
+def test_bench_denoiser_em_reports_both_paths_against_the_floor():
+    out = _run("bench_denoiser_em.py", "--frames", "40", "--steps", "3")
+    assert out.count("× floor") == 6 and "batched / one by one" in out, out

@@ -163,7 +163,9 @@ def _batched_em(device: torch.device) -> bool:
     arithmetic (64 × 64 eigendecompositions, the E-step's products) and the padding to a
     batch's largest tile costs what the saved overhead gains: on the quick scale's data
     (one thread, AVX2, 2026-12-18) 21.9–23.6 → 20.3–20.5 s at q = 0, 24.6 → 23.5 s at q = 5,
-    31.4 → 33.8 s at q = 20. Both give the same mixtures to rounding
+    31.4 → 33.8 s at q = 20 (on the sparser synthetic frames of
+    ``benchmarks/bench_denoiser_em.py`` batching gains 20–40 %; paper-scale tiles are six
+    times larger than the quick ones). Both give the same mixtures to rounding
     (``tests/denoise/test_mppca_batched.py``).
     """
     return device.type != "cpu"
