@@ -17,7 +17,9 @@ Each figure is printed with its floating-point work as a fraction of the GEMM ra
 single images) its weight traffic as a fraction of the bandwidth. Weights are random (speed
 does not depend on their values). Targets (issue 4, 2 cores): one image ≤ 2 ms per step, a batch
 of 256 ≤ 200 µs per image, expansion ≤ 30 µs per candidate (forward part). P1: 0.05 s + 0.05 s
-per step on an Athlon 1800+.
+per step on an Athlon 1800+. Issue 17's, relative to this machine: one image's step ≤ 1.2 ×
+the time to read its weights once at the copy bandwidth, a batch of 256 ≤ 2 × its FLOP at
+the GEMM rate per image.
 
 Usage: ``.venv/bin/python benchmarks/bench_anticipation.py [--threads 2] [--units 64]``.
 """
@@ -158,6 +160,15 @@ def main() -> None:
         f"targets: step 1 image {t_s1 * 1e3:.2f} ms (<= 2 ms: {t_s1 <= 2e-3}); "
         f"batch 256 {t_s256 / 256 * 1e6:.0f} µs/image (<= 200: {t_s256 / 256 <= 200e-6}); "
         f"expand {t_e / 1024 * 1e6:.1f} µs/candidate (<= 30: {t_e / 1024 <= 30e-6})"
+    )
+    # issue 17's machine-relative targets: one image against the time to read its weights
+    # once at the copy bandwidth; a batch of 256 against its FLOP at the GEMM rate
+    bw_ratio = t_s1 / ((f_bytes + d_bytes) / bw)
+    flop_ratio = (t_s256 / 256) / ((f_flops + d_flops) / rate)
+    print(
+        f"issue 17: step 1 image {bw_ratio:.2f} x its bandwidth bound (<= 1.2: "
+        f"{bw_ratio <= 1.2}); batch 256 {flop_ratio:.2f} x its FLOP bound per image "
+        f"(<= 2: {flop_ratio <= 2})"
     )
 
 

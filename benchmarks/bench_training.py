@@ -122,7 +122,7 @@ def main() -> None:
     print(
         f"GEMM on the epoch's shapes: {srate / 1e9:.1f} useful GFLOP/s "
         f"({srate / rate:.2f} of the square rate); epoch / (FLOP / that rate): "
-        f"{epoch / (flops / srate):5.2f}x"
+        f"{epoch / (flops / srate):5.2f}x (issue 17's target <= 1.3x)"
     )
     print(
         f"autograd unfold+bmm (scaled from {n_ag} patterns):  {ag:8.2f} s   "
