@@ -10,7 +10,8 @@ assertions). Usage::
 
 The scripts it runs (every ``bench_*.py`` here): anticipation, collect, drive, render,
 threads (torch threads idle and beside a busy process, issue 17), training, transport,
-denoiser_em (the tile mixtures' EM one by one and batched).
+denoiser_em (the tile mixtures' EM one by one and batched), device (issue 17's GPU targets beside
+the CPU: the script to run when a GPU is lent).
 """
 
 from __future__ import annotations

@@ -60,3 +60,8 @@ def test_bench_threads_reports_each_load_and_thread_count():
 def test_bench_denoiser_em_reports_both_paths_against_the_floor():
     out = _run("bench_denoiser_em.py", "--frames", "40", "--steps", "3")
     assert out.count("× floor") == 6 and "batched / one by one" in out, out
+
+
+def test_bench_device_times_the_epoch_and_the_step_on_the_cpu_without_a_gpu():
+    out = _run("bench_device.py", "--device", "cpu", "--patterns", "40", "--batch", "8")
+    assert "Eq. 1 epoch" in out and "step, batch 8" in out and "left out" in out, out
