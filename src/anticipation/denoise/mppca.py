@@ -348,18 +348,9 @@ class MixturePPCA(BaseEM):
         covs = torch.bmm(z.transpose(1, 2), z) / rs.clamp_min(1e-300)[:, None, None]
         idx = torch.nonzero(has).flatten()
         if idx.numel():
-            evals, evecs = torch.linalg.eigh(covs[idx])  # ascending
-            evals = evals.flip(-1).clamp_min(self.reg)
-            evecs = evecs.flip(-1)
-            lams[idx] = evals[:, :q]
-            comps[idx] = evecs[:, :, :q]
-            if q < d:
-                s2s[idx] = evals[:, q:].mean(-1).clamp_min(self.reg)
-            else:
-                s2s[idx] = self.reg
-            lams[idx] = torch.maximum(lams[idx], s2s[idx, None])
-            lead_vec[idx] = evecs[:, :, 0]
-            lead_val[idx] = evals[:, 0]
+            lams[idx], comps[idx], s2s[idx], lead_vec[idx], lead_val[idx] = ppca_from_covariances(
+                covs[idx], q, self.reg
+            )
         self.means_ = means
         self.components_ = comps
         self.explained_variance_ = lams
@@ -387,6 +378,28 @@ class MixturePPCA(BaseEM):
             v = getattr(self, name)
             if isinstance(v, torch.Tensor):
                 setattr(self, name, v.cpu().numpy().copy())
+
+
+def ppca_from_covariances(
+    covs: torch.Tensor, q: int, reg: float
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The closed-form PPCA M-step of units with weighted covariances ``covs`` (k, d, d).
+
+    Returns:
+        ``(Λ (k, q), U (k, d, q), σ² (k,), leading eigenvector (k, d), its eigenvalue (k,))``:
+        the q leading eigenpairs (eigenvalues floored at ``reg``), σ² the mean of the d − q
+        others (``reg`` when q = d), and Λ floored at σ².
+    """
+    d = covs.shape[-1]
+    evals, evecs = torch.linalg.eigh(covs)  # ascending
+    evals = evals.flip(-1).clamp_min(reg)
+    evecs = evecs.flip(-1)
+    if q < d:
+        s2 = evals[:, q:].mean(-1).clamp_min(reg)
+    else:
+        s2 = torch.full_like(evals[:, 0], reg)
+    lams = torch.maximum(evals[:, :q], s2[:, None])
+    return lams, evecs[:, :, :q], s2, evecs[:, :, 0], evals[:, 0]
 
 
 def split_weak_units(

@@ -27,7 +27,13 @@ from typing import Any
 import numpy as np
 import torch
 
-from anticipation.denoise.mppca import LOG_2PI, MixturePPCA, _as_data, split_weak_units
+from anticipation.denoise.mppca import (
+    LOG_2PI,
+    MixturePPCA,
+    _as_data,
+    ppca_from_covariances,
+    split_weak_units,
+)
 from anticipation.device import resolve_device
 from anticipation.errors import ConfigError
 
@@ -270,15 +276,9 @@ class _BatchEM:
         covs /= rs.clamp_min(1e-300)[:, None, None]
         idx = torch.nonzero(has).flatten()
         if idx.numel():
-            evals, evecs = torch.linalg.eigh(covs[idx])  # ascending
-            evals = evals.flip(-1).clamp_min(self.reg)
-            evecs = evecs.flip(-1)
-            lams[idx] = evals[:, :q]
-            comps[idx] = evecs[:, :, :q]
-            s2s[idx] = evals[:, q:].mean(-1).clamp_min(self.reg) if q < d else self.reg
-            lams[idx] = torch.maximum(lams[idx], s2s[idx, None])
-            lead_vec[idx] = evecs[:, :, 0]
-            lead_val[idx] = evals[:, 0]
+            lams[idx], comps[idx], s2s[idx], lead_vec[idx], lead_val[idx] = ppca_from_covariances(
+                covs[idx], q, self.reg
+            )
         host = {
             "means": means.reshape(g, m_max, d),
             "components": comps.reshape(g, m_max, d, q),
