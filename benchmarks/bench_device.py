@@ -18,7 +18,7 @@ This is the script to run when a GPU is lent (``device`` tool): one run prints e
 issue 17 asks for with the device it ran on; on a machine without a GPU it times the CPU alone.
 
 Usage: ``.venv/bin/python benchmarks/bench_device.py [--device auto] [--threads 2]
-[--patterns 9443] [--batch 4096] [--forward DIR --denoiser DIR]``.
+[--patterns 9443] [--batch 4096] [--forward DIR --denoiser DIR] [--depth 10]``.
 """
 
 from __future__ import annotations
@@ -82,8 +82,10 @@ def step_seconds_per_image(batch: int, device: torch.device) -> float:
     return _timed(lambda: den.transform(fwd.predict(images, commands)), device) / batch
 
 
-def search_seconds(forward: str, denoiser: str, device: torch.device) -> tuple[float, int]:
-    """The depth-10 recursive-search sweep over the 16 dead-end set-ups; (seconds, steps)."""
+def search_seconds(
+    forward: str, denoiser: str, device: torch.device, depth: int = 10
+) -> tuple[float, int]:
+    """The recursive-search sweep to ``depth`` over the 16 dead-end set-ups; (seconds, steps)."""
     from anticipation.sensing.retina import Retina
     from anticipation.simulate import load_anticipator
     from anticipation.simulate.plans import retina_sectors
@@ -104,10 +106,10 @@ def search_seconds(forward: str, denoiser: str, device: torch.device) -> tuple[f
     out: dict = {}
 
     def sweep() -> None:
-        out.update(RecursiveSearch().sweep(ant, start, sectors, range(11)))
+        out.update(RecursiveSearch().sweep(ant, start, sectors, range(depth + 1)))
 
     seconds = _timed(sweep, device, repeat=1)
-    return seconds, int(np.sum(out[10].computed_steps))
+    return seconds, int(np.sum(out[depth].computed_steps))
 
 
 def main() -> None:
@@ -118,6 +120,7 @@ def main() -> None:
     ap.add_argument("--batch", type=int, default=4096)
     ap.add_argument("--forward", help="a trained forward-model directory (for the search)")
     ap.add_argument("--denoiser", help="a trained denoiser directory (for the search)")
+    ap.add_argument("--depth", type=int, default=10, help="the search's depth (issue 17: 10)")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     dev = resolve_device(args.device, where="bench_device")
@@ -145,10 +148,11 @@ def main() -> None:
         steps: dict[str, int] = {}
 
         def search(d: torch.device) -> float:
-            seconds, steps[str(d)] = search_seconds(args.forward, args.denoiser, d)
+            seconds, steps[str(d)] = search_seconds(args.forward, args.denoiser, d, args.depth)
             return seconds
 
-        rows.append(("search", "recursive search to depth 10, 16 set-ups", "s", 1.0, search))
+        label = f"recursive search to depth {args.depth}, 16 set-ups"
+        rows.append(("search", label, "s", 1.0, search))
     else:
         print("recursive search: left out (needs --forward and --denoiser, trained models)")
     for key, label, unit, scale, fn in rows:

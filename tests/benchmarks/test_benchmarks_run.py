@@ -10,6 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 BENCH = Path(__file__).resolve().parents[2] / "benchmarks"
@@ -65,3 +66,31 @@ def test_bench_denoiser_em_reports_both_paths_against_the_floor():
 def test_bench_device_times_the_epoch_and_the_step_on_the_cpu_without_a_gpu():
     out = _run("bench_device.py", "--device", "cpu", "--patterns", "40", "--batch", "8")
     assert "Eq. 1 epoch" in out and "step, batch 8" in out and "left out" in out, out
+
+
+def test_bench_device_times_the_search_with_trained_models(tmp_path):
+    from _p1_synthetic import make_dataset
+    from anticipation.denoise.patches import PatchDenoiser
+    from anticipation.models.pixel_mlp import PixelForwardModel
+
+    data = make_dataset(np.random.default_rng(0), n_sequences=12, steps=4)
+    PixelForwardModel(epochs=2, progress=False, seed=0).fit(data).save(tmp_path / "forward")
+    PatchDenoiser(units_per_patch=40, t_max_per_unit=20, n_iter=2, progress=False).fit(
+        data.frames
+    ).save(tmp_path / "denoiser")
+    out = _run(
+        "bench_device.py",
+        "--device",
+        "cpu",
+        "--patterns",
+        "40",
+        "--batch",
+        "8",
+        "--forward",
+        str(tmp_path / "forward"),
+        "--denoiser",
+        str(tmp_path / "denoiser"),
+        "--depth",
+        "2",
+    )
+    assert "recursive search to depth 2, 16 set-ups" in out and "steps computed" in out, out
