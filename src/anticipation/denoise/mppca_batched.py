@@ -54,6 +54,7 @@ def fit_many(
     device: Any = None,
     max_elements: int = MAX_ELEMENTS,
     on_batch: Any = None,
+    batched: bool = True,
 ) -> list[MixturePPCA]:
     """Fit ``mixtures[k]`` to ``data[k]`` (N_k, d) from ``means_init[k]`` (m_k, d), every k.
 
@@ -68,6 +69,8 @@ def fit_many(
         device: where the EM runs (as in :meth:`MixturePPCA.fit`).
         max_elements: bound on one batch's largest intermediate (speed and memory only).
         on_batch: optional callable(number of mixtures just fitted), e.g. a progress bar.
+        batched: ``False`` fits each mixture alone, one after the other (what the CPU runs
+            faster on large tiles: ``patches._batched_em``).
 
     Returns:
         ``list(mixtures)``, fitted.
@@ -78,9 +81,8 @@ def fit_many(
             f"{len(means_init)} initialisations; allowed: one of each per mixture"
         )
     dev = resolve_device(device, where="fit_many")
-    if len({tuple(getattr(m, a) for a in _SHARED) for m in mixtures}) > 1 or any(
-        m.tol > 0 for m in mixtures
-    ):
+    unlike = len({tuple(getattr(m, a) for a in _SHARED) for m in mixtures}) > 1
+    if not batched or unlike or any(m.tol > 0 for m in mixtures):
         for mix, x, c in zip(mixtures, data, means_init, strict=True):
             mix.fit(x, means_init=c, device=dev)
             if on_batch is not None:

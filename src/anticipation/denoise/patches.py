@@ -383,18 +383,14 @@ class PatchDenoiser(Estimator):
             desc=f"mixtures of PPCA (q={q})",
             disable=None if self.progress is None else not self.progress,
         ) as bar:
-            if _batched_em(dev):
-                fit_many(
-                    [self.mixtures_[k] for k in live],
-                    [per_tile[k] for k in live],
-                    [means_init[k] for k in live],
-                    device=dev,
-                    on_batch=bar.update,
-                )
-            else:
-                for k in live:
-                    self.mixtures_[k].fit(per_tile[k], means_init=means_init[k], device=dev)
-                    bar.update(1)
+            fit_many(
+                [self.mixtures_[k] for k in live],
+                [per_tile[k] for k in live],
+                [means_init[k] for k in live],
+                device=dev,
+                on_batch=bar.update,
+                batched=_batched_em(dev),
+            )
         self._device = dev
         self._pack()
         self.calibrate_novelty(images)
