@@ -74,8 +74,7 @@ def main() -> None:
     print(f"{'eigendecompositions alone (floor)':38s} {floor:7.2f} s")
     for q in (0, 5, 20):
         t = time.perf_counter()
-        for mix, x, c in zip(_mixtures(den, per_tile, q), per_tile, centres, strict=True):
-            mix.fit(x, means_init=c)
+        fit_many(_mixtures(den, per_tile, q), per_tile, centres, batched=False)
         alone = time.perf_counter() - t
         t = time.perf_counter()
         fit_many(_mixtures(den, per_tile, q), per_tile, centres)

@@ -64,13 +64,12 @@ def test_fit_many_equals_each_mixture_fitted_alone(q, seed, sizes, max_elements)
 def test_batches_cover_every_mixture_once_within_the_bounds():
     n = [1500, 1400, 90, 80, 12, 1500]
     m = [16, 15, 1, 1, 1, 16]
-    mixes = [MixturePPCA(n_units=mk, n_components=5) for mk in m]
-    groups = _batches(n, m, mixes, max_elements=1 << 24)
+    groups = _batches(n, m, 5, max_elements=1 << 24)
     assert sorted(k for g in groups for k in g) == list(range(len(n)))
     for g in groups:
         padded = len(g) * max(n[k] for k in g) * max(m[k] for k in g)
         assert padded <= 1.25 * sum(n[k] * m[k] for k in g)
-    assert all(len(g) == 1 for g in _batches(n, m, mixes, max_elements=1))
+    assert all(len(g) == 1 for g in _batches(n, m, 5, max_elements=1))
 
 
 def test_grouped_scatter_is_the_sum_of_outer_products(rng):

@@ -101,9 +101,8 @@ def fit_many(
             )
         xs.append(t)
         inits.append(init)
-    for batch in _batches(
-        [x.shape[0] for x in xs], [m.n_units for m in mixtures], mixtures, max_elements
-    ):
+    q = mixtures[0].n_components if mixtures else 0
+    for batch in _batches([x.shape[0] for x in xs], [m.n_units for m in mixtures], q, max_elements):
         _BatchEM(
             [mixtures[k] for k in batch], [xs[k] for k in batch], [inits[k] for k in batch], dev
         ).fit()
@@ -112,17 +111,13 @@ def fit_many(
     return list(mixtures)
 
 
-def _batches(
-    n: list[int], m: list[int], mixtures: Sequence[MixturePPCA], max_elements: int
-) -> list[list[int]]:
+def _batches(n: list[int], m: list[int], q: int, max_elements: int) -> list[list[int]]:
     """Mixture indices in groups (largest N·m first) that are fitted as one batch.
 
     A group's padded G × N × m × max(q, 1) stays within ``max_elements`` and its padded
     G × N × m within :data:`MAX_PADDING` times the sum of its mixtures' own N × m.
     """
-    if not mixtures:
-        return []
-    width = max(mixtures[0].n_components, 1)
+    width = max(q, 1)
     groups: list[list[int]] = []
     n_max = m_max = work = 0
     for k in sorted(range(len(n)), key=lambda i: (-n[i] * m[i], i)):
