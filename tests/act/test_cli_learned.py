@@ -95,10 +95,17 @@ def test_learned_plan_turns_away_from_risk_and_stops_when_nothing_is_safe():
         ContactClassifier().predict_proba(x[:1], c[:1])
     clf = ContactClassifier(epochs=5).fit(x, c, y)
     assert clf.predict_proba(x[:4], c[:4]).shape == (4,)
-    plan = LearnedAvoidancePlan(clf, threshold=0.5)
-    cmds, status = plan.decide(np.array([[0.1, 0.2, 0.3], [0.1, 0.9, 0.3], [0.8, 0.9, 0.7]]))
+    plan = LearnedAvoidancePlan(clf, threshold=0.5, forward_bias=0.1)
+    risks = [[0.1, 0.2, 0.3], [0.1, 0.9, 0.3], [0.8, 0.9, 0.7], [0.05, 0.3, 0.4], [0.5, 0.6, 0.5]]
+    risks.append([0.45, 0.55, 0.6])  # forward's bias would win, but it is unsafe: the turn
+    cmds, status = plan.decide(np.array(risks))
+    # forward unless a turn is safer by more than the bias (row 0: 0.2 - 0.1 ties the left
+    # turn's 0.1, and a tie goes straight); row 3 turns although forward's 0.3 is below the
+    # threshold; a dead end when even the least risky candidate reaches the threshold
     assert cmds[0].tolist() == [60, 60] and cmds[1].tolist() == [20, 50]
-    assert status.tolist() == [0, 0, 1] and plan.reader(x[:2]).shape == (2, 3)
+    assert cmds[3].tolist() == [20, 50] and cmds[4].tolist() == [0, 0]
+    assert cmds[5].tolist() == [20, 50]
+    assert status.tolist() == [0, 0, 1, 0, 1, 0] and plan.reader(x[:2]).shape == (2, 3)
 
 
 def test_recording_examples_label_the_views_before_a_bump():

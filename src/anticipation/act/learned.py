@@ -12,10 +12,16 @@ experience: its dataset records every interval that ended at a bumper contact (`
 
 :class:`LearnedAvoidancePlan` replaces the three-sector rules of P1 §4.2: on every mental image
 it reads the learned contact risk of three candidate commands, gentle left ``(20, 50)``,
-forward ``(60, 60)`` and gentle right ``(50, 20)`` mm/s (P1's own speeds), drives forward when
-that is safe (risk below ``threshold``), otherwise turns toward the safer side, and calls the
-arrangement a dead end when no candidate is safe. It has no passage rule: the simulation runs
-to its horizon, and the drive loop keeps going while no dead end lies ahead.
+forward ``(60, 60)`` and gentle right ``(50, 20)`` mm/s (P1's own speeds), takes the least
+risky one (forward's risk lowered by ``forward_bias``, so that it goes straight unless a turn is
+clearly safer) and calls the arrangement a dead end when even that one's risk reaches
+``threshold``. It has no passage rule: the simulation runs to its horizon, and the drive loop
+keeps going while no dead end lies ahead.
+
+What it learns from decides whether it works: from the P1 exploration dataset it stops in front
+of every passage; from a tactile exploration among brick arrangements
+(:mod:`anticipation.act.tactile`) it drives through about half of the validation passages
+(docs/results/act.md, "the learned policy").
 """
 
 from __future__ import annotations
@@ -279,13 +285,17 @@ class LearnedAvoidancePlan:
 
     Attributes:
         classifier: a fitted :class:`ContactClassifier`.
-        threshold: a candidate is safe when its contact risk is below this (0.5; on the
-            validation set-ups no value from 0.2 to 0.9 drives a passage: docs/results/act.md).
+        threshold: the arrangement is a dead end when the least risky candidate's contact
+            risk reaches this (0.5; docs/results/act.md).
+        forward_bias: subtracted from the forward command's risk before the least risky
+            candidate is chosen (0.1; docs/results/act.md): a turn is taken only when it is
+            that much safer than going straight.
         max_steps: step cap per simulation.
     """
 
     classifier: Any = field(compare=False, repr=False)
     threshold: float = 0.5
+    forward_bias: float = 0.1
     max_steps: int = 40
     forward_mm_s: float = 60.0
 
@@ -302,9 +312,11 @@ class LearnedAvoidancePlan:
         from anticipation.simulate.plans import CONTINUE, DEAD_END
 
         r = np.asarray(risks, dtype=np.float64)
-        side = np.where(r[:, 0] <= r[:, 2], 0, 2)
-        choice = np.where(r[:, 1] < self.threshold, 1, side)
-        safe = r[np.arange(len(r)), choice] < self.threshold
+        side = np.where(r[:, 0] <= r[:, 2], 0, 2)  # the safer turn (a tie: left)
+        rows = np.arange(len(r))
+        choice = np.where(r[:, 1] - self.forward_bias <= r[rows, side], 1, side)  # tie: forward
+        choice = np.where((choice == 1) & (r[:, 1] >= self.threshold), side, choice)
+        safe = r[rows, choice] < self.threshold
         commands = CANDIDATES[choice].copy()
         status = np.where(safe, CONTINUE, DEAD_END).astype(np.int8)
         commands[~safe] = 0.0

@@ -8,8 +8,9 @@
 
 ``pass`` (P1 §4.2, §5): ``DIR`` holds ``forward/`` and optionally ``denoiser/`` (as for
 ``judge``); ``--policy learned`` replaces the three-sector rules by the mapping learned from the
-bumper contacts of ``--exploration`` (a p1 dataset ``.h5``, or the ``tactile.npz`` that ``--task
-explore`` writes; ``act.learned``). ``goal`` (P2 §3.2): ``DIR`` is
+bumper contacts of ``--exploration`` (a p1 dataset ``.h5``, the ``tactile.npz`` that ``--task
+explore`` writes, or the labelled examples of a tactile exploration among brick arrangements,
+``act.tactile``, as ``act.pass`` learns from; ``act.learned``). ``goal`` (P2 §3.2): ``DIR`` is
 a sector model (or holds ``sector/``). ``explore``: P1 §3.1's random exploration with the
 bumpers recorded. ``--replan-every inf`` is the open loop. ``--out`` gets ``drive.gif`` (camera
 view beside the mental simulation that chose each command), ``trajectory.png`` (top view) and
@@ -56,11 +57,15 @@ def _pass_planner(args: argparse.Namespace):
         return AvoidancePlanner(anticipator, AvoidancePlan(), retina_sectors(Retina()), horizon)
     if args.exploration is None:
         raise ConfigError(
-            "--policy learned needs --exploration DATA: a p1 exploration dataset (.h5) or the "
-            "tactile.npz of `drive --task explore`"
+            "--policy learned needs --exploration DATA: a p1 exploration dataset (.h5), the "
+            "tactile.npz of `drive --task explore`, or labelled tactile examples (.npz)"
         )
     from anticipation.act.learned import LearnedAvoidancePlan
-    from anticipation.experiments.act.passage import LEARNED_THRESHOLD, fit_classifier
+    from anticipation.experiments.act import (
+        LEARNED_FORWARD_BIAS,
+        LEARNED_THRESHOLD,
+        fit_classifier,
+    )
 
     try:
         classifier = fit_classifier(str(args.exploration))
@@ -69,7 +74,7 @@ def _pass_planner(args: argparse.Namespace):
             f"--exploration: {exc} (expected a p1 exploration dataset, .h5, or the tactile.npz "
             "of `drive --task explore`)"
         ) from exc
-    plan = LearnedAvoidancePlan(classifier, LEARNED_THRESHOLD)
+    plan = LearnedAvoidancePlan(classifier, LEARNED_THRESHOLD, LEARNED_FORWARD_BIAS)
     return AvoidancePlanner(anticipator, plan, plan.reader, horizon)
 
 
@@ -262,14 +267,15 @@ def register(
         default=None,
         metavar="DATA",
         help="pass --policy learned: the exploration whose contacts it learns: a p1 dataset "
-        "(.h5) or the tactile.npz of --task explore",
+        "(.h5), the tactile.npz of --task explore, or labelled examples (.npz with images, "
+        "commands, labels: act.tactile.save_examples, e.g. act.pass's act-tactile stage)",
     )
     p.add_argument(
         "--horizon",
         type=C.int_in(1, 1000),
         default=None,
         help="pass: prediction steps per cycle at most, 1..1000 (default: act.pass's, 12 for "
-        "the rules and 40 for --policy learned; open loop: the whole drive, at least "
+        "the rules and for --policy learned; open loop: the whole drive, at least "
         "--max-steps)",
     )
     p.add_argument(

@@ -12,6 +12,8 @@ were built with, and the families are the shipped ones' *kinds* with different p
   checked against P1 §4.2's avoidance rules run on the true geometry
   (:func:`~anticipation.world.scenes._generate.avoidance_verdict`): a set-up whose ground-truth
   run disagrees with its kind, or touches a brick, is drawn again.
+* :func:`tactile_arenas`: the same families from another seed, for the robot to bump around
+  in (the learned avoidance policy's tactile experience, ``act.tactile``), not for tuning.
 * :func:`validation_distances`: one obstacle ahead at P1 Fig. 8's distances, in random
   orientations, with distractors placed at random outside the robot's corridor.
 * :func:`validation_circles` and :func:`validation_goal_seeds`: P2's goal sets (P2 §3.2,
@@ -148,6 +150,21 @@ def _arrangement(kind: str, rng: np.random.Generator) -> list[Brick]:
 
 def validation_deadends(seed: int = 7101, per_kind: int = 2) -> list[Scene]:
     """``per_kind`` set-ups of each of :data:`DEADEND_KINDS`, labels checked (module docstring)."""
+    return _deadend_setups(seed, per_kind, "validation")
+
+
+def tactile_arenas(seed: int = 7601, per_kind: int = 3) -> list[Scene]:
+    """Brick arrangements to *explore* among, not to judge: the robot's tactile experience.
+
+    The same families as :func:`validation_deadends`, drawn from another seed (7601; the
+    validation set-ups use 7101, the shipped test set-ups are hand-made), for P1 §5's learned
+    avoidance policy (``act.tactile``): the robot bumps around in them at random and learns
+    from its bumpers which commands hit a wall of bricks. Nothing is chosen on them.
+    """
+    return _deadend_setups(seed, per_kind, "tactile")
+
+
+def _deadend_setups(seed: int, per_kind: int, family: str) -> list[Scene]:
     from anticipation.world.scenes._generate import avoidance_verdict
 
     rng = np.random.default_rng(seed)
@@ -157,11 +174,11 @@ def validation_deadends(seed: int = 7101, per_kind: int = 2) -> list[Scene]:
         while made < per_kind:
             heading = float(rng.choice([-1, 1]) * rng.uniform(0.0, 25.0))
             scene = Scene(
-                name=f"validation-deadend-{kind}-{made + 1}",
+                name=f"{family}-deadend-{kind}-{made + 1}",
                 robot=Pose(0.0, 0.0, math.radians(heading)),
                 bricks=tuple(_arrangement(kind, rng)),
                 label=label,
-                description=f"validation {kind} (seed {seed}), heading {heading:.1f} deg",
+                description=f"{family} {kind} (seed {seed}), heading {heading:.1f} deg",
             )
             if not _valid(scene):
                 continue

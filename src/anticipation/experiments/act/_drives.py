@@ -11,10 +11,16 @@ from typing import Any
 from anticipation.experiments.p1 import _judgments as J
 
 LEARNED_THRESHOLD = 0.5
-"""Contact risk below which a candidate command counts as safe (the learned policy).
+"""Contact risk at which the learned policy's least risky candidate counts as a dead end.
 
-Measured on the validation set-ups (docs/results/act.md, "the learned policy"): no threshold
-from 0.2 to 0.9 drives a passage, the higher ones collide; 0.5 is kept as the reported value."""
+Chosen on the validation set-ups (docs/results/act.md, "the learned policy"): with the tactile
+exploration among brick arrangements, 0.5 and 0.7 drove as many validation passages, 0.7 with
+more collisions in other explorations; 0.5 was also the value before."""
+LEARNED_FORWARD_BIAS = 0.1
+"""How much safer than going straight a turn must be for the learned policy to take it (risk).
+
+Chosen on the validation set-ups (docs/results/act.md): 0.05 stopped in front of a validation
+corridor that 0.1 and 0.15 drove through; 0.1 and 0.15 drove as many passages."""
 RULES_HORIZON = 12
 """Prediction steps per re-planning cycle for P1's rules (``act.pass``, ``drive --task pass``).
 
@@ -24,10 +30,14 @@ passages and stopped at all dead ends without a contact with both quick models a
 paper transport runs, while 5 let one paper run bump into a sparse dead end; 12 keeps a 50 %
 margin above the shortest that never failed, and a cycle over it stays within issue 16's 50 ms
 (``benchmarks/bench_drive.py``). Before 2026-12-18 it was 40."""
-LEARNED_HORIZON = 40
-"""Prediction steps per cycle for the learned policy: it has no passage verdict, and shorter
-horizons (6-20) traded its false stops for collisions on the validation set-ups
-(docs/results/act.md, "the learned policy")."""
+LEARNED_HORIZON = 12
+"""Prediction steps per cycle for the learned policy, the rules' 12 (:data:`RULES_HORIZON`).
+
+With the tactile exploration among brick arrangements and the forward-biased choice, 12 and 40
+drove the same validation set-ups in all four quick training runs (docs/results/act.md, "the
+learned policy"), and 12 keeps a cycle within issue 16's 50 ms. Before 2026-12-18 it was 40:
+the classifier learned from P1's dataset traded its false stops for collisions at shorter
+horizons."""
 POLICIES = ("rules", "open_loop", "learned")
 """The policies driven: P1's rules (re-planning), the same open loop, the learned policy."""
 
@@ -65,20 +75,38 @@ def setup_name(scene: Any) -> str:
 def fit_classifier(dataset_path: str, epochs: int = 200, seed: int = 0) -> Any:
     """P1 §5's learned contact classifier from an exploration (``act.learned``).
 
-    ``dataset_path``: a P1 exploration dataset (``.h5``, its recorded bumper contacts) or a
-    ``drive --task explore`` recording (``tactile.npz``: images, commands, bumpers).
+    ``dataset_path``: a P1 exploration dataset (``.h5``, its recorded bumper contacts), a
+    ``drive --task explore`` recording (``tactile.npz``: images, commands, bumpers) or the
+    labelled examples of a tactile exploration (``act.tactile.save_examples``: images,
+    commands, labels; act.pass's ``act-tactile`` stage).
     """
     from pathlib import Path
 
     from anticipation.act import learned as L
 
     if Path(dataset_path).suffix.lower() == ".npz":
-        examples = L.recording_examples(**L.load_recording(dataset_path))
+        from anticipation.act import tactile
+
+        if "labels" in _npz_keys(dataset_path):
+            examples = tactile.load_examples(dataset_path)
+        else:
+            examples = L.recording_examples(**L.load_recording(dataset_path))
     else:
         from anticipation.explore.dataset import load_dataset
 
         examples = L.tactile_examples(load_dataset(dataset_path, kind="retina"))
     return L.ContactClassifier(epochs=epochs, seed=seed).fit(*examples)
+
+
+def _npz_keys(path: str) -> list[str]:
+    """The array names of an ``.npz`` (none when it cannot be read: the loader then says why)."""
+    import numpy as np
+
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return list(data.files)
+    except (OSError, ValueError):
+        return []
 
 
 def drive_setups(job: dict[str, Any]) -> dict[str, list[dict[str, Any]]]:
@@ -103,7 +131,11 @@ def drive_setups(job: dict[str, Any]) -> dict[str, list[dict[str, Any]]]:
     open_loop = AvoidancePlanner(anticipator, AvoidancePlan(), sectors, whole)
     planners = {"rules": (rules, job["replan_every"]), "open_loop": (open_loop, None)}
     if job.get("classifier") is not None:
-        plan = LearnedAvoidancePlan(job["classifier"], threshold=job["threshold"])
+        plan = LearnedAvoidancePlan(
+            job["classifier"],
+            threshold=job["threshold"],
+            forward_bias=job.get("forward_bias", LEARNED_FORWARD_BIAS),
+        )
         learned = AvoidancePlanner(anticipator, plan, plan.reader, job["learned_horizon"])
         planners["learned"] = (learned, job["replan_every"])
     out: dict[str, list[dict[str, Any]]] = {}

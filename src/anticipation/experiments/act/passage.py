@@ -7,13 +7,15 @@ commands, re-plan. A passage is passed when the robot gets out the far side with
 a dead end is recognised when it stops on a "dead end" verdict without a contact (P1 §5's
 closed loop; ``act.episodes``). Beside it, for the same set-ups and world seeds: the same plan
 executed open loop (K = ∞, one plan from the first image) and P1 §5's learned policy
-(``act.learned``: the contact risk of three candidate commands, learned from the bumper
-contacts of the exploration data, replaces the three-sector rules).
+(``act.learned``: the contact risk of three candidate commands replaces the three-sector rules;
+it is learned from the bumper contacts of a tactile exploration among brick arrangements of
+their own seed, the ``act-tactile`` stage of ``_tactile``).
 
 Choices made on the validation set-ups (``world.validation.validation_deadends``, seed 7101,
-2 and 4 per kind), never on the 16 test set-ups: K = 3 commands per cycle and a horizon of 12
-prediction steps per cycle for the rules (``_drives.RULES_HORIZON``; 40 for the learned policy;
-the open loop's one plan covers the whole drive), decided in ``docs/results/act.md``.
+2 and 4 per kind), never on the 16 test set-ups: K = 3 commands per cycle; a horizon of 12
+prediction steps per cycle for the rules and for the learned policy (``_drives.RULES_HORIZON``,
+``LEARNED_HORIZON``; the open loop's one plan covers the whole drive); the learned policy's
+threshold, forward bias and tactile exploration sizes; all decided in ``docs/results/act.md``.
 
 Targets (issue 16), per training run: the passages all driven through and the dead ends all
 recognised, 0 collisions (the issue's "≥ 15 of 16" on 8 + 8 set-ups: 8 of 8 each).
@@ -27,6 +29,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from anticipation.experiments.act._drives import (
+    LEARNED_FORWARD_BIAS,
     LEARNED_HORIZON,
     LEARNED_THRESHOLD,
     POLICIES,
@@ -38,11 +41,13 @@ from anticipation.experiments.act._drives import (
     shipped_setups,
     tally,
 )
+from anticipation.experiments.act._tactile import tactile_examples_path, tactile_stage
 from anticipation.experiments.base import (
     Experiment,
     ExperimentResult,
     Figure,
     RunContext,
+    StageTask,
     Target,
     register,
 )
@@ -95,11 +100,9 @@ class PassConfig(ExperimentConfig):
 
 def measure(ctx: RunContext, cfg: PassConfig) -> dict[str, Any]:
     """Every training run's drives of the set-ups under each policy, and their tallies."""
-    from anticipation.experiments.p1 import _pipeline as pipe
-
     scenes = shipped_setups(cfg.setups)
     runs = J.training_runs(ctx)
-    clf = fit_classifier(str(pipe.p1_dataset(ctx)), cfg.learned_epochs, ctx.seed_for(ID))
+    clf = fit_classifier(str(tactile_examples_path(ctx)), cfg.learned_epochs, ctx.seed_for(ID))
     seeds = [ctx.seed_for(ID, s.name) for s in scenes]
     jobs = [
         {
@@ -108,6 +111,7 @@ def measure(ctx: RunContext, cfg: PassConfig) -> dict[str, Any]:
             "seeds": seeds,
             "classifier": clf,
             "threshold": cfg.learned_threshold,
+            "forward_bias": LEARNED_FORWARD_BIAS,
             "horizon": cfg.horizon,
             "learned_horizon": cfg.learned_horizon,
             "max_steps": cfg.max_steps,
@@ -144,7 +148,11 @@ def result(cfg: PassConfig, measured: dict[str, Any], figures: list[Figure]) -> 
             "horizon": cfg.horizon,
             "learned_horizon": cfg.learned_horizon,
             "tallies": tallies,
-            "classifier": {"examples": clf.n_examples_, "contacts": clf.n_contacts_},
+            "classifier": {
+                "source": "tactile exploration among brick arrangements (act-tactile stage)",
+                "examples": clf.n_examples_,
+                "contacts": clf.n_contacts_,
+            },
             "plan_s_mean": {
                 r.label: float(np.mean([s["plan_s_mean"] for s in o["rules"]]))
                 for r, o in zip(runs, outs, strict=True)
@@ -234,8 +242,11 @@ def figures(ctx: RunContext, cfg: PassConfig, measured: dict[str, Any]) -> list[
     ]
 
 
-EXPERIMENT = register(
-    Experiment(ID, "p1", "act.pass: driving by mental simulation", run, S.training_stages)
-)
+def stages(ctx: RunContext) -> list[StageTask]:
+    """The P1 trainings of this scale and the tactile exploration (the learned policy's)."""
+    return [*S.training_stages(ctx), tactile_stage()]
+
+
+EXPERIMENT = register(Experiment(ID, "p1", "act.pass: driving by mental simulation", run, stages))
 
 __all__ = ["LEARNED_THRESHOLD", "PassConfig", "fit_classifier", "shipped_setups", "tally"]
