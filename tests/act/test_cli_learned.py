@@ -159,3 +159,20 @@ def test_drive_learned_policy_learns_from_the_explore_recording(models, tmp_path
     assert "summary.json" in err and "tactile.npz of `drive --task explore`" in err
     assert main([*args, "--force"]) == 2
     assert "--exploration DATA" in capsys.readouterr().err
+
+
+def test_drive_learned_policy_reads_labelled_tactile_examples(models, tmp_path, capsys):
+    from anticipation.act.tactile import save_examples
+
+    rng = np.random.default_rng(1)
+    x = rng.random((40, 40, 40)).astype(np.float32)
+    c = CANDIDATES[rng.integers(0, 3, 40)]
+    y = (x[:, 25:].mean((1, 2)) > 0.5).astype(np.float32)
+    ex = save_examples(tmp_path / "tactile-examples.npz", x, c, y)
+    out = tmp_path / "learned"
+    args = ["drive", _scene("03-corridor"), "--models", str(models), "--task", "pass"]
+    args += ["--max-steps", "2", "--out", str(out), "--policy", "learned"]
+    assert main([*args, "--exploration", str(ex)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["classifier"]["examples"] == 40
+    assert summary["classifier"]["contacts"] == int(y.sum())
