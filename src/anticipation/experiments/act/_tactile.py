@@ -53,3 +53,10 @@ def tactile_examples_path(ctx: RunContext) -> Path:
 def tactile_stage() -> StageTask:
     """The tactile exploration as a stage the driver builds ahead (reads no other stage)."""
     return StageTask(tactile_examples_path)
+
+
+def pass_stages(ctx: RunContext) -> list[StageTask]:
+    """act.pass's stages: P1's trainings of this scale and the tactile exploration."""
+    from anticipation.experiments.p1 import _stages as S
+
+    return [*S.training_stages(ctx), tactile_stage()]

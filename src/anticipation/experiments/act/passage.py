@@ -41,19 +41,17 @@ from anticipation.experiments.act._drives import (
     shipped_setups,
     tally,
 )
-from anticipation.experiments.act._tactile import tactile_examples_path, tactile_stage
+from anticipation.experiments.act._tactile import pass_stages, tactile_examples_path
 from anticipation.experiments.base import (
     Experiment,
     ExperimentResult,
     Figure,
     RunContext,
-    StageTask,
     Target,
     register,
 )
 from anticipation.experiments.config import ExperimentConfig
 from anticipation.experiments.p1 import _judgments as J
-from anticipation.experiments.p1 import _stages as S
 
 ID = "act.pass"
 REPLAN_EVERY = 3
@@ -242,11 +240,8 @@ def figures(ctx: RunContext, cfg: PassConfig, measured: dict[str, Any]) -> list[
     ]
 
 
-def stages(ctx: RunContext) -> list[StageTask]:
-    """The P1 trainings of this scale and the tactile exploration (the learned policy's)."""
-    return [*S.training_stages(ctx), tactile_stage()]
-
-
-EXPERIMENT = register(Experiment(ID, "p1", "act.pass: driving by mental simulation", run, stages))
+EXPERIMENT = register(
+    Experiment(ID, "p1", "act.pass: driving by mental simulation", run, pass_stages)
+)
 
 __all__ = ["LEARNED_THRESHOLD", "PassConfig", "fit_classifier", "shipped_setups", "tally"]
