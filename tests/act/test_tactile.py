@@ -93,8 +93,13 @@ def test_recordings_examples_join_episodes_and_skip_still_ones():
     # the bumped episode: view 0 free (3 commands before the bump), views 1, 2 hit; the still
     # episode skipped; the 4-command free one: views 0-2 free, view 3 dropped (ran out)
     assert y.tolist() == [0, 1, 1, 0, 0, 0] and x.shape == (6, 40, 40) and c.shape == (6, 2)
+    short = _recording([fwd], [0])  # one free command: too short to tell, nothing labelled
+    assert len(tactile.recordings_examples([*recs, short])[2]) == 6
     with pytest.raises(ConfigError, match="no recording has a moving command"):
-        tactile.recordings_examples([_recording([[0.0, 0.0]], [0])])
+        tactile.recordings_examples([_recording([[0.0, 0.0]], [0]), short])
+    bad = {**short, "bumped": np.zeros(3, bool)}
+    with pytest.raises(ConfigError, match=r"recording 0 has images \(2, 40, 40\)"):
+        tactile.recordings_examples([bad])
 
 
 def test_examples_round_trip_and_bad_files_name_what_they_lack(tmp_path):

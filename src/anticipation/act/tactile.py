@@ -148,20 +148,26 @@ def recordings_examples(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Labelled examples of every recording (``act.learned.recording_examples``), joined.
 
-    Recordings without a moving command are skipped.
+    A recording that labels nothing (only still commands, or one too short to tell) is skipped.
 
     Raises:
-        ConfigError: no recording has a moving command.
+        ConfigError: a recording of the wrong shapes, or no recording labels anything.
     """
     from anticipation.act.learned import recording_examples
 
     parts = []
-    for rec in recordings:
+    for k, rec in enumerate(recordings):
+        s = len(rec["commands"])
+        if rec["images"].shape[:1] != (s + 1,) or rec["bumped"].shape != (s,):
+            raise ConfigError(
+                f"recordings_examples: recording {k} has images {rec['images'].shape}, commands "
+                f"{rec['commands'].shape} and bumped {rec['bumped'].shape}; expected (S + 1, 40, "
+                "40), (S, 2) and (S,)"
+            )
         try:
             parts.append(recording_examples(rec["images"], rec["commands"], rec["bumped"], horizon))
-        except ConfigError:
-            if len(rec["commands"]) and np.any(rec["commands"] != 0):
-                raise
+        except ConfigError:  # nothing labelled in this one (its shapes were checked above)
+            continue
     if not parts:
         raise ConfigError("recordings_examples: no recording has a moving command to learn from")
     images, commands, labels = (np.concatenate(z) for z in zip(*parts, strict=True))
