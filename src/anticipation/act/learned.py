@@ -160,19 +160,36 @@ def load_recording(path: Any) -> dict[str, np.ndarray]:
     Raises:
         ConfigError: not an ``.npz`` file holding ``images``, ``commands`` and ``bumped``.
     """
+    return read_npz(
+        path,
+        RECORDING_KEYS,
+        "a `drive --task explore` recording",
+        "images (S + 1, 40, 40), commands (S, 2), bumped (S,)",
+    )
+
+
+def read_npz(path: Any, keys: tuple[str, ...], what: str, expected: str) -> dict[str, np.ndarray]:
+    """The arrays ``keys`` of an ``.npz`` (never unpickled), or an error naming what is missing.
+
+    Args:
+        path: the file.
+        keys: the arrays it must hold.
+        what: what the file should be, for the message (``"a ... recording"``).
+        expected: the arrays and shapes expected, for the message.
+
+    Raises:
+        ConfigError: the file cannot be read as ``.npz``, or lacks one of ``keys``.
+    """
     try:
         with np.load(path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in RECORDING_KEYS if k in data.files}
+            arrays = {k: data[k] for k in keys if k in data.files}
             held = list(data.files)
     except (OSError, ValueError) as exc:
-        raise ConfigError(
-            f"{path}: cannot read it as a `drive --task explore` recording (.npz): {exc}"
-        ) from exc
-    missing = [k for k in RECORDING_KEYS if k not in arrays]
+        raise ConfigError(f"{path}: cannot read it as {what} (.npz): {exc}") from exc
+    missing = [k for k in keys if k not in arrays]
     if missing:
         raise ConfigError(
-            f"{path}: not a `drive --task explore` recording: it lacks {', '.join(missing)} "
-            "(expected images (S + 1, 40, 40), commands (S, 2), bumped (S,); it holds "
+            f"{path}: not {what}: it lacks {', '.join(missing)} (expected {expected}; it holds "
             f"{', '.join(held) or 'nothing'})"
         )
     return arrays

@@ -195,21 +195,14 @@ def load_examples(path: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     Raises:
         ConfigError: not an ``.npz`` holding those three arrays with matching lengths.
     """
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            held = list(data.files)
-            arrays = {k: data[k] for k in EXAMPLE_KEYS if k in held}
-    except (OSError, ValueError) as exc:
-        raise ConfigError(
-            f"{path}: cannot read it as labelled tactile examples (.npz): {exc}"
-        ) from exc
-    missing = [k for k in EXAMPLE_KEYS if k not in arrays]
-    if missing:
-        raise ConfigError(
-            f"{path}: not labelled tactile examples: it lacks {', '.join(missing)} (expected "
-            "images (N, 40, 40), commands (N, 2), labels (N,); it holds "
-            f"{', '.join(held) or 'nothing'})"
-        )
+    from anticipation.act.learned import read_npz
+
+    arrays = read_npz(
+        path,
+        EXAMPLE_KEYS,
+        "labelled tactile examples",
+        "images (N, 40, 40), commands (N, 2), labels (N,)",
+    )
     x, c, y = (arrays[k] for k in EXAMPLE_KEYS)
     n = len(y)
     if x.shape[1:] != (40, 40) or c.shape != (n, 2) or y.shape != (n,) or len(x) != n:
