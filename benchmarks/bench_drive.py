@@ -16,8 +16,8 @@ candidate plans, benchmarked beside the per-step cost. Measured in the same run:
   prediction step beside the baseline step, the ratios to horizon x step and to the bare
   rollout, and the target line;
 * the cycle as the drive runs it: the rules (``--horizon``) and the learned policy (its own
-  horizon, ``LEARNED_HORIZON`` = 12; 40 before 2026-12-18) simulated to their verdict or the horizon, whichever comes
-  first (with trained models a verdict often comes early).
+  horizon, ``LEARNED_HORIZON`` = 12; 40 before 2026-12-18) simulated to their verdict or the
+  horizon, whichever comes first (with trained models a verdict often comes early).
 
 Models: ``--forward DIR [--denoiser DIR]`` (trained ones; ``act.pass`` uses P1's Eq. 1 forward
 model with a q = 5 denoiser), or by default an untrained pixel forward model built here and no
