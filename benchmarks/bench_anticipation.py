@@ -9,6 +9,8 @@ Measured in the same run, on this machine:
 * the novelty gate (``denoise/novelty.py``): a batch of 256 denoised with s² = 0.005, without
   and with the gate (which then weighs the same projections once more, at s² = 0), and their
   ratio;
+* the same one-image step through the torch paths (``$ANTICIPATION_KERNELS=torch``) beside the
+  fused CPU kernels that small batches take by default (``models/cpu_kernels.py``);
 * baselines: the plain per-pixel loop over 1 600 small MLPs (:meth:`predict_loop`), the per-tile
   per-unit loop of Algorithm 1 (:meth:`transform_loop`), the dense matrix-multiply rate (float32
   1 024² GEMM) and the memory bandwidth (copy of 256 MB into a preallocated buffer).
@@ -27,6 +29,8 @@ Usage: ``.venv/bin/python benchmarks/bench_anticipation.py [--threads 2] [--unit
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import time
 
 import numpy as np
@@ -35,6 +39,7 @@ import torch
 from anticipation.denoise.mppca import MixturePPCA
 from anticipation.denoise.novelty import novelty_thresholds
 from anticipation.denoise.patches import N_TILES, D, PatchDenoiser
+from anticipation.models.cpu_kernels import KERNELS_ENV, use_fused
 from anticipation.models.pixel_mlp import PixelForwardModel
 
 
@@ -59,6 +64,20 @@ def bandwidth() -> float:
     src = torch.rand(64 * 1024 * 1024)
     dst = torch.empty_like(src)
     return 2 * src.numel() * 4 / best_of(lambda: dst.copy_(src), 5)
+
+
+@contextlib.contextmanager
+def torch_paths():
+    """Run the block with ``$ANTICIPATION_KERNELS=torch`` (no fused CPU kernels)."""
+    old = os.environ.get(KERNELS_ENV)
+    os.environ[KERNELS_ENV] = "torch"
+    try:
+        yield
+    finally:
+        if old is None:
+            del os.environ[KERNELS_ENV]
+        else:
+            os.environ[KERNELS_ENV] = old
 
 
 def make_forward(rng: np.random.Generator) -> PixelForwardModel:
@@ -113,6 +132,8 @@ def main() -> None:
     cmd256 = torch.rand(256, 2) * 120 - 60
     cmd1024 = torch.rand(1024, 2) * 120 - 60
     rows = []
+    kernels = "fused kernels" if use_fused(torch.device("cpu"), 1) else "torch paths (no Numba)"
+    print(f"small batches (up to 8 images) take the {kernels}")
 
     def report(name: str, seconds: float, per: int, flops: float, traffic: float | None) -> None:
         us = seconds / per * 1e6
@@ -131,6 +152,10 @@ def main() -> None:
     report("  baseline: per-tile per-unit loop, 1 image", t_dloop, 1, d_flops, d_bytes)
     t_s1 = best_of(lambda: den.transform(fwd.predict(img1, cmd1)), 7, 5)
     report("step (forward + denoise), 1 image", t_s1, 1, f_flops + d_flops, f_bytes + d_bytes)
+    with torch_paths():
+        t_s1_torch = best_of(lambda: den.transform(fwd.predict(img1, cmd1)), 7, 5)
+    step_bytes = f_bytes + d_bytes
+    report("  baseline: the torch paths, 1 image", t_s1_torch, 1, f_flops + d_flops, step_bytes)
     t_f256 = best_of(lambda: fwd.predict(img256, cmd256), 3)
     report("forward, batch 256", t_f256, 256, f_flops, None)
     t_d256 = best_of(lambda: den.transform(img256), 3)
@@ -155,6 +180,7 @@ def main() -> None:
     print(f"speed-up denoise vs per-tile per-unit loop:   {t_dloop / t_d1:8.1f}x")
     print(f"speed-up per image, batch 256 vs single:      {t_s1 / (t_s256 / 256):8.1f}x")
     print(f"speed-up expand vs batched copies:            {t_e_naive / t_e:8.1f}x")
+    print(f"speed-up fused kernels vs torch paths, 1 image: {t_s1_torch / t_s1:6.2f}x ({kernels})")
     print(f"cost of the novelty gate, batch 256:          {t_g256 / t_n256:8.2f}x")
     print(
         f"targets: step 1 image {t_s1 * 1e3:.2f} ms (<= 2 ms: {t_s1 <= 2e-3}); "

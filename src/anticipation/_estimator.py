@@ -196,8 +196,7 @@ class Estimator:
 
     def _check_is_fitted(self) -> None:
         """Raise :class:`NotFittedError` unless some learned attribute (``name_``) exists."""
-        fitted = [k for k in vars(self) if k.endswith("_") and not k.startswith("__")]
-        if not fitted:
+        if not any(k.endswith("_") and not k.startswith("__") for k in vars(self)):
             raise NotFittedError(
                 f"This {type(self).__name__} instance is not fitted yet. Call 'fit' with "
                 "appropriate arguments before using this estimator."

@@ -75,6 +75,7 @@ from anticipation.denoise.neural_gas import neural_gas_many
 from anticipation.denoise.novelty import NOVELTY_QUANTILES, novelty_thresholds
 from anticipation.device import resolve_device
 from anticipation.errors import ConfigError, ModelFileError
+from anticipation.models import cpu_kernels
 from anticipation.models.io import load_model_dir, save_model_dir
 
 SIZE = 40
@@ -612,6 +613,30 @@ class PatchDenoiser(Estimator):
         out = torch.where(blank[:, :, None], pk["bg"][:, None, :], out)
         return compose_tiles(out.transpose(0, 1))
 
+    def _fused_arrays(self, pk: dict[str, Any]) -> dict[str, Any]:
+        """Pack ``pk`` as the NumPy arrays of the fused kernel, with the gate's (cached)."""
+        key = ("fused", self.novelty_quantile)
+        if key not in pk:
+            arr = {n: pk[n].numpy() for n in ("mats", "off", "inv_s2", "const", "scale")}
+            arr.update({n: pk[n].numpy() for n in ("cen_c", "cen_u", "has_mix", "bg")})
+            scale2 = pk["scale"].square()
+            arr["wq"] = (pk["w"] / scale2).numpy()
+            arr["w_sign"] = pk["w_sign"]
+            threshold, gate = self._novelty_row(), None
+            if threshold is not None:
+                p0 = self._pack_for(0.0)
+                gate = {"threshold": threshold.numpy()}
+                gate.update(inv_s2=p0["inv_s2"].numpy(), const=p0["const"].numpy())
+                gate["wq"] = (p0["w"] / scale2).numpy()
+            pk[key] = (arr, gate)
+        return pk[key]
+
+    def _transform_fused(self, x: torch.Tensor, pk: dict[str, Any]) -> torch.Tensor:
+        """:meth:`_transform_chunk` for a few CPU images in one fused kernel (issue 17)."""
+        arr, gate = self._fused_arrays(pk)
+        images = np.ascontiguousarray(x.numpy(), dtype=np.float32)
+        return torch.from_numpy(cpu_kernels.denoise_images(images, arr, self.blank_threshold, gate))
+
     @torch.no_grad()
     def transform(self, images: Any, prediction_noise: float | None = None) -> torch.Tensor:
         """Denoise images [B, 40, 40] (torch or NumPy) -> float32 tensor [B, 40, 40].
@@ -635,6 +660,8 @@ class PatchDenoiser(Estimator):
         pk = self._pack_for(noise)
         back = images.device if isinstance(images, torch.Tensor) else torch.device("cpu")
         x = _images(images, self.device)
+        if cpu_kernels.use_fused(self.device, x.shape[0]):
+            return self._transform_fused(x, pk).to(back)
         out = (
             torch.cat(
                 [

@@ -63,6 +63,7 @@ from anticipation._estimator import Estimator, InstanceOf, Interval, Options
 from anticipation._seeding import resolve_rng, spawn_seed
 from anticipation.device import resolve_device
 from anticipation.errors import ConfigError, DatasetError, ModelFileError
+from anticipation.models import cpu_kernels
 from anticipation.models.io import load_model_dir, save_model_dir
 from anticipation.models.training import RPROP_VARIANTS, TrainingHistory, train_full_batch
 
@@ -395,6 +396,25 @@ class PixelForwardModel(Estimator):
             torch.index_select(cols[i], 0, self._index, out=x[i])
         return torch.baddbmm(self.bias_in_[:, None, :], x.view(b, n_p, n_in).transpose(0, 1), wt)
 
+    def _predict_fused(self, x: torch.Tensor, m: torch.Tensor) -> torch.Tensor:
+        """:meth:`predict` of a few CPU images in one pass of the fused kernel (issue 17)."""
+        fused = self.__dict__.get("_fused_arrays")
+        key = (self.weights_in_.data_ptr(), self.weights_in_._version, self._index.data_ptr())
+        if fused is None or fused[0] != key:
+            weights, index = cpu_kernels.padded_pixel_mlp(
+                [t.detach().numpy() for t in self._params()],
+                self._index.numpy().reshape(self._pixels.numel(), self.n_inputs),
+                zero_column=N_PIXELS,
+            )
+            fused = (key, weights, index, self._pixels.numpy(), self._constant_flat.numpy())
+            self._fused_arrays = fused
+        b = x.shape[0]
+        images = x.detach().reshape(b, N_PIXELS).numpy()
+        out = cpu_kernels.pixel_mlp_images(
+            images, m.detach().numpy(), float(self.speed_scale), *fused[1:]
+        )
+        return torch.from_numpy(out).view(b, SIZE, SIZE)
+
     def _forward_rows(self, a: torch.Tensor) -> torch.Tensor:
         """Outputs (P, B) of a small batch: row vectors × (123, H) per pixel (see the module)."""
         h = self._forward_hidden_rows(a).sigmoid_()
@@ -427,6 +447,8 @@ class PixelForwardModel(Estimator):
             raise ConfigError(
                 f"PixelForwardModel.predict: {x.shape[0]} images but {m.shape[0]} commands"
             )
+        if self._pixels.numel() and cpu_kernels.use_fused(dev, x.shape[0]):
+            return self._predict_fused(x, m).to(back)
         return self._compose(self._forward_active(self._input_matrix(x, m))).to(back)
 
     @torch.no_grad()
