@@ -80,20 +80,23 @@ def test_fused_forward_follows_new_weights():
     assert not torch.allclose(fused, before)
 
 
-def test_the_thread_count_does_not_change_the_numbers(monkeypatch, images, den):
+def test_numbers_per_thread_count(monkeypatch, images, den):
+    """Bit for bit the same at one thread count; the serial and parallel builds to rounding."""
     monkeypatch.setenv(cpu_kernels.KERNELS_ENV, "numba")
     m = _forward(7)
     x = torch.from_numpy(images[:3])
     c = torch.tensor([[25.0, -25.0], [40.0, 40.0], [-30.0, 10.0]])
     threads = torch.get_num_threads()
+    out = {}
     try:
-        torch.set_num_threads(1)
-        one = den.transform(m.predict(x, c))
-        torch.set_num_threads(2)
-        two = den.transform(m.predict(x, c))
+        for n in (1, 2, 1, 2):
+            torch.set_num_threads(n)
+            y = den.transform(m.predict(x, c))
+            assert n not in out or torch.equal(out[n], y)
+            out[n] = y
     finally:
         torch.set_num_threads(threads)
-    assert torch.equal(one, two)
+    torch.testing.assert_close(out[1], out[2], rtol=0, atol=2e-5)
 
 
 @pytest.fixture(scope="module")

@@ -1,9 +1,11 @@
 """The Numba builds behind :mod:`anticipation.models.cpu_kernels` (imported only when used).
 
-Each kernel is one function per item of its outer loop (a pixel of Eq. 1, a tile of the
-denoiser) and two drivers over the items: ``*_serial`` (a plain loop, no threading layer) and
-``*_parallel`` (``prange``). The item function does all of the item's sums in one fixed order,
-so both drivers give the same numbers. Distinct driver names give distinct on-disk caches.
+Each kernel is one function for a span of items of its outer loop (pixels of Eq. 1) or for
+one item (a tile of the denoiser) and two drivers over them: ``*_serial`` (a plain loop, no
+threading layer) and ``*_parallel`` (``prange``). An item's sums do not depend on the span it
+falls in or on the thread that runs it, so a build gives the same numbers at any thread count;
+the serial and the parallel build are compiled apart and may round the vectorised sums in
+another order (the last bits). Distinct driver names give distinct on-disk caches.
 """
 
 from __future__ import annotations
@@ -23,35 +25,64 @@ refuses), and no Python zero-division checks (IEEE division, as torch)."""
 
 
 @numba.njit(**_JIT)
-def _pixel(p, cols, index, pixels, w_in, b_in, w_out, b_out, out):
-    """Eq. 1 at active pixel ``p`` for every input row, into ``out[b, pixels[p]]``."""
-    h_n, n_in = w_in.shape[1], w_in.shape[2]
-    xg = np.empty(n_in, np.float32)
-    for b in range(cols.shape[0]):
-        for i in range(n_in):
-            xg[i] = cols[b, index[p, i]]
-        acc_out = b_out[p]
-        for j in range(h_n):
-            acc = np.float32(0.0)
+def _hidden_sum(p, j, x, w_in, b_in):
+    """The sigmoid of hidden unit ``j`` of pixel ``p`` for gathered inputs ``x``."""
+    acc = np.float32(0.0)
+    for i in range(w_in.shape[2]):
+        acc += w_in[p, j, i] * x[i]
+    return np.float32(1.0) / (np.float32(1.0) + np.exp(-(acc + b_in[p, j])))
+
+
+@numba.njit(**_JIT)
+def _pixel_span(p0, p1, cols, index, pixels, w_in, b_in, w_out, b_out, out):
+    """Eq. 1 at active pixels ``p0 .. p1 - 1`` for every input row, into ``out[b, pixels[p]]``.
+
+    Per pixel: gather its inputs of every row (one buffer for the span), then the hidden units
+    two rows at a time (each weight loaded once for both), the output layer last.
+    """
+    nb, h_n, n_in = cols.shape[0], w_in.shape[1], w_in.shape[2]
+    xg = np.empty((nb, n_in), np.float32)
+    for p in range(p0, p1):
+        for b in range(nb):
             for i in range(n_in):
-                acc += w_in[p, j, i] * xg[i]
-            acc += b_in[p, j]
-            acc_out += w_out[p, j] / (np.float32(1.0) + np.exp(-acc))
-        out[b, pixels[p]] = acc_out
+                xg[b, i] = cols[b, index[p, i]]
+        b = 0
+        while b + 2 <= nb:
+            o0, o1 = b_out[p], b_out[p]
+            for j in range(h_n):
+                a0, a1 = np.float32(0.0), np.float32(0.0)
+                for i in range(n_in):
+                    w = w_in[p, j, i]
+                    a0 += w * xg[b, i]
+                    a1 += w * xg[b + 1, i]
+                o0 += w_out[p, j] / (np.float32(1.0) + np.exp(-(a0 + b_in[p, j])))
+                o1 += w_out[p, j] / (np.float32(1.0) + np.exp(-(a1 + b_in[p, j])))
+            out[b, pixels[p]] = o0
+            out[b + 1, pixels[p]] = o1
+            b += 2
+        if b < nb:
+            o0 = b_out[p]
+            for j in range(h_n):
+                o0 += w_out[p, j] * _hidden_sum(p, j, xg[b], w_in, b_in)
+            out[b, pixels[p]] = o0
 
 
 @numba.njit(**_JIT)
 def pixel_mlp_serial(cols, index, pixels, w_in, b_in, w_out, b_out, out):
     """Every pixel, one after the other."""
-    for p in range(w_in.shape[0]):
-        _pixel(p, cols, index, pixels, w_in, b_in, w_out, b_out, out)
+    _pixel_span(0, w_in.shape[0], cols, index, pixels, w_in, b_in, w_out, b_out, out)
 
 
 @numba.njit(parallel=True, **_JIT)
-def pixel_mlp_parallel(cols, index, pixels, w_in, b_in, w_out, b_out, out):
-    """Every pixel, spread over the threads."""
-    for p in numba.prange(w_in.shape[0]):
-        _pixel(p, cols, index, pixels, w_in, b_in, w_out, b_out, out)
+def pixel_mlp_parallel(cols, index, pixels, w_in, b_in, w_out, b_out, out, n_spans):
+    """Every pixel, in ``n_spans`` spans of pixels spread over the threads."""
+    n_p = w_in.shape[0]
+    span = (n_p + n_spans - 1) // n_spans
+    for s in numba.prange(n_spans):
+        p0 = s * span
+        p1 = min(p0 + span, n_p)
+        if p0 < p1:
+            _pixel_span(p0, p1, cols, index, pixels, w_in, b_in, w_out, b_out, out)
 
 
 @numba.njit(**_JIT)

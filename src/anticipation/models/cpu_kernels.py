@@ -24,8 +24,11 @@ does better): ``FUSED_MAX_BATCH``.
 
 Threads: the kernels follow ``torch.get_num_threads()`` (the project's ``--threads``). With one
 thread (the project's default) a serial build runs, without any threading layer; with more a
-``prange`` build over pixels or tiles, each pixel's or tile's sums in one fixed order, so the
-numbers do not depend on the thread count. The parallel build is taken only from the main
+``prange`` build over spans of pixels or over tiles. Each pixel's or tile's sums are done in
+one order whatever thread runs them, so every thread count above one gives the same numbers,
+and one thread the serial build's, which may differ from them in the last bits (the two
+builds are compiled apart and may vectorise a sum differently), as torch's own kernels do
+between thread counts. The parallel build is taken only from the main
 thread (Numba's default threading layer must not be entered from two threads at once).
 Compiled code is cached on disk (``cache=True``), so a process pays the compilation (a few
 seconds) only the first time on a machine.
@@ -178,8 +181,11 @@ def pixel_mlp_images(
     cols[:, n + 1 :] = commands / np.float32(speed_scale)
     out = np.empty((b, n), np.float32)
     out[:] = constant
-    run = nk.pixel_mlp_parallel if _threads() > 1 else nk.pixel_mlp_serial
-    run(cols, index, pixels, *weights, out)
+    threads = _threads()
+    if threads > 1:
+        nk.pixel_mlp_parallel(cols, index, pixels, *weights, out, 4 * threads)
+    else:
+        nk.pixel_mlp_serial(cols, index, pixels, *weights, out)
     return out
 
 
