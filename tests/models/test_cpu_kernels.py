@@ -12,6 +12,7 @@ from anticipation.denoise.patches import PatchDenoiser
 from anticipation.errors import ConfigError
 from anticipation.models import cpu_kernels
 from anticipation.models.pixel_mlp import N_PIXELS, PixelForwardModel
+from anticipation.models.transport import TransportForwardModel
 
 pytest.importorskip("numba")
 
@@ -163,3 +164,40 @@ def test_numba_required_but_missing(monkeypatch):
         cpu_kernels.use_fused(torch.device("cpu"), 1)
     monkeypatch.setenv(cpu_kernels.KERNELS_ENV, "auto")
     assert not cpu_kernels.use_fused(torch.device("cpu"), 1)  # auto falls back to torch
+
+
+def _transport(seed: int, appearance: bool, padding: str) -> TransportForwardModel:
+    """A transport model with random fitted state (some pixels constant)."""
+    m = TransportForwardModel(radius=3, appearance=appearance, padding=padding, sharpness=1.5)
+    rng = np.random.default_rng(seed)
+    active = rng.random((40, 40)) < 0.9
+    m._set_structure(active)
+    m.constant_ = np.where(active, 0.0, 0.3).astype(np.float32)
+    m._constant_flat = torch.from_numpy(m.constant_.ravel().copy())
+    g = torch.Generator().manual_seed(seed)
+    p = m._pixels.numel()
+    m.logits_ = torch.randn(p, m.n_window + 1, 6, generator=g)
+    m.appearance_ = torch.rand(p, generator=g)
+    m.reaction_ = torch.rand(p, generator=g)
+    return m
+
+
+@settings(max_examples=12, deadline=None)
+@given(
+    seed=st.integers(0, 10_000),
+    appearance=st.booleans(),
+    padding=st.sampled_from(["zeros", "edge"]),
+    commands=st.lists(
+        st.sampled_from([(25.0, -25.0), (60.0, 60.0), (-40.0, 40.0), (10.0, 30.0)]),
+        min_size=1,
+        max_size=cpu_kernels.FUSED_MAX_BATCH,
+    ),
+)
+def test_fused_transport_equals_the_torch_paths(seed, appearance, padding, commands):
+    m = _transport(seed, appearance, padding)
+    rng = np.random.default_rng(seed)
+    x = torch.from_numpy(rng.random((len(commands), 40, 40)).astype(np.float32))
+    c = torch.tensor(commands)
+    with pytest.MonkeyPatch.context() as mp:
+        ref, fused = _both(mp, lambda: m.predict(x, c))
+    torch.testing.assert_close(fused, ref, rtol=0, atol=2e-5)

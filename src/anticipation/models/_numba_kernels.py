@@ -270,3 +270,42 @@ def denoise_parallel(
             gate_wq,
             out,
         )
+
+
+@numba.njit(**_JIT)
+def _transport_span(p0, p1, xp, rows, index, pixels, w, appearance, rho, out):
+    """The transport model at pixels ``p0 .. p1 - 1`` of images ``rows`` under one command.
+
+    ``xp`` holds the images with a trailing 0 (the source outside the image), ``w`` the
+    command's source weights (P, S): the window first, then the appearance source when
+    ``S`` exceeds the window; ``rho`` the reaction. Output ``out[rows[b], pixels[p]]``.
+    """
+    n_win = index.shape[1]
+    has_app = w.shape[1] > n_win
+    for p in range(p0, p1):
+        for b in range(rows.shape[0]):
+            r = rows[b]
+            y = np.float32(0.0)
+            for s in range(n_win):
+                y += w[p, s] * xp[r, index[p, s]]
+            if has_app:
+                y += w[p, n_win] * appearance[p]
+            out[r, pixels[p]] = y + rho[p] * y * (np.float32(1.0) - y) * (np.float32(2.0) * y - 1)
+
+
+@numba.njit(**_JIT)
+def transport_serial(xp, rows, index, pixels, w, appearance, rho, out):
+    """Every pixel, one after the other."""
+    _transport_span(0, index.shape[0], xp, rows, index, pixels, w, appearance, rho, out)
+
+
+@numba.njit(parallel=True, **_JIT)
+def transport_parallel(xp, rows, index, pixels, w, appearance, rho, out, n_spans):
+    """Every pixel, in ``n_spans`` spans spread over the threads."""
+    n_p = index.shape[0]
+    span = (n_p + n_spans - 1) // n_spans
+    for s in numba.prange(n_spans):
+        p0 = s * span
+        p1 = min(p0 + span, n_p)
+        if p0 < p1:
+            _transport_span(p0, p1, xp, rows, index, pixels, w, appearance, rho, out)

@@ -189,6 +189,48 @@ def pixel_mlp_images(
     return out
 
 
+def transport_images(
+    images: np.ndarray,
+    groups: list[tuple[np.ndarray, np.ndarray]],
+    index: np.ndarray,
+    pixels: np.ndarray,
+    appearance: np.ndarray,
+    rho: np.ndarray,
+    constant: np.ndarray,
+) -> np.ndarray:
+    """The transport model's next images of B images, grouped by command.
+
+    Args:
+        images: ``(B, N)`` float32.
+        groups: per distinct command, ``(rows, w)``: the int64 rows of ``images`` it moves and
+            its source weights ``(P, S)`` float32 (window sources, then the appearance source
+            when the model has one).
+        index: ``(P, K)`` int64 window sources of each active pixel (N: outside the image).
+        pixels: ``(P,)`` int64 active pixels.
+        appearance: ``(P,)`` float32 appearance values.
+        rho: ``(P,)`` float32 reaction strengths.
+        constant: ``(N,)`` float32, the value of every other pixel.
+
+    Returns:
+        ``(B, N)`` float32.
+    """
+    from anticipation.models import _numba_kernels as nk
+
+    b, n = images.shape
+    xp = np.empty((b, n + 1), np.float32)
+    xp[:, :n] = images
+    xp[:, n] = 0.0
+    out = np.empty((b, n), np.float32)
+    out[:] = constant
+    threads = _threads()
+    for rows, w in groups:
+        if threads > 1:
+            nk.transport_parallel(xp, rows, index, pixels, w, appearance, rho, out, 4 * threads)
+        else:
+            nk.transport_serial(xp, rows, index, pixels, w, appearance, rho, out)
+    return out
+
+
 def denoise_images(
     images: np.ndarray, pack: dict[str, Any], blank_threshold: float, gate: dict[str, Any] | None
 ) -> np.ndarray:

@@ -107,6 +107,7 @@ from anticipation._estimator import Estimator, InstanceOf, Interval, Options
 from anticipation._seeding import resolve_rng
 from anticipation.device import resolve_device
 from anticipation.errors import ConfigError, ModelFileError
+from anticipation.models import cpu_kernels
 from anticipation.models.io import load_model_dir, save_model_dir
 from anticipation.models.pixel_mlp import (
     N_PIXELS,
@@ -554,6 +555,26 @@ class TransportForwardModel(Estimator):
             act[sel] = self._apply_band(flat[sel], band, w, self.appearance_)
         return self._compose(self._react(act, self.reaction_))
 
+    def _advance_fused(self, flat: torch.Tensor, commands: torch.Tensor) -> torch.Tensor:
+        """:meth:`_advance` of a few CPU images in the fused kernel (``models/cpu_kernels``)."""
+        ucmd, inv = torch.unique(commands, dim=0, return_inverse=True)
+        inv = inv.numpy()
+        groups = []
+        for u in range(ucmd.shape[0]):
+            w = self._cached_band(ucmd[u])[0]
+            rows = np.flatnonzero(inv == u).astype(np.int64)
+            groups.append((rows, np.ascontiguousarray(w.numpy(), dtype=np.float32)))
+        out = cpu_kernels.transport_images(
+            flat.detach().numpy(),
+            groups,
+            self._index.numpy(),
+            self._pixels.numpy(),
+            self.appearance_.numpy(),
+            self.reaction_.numpy(),
+            self._constant_flat.numpy(),
+        )
+        return torch.from_numpy(out)
+
     def _cached_band(self, command: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(weights [P, S], band) of one command, kept for the commands used most recently.
 
@@ -595,6 +616,8 @@ class TransportForwardModel(Estimator):
                 f"TransportForwardModel.predict: {x.shape[0]} images but {m.shape[0]} commands"
             )
         flat = x.reshape(x.shape[0], N_PIXELS)
+        if self._pixels.numel() and cpu_kernels.use_fused(dev, flat.shape[0]):
+            return self._advance_fused(flat, m).view(-1, SIZE, SIZE).to(back)
         out = torch.empty_like(flat)
         # tiles keep the gathered windows (b × P × 121 floats) in a few MB
         for s in range(0, flat.shape[0], 32):
