@@ -617,7 +617,8 @@ class PatchDenoiser(Estimator):
         """Pack ``pk`` as the NumPy arrays of the fused kernel, with the gate's (cached)."""
         key = ("fused", self.novelty_quantile)
         if key not in pk:
-            arr = {n: pk[n].numpy() for n in ("mats", "off", "inv_s2", "const", "scale")}
+            arr = {n: pk[n].numpy() for n in ("off", "inv_s2", "const", "scale")}
+            arr["mats_t"] = pk["mats"].transpose(1, 2).contiguous().numpy()
             arr.update({n: pk[n].numpy() for n in ("cen_c", "cen_u", "has_mix", "bg")})
             scale2 = pk["scale"].square()
             arr["wq"] = (pk["w"] / scale2).numpy()

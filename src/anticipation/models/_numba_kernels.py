@@ -104,10 +104,32 @@ def _patch(images, b, r0, c0, patch, x):
 
 
 @numba.njit(**_JIT)
+def _project(k, xs, mats_t, z):
+    """z[b, i] = xs[b] · mats_t[k, i] for every image b and column i, two images at a time."""
+    nb, width, d = xs.shape[0], mats_t.shape[1], mats_t.shape[2]
+    for i in range(width):
+        b = 0
+        while b + 2 <= nb:
+            a0, a1 = np.float32(0.0), np.float32(0.0)
+            for e in range(d):
+                m = mats_t[k, i, e]
+                a0 += m * xs[b, e]
+                a1 += m * xs[b + 1, e]
+            z[b, i] = a0
+            z[b + 1, i] = a1
+            b += 2
+        if b < nb:
+            a0 = np.float32(0.0)
+            for e in range(d):
+                a0 += mats_t[k, i, e] * xs[b, e]
+            z[b, i] = a0
+
+
+@numba.njit(**_JIT)
 def _tile(
     k,
     images,
-    mats,
+    mats_t,
     off,
     inv_s2,
     const,
@@ -125,10 +147,14 @@ def _tile(
     gate_wq,
     out,
 ):
-    """Algorithm 1 at tile ``k`` of every image (``cpu_kernels.denoise_images``)."""
-    n_tiles, d, width = mats.shape
+    """Algorithm 1 at tile ``k`` of every image (``cpu_kernels.denoise_images``).
+
+    ``mats_t`` is the packed matrix transposed, (tiles, m(q + 1), d): each projection is one
+    dot product over the patch, two images at a time (each matrix row loaded once for both).
+    """
+    n_tiles, width, d = mats_t.shape
     m_max, q = off.shape[1], off.shape[2]
-    size = images.shape[1]
+    nb, size = images.shape[0], images.shape[1]
     n_grid = int(np.sqrt(n_tiles) + 0.5)
     tile = size // n_grid
     patch = int(np.sqrt(d) + 0.5)
@@ -136,23 +162,23 @@ def _tile(
     use_gate = gate.shape[0] == n_tiles
     r0 = (k // n_grid) * tile - border
     c0 = (k % n_grid) * tile - border
-    x = np.empty(d, np.float32)
-    z = np.empty(width, np.float32)
+    xs = np.empty((nb, d), np.float32)
+    z = np.empty((nb, width), np.float32)
+    sq = np.empty(nb, np.float32)
+    top = np.empty(nb, np.float32)
     yj = np.empty(max(q, 1), np.float32)
     two = np.float32(2.0)
-    for b in range(images.shape[0]):
-        xx, mx = _patch(images, b, r0, c0, patch, x)
-        z[:] = 0.0
-        for e in range(d):
-            xe = x[e]
-            for i in range(width):
-                z[i] += xe * mats[k, e, i]
+    for b in range(nb):
+        sq[b], top[b] = _patch(images, b, r0, c0, patch, xs[b])
+    _project(k, xs, mats_t, z)
+    for b in range(nb):
+        x, xx, mx = xs[b], sq[b], top[b]
         best, j, best0 = np.float32(np.inf), 0, np.float32(np.inf)
         for u in range(m_max):
-            xc = z[m_max * q + u]
+            xc = z[b, m_max * q + u]
             quad, quad0 = np.float32(0.0), np.float32(0.0)
             for t in range(q):
-                y = z[u * q + t] - off[k, u, t]
+                y = z[b, u * q + t] - off[k, u, t]
                 quad += y * y if w_sign != 0.0 else y * y * wq[k, u, t]
                 if use_gate:
                     quad0 += y * y * gate_wq[k, u, t]
@@ -163,7 +189,7 @@ def _tile(
             if use_gate:
                 best0 = min(best0, (xx - two * xc) * gate_inv_s2[k, u] + gate_const[k, u] + quad0)
         for t in range(q):
-            yj[t] = (z[j * q + t] - off[k, j, t]) / scale[k, j, t]
+            yj[t] = (z[b, j * q + t] - off[k, j, t]) / scale[k, j, t]
         blank = mx < blank_threshold or not has_mix[k]
         novel = use_gate and not blank and best0 > gate[k]
         for r in range(tile):
@@ -183,7 +209,7 @@ def _tile(
 @numba.njit(**_JIT)
 def denoise_serial(
     images,
-    mats,
+    mats_t,
     off,
     inv_s2,
     const,
@@ -202,11 +228,11 @@ def denoise_serial(
     out,
 ):
     """Every tile, one after the other."""
-    for k in range(mats.shape[0]):
+    for k in range(mats_t.shape[0]):
         _tile(
             k,
             images,
-            mats,
+            mats_t,
             off,
             inv_s2,
             const,
@@ -229,7 +255,7 @@ def denoise_serial(
 @numba.njit(parallel=True, **_JIT)
 def denoise_parallel(
     images,
-    mats,
+    mats_t,
     off,
     inv_s2,
     const,
@@ -248,11 +274,11 @@ def denoise_parallel(
     out,
 ):
     """Every tile, spread over the threads."""
-    for k in numba.prange(mats.shape[0]):
+    for k in numba.prange(mats_t.shape[0]):
         _tile(
             k,
             images,
-            mats,
+            mats_t,
             off,
             inv_s2,
             const,

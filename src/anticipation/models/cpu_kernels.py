@@ -238,7 +238,8 @@ def denoise_images(
 
     Args:
         images: C-contiguous float32 images.
-        pack: the denoiser's packed matrices as NumPy arrays (``PatchDenoiser._fused_pack``).
+        pack: the denoiser's packed matrices as NumPy arrays, ``mats_t`` transposed to (tiles,
+            columns, 64) (``PatchDenoiser._fused_arrays``).
         blank_threshold: a patch with every pixel below it is blank.
         gate: ``None``, or ``threshold`` (per tile) with the s² = 0 pack's ``inv_s2``,
             ``const`` and ``wq`` (w(0) / scale(s²)²).
@@ -251,7 +252,7 @@ def denoise_images(
     run = nk.denoise_parallel if _threads() > 1 else nk.denoise_serial
     run(
         images,
-        pack["mats"],
+        pack["mats_t"],
         pack["off"],
         pack["inv_s2"],
         pack["const"],
