@@ -166,6 +166,8 @@ def test_html_states_run_targets_figures_tables_and_failures(run_dir, results):
     for text in ("tiny", "seed", "AMD" if "AMD" in results["machine"]["cpu"] else "cores"):
         assert text in page
     assert results["machine"]["executor"] in page
+    assert results["machine"]["cpu_kernels"] in ("numba", "torch")
+    assert f"small batches on the {results['machine']['cpu_kernels']} CPU kernels" in page
     assert "P1 — H. Hoffmann (2007)" in page and "P3 — E. Wieser and G. Cheng" in page
     # Targets, written out, with the measured value and a plain MET / MISSED.
     assert "denoised closer to the truth than raw at step 20" in page

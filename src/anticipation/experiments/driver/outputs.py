@@ -175,7 +175,11 @@ def logger(progress: bool | None) -> Callable[[str], None]:
 
 
 def machine_info(executor_line: str) -> dict[str, Any]:
-    """Describe the machine for ``results.json``: platform, Python, CPU model, cores, executor."""
+    """Describe the machine for ``results.json`` (platform, CPU, versions, CPU kernels).
+
+    Platform, Python, CPU model, usable cores, executor, the numpy / torch / Numba versions and
+    which CPU kernels small batches take (``cpu_kernels``).
+    """
     cpu = platform.processor() or platform.machine()
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -191,9 +195,18 @@ def machine_info(executor_line: str) -> dict[str, Any]:
         "cpu_count": usable_cpus(),
         "executor": executor_line,
     }
-    for package in ("numpy", "torch"):
+    for package in ("numpy", "torch", "numba"):
         try:
             info[package] = metadata.version(package)
         except metadata.PackageNotFoundError:
             info[package] = None
+    info["cpu_kernels"] = _cpu_kernels()
     return info
+
+
+def _cpu_kernels() -> str:
+    """Which CPU path small batches take (``models/cpu_kernels.py``): ``numba`` or ``torch``."""
+    from anticipation.models import cpu_kernels
+
+    choice = cpu_kernels.kernel_choice()
+    return "numba" if choice != "torch" and cpu_kernels.numba_available() else "torch"

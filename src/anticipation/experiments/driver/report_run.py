@@ -64,7 +64,12 @@ def run_lines(results: Mapping[str, Any]) -> list[tuple[str, str]]:
             "machine",
             f"{machine['cpu']}, {machine['cpu_count']} usable cores; {machine['platform']}; "
             f"Python {machine['python']}"
-            + (f", torch {machine['torch']}" if machine.get("torch") else ""),
+            + (f", torch {machine['torch']}" if machine.get("torch") else "")
+            + (
+                f"; small batches on the {machine['cpu_kernels']} CPU kernels"
+                if machine.get("cpu_kernels")
+                else ""
+            ),
         ),
         ("independent runs on", machine["executor"]),
         (
