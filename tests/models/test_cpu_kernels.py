@@ -5,6 +5,7 @@ import pytest
 import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from test_transport import _random_model
 
 from _p1_synthetic import make_dataset
 from anticipation.denoise.novelty import novelty_thresholds
@@ -167,18 +168,9 @@ def test_numba_required_but_missing(monkeypatch):
 
 
 def _transport(seed: int, appearance: bool, padding: str) -> TransportForwardModel:
-    """A transport model with random fitted state (some pixels constant)."""
-    m = TransportForwardModel(radius=3, appearance=appearance, padding=padding, sharpness=1.5)
-    rng = np.random.default_rng(seed)
-    active = rng.random((40, 40)) < 0.9
-    m._set_structure(active)
-    m.constant_ = np.where(active, 0.0, 0.3).astype(np.float32)
-    m._constant_flat = torch.from_numpy(m.constant_.ravel().copy())
-    g = torch.Generator().manual_seed(seed)
-    p = m._pixels.numel()
-    m.logits_ = torch.randn(p, m.n_window + 1, 6, generator=g)
-    m.appearance_ = torch.rand(p, generator=g)
-    m.reaction_ = torch.rand(p, generator=g)
+    """test_transport's random fitted model, radius 3, with or without its appearance source."""
+    m = _random_model(seed, radius=3, padding=padding)
+    m.appearance, m.sharpness = appearance, 1.5
     return m
 
 

@@ -25,6 +25,14 @@ refuses), and no Python zero-division checks (IEEE division, as torch)."""
 
 
 @numba.njit(**_JIT)
+def _span(s, n_spans, n):
+    """Items ``[p0, p1)`` of span ``s`` of ``n_spans`` equal spans of ``n`` (empty past ``n``)."""
+    size = (n + n_spans - 1) // n_spans
+    p0 = min(s * size, n)
+    return p0, min(p0 + size, n)
+
+
+@numba.njit(**_JIT)
 def _hidden_sum(p, j, x, w_in, b_in):
     """The sigmoid of hidden unit ``j`` of pixel ``p`` for gathered inputs ``x``."""
     acc = np.float32(0.0)
@@ -76,13 +84,9 @@ def pixel_mlp_serial(cols, index, pixels, w_in, b_in, w_out, b_out, out):
 @numba.njit(parallel=True, **_JIT)
 def pixel_mlp_parallel(cols, index, pixels, w_in, b_in, w_out, b_out, out, n_spans):
     """Every pixel, in ``n_spans`` spans of pixels spread over the threads."""
-    n_p = w_in.shape[0]
-    span = (n_p + n_spans - 1) // n_spans
     for s in numba.prange(n_spans):
-        p0 = s * span
-        p1 = min(p0 + span, n_p)
-        if p0 < p1:
-            _pixel_span(p0, p1, cols, index, pixels, w_in, b_in, w_out, b_out, out)
+        p0, p1 = _span(s, n_spans, w_in.shape[0])
+        _pixel_span(p0, p1, cols, index, pixels, w_in, b_in, w_out, b_out, out)
 
 
 @numba.njit(**_JIT)
@@ -126,32 +130,17 @@ def _project(k, xs, mats_t, z):
 
 
 @numba.njit(**_JIT)
-def _tile(
-    k,
-    images,
-    mats_t,
-    off,
-    inv_s2,
-    const,
-    wq,
-    scale,
-    w_sign,
-    cen_c,
-    cen_u,
-    has_mix,
-    bg,
-    blank_threshold,
-    gate,
-    gate_inv_s2,
-    gate_const,
-    gate_wq,
-    out,
-):
+def _tile(k, images, pack, out):
     """Algorithm 1 at tile ``k`` of every image (``cpu_kernels.denoise_images``).
+
+    ``pack`` is the tuple ``(mats_t, off, inv_s2, const, wq, scale, w_sign, cen_c, cen_u,
+    has_mix, bg, blank_threshold, gate, gate_inv_s2, gate_const, gate_wq)``.
 
     ``mats_t`` is the packed matrix transposed, (tiles, m(q + 1), d): each projection is one
     dot product over the patch, two images at a time (each matrix row loaded once for both).
     """
+    mats_t, off, inv_s2, const, wq, scale, w_sign, cen_c, cen_u, has_mix, bg = pack[:11]
+    blank_threshold, gate, gate_inv_s2, gate_const, gate_wq = pack[11:]
     n_tiles, width, d = mats_t.shape
     m_max, q = off.shape[1], off.shape[2]
     nb, size = images.shape[0], images.shape[1]
@@ -207,95 +196,17 @@ def _tile(
 
 
 @numba.njit(**_JIT)
-def denoise_serial(
-    images,
-    mats_t,
-    off,
-    inv_s2,
-    const,
-    wq,
-    scale,
-    w_sign,
-    cen_c,
-    cen_u,
-    has_mix,
-    bg,
-    blank_threshold,
-    gate,
-    gate_inv_s2,
-    gate_const,
-    gate_wq,
-    out,
-):
+def denoise_serial(images, pack, out):
     """Every tile, one after the other."""
-    for k in range(mats_t.shape[0]):
-        _tile(
-            k,
-            images,
-            mats_t,
-            off,
-            inv_s2,
-            const,
-            wq,
-            scale,
-            w_sign,
-            cen_c,
-            cen_u,
-            has_mix,
-            bg,
-            blank_threshold,
-            gate,
-            gate_inv_s2,
-            gate_const,
-            gate_wq,
-            out,
-        )
+    for k in range(pack[0].shape[0]):
+        _tile(k, images, pack, out)
 
 
 @numba.njit(parallel=True, **_JIT)
-def denoise_parallel(
-    images,
-    mats_t,
-    off,
-    inv_s2,
-    const,
-    wq,
-    scale,
-    w_sign,
-    cen_c,
-    cen_u,
-    has_mix,
-    bg,
-    blank_threshold,
-    gate,
-    gate_inv_s2,
-    gate_const,
-    gate_wq,
-    out,
-):
+def denoise_parallel(images, pack, out):
     """Every tile, spread over the threads."""
-    for k in numba.prange(mats_t.shape[0]):
-        _tile(
-            k,
-            images,
-            mats_t,
-            off,
-            inv_s2,
-            const,
-            wq,
-            scale,
-            w_sign,
-            cen_c,
-            cen_u,
-            has_mix,
-            bg,
-            blank_threshold,
-            gate,
-            gate_inv_s2,
-            gate_const,
-            gate_wq,
-            out,
-        )
+    for k in numba.prange(pack[0].shape[0]):
+        _tile(k, images, pack, out)
 
 
 @numba.njit(**_JIT)
@@ -328,10 +239,6 @@ def transport_serial(xp, rows, index, pixels, w, appearance, rho, out):
 @numba.njit(parallel=True, **_JIT)
 def transport_parallel(xp, rows, index, pixels, w, appearance, rho, out, n_spans):
     """Every pixel, in ``n_spans`` spans spread over the threads."""
-    n_p = index.shape[0]
-    span = (n_p + n_spans - 1) // n_spans
     for s in numba.prange(n_spans):
-        p0 = s * span
-        p1 = min(p0 + span, n_p)
-        if p0 < p1:
-            _transport_span(p0, p1, xp, rows, index, pixels, w, appearance, rho, out)
+        p0, p1 = _span(s, n_spans, index.shape[0])
+        _transport_span(p0, p1, xp, rows, index, pixels, w, appearance, rho, out)

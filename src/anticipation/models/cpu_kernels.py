@@ -148,6 +148,25 @@ def padded_pixel_mlp(
     return (w_pad, *rest), i_pad
 
 
+def _inputs_and_outputs(
+    images: np.ndarray, constant: np.ndarray, extra: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The kernels' input rows ``[pixels, 0, extra]`` and output images filled with ``constant``.
+
+    Column N (after the N pixels) is the 0 that window sources outside the image read.
+    """
+    b, n = images.shape
+    width = 0 if extra is None else extra.shape[1]
+    rows = np.empty((b, n + 1 + width), np.float32)
+    rows[:, :n] = images
+    rows[:, n] = 0.0
+    if extra is not None:
+        rows[:, n + 1 :] = extra
+    out = np.empty((b, n), np.float32)
+    out[:] = constant
+    return rows, out
+
+
 def pixel_mlp_images(
     images: np.ndarray,
     commands: np.ndarray,
@@ -174,13 +193,7 @@ def pixel_mlp_images(
     """
     from anticipation.models import _numba_kernels as nk
 
-    b, n = images.shape
-    cols = np.empty((b, n + 3), np.float32)
-    cols[:, :n] = images
-    cols[:, n] = 0.0
-    cols[:, n + 1 :] = commands / np.float32(speed_scale)
-    out = np.empty((b, n), np.float32)
-    out[:] = constant
+    cols, out = _inputs_and_outputs(images, constant, commands / np.float32(speed_scale))
     threads = _threads()
     if threads > 1:
         nk.pixel_mlp_parallel(cols, index, pixels, *weights, out, 4 * threads)
@@ -216,12 +229,7 @@ def transport_images(
     """
     from anticipation.models import _numba_kernels as nk
 
-    b, n = images.shape
-    xp = np.empty((b, n + 1), np.float32)
-    xp[:, :n] = images
-    xp[:, n] = 0.0
-    out = np.empty((b, n), np.float32)
-    out[:] = constant
+    xp, out = _inputs_and_outputs(images, constant, None)
     threads = _threads()
     for rows, w in groups:
         if threads > 1:
@@ -249,25 +257,16 @@ def denoise_images(
     out = np.empty_like(images)
     none = np.zeros((0,), np.float32)
     g = gate or {}
-    run = nk.denoise_parallel if _threads() > 1 else nk.denoise_serial
-    run(
-        images,
-        pack["mats_t"],
-        pack["off"],
-        pack["inv_s2"],
-        pack["const"],
-        pack["wq"],
-        pack["scale"],
+    packed = (
+        *(pack[n] for n in ("mats_t", "off", "inv_s2", "const", "wq", "scale")),
         np.float32(pack["w_sign"]),
-        pack["cen_c"],
-        pack["cen_u"],
-        pack["has_mix"],
-        pack["bg"],
+        *(pack[n] for n in ("cen_c", "cen_u", "has_mix", "bg")),
         np.float32(blank_threshold),
         g.get("threshold", none),
         g.get("inv_s2", pack["inv_s2"]),
         g.get("const", pack["const"]),
         g.get("wq", pack["wq"]),
-        out,
     )
+    run = nk.denoise_parallel if _threads() > 1 else nk.denoise_serial
+    run(images, packed, out)
     return out
