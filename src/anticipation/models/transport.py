@@ -561,7 +561,7 @@ class TransportForwardModel(Estimator):
         inv = inv.numpy()
         groups = []
         for u in range(ucmd.shape[0]):
-            w = self._cached_band(ucmd[u])[0]
+            w = self._cached_weights(ucmd[u])
             rows = np.flatnonzero(inv == u).astype(np.int64)
             groups.append((rows, np.ascontiguousarray(w.numpy(), dtype=np.float32)))
         out = cpu_kernels.transport_images(
@@ -582,6 +582,17 @@ class TransportForwardModel(Estimator):
         on the command only, so they are computed once. The cache is dropped when the fitted
         weights or the sharpness change.
         """
+        entry = self._cache_entry(command)
+        if entry[1] is None:
+            entry[1] = self._band(entry[0])
+        return entry[0], entry[1]
+
+    def _cached_weights(self, command: torch.Tensor) -> torch.Tensor:
+        """The weights [P, S] of one command from the cache of :meth:`_cached_band` (no band)."""
+        return self._cache_entry(command)[0]
+
+    def _cache_entry(self, command: torch.Tensor) -> list[Any]:
+        """The cache's ``[weights, band or None]`` of one command, weights computed if new."""
         stamp = (self.logits_.data_ptr(), self.logits_._version, self.sharpness)
         cache = self.__dict__.setdefault("_band_cache", {})
         if cache.get("stamp") != stamp:
@@ -591,8 +602,7 @@ class TransportForwardModel(Estimator):
         if key not in cache:
             if len(cache) > _BAND_CACHE:
                 del cache[next(k for k in cache if k != "stamp")]
-            w = self._inference_weights(command[None])[0]
-            cache[key] = (w, self._band(w))
+            cache[key] = [self._inference_weights(command[None])[0], None]
         return cache[key]
 
     @torch.no_grad()
