@@ -39,7 +39,7 @@ import torch
 from anticipation.denoise.mppca import MixturePPCA
 from anticipation.denoise.novelty import novelty_thresholds
 from anticipation.denoise.patches import N_TILES, D, PatchDenoiser
-from anticipation.models.cpu_kernels import KERNELS_ENV, use_fused
+from anticipation.models.cpu_kernels import FUSED_MAX_BATCH, KERNELS_ENV, use_fused
 from anticipation.models.pixel_mlp import PixelForwardModel
 
 
@@ -133,7 +133,7 @@ def main() -> None:
     cmd1024 = torch.rand(1024, 2) * 120 - 60
     rows = []
     kernels = "fused kernels" if use_fused(torch.device("cpu"), 1) else "torch paths (no Numba)"
-    print(f"small batches (up to 8 images) take the {kernels}")
+    print(f"small batches (up to {FUSED_MAX_BATCH} images) take the {kernels}")
 
     def report(name: str, seconds: float, per: int, flops: float, traffic: float | None) -> None:
         us = seconds / per * 1e6

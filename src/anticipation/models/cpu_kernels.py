@@ -50,12 +50,15 @@ KERNELS_ENV = "ANTICIPATION_KERNELS"
 
 KERNEL_CHOICES = ("auto", "torch", "numba")
 
-FUSED_MAX_BATCH = 8
-"""Largest batch the fused kernels take. Measured with P1's sizes (2026-12-18, 2-core AVX2,
-``/tmp`` scratch sweep, the best of 5 × 3 calls): fused / torch time, forward and denoiser, at
-1, 2, 4, 8 and 16 images: one thread 0.86, 0.76, 0.84, 0.75, 1.09 and 0.53, 0.63, 0.68, 0.77,
-0.94; two threads 0.59, 0.56, 0.54, 0.49, 0.69 and 0.34, 0.45, 0.51, 0.70, 0.83. From about 16
-images the batched matrix products of the torch paths share each weight's read better."""
+FUSED_MAX_BATCH = 16
+"""Largest batch the fused kernels take. Measured with P1's sizes (2026-12-18 17:20, 2-core AVX2
+EPYC, the best of 5 × 3 calls; Eq. 1 and denoiser weights random, the transport model's random
+fitted state of the tests, three distinct commands): fused / torch time for Eq. 1, the
+transport model and the denoiser at 1, 2, 4, 8, 16 and 32 images, one thread: 0.75, 0.61,
+0.66, 0.72, 0.88, 1.20 / 0.49, 0.38, 0.44, 0.61, 0.77, 1.02 / 0.54, 0.57, 0.47, 0.61, 0.74,
+0.82; two threads: 0.75, 0.55, 0.68, 0.69, 0.54, 0.84 / 0.48, 0.47, 0.44, 0.50, 0.72, 0.97 /
+0.49, 0.48, 0.51, 0.61, 0.68, 0.78. From 32 images the batched matrix products of the torch
+paths share each weight's read better (Eq. 1 at one thread 1.20, at 64 images 1.53)."""
 
 
 def kernel_choice() -> str:
