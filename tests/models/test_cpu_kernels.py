@@ -193,3 +193,18 @@ def test_fused_transport_equals_the_torch_paths(seed, appearance, padding, comma
     with pytest.MonkeyPatch.context() as mp:
         ref, fused = _both(mp, lambda: m.predict(x, c))
     torch.testing.assert_close(fused, ref, rtol=0, atol=2e-5)
+
+
+def test_fused_denoiser_follows_a_new_calibration(monkeypatch, images):
+    """New gate thresholds (calibrate_novelty) reach the fused path as they reach torch's."""
+    den = PatchDenoiser(
+        n_components=3, units_per_patch=30, t_max_per_unit=40, n_iter=3, progress=False
+    ).fit(images[:40])
+    x = torch.from_numpy((images[40:44] + 0.2).astype(np.float32))
+    den.set_novelty_gate(0.9)
+    monkeypatch.setenv(cpu_kernels.KERNELS_ENV, "numba")
+    before = den.transform(x)
+    den.calibrate_novelty(np.clip(images[:40] + 0.3, 0, 1))
+    ref, fused = _both(monkeypatch, lambda: den.transform(x))
+    torch.testing.assert_close(fused, ref, rtol=0, atol=2e-5)
+    assert not torch.equal(fused, before)  # the new thresholds changed which tiles stay

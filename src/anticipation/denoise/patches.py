@@ -614,8 +614,13 @@ class PatchDenoiser(Estimator):
         return compose_tiles(out.transpose(0, 1))
 
     def _fused_arrays(self, pk: dict[str, Any]) -> dict[str, Any]:
-        """Pack ``pk`` as the NumPy arrays of the fused kernel, with the gate's (cached)."""
-        key = ("fused", self.novelty_quantile)
+        """Pack ``pk`` as the NumPy arrays of the fused kernel, with the gate's (cached).
+
+        Cached in ``pk`` per gate threshold row (a new row, from another quantile or a new
+        calibration, is a new object; the cache holds it, so its ``id`` is not reused).
+        """
+        threshold = self._novelty_row()
+        key = ("fused", None if threshold is None else id(threshold))
         if key not in pk:
             arr = {n: pk[n].numpy() for n in ("off", "inv_s2", "const", "scale")}
             arr["mats_t"] = pk["mats"].transpose(1, 2).contiguous().numpy()
@@ -623,14 +628,14 @@ class PatchDenoiser(Estimator):
             scale2 = pk["scale"].square()
             arr["wq"] = (pk["w"] / scale2).numpy()
             arr["w_sign"] = pk["w_sign"]
-            threshold, gate = self._novelty_row(), None
+            gate = None
             if threshold is not None:
                 p0 = self._pack_for(0.0)
                 gate = {"threshold": threshold.numpy()}
                 gate.update(inv_s2=p0["inv_s2"].numpy(), const=p0["const"].numpy())
                 gate["wq"] = (p0["w"] / scale2).numpy()
-            pk[key] = (arr, gate)
-        return pk[key]
+            pk[key] = (arr, gate, threshold)
+        return pk[key][:2]
 
     def _transform_fused(self, x: torch.Tensor, pk: dict[str, Any]) -> torch.Tensor:
         """:meth:`_transform_chunk` for a few CPU images in one fused kernel (issue 17)."""

@@ -399,7 +399,7 @@ class PixelForwardModel(Estimator):
     def _predict_fused(self, x: torch.Tensor, m: torch.Tensor) -> torch.Tensor:
         """:meth:`predict` of a few CPU images in one pass of the fused kernel (issue 17)."""
         fused = self.__dict__.get("_fused_arrays")
-        key = (self.weights_in_.data_ptr(), self.weights_in_._version, self._index.data_ptr())
+        key = tuple((t.data_ptr(), t._version) for t in (*self._params(), self._index))
         if fused is None or fused[0] != key:
             weights, index = cpu_kernels.padded_pixel_mlp(
                 [t.detach().numpy() for t in self._params()],
