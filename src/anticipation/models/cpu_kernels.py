@@ -5,11 +5,14 @@ denoiser's 100 tiles) reads about 22 MB of weights and does about 8 MFLOP: it is
 bandwidth, and through torch it ran at 3 × that bound, most of it in some 40 small operations
 between the two batched matrix products (a gather of 1 600 × 123 inputs, the sigmoid, the
 output layer, the scatter, and the denoiser's distances, argmin and projection, each a separate
-pass over memory with its dispatch cost). The two kernels here do each model's step in one pass,
+pass over memory with its dispatch cost). The kernels here do each model's step in one pass,
 every weight read once, the small intermediate values kept in registers and L1:
 
-* :func:`pixel_mlp_rows`: for each active pixel, gather its 123 inputs, the 15 hidden units
-  (sigmoid) and the output, for each of B images (``PixelForwardModel._forward_rows``);
+* :func:`pixel_mlp_images`: for each active pixel, gather its inputs (padded to
+  :data:`SIMD_FLOATS`), the hidden units (sigmoid) and the output, for each of B images,
+  written straight into the images (``PixelForwardModel.predict``);
+* :func:`transport_images`: for each active pixel, the transport model's window sum, its
+  appearance source and reaction, per distinct command (``TransportForwardModel.predict``);
 * :func:`denoise_images`: for each tile, the patch (zero outside the image), every unit's
   line-6 distance from one pass over the packed matrix, the argmin, the projection onto the
   best unit's subspace, the blank test, the novelty gate and the background
