@@ -196,6 +196,24 @@ def test_distance_plan_count_is_ceiling_of_gap(d, stop):
     assert res.sectors[0][-1, 1] <= stop
 
 
+@settings(max_examples=30, deadline=None)
+@given(distances=st.lists(st.floats(0.0, 30.0), min_size=1, max_size=5))
+def test_a_batch_runs_as_its_simulations_alone(distances):
+    """The whole-batch steps (no gather, no scatter) and the shrinking batch give each
+    simulation exactly what it gets when run alone; the start images are left untouched."""
+    start = start_images(distances)
+    kept = start.copy()
+    res = DistancePlan().run(ApproachAnticipator(), start, front_reader, keep=True)
+    np.testing.assert_array_equal(start, kept)
+    for k, d in enumerate(distances):
+        alone = DistancePlan().run(
+            ApproachAnticipator(), start_images([d]), front_reader, keep=True
+        )
+        assert res.steps[k] == alone.steps[0] and res.verdicts[k] == alone.verdicts[0]
+        np.testing.assert_array_equal(res.images[k], alone.images[0])
+        np.testing.assert_array_equal(res.sectors[k], alone.sectors[0])
+
+
 def test_distance_plan_decide_codes():
     cmd, stat = DistancePlan().decide(np.array([[1.0, 7.0, 1.0], [1.0, 7.1, 1.0]]))
     assert stat.tolist() == [REACHED, CONTINUE]

@@ -258,7 +258,8 @@ def run_rule_plan(
         for t in range(max_steps + 1):
             if len(active) == 0:
                 break
-            batch = current[torch.from_numpy(active).to(dev)]
+            whole = len(active) == n  # every simulation still runs: no gather, no scatter
+            batch = current if whole else current[torch.from_numpy(active).to(dev)]
             batch_np = batch.cpu().numpy()
             sec = _check_sectors(sectors(batch_np))
             if len(sec) != len(active):
@@ -279,9 +280,12 @@ def run_rule_plan(
             cmds = np.asarray(commands, dtype=np.float32)[go]
             for k, i in enumerate(moving):
                 cmd_hist[i].append(cmds[k])
-            mv = torch.from_numpy(moving).to(dev)
-            nxt = anticipator.step(current[mv], torch.from_numpy(cmds).to(dev))
-            current[mv] = _as_tensor(nxt, dev)
+            cmds_t = torch.from_numpy(cmds).to(dev)
+            if len(moving) == n:
+                current = _as_tensor(anticipator.step(current, cmds_t), dev)
+            else:
+                mv = torch.from_numpy(moving).to(dev)
+                current[mv] = _as_tensor(anticipator.step(current[mv], cmds_t), dev)
             steps[moving] += 1
             active = moving
             bar.update(1)

@@ -75,6 +75,33 @@ def _commands(commands: Any, device: torch.device) -> torch.Tensor:
     return torch.as_tensor(np.asarray(commands, dtype=np.float32)).to(device)
 
 
+Status = int | torch.Tensor
+"""A step's finiteness flag (:meth:`Anticipator._advance`): an int on the CPU, else a 0-d tensor."""
+
+
+def _nonfinite(t: torch.Tensor) -> bool | torch.Tensor:
+    """Whether ``t`` holds NaN or Inf: a bool on the CPU, a 0-d bool tensor elsewhere.
+
+    On the CPU the test runs through NumPy (about 10 µs for a few images against torch's
+    50 µs per ``isfinite().all()``: it is taken three times per anticipation step); on an
+    accelerator it stays a device tensor, so that a rollout never waits for the host.
+    """
+    if t.device.type == "cpu":
+        return not bool(np.isfinite(t.detach().numpy()).all())
+    return ~torch.isfinite(t).all()
+
+
+def _worse(a: Status, b: Status) -> Status:
+    """The larger of two finiteness flags, staying on the device when either is a tensor."""
+    if isinstance(a, int) and isinstance(b, int):
+        return max(a, b)
+    dev = a.device if isinstance(a, torch.Tensor) else b.device
+    return torch.maximum(
+        torch.as_tensor(a, dtype=torch.uint8, device=dev),
+        torch.as_tensor(b, dtype=torch.uint8, device=dev),
+    )
+
+
 class Anticipator:
     """A chain of forward model and denoiser over a batch of hypothetical futures.
 
@@ -124,28 +151,35 @@ class Anticipator:
         """The device the chain computes on: the forward model's (the CPU if it has none)."""
         return device_of(self.forward)
 
-    def _advance(self, x: torch.Tensor, c: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def _advance(self, x: torch.Tensor, c: torch.Tensor) -> tuple[torch.Tensor, Status]:
         """Forward model, then denoiser, on tensors already on :attr:`device`.
 
-        Returns the images and a flag on the device (no synchronisation): 0 all finite, 1 the
-        forward model's prediction is not, 2 only the denoiser's output is not. Over a rollout
-        the largest flag names the part that first turned finite images into non-finite ones
-        (once an image is NaN, every later prediction from it is: flag 1 after flag 2).
+        Returns the images and a flag: 0 all finite, 1 the forward model's prediction is not,
+        2 only the denoiser's output is not. Over a rollout the largest flag names the part
+        that first turned finite images into non-finite ones (once an image is NaN, every later
+        prediction from it is: flag 1 after flag 2). The flag is a 0-d tensor on an
+        accelerator (no synchronisation) and a Python int on the CPU (see :func:`_nonfinite`).
         """
         y = self.forward.predict(x, c)
-        forward_bad = ~torch.isfinite(y).all()
-        status = forward_bad.to(torch.uint8)
+        forward_bad = _nonfinite(y)
         if self.denoiser is not None:
             if self.prediction_noise is None:
                 y = self.denoiser.transform(y)
             else:
                 y = self.denoiser.transform(y, prediction_noise=self.prediction_noise)
-            denoiser_bad = ~torch.isfinite(y).all() & ~forward_bad
-            status = status + 2 * denoiser_bad.to(torch.uint8)
+        status: Status
+        if isinstance(forward_bad, bool):  # the CPU: plain ints, no tensor arithmetic
+            status = 1 if forward_bad else 0
+            if not forward_bad and self.denoiser is not None and _nonfinite(y):
+                status = 2
+        else:
+            status = forward_bad.to(torch.uint8)
+            if self.denoiser is not None:
+                status = status + 2 * (_nonfinite(y) & ~forward_bad).to(torch.uint8)
         self.n_steps += x.shape[0]
         return y, status
 
-    def _refuse(self, status: torch.Tensor) -> None:
+    def _refuse(self, status: Status) -> None:
         """Raise if ``status`` (from :meth:`_advance`, worst over the steps) is not 0."""
         code = int(status)
         if code == 0:
@@ -161,7 +195,7 @@ class Anticipator:
 
     @staticmethod
     def _check_start(x: torch.Tensor, where: str) -> None:
-        if not bool(torch.isfinite(x).all()):
+        if bool(_nonfinite(x)):
             raise ConfigError(
                 f"Anticipator.{where}: the images given hold NaN or Inf; allowed: finite images"
             )
@@ -238,10 +272,10 @@ class Anticipator:
         cur = x.to(dev)
         self._check_start(cur, "rollout")
         frames = [cur.clone()]
-        worst = torch.zeros((), dtype=torch.uint8, device=dev)
+        worst: Status = 0
         for t in range(c.shape[1]):
             cur, status = self._advance(cur, c[:, t])
-            worst = torch.maximum(worst, status)
+            worst = _worse(worst, status)
             if keep:
                 frames.append(cur)
         if not keep:
