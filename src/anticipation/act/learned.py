@@ -18,6 +18,15 @@ clearly safer) and calls the arrangement a dead end when even that one's risk re
 ``threshold``. It has no passage rule: the simulation runs to its horizon, and the drive loop
 keeps going while no dead end lies ahead.
 
+That greedy choice looks one step ahead: at a funnel's or a sparse corridor's entrance it goes
+straight while straight is the least risky, and finds every candidate risky a few steps later,
+before it has turned. So each start image is simulated three times in one batch (the candidate
+plans of issue 16's cycle): the greedy plan, and the gentle left and the gentle right turn held
+for the first ``branch_hold`` steps, then greedy. The greedy plan is taken whenever it meets no
+dead end within the horizon (the branches then change nothing); otherwise the held turn that
+meets none, of two the one whose riskiest step is the safer; a dead end only when all three
+meet one (docs/results/act.md, "branches").
+
 What it learns from decides whether it works: from the P1 exploration dataset it stops in front
 of every passage; from a tactile exploration among brick arrangements
 (:mod:`anticipation.act.tactile`) it drives through about half of the validation passages
@@ -308,6 +317,9 @@ class LearnedAvoidancePlan:
             candidate is chosen (0.1; docs/results/act.md): a turn is taken only when it is
             that much safer than going straight.
         max_steps: step cap per simulation.
+        branch_hold: steps the two turn branches hold their turn before choosing greedily
+            (module docstring; 6, chosen on the validation set-ups); 0 runs the greedy plan
+            alone.
     """
 
     classifier: Any = field(compare=False, repr=False)
@@ -315,6 +327,14 @@ class LearnedAvoidancePlan:
     forward_bias: float = 0.1
     max_steps: int = 40
     forward_mm_s: float = 60.0
+    branch_hold: int = 6
+
+    def __post_init__(self) -> None:
+        h = self.branch_hold
+        if isinstance(h, bool) or not isinstance(h, int) or h < 0:
+            raise ConfigError(
+                f"LearnedAvoidancePlan: branch_hold = {h!r}; allowed: an integer >= 0"
+            )
 
     def reader(self, images: np.ndarray) -> np.ndarray:
         """Risks ``(B, 3)`` of (left turn, forward, right turn) for images ``(B, 40, 40)``."""
@@ -347,9 +367,78 @@ class LearnedAvoidancePlan:
         keep: bool = False,
         progress: bool | None = False,
     ) -> Any:
-        """Simulate from each start image; ``sectors`` is :meth:`reader` (``run_rule_plan``)."""
+        """Simulate from each start image; ``sectors`` is :meth:`reader` (``run_rule_plan``).
+
+        With ``branch_hold`` > 0 the result of each start image is the branch chosen as the
+        module docstring says; its ``steps`` count the prediction steps of all three branches
+        (what the choice cost), its readings, commands and images are the chosen branch's.
+        """
         from anticipation.simulate.plans import run_rule_plan
 
-        return run_rule_plan(
-            self.decide, anticipator, images, sectors, self.max_steps, keep, progress
+        if self.branch_hold == 0:
+            return run_rule_plan(
+                self.decide, anticipator, images, sectors, self.max_steps, keep, progress
+            )
+        start = np.asarray(images.cpu() if isinstance(images, torch.Tensor) else images)
+        n = start.shape[0]
+        res = run_rule_plan(
+            self._branch_decide(n),
+            anticipator,
+            np.repeat(start, len(_BRANCH_TURN), axis=0),
+            sectors,
+            self.max_steps,
+            keep,
+            progress,
         )
+        return _pick_branches(res, n)
+
+    def _branch_decide(self, n: int) -> Any:
+        """``decide`` for ``n`` start images × the branches (greedy, left held, right held).
+
+        ``run_rule_plan`` asks once per step for the simulations still running, in their
+        order, and drops exactly those given a stop code; the closure follows that to know
+        each row's branch and the step.
+        """
+        from anticipation.simulate.plans import CONTINUE, DEAD_END
+
+        turn = np.tile(_BRANCH_TURN, n)
+        state = {"rows": np.arange(len(turn)), "t": 0}
+
+        def decide(risks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            rows, t = state["rows"], state["t"]
+            commands, status = self.decide(risks)
+            if t < self.branch_hold:
+                held = np.flatnonzero(turn[rows] >= 0)
+                k = turn[rows][held]
+                safe = np.asarray(risks, dtype=np.float64)[held, k] < self.threshold
+                commands[held] = np.where(safe[:, None], CANDIDATES[k], 0.0)
+                status[held] = np.where(safe, CONTINUE, DEAD_END)
+            state["rows"], state["t"] = rows[status == CONTINUE], t + 1
+            return commands, status
+
+        return decide
+
+
+_BRANCH_TURN = np.array([-1, 0, 2])
+"""Per branch the candidate held for ``branch_hold`` steps: none (greedy), left, right."""
+
+
+def _pick_branches(res: Any, n: int) -> Any:
+    """Per start image the chosen branch of ``res`` (rows ``3 i .. 3 i + 2``), as one result."""
+    from anticipation.simulate.plans import DEAD_END, VERDICTS, PlanResult
+
+    b = len(_BRANCH_TURN)
+    pick = []
+    for i in range(n):
+        clear = [r for r in range(b * i, b * i + b) if res.verdicts[r] != VERDICTS[DEAD_END]]
+        if not clear or clear[0] == b * i:  # greedy is clear, or nothing is: greedy's result
+            pick.append(b * i)
+        else:  # the held turn whose riskiest step (its least risky candidate) is the safer
+            pick.append(min(clear, key=lambda r: float(res.sectors[r].min(axis=1).max())))
+    return PlanResult(
+        verdicts=[res.verdicts[r] for r in pick],
+        steps=res.steps.reshape(n, b).sum(axis=1),
+        sectors=[res.sectors[r] for r in pick],
+        commands=[res.commands[r] for r in pick],
+        images=None if res.images is None else [res.images[r] for r in pick],
+    )

@@ -62,6 +62,7 @@ def _pass_planner(args: argparse.Namespace):
         )
     from anticipation.act.learned import LearnedAvoidancePlan
     from anticipation.experiments.act import (
+        LEARNED_BRANCH_HOLD,
         LEARNED_FORWARD_BIAS,
         LEARNED_THRESHOLD,
         fit_classifier,
@@ -74,7 +75,12 @@ def _pass_planner(args: argparse.Namespace):
             f"--exploration: {exc} (expected a p1 exploration dataset, .h5, or the tactile.npz "
             "of `drive --task explore`)"
         ) from exc
-    plan = LearnedAvoidancePlan(classifier, LEARNED_THRESHOLD, LEARNED_FORWARD_BIAS)
+    plan = LearnedAvoidancePlan(
+        classifier,
+        LEARNED_THRESHOLD,
+        LEARNED_FORWARD_BIAS,
+        branch_hold=LEARNED_BRANCH_HOLD,
+    )
     return AvoidancePlanner(anticipator, plan, plan.reader, horizon)
 
 

@@ -8,6 +8,7 @@ The names below are what the command line needs (``anticipation drive``).
 """
 
 from anticipation.experiments.act._drives import (
+    LEARNED_BRANCH_HOLD,
     LEARNED_FORWARD_BIAS,
     LEARNED_HORIZON,
     LEARNED_THRESHOLD,
@@ -18,6 +19,7 @@ from anticipation.experiments.act._drives import (
 from anticipation.experiments.act._outputs import side_by_side, trajectory_figure
 
 __all__ = [
+    "LEARNED_BRANCH_HOLD",
     "LEARNED_FORWARD_BIAS",
     "LEARNED_HORIZON",
     "LEARNED_THRESHOLD",

@@ -38,6 +38,14 @@ drove the same validation set-ups in all four quick training runs (docs/results/
 learned policy"), and 12 keeps a cycle within issue 16's 50 ms. Before 2026-12-18 it was 40:
 the classifier learned from P1's dataset traded its false stops for collisions at shorter
 horizons."""
+LEARNED_BRANCH_HOLD = 6
+"""Steps the learned policy's two turn branches hold their turn (``LearnedAvoidancePlan``).
+
+Chosen on the validation set-ups (docs/results/act.md, "branches"): over three validation sets
+(seed 7101 with 2 and 4 per kind, seed 7202 with 3 per kind; 40 passages and 40 dead ends) and
+the four quick training runs, holds of 3 and 6 drove 136 and 137 of the 160 passage drives
+(greedy alone, the policy before 2026-12-18: 105), 9 drove 134; every hold stopped at every
+dead end, with the greedy plan's collisions (6 of 160 passage drives) unchanged."""
 POLICIES = ("rules", "open_loop", "learned")
 """The policies driven: P1's rules (re-planning), the same open loop, the learned policy."""
 
@@ -135,6 +143,7 @@ def drive_setups(job: dict[str, Any]) -> dict[str, list[dict[str, Any]]]:
             job["classifier"],
             threshold=job["threshold"],
             forward_bias=job.get("forward_bias", LEARNED_FORWARD_BIAS),
+            branch_hold=job.get("branch_hold", LEARNED_BRANCH_HOLD),
         )
         learned = AvoidancePlanner(anticipator, plan, plan.reader, job["learned_horizon"])
         planners["learned"] = (learned, job["replan_every"])

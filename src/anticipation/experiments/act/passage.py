@@ -11,11 +11,9 @@ executed open loop (K = ∞, one plan from the first image) and P1 §5's learned
 it is learned from the bumper contacts of a tactile exploration among brick arrangements of
 their own seed, the ``act-tactile`` stage of ``_tactile``).
 
-Choices made on the validation set-ups (``world.validation.validation_deadends``, seed 7101,
-2 and 4 per kind), never on the 16 test set-ups: K = 3 commands per cycle; a horizon of 12
-prediction steps per cycle for the rules and for the learned policy (``_drives.RULES_HORIZON``,
-``LEARNED_HORIZON``; the open loop's one plan covers the whole drive); the learned policy's
-threshold, forward bias and tactile exploration sizes; all decided in ``docs/results/act.md``.
+Chosen on validation set-ups (``world.validation.validation_deadends``), never on the 16 test
+set-ups (``docs/results/act.md``): K = 3; 12 prediction steps per cycle (``_drives``; the open
+loop's one plan covers the whole drive); the learned policy's threshold, bias, branch hold.
 
 Targets (issue 16), per training run: the passages all driven through and the dead ends all
 recognised, 0 collisions (the issue's "≥ 15 of 16" on 8 + 8 set-ups: 8 of 8 each).
@@ -29,6 +27,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from anticipation.experiments.act._drives import (
+    LEARNED_BRANCH_HOLD,
     LEARNED_FORWARD_BIAS,
     LEARNED_HORIZON,
     LEARNED_THRESHOLD,
@@ -72,6 +71,7 @@ class PassConfig(ExperimentConfig):
         learned_epochs: training epochs of the learned contact classifier.
         replan_every: K, commands executed per cycle before re-planning.
         learned_threshold: contact risk below which the learned policy counts a command safe.
+        learned_branch_hold: ``LearnedAvoidancePlan.branch_hold`` (0: the greedy plan alone).
     """
 
     scale: str = "quick"
@@ -82,6 +82,7 @@ class PassConfig(ExperimentConfig):
     learned_epochs: int = 200
     replan_every: int = REPLAN_EVERY
     learned_threshold: float = LEARNED_THRESHOLD
+    learned_branch_hold: int = LEARNED_BRANCH_HOLD
 
     PER_SCALE: ClassVar[dict[str, dict[str, Any]]] = {
         "tiny": {
@@ -110,6 +111,7 @@ def measure(ctx: RunContext, cfg: PassConfig) -> dict[str, Any]:
             "classifier": clf,
             "threshold": cfg.learned_threshold,
             "forward_bias": LEARNED_FORWARD_BIAS,
+            "branch_hold": cfg.learned_branch_hold,
             "horizon": cfg.horizon,
             "learned_horizon": cfg.learned_horizon,
             "max_steps": cfg.max_steps,
@@ -145,6 +147,7 @@ def result(cfg: PassConfig, measured: dict[str, Any], figures: list[Figure]) -> 
             "replan_every": cfg.replan_every,
             "horizon": cfg.horizon,
             "learned_horizon": cfg.learned_horizon,
+            "learned_branch_hold": cfg.learned_branch_hold,
             "tallies": tallies,
             "classifier": {
                 "source": "tactile exploration among brick arrangements (act-tactile stage)",
