@@ -155,3 +155,29 @@ def test_learned_choice_is_safe_and_stops_only_when_nothing_is(rows, threshold, 
             assert chosen == 1  # straight on unless a turn is safer by more than the bias
         if chosen != 1:
             assert r[k, chosen] == min(left, right)
+
+
+@settings(max_examples=25, deadline=None)
+@given(pool=st.integers(1, 7), n=st.integers(1, 9), seed=st.integers(0, 2**16))
+def test_the_classifiers_numpy_path_is_its_torch_network(pool, n, seed):
+    """The CPU's NumPy prediction (used by the plans) against the torch network it copies,
+    for pool sizes that divide 40 and ones that leave a remainder (avg_pool2d drops it)."""
+    import torch
+
+    from anticipation.act.learned import ContactClassifier
+
+    rng = np.random.default_rng(seed)
+    x = rng.random((40, 40, 40), dtype=np.float32)
+    c = CANDIDATES[rng.integers(0, 3, 40)]
+    y = (x[:, :20].mean((1, 2)) > 0.5).astype(np.float32)
+    y[:2] = [0, 1]
+    clf = ContactClassifier(epochs=3, pool=pool, seed=seed).fit(x, c, y)
+    with torch.no_grad():
+        for p in clf.net_.parameters():  # weights large enough that the tanh saturates too
+            p.mul_(float(rng.uniform(1, 30)))
+    images, commands = x[:n], c[:n]
+    fast = clf.predict_proba(images, torch.from_numpy(commands))
+    with torch.no_grad():
+        ref = torch.sigmoid(clf.net_(clf._features(images, commands, clf.device))[:, 0]).numpy()
+    assert fast.shape == (n,) and fast.dtype == np.float32
+    np.testing.assert_allclose(fast, ref, atol=2e-6, rtol=1e-5)

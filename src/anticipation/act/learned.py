@@ -35,6 +35,7 @@ of every passage; from a tactile exploration among brick arrangements
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -301,8 +302,44 @@ class ContactClassifier:
         """Contact probabilities ``(B,)`` for images ``(B, 40, 40)`` and commands ``(B, 2)``."""
         if not hasattr(self, "net_"):
             raise NotFittedError("ContactClassifier is not fitted; call fit() first")
+        if self.device.type == "cpu":
+            return self._predict_numpy(images, commands)
         x = self._features(images, commands, self.device)
         return torch.sigmoid(self.net_(x)[:, 0]).cpu().numpy()
+
+    def _predict_numpy(self, images: Any, commands: Any) -> np.ndarray:
+        """:meth:`predict_proba` on the CPU in NumPy: the same network, float32.
+
+        The plan asks once per mental step for a handful of images (3 candidates × 3
+        branches); a dozen small torch calls cost about 0.3 ms there, NumPy a tenth of it.
+        Agrees with the torch path to float32 rounding (tests/act/test_tactile.py).
+        """
+        if isinstance(images, torch.Tensor):
+            images = images.detach().cpu().numpy()
+        if isinstance(commands, torch.Tensor):
+            commands = commands.detach().cpu().numpy()
+        x = np.asarray(images, dtype=np.float32)
+        b, h, w = x.shape
+        x = _block_mean(h, self.pool) @ x @ _block_mean(w, self.pool).T
+        c = np.broadcast_to(np.asarray(commands, dtype=np.float32) / np.float32(60.0), (b, 2))
+        feats = np.concatenate([x.reshape(b, -1), c], axis=1)
+        w1, b1, w2, b2 = (p.detach().numpy() for p in self.net_.parameters())
+        z = np.tanh(feats @ w1.T + b1) @ w2.T + b2
+        return (0.5 + 0.5 * np.tanh(0.5 * z[:, 0])).astype(np.float32)  # the sigmoid, no overflow
+
+
+@functools.lru_cache(maxsize=8)
+def _block_mean(n: int, k: int) -> np.ndarray:
+    """The ``(n // k, n)`` float32 block-mean matrix: row i averages entries ``k i .. k i + k - 1``.
+
+    A remainder of ``n`` beyond the last whole block is dropped (avg_pool2d's floor). Pools an
+    image as ``A x Bᵀ``, two small matrix products (a quarter of a strided mean's time).
+    """
+    m = np.zeros((n // k, n), np.float32)
+    for i in range(n // k):
+        m[i, k * i : k * i + k] = 1.0 / k
+    m.flags.writeable = False
+    return m
 
 
 @dataclass(frozen=True)
