@@ -181,3 +181,10 @@ def test_the_classifiers_numpy_path_is_its_torch_network(pool, n, seed):
         ref = torch.sigmoid(clf.net_(clf._features(images, commands, clf.device))[:, 0]).numpy()
     assert fast.shape == (n,) and fast.dtype == np.float32
     np.testing.assert_allclose(fast, ref, atol=2e-6, rtol=1e-5)
+    # the plan's reading: every image with each candidate, the image's share computed once
+    risks = clf.candidate_risks(images, CANDIDATES)
+    pairs = clf.predict_proba(np.repeat(images, 3, axis=0), np.tile(CANDIDATES, (n, 1)))
+    assert risks.shape == (n, 3)
+    np.testing.assert_allclose(risks, pairs.reshape(n, 3), atol=2e-6, rtol=1e-5)
+    plan = LearnedAvoidancePlan(clf)
+    np.testing.assert_allclose(plan.reader(images), risks, atol=0, rtol=0)

@@ -302,7 +302,7 @@ class ContactClassifier:
         """Contact probabilities ``(B,)`` for images ``(B, 40, 40)`` and commands ``(B, 2)``."""
         if not hasattr(self, "net_"):
             raise NotFittedError("ContactClassifier is not fitted; call fit() first")
-        if self.device.type == "cpu":
+        if self.net_[0].weight.device.type == "cpu":
             return self._predict_numpy(images, commands)
         x = self._features(images, commands, self.device)
         return torch.sigmoid(self.net_(x)[:, 0]).cpu().numpy()
@@ -318,14 +318,56 @@ class ContactClassifier:
             images = images.detach().cpu().numpy()
         if isinstance(commands, torch.Tensor):
             commands = commands.detach().cpu().numpy()
+        x = self._pooled_numpy(images)
+        c = np.broadcast_to(np.asarray(commands, dtype=np.float32) / np.float32(60.0), (len(x), 2))
+        w1, b1, w2, b2 = self._numpy_weights()
+        z = np.tanh(np.concatenate([x, c], axis=1) @ w1.T + b1) @ w2.T + b2
+        return _sigmoid(z[:, 0])
+
+    def _numpy_weights(self) -> tuple[np.ndarray, ...]:
+        """The CPU network's (W1, b1, W2, b2) as NumPy views, without a copy.
+
+        A few µs, where ``Module.parameters()`` walks the module tree for about 30.
+        """
+        first, last = self.net_[0], self.net_[2]
+        return tuple(t.detach().numpy() for t in (first.weight, first.bias, last.weight, last.bias))
+
+    def _pooled_numpy(self, images: Any) -> np.ndarray:
+        """The image features ``(B, (H // pool) · (W // pool))``, float32, in NumPy."""
         x = np.asarray(images, dtype=np.float32)
         b, h, w = x.shape
-        x = _block_mean(h, self.pool) @ x @ _block_mean(w, self.pool).T
-        c = np.broadcast_to(np.asarray(commands, dtype=np.float32) / np.float32(60.0), (b, 2))
-        feats = np.concatenate([x.reshape(b, -1), c], axis=1)
-        w1, b1, w2, b2 = (p.detach().numpy() for p in self.net_.parameters())
-        z = np.tanh(feats @ w1.T + b1) @ w2.T + b2
-        return (0.5 + 0.5 * np.tanh(0.5 * z[:, 0])).astype(np.float32)  # the sigmoid, no overflow
+        return (_block_mean(h, self.pool) @ x @ _block_mean(w, self.pool).T).reshape(b, -1)
+
+    def candidate_risks(self, images: Any, candidates: Any) -> np.ndarray:
+        """Contact probabilities ``(B, K)`` of every image with each of K commands ``(K, 2)``.
+
+        What the learned plan reads at each mental step. On the CPU each image is pooled once
+        and its share of the hidden pre-activations computed once for all K commands (the
+        network is linear up to its hidden layer); elsewhere, :meth:`predict_proba` on the
+        B · K pairs. Both agree to float32 rounding.
+        """
+        if not hasattr(self, "net_"):
+            raise NotFittedError("ContactClassifier is not fitted; call fit() first")
+        if isinstance(images, torch.Tensor):
+            images = images.detach().cpu().numpy()
+        imgs = np.asarray(images, dtype=np.float32)
+        cands = np.asarray(candidates, dtype=np.float32).reshape(-1, 2)
+        b, k = imgs.shape[0], cands.shape[0]
+        if self.net_[0].weight.device.type != "cpu":
+            rep = np.repeat(imgs, k, axis=0)
+            return self.predict_proba(rep, np.tile(cands, (b, 1))).reshape(b, k)
+        x = self._pooled_numpy(imgs)
+        w1, b1, w2, b2 = self._numpy_weights()
+        f = x.shape[1]
+        per_image = x @ w1[:, :f].T + b1  # (B, hidden)
+        per_command = (cands / np.float32(60.0)) @ w1[:, f:].T  # (K, hidden)
+        z = np.tanh(per_image[:, None, :] + per_command[None]) @ w2[0] + b2[0]
+        return _sigmoid(z)
+
+
+def _sigmoid(z: np.ndarray) -> np.ndarray:
+    """The logistic function in float32, written with tanh (no overflow for large ``|z|``)."""
+    return (0.5 + 0.5 * np.tanh(0.5 * z)).astype(np.float32)
 
 
 @functools.lru_cache(maxsize=8)
@@ -376,7 +418,9 @@ class LearnedAvoidancePlan:
     def reader(self, images: np.ndarray) -> np.ndarray:
         """Risks ``(B, 3)`` of (left turn, forward, right turn) for images ``(B, 40, 40)``."""
         imgs = np.asarray(images, dtype=np.float32)
-        b = imgs.shape[0]
+        if hasattr(self.classifier, "candidate_risks"):
+            return self.classifier.candidate_risks(imgs, CANDIDATES).astype(float)
+        b = imgs.shape[0]  # any classifier with predict_proba(images, commands)
         rep = np.repeat(imgs, len(CANDIDATES), axis=0)
         cmds = np.tile(CANDIDATES, (b, 1))
         return self.classifier.predict_proba(rep, cmds).reshape(b, len(CANDIDATES)).astype(float)
