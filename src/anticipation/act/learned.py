@@ -391,22 +391,22 @@ class LearnedAvoidancePlan:
     Attributes:
         classifier: a fitted :class:`ContactClassifier`.
         threshold: the arrangement is a dead end when the least risky candidate's contact
-            risk reaches this (0.5; docs/results/act.md).
+            risk reaches this (0.3 since the branches; docs/results/act.md).
         forward_bias: subtracted from the forward command's risk before the least risky
             candidate is chosen (0.1; docs/results/act.md): a turn is taken only when it is
             that much safer than going straight.
         max_steps: step cap per simulation.
         branch_hold: steps the two turn branches hold their turn before choosing greedily
-            (module docstring; 6, chosen on the validation set-ups); 0 runs the greedy plan
+            (module docstring; 3, chosen on the validation set-ups); 0 runs the greedy plan
             alone.
     """
 
     classifier: Any = field(compare=False, repr=False)
-    threshold: float = 0.5
+    threshold: float = 0.3
     forward_bias: float = 0.1
     max_steps: int = 40
     forward_mm_s: float = 60.0
-    branch_hold: int = 6
+    branch_hold: int = 3
 
     def __post_init__(self) -> None:
         h = self.branch_hold

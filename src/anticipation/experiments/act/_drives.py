@@ -10,12 +10,15 @@ from typing import Any
 
 from anticipation.experiments.p1 import _judgments as J
 
-LEARNED_THRESHOLD = 0.5
+LEARNED_THRESHOLD = 0.3
 """Contact risk at which the learned policy's least risky candidate counts as a dead end.
 
-Chosen on the validation set-ups (docs/results/act.md, "the learned policy"): with the tactile
-exploration among brick arrangements, 0.5 and 0.7 drove as many validation passages, 0.7 with
-more collisions in other explorations; 0.5 was also the value before."""
+Chosen on the validation set-ups (docs/results/act.md, "branches"), with the turn branches,
+jointly with :data:`LEARNED_BRANCH_HOLD`: over three validation sets (36 passages and 36 dead
+ends per training run, the four quick runs) 0.25, 0.3 and their holds were the only settings
+without a collision, and 0.3 drove the most passages of them (125 of 144 with a hold of 3);
+0.35-0.6 drove 128-130 with 4-10 collisions. Every setting stopped at every dead end. Before
+the branches it was 0.5 (0.5 and 0.7 drove as many validation passages then)."""
 LEARNED_FORWARD_BIAS = 0.1
 """How much safer than going straight a turn must be for the learned policy to take it (risk).
 
@@ -38,14 +41,13 @@ drove the same validation set-ups in all four quick training runs (docs/results/
 learned policy"), and 12 keeps a cycle within issue 16's 50 ms. Before 2026-12-18 it was 40:
 the classifier learned from P1's dataset traded its false stops for collisions at shorter
 horizons."""
-LEARNED_BRANCH_HOLD = 6
+LEARNED_BRANCH_HOLD = 3
 """Steps the learned policy's two turn branches hold their turn (``LearnedAvoidancePlan``).
 
-Chosen on the validation set-ups (docs/results/act.md, "branches"): over three validation sets
-(seed 7101 with 2 and 4 per kind, seed 7202 with 3 per kind; 40 passages and 40 dead ends) and
-the four quick training runs, holds of 3 and 6 drove 136 and 137 of the 160 passage drives
-(greedy alone, the policy before 2026-12-18: 105), 9 drove 134; every hold stopped at every
-dead end, with the greedy plan's collisions (6 of 160 passage drives) unchanged."""
+Chosen on the validation set-ups with :data:`LEARNED_THRESHOLD` (docs/results/act.md,
+"branches"): at threshold 0.3, holds 3, 6 and 9 drove 125, 124 and 111 of the 144 validation
+passage drives, no collision; at 0.5, holds 3 and 6 drove 128 and 129 with 9 collisions (the
+greedy plan alone 103, 9 collisions). Every setting stopped at every dead end."""
 POLICIES = ("rules", "open_loop", "learned")
 """The policies driven: P1's rules (re-planning), the same open loop, the learned policy."""
 
