@@ -17,7 +17,10 @@ candidate plans, benchmarked beside the per-step cost. Measured in the same run:
   rollout, and the target line;
 * the cycle as the drive runs it: the rules (``--horizon``) and the learned policy (its own
   horizon, ``LEARNED_HORIZON`` = 12; 40 before 2026-12-18) simulated to their verdict or the
-  horizon, whichever comes first (with trained models a verdict often comes early).
+  horizon, whichever comes first (with trained models a verdict often comes early). The
+  learned policy simulates three branches per start image as one batch (greedy, and the gentle
+  turns held first: ``LearnedAvoidancePlan.branch_hold``), so its cycle counts 3 × 12
+  prediction steps and reads the contact risk of 3 candidates on each of the 3 images.
 
 Models: ``--forward DIR [--denoiser DIR]`` (trained ones; ``act.pass`` uses P1's Eq. 1 forward
 model with a q = 5 denoiser), or by default an untrained pixel forward model built here and no
