@@ -29,8 +29,9 @@ meet one (docs/results/act.md, "branches").
 
 What it learns from decides whether it works: from the P1 exploration dataset it stops in front
 of every passage; from a tactile exploration among brick arrangements
-(:mod:`anticipation.act.tactile`) it drives through about half of the validation passages
-(docs/results/act.md, "the learned policy").
+(:mod:`anticipation.act.tactile`) it drove through about two thirds of the validation passages
+greedily, and with the turn branches 125 of 144 validation passage drives without a collision
+(docs/results/act.md, "the learned policy", "branches").
 """
 
 from __future__ import annotations
