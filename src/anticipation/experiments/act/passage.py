@@ -7,9 +7,8 @@ commands, re-plan. A passage is passed when the robot gets out the far side with
 a dead end is recognised when it stops on a "dead end" verdict without a contact (P1 §5's
 closed loop; ``act.episodes``). Beside it, for the same set-ups and world seeds: the same plan
 executed open loop (K = ∞, one plan from the first image) and P1 §5's learned policy
-(``act.learned``: the contact risk of three candidate commands replaces the three-sector rules;
-it is learned from the bumper contacts of a tactile exploration among brick arrangements of
-their own seed, the ``act-tactile`` stage of ``_tactile``).
+(``act.learned``: three candidates' contact risk, learned from the bumper contacts of a tactile
+exploration among brick arrangements, ``_tactile``'s stage, replaces the three-sector rules).
 
 Chosen on validation set-ups (``world.validation.validation_deadends``), never on the 16 test
 set-ups (``docs/results/act.md``): K = 3; 12 prediction steps per cycle (``_drives``; the open
@@ -147,6 +146,7 @@ def result(cfg: PassConfig, measured: dict[str, Any], figures: list[Figure]) -> 
             "replan_every": cfg.replan_every,
             "horizon": cfg.horizon,
             "learned_horizon": cfg.learned_horizon,
+            "learned_threshold": cfg.learned_threshold,
             "learned_branch_hold": cfg.learned_branch_hold,
             "tallies": tallies,
             "classifier": {
