@@ -83,7 +83,8 @@ def _pixel_span(p0, p1, cols, index, pixels, w_in, b_in, w_out, b_out, out):
     Per pixel: gather its inputs of every row (one buffer for the span), then the hidden units
     three rows at a time (each weight loaded once for the three: on a 3-image batch, the act
     loop's candidate plans, 17 % faster than a pair and a single), a pair or a single row for
-    the rest, the output layer last. A row's sums are the same whichever block it falls in.
+    the rest, the output layer last. The blocks vectorise their sums apart, so a row's result
+    can differ in the last bits with its place in the batch (measured: up to 2e-7).
     """
     nb, n_in = cols.shape[0], w_in.shape[2]
     xg = np.empty((nb, n_in), np.float32)
